@@ -228,12 +228,17 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
             recorded.setdefault(c.topic, []).append((bytes(raw), decoded))
     for topic, (cls, _) in TOPICS.items():
         published = run['published'][topic]
-        # The recorder wrote the bytes as sent: the same set (a latched value restated at
-        # the start of a later cycle's file appears twice in the bag, once here). Over the
-        # wire DDS pads a payload to 4 bytes; this process's own updates reach the watcher
-        # unpadded, hence the padding in the comparison.
-        assert {_pad(raw) for raw, _ in recorded.get(topic, [])} == \
-            {_pad(raw) for raw in published}, topic
+        # The recorder wrote the bytes as sent: everything the watcher saw is in the bag (a
+        # latched value restated at the start of a later cycle's file appears twice in the
+        # bag, once here). The bag may hold more: a volatile event published before DDS
+        # discovery had matched the watcher (the scheduler's first 'started' can be) reached
+        # the recorder only. Over the wire DDS pads a payload to 4 bytes; this process's own
+        # updates reach the watcher unpadded, hence the padding in the comparison.
+        in_bag = {_pad(raw) for raw, _ in recorded.get(topic, [])}
+        seen = {_pad(raw) for raw in published}
+        assert seen <= in_bag, topic
+        if topic in LATCHED_TOPICS:
+            assert in_bag == seen, topic
         for raw, decoded in recorded.get(topic, []):
             assert _plain(decoded) == _plain(deserialize_message(raw, cls)), topic
     # Values the test itself knows: the update it sent and the two approved schedules.
