@@ -39,6 +39,7 @@ setup(
             'audit_recorder_node = carruthers_ros.nodes.audit_recorder_node:main',
             'review = carruthers_ros.review:main',
             'replay = carruthers_ros.replay:main',
+            'drl = carruthers_ros.drl_cli:main',
         ],
     },
 )

@@ -21,13 +21,18 @@ executes one activity block now (the clock jumps to the block's end) or does
 nothing for 30 s. `action_masks()` gives the paper's dynamic mask
 (ScheduleBuilder.mask: SCI-4's single execution, POWER-1..6, INST-8), so every
 schedule built through it satisfies them by construction; the mission-model
-validator re-checks that in the tests.
+validator re-checks that in the tests. On top of it, the required-sequence guard
+(ours, config ``env.guard``, see `ScheduleEnv._guard`) masks the choices that would
+make a SCI-3, SCI-4 or SCI-5 miss certain, and when one of those sequences is due
+and possible it is the only action allowed (do-nothing then masked too).
 
 ## Action Space
 
 ``Discrete(n_blocks + 1)``: action k < n_blocks executes ``scenario.blocks[k]``
 (the stars in catalog order, the 18 SCI-4 calibration targets, ``earth`` (SCI-3),
-``calibration`` (SCI-5)); action n_blocks is do-nothing (30 s), always allowed.
+``calibration`` (SCI-5)); action n_blocks is do-nothing (30 s), always allowed
+except while the guard makes a due required sequence the only choice (the paper's
+mask alone, ``env.guard`` off, always allows it).
 `action_names()` lists them.
 
 ## Observation Space
@@ -321,6 +326,7 @@ class ScheduleEnv(gym.Env):
                                    for b in self.sci4_blocks], dtype=np.int64)
         self.earth_block = t.earth_block
         self.cal_block = t.cal_block
+        self._init_guard(scenario, t)
         # Open (channel, filter) combinations and what each star block adds to them.
         self.combos = [(c.name, f.name) for c, f in scenario.instrument.open_combinations()]
         combo_index = {k: n for n, k in enumerate(self.combos)}
@@ -348,6 +354,18 @@ class ScheduleEnv(gym.Env):
         self.action_space = spaces.Discrete(self.n_blocks + 1)
         self._action_mask = np.ones(self.n_blocks + 1, dtype=bool)
 
+        # J' from a dense (combination, star) seconds array where the cost offers it: the
+        # per-evaluation parsing of observation lists was a third of J''s time.
+        self._dense_items: Optional[List[List[Tuple[int, int, int]]]] = None
+        if self.cost is not None and hasattr(self.cost, 'J_partial_dense'):
+            self._dense_items = []
+            for items in self.star_items:
+                row = []
+                for (ch, flt), target, seconds in items:
+                    where = self.cost.dense_index(ch, flt, target)
+                    if where is not None:
+                        row.append((where[0], where[1], seconds))
+                self._dense_items.append(row)
         self.builder = _Builder(scenario, tables)
         self._j_empty: Optional[float] = None
         self._started = False
@@ -376,6 +394,82 @@ class ScheduleEnv(gym.Env):
         if bad:
             raise ValueError('training config env section: ' + '; '.join(bad))
 
+    def _init_guard(self, scenario: Scenario, t: MaskTables) -> None:
+        """What the required-sequence guard reads: SCI-3's last start per day, SCI-4's chances."""
+        g = self.cfg['guard']
+        self.guard_sci3 = bool(g['sci3']) and self.masking
+        self.guard_sci5 = bool(g['sci5']) and self.masking
+        self.guard_sci4 = float(g['sci4_urgent_remaining']) if self.masking else 0.0
+        self.guarding = self.guard_sci3 or self.guard_sci5 or self.guard_sci4 > 0
+        self.sci3_slack = int(round(float(g['sci3_slack_min']) * 60)) // scenario.step
+        e = t.earth_block
+        # SCI-3 counts the day of the sequence's first image: the last start cell whose first
+        # image falls in day d and that is statically possible (-1: none that day).
+        starts = np.flatnonzero(t.static_ok[:, e])
+        days = (starts + t.first[e]) // t.day
+        self.earth_last = np.full(self.n_days + 2, -1, dtype=np.int64)
+        keep = days < len(self.earth_last)
+        np.maximum.at(self.earth_last, days[keep], starts[keep])
+        self.earth_last[self.n_days:] = -1        # only full days must hold SCI-3
+        self.not_earth = np.ones(t.n_blocks, dtype=bool)
+        self.not_earth[e] = False
+        # SCI-4: the statically possible start cells of each target, for "chances left".
+        self.sci4_chances = [np.flatnonzero(t.static_ok[:, b]) for b in self.sci4_blocks]
+        self.cal_first = self.scenario.blocks[self.cal_block].first_image_offset
+
+    def _guard(self, allowed: np.ndarray) -> Tuple[np.ndarray, bool]:
+        """The required-sequence guard (ours, beyond the paper's mask): SCI-3, -4, -5 by construction.
+
+        The paper leaves SCI-3/4/5 to rewards, so a stochastic rollout can still miss them
+        (measured: 12 % of one-month rollouts, all two-month ones on cal:andromeda). The
+        guard removes the choices that make a miss certain and, when a required sequence is
+        due and possible now, leaves it as the only choice (do-nothing included):
+
+        * SCI-3: while a day's Earth sequence is pending, no other block may end after that
+          day's last possible Earth start; at that start the sequence is the only choice.
+        * SCI-5: the calibration is masked before 21 h of Earth imaging (it would break the
+          gap's lower bound) and is the only choice once due (>= 21 h) and possible, so the
+          24 h bound is only at risk while the calibration is impossible.
+        * SCI-4: a pending target is the only choice when possible and at most
+          ``sci4_urgent_remaining`` of its statically possible starts are left (1: first
+          chance).
+        Returns the guarded mask and whether it is urgent (do-nothing then masked too).
+        """
+        b, t = self.builder, self.tables
+        c = b.cell
+        allowed = allowed.copy()
+        urgent = np.zeros(self.n_blocks, dtype=bool)
+        e = self.earth_block
+        if self.guard_sci3:
+            d0 = c // t.day
+            for d in (d0, d0 + 1):
+                last = self.earth_last[d] if d < len(self.earth_last) else -1
+                if last < c or d in b.earth_days:
+                    continue
+                allowed &= ~(self.not_earth & (c + t.end > last))
+                if allowed[e] and c >= last - self.sci3_slack:
+                    urgent[e] = True
+        if self.guard_sci5 and allowed[self.cal_block]:
+            at = b.time + self.cal_first
+            imaging = [b.earth_closed[ch] + (max(0, at - b.earth_open[ch])
+                                            if b.earth_open[ch] is not None else 0)
+                       for ch in CHANNELS]
+            if min(imaging) < self.cal_min:
+                allowed[self.cal_block] = False
+            else:
+                urgent[self.cal_block] = True
+        if self.guard_sci4 > 0:
+            for k, blk in enumerate(self.sci4_blocks):
+                if allowed[blk]:
+                    chances = self.sci4_chances[k]
+                    left = len(chances) - int(np.searchsorted(chances, c))
+                    if left <= self.guard_sci4 * len(chances):
+                        urgent[blk] = True
+        urgent &= allowed
+        if urgent.any():
+            return urgent, True
+        return allowed, False
+
     def _build_names(self) -> List[str]:
         names = ['clock', 'regime2_budget_left', 'regime3_budget_left',
                  'regime1_run', 'power5_slack', 'since_regime1_image']
@@ -403,7 +497,13 @@ class ScheduleEnv(gym.Env):
         if b.done:
             self._action_mask[:self.n_blocks] = False
         elif self.masking:
-            self._action_mask[:self.n_blocks] = b.mask()
+            allowed = b.mask()
+            if self.guarding:
+                allowed, urgent = self._guard(allowed)
+                self._action_mask[:self.n_blocks] = allowed
+                self._action_mask[self.noop] = not urgent
+                return
+            self._action_mask[:self.n_blocks] = allowed
         else:
             self._action_mask[:self.n_blocks] = True     # the ablation: nothing is masked
         self._action_mask[self.noop] = True
@@ -447,6 +547,8 @@ class ScheduleEnv(gym.Env):
         # one row per star keeps its parsing short.
         self._star_secs: Dict[Tuple[str, str], Dict[str, int]] = {}
         self._n_star_blocks = 0
+        if self._dense_items is not None:
+            self._dense = self.cost.dense_seconds()
         self._last_j: Optional[float] = None
         self._last_obs_snapshot: Optional[Dict] = None
         self._next_eval = self.eval_cells
@@ -516,6 +618,9 @@ class ScheduleEnv(gym.Env):
             for key, target, seconds in self.star_items[a]:
                 per_star = self._star_secs.setdefault(key, {})
                 per_star[target] = per_star.get(target, 0) + seconds
+            if self._dense_items is not None:
+                for ci, k, seconds in self._dense_items[a]:
+                    self._dense[ci, k] += seconds
             self._n_star_blocks += 1
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
@@ -623,6 +728,8 @@ class ScheduleEnv(gym.Env):
             if previous is not None:
                 snap = self._last_obs_snapshot
                 previous = self._j_partial(snap, g) if snap else self._empty_value()
+        elif self._dense_items is not None:
+            value = float(self.cost.J_partial_dense(self._dense, self._gt))
         else:
             value = self._j_partial(self.star_observations(), self._gt)
         if fresh_g:

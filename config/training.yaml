@@ -26,6 +26,19 @@ env:
   masking: true                # false: action_masks() allows everything and a masked block is
                                # executed anyway (the plain-PPO ablation)
   invalid_action: wait         # a masked block chosen while masking is on: wait | raise
+  guard:                       # ours, beyond the paper's mask: the required sequences by
+                               # construction (the paper leaves them to rewards; measured without
+                               # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month
+                               # ones missed SCI-4). Masking off (the ablation) turns it off too.
+    sci3: true                 # while a day's SCI-3 is pending no block may end after its last
+                               # possible start that day; from sci3_slack_min before it, it is the
+                               # only choice
+    sci3_slack_min: 0
+    sci5: true                 # calibration masked before 21 h of Earth imaging; the only choice
+                               # once due and possible
+    sci4_urgent_remaining: 1.0 # a pending SCI-4 target is the only choice when possible and at most
+                               # this share of its statically possible starts is left (1: at the
+                               # first chance; 0: off)
   observation:
     extras: true               # beyond the paper's list: time of day, SCI-3-done-today flag,
                                # POWER-2 chain age, SCI-5-due flag (>= 21 h of Earth imaging):
@@ -86,17 +99,17 @@ profiles:
         net_arch:
           pi: [128, 128]       # paper: two hidden layers 128-128
           vf: [256, 256, 128]  # paper: three hidden layers 256-256-128
-  small:                       # sized for a 2-core machine: about one hour of training
-    n_envs: 8
-    n_workers: 2
-    total_timesteps: 1500000   # ~1 h at the ~450 steps/s measured on the shared 2-core machine
+  small:                       # sized for a 2-core machine: ~25 min of training at ~1,400 steps/s
+    n_envs: 16                 # 16 x 128 = 2,048 steps per update, as with 8 x 256, but one policy
+    n_workers: 2               # forward per 16 env steps instead of per 8
+    total_timesteps: 2000000
     checkpoint_every: 100000
     torch_threads: 1
     normalize_reward: true     # returns span -400..+50: a normalised value target learns faster
     ppo:
-      n_steps: 256             # 8 x 256 = 2,048 steps per update
-      batch_size: 256
-      n_epochs: 10             # SB3 default; 4 epochs of 512 learnt markedly slower per sample
+      n_steps: 128
+      batch_size: 512          # with 5 epochs: 20 minibatch steps per update instead of 80; the
+      n_epochs: 5              # update was half the wall time (measured 856 -> 1,392 steps/s)
       learning_rate: 3.0e-4
       gamma: 0.99
       gae_lambda: 0.95

@@ -66,6 +66,9 @@ def make(problem, **config):
     return se.ScheduleEnv(scenario=scenario, tables=tables, cost=FakeCost(), config=config)
 
 
+NO_GUARD = {'guard': {'sci3': False, 'sci5': False, 'sci4_urgent_remaining': 0.0}}
+
+
 def random_episode(env, seed, policy=None):
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
@@ -73,7 +76,12 @@ def random_episode(env, seed, policy=None):
     rewards = []
     while True:
         mask = env.action_masks()
-        assert mask[env.noop], 'do-nothing must always be allowed'
+        raw = super(se._Builder, env.builder).mask()
+        assert not (mask[:-1] & ~raw).any(), 'the guard only ever removes choices'
+        if not env.guarding:
+            assert mask[env.noop], 'without the guard do-nothing is always allowed'
+        elif not mask[env.noop]:
+            assert mask[:-1].any(), 'do-nothing is masked only for a due required sequence'
         a = policy(env, rng) if policy else int(rng.choice(np.flatnonzero(mask)))
         assert mask[a]
         obs, r, term, trunc, info = env.step(a)
@@ -139,7 +147,7 @@ def test_mask_matches_builder_and_schedules_pass_inst_power(problem, seed):
 
 
 def test_action_masks_are_the_builders(problem):
-    env = make(problem)
+    env = make(problem, **NO_GUARD)
     env.reset(seed=3)
     rng = np.random.default_rng(3)
     for _ in range(40):
@@ -148,6 +156,74 @@ def test_action_masks_are_the_builders(problem):
         _, _, term, _, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
         if term:
             break
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2, 3])
+def test_guard_makes_required_sequences_hold_for_a_random_policy(problem, seed):
+    """A uniformly random policy: the guard alone keeps SCI-3/4/5 (and the validator agrees)."""
+    env = make(problem)
+    _, _, info = random_episode(env, seed)
+    report = validate(env.schedule(), problem[0].rules)
+    # Only a target with no possible start in the horizon may be missed (Jupiter is not
+    # visible before day 19): no schedule could hold it.
+    never = {env.scenario.blocks[b].target for k, b in enumerate(env.sci4_blocks)
+             if not len(env.sci4_chances[k])}
+    assert never, 'expected an impossible SCI-4 target on this 4-day horizon'
+    left = [v for v in report.violations
+            if not (v.constraint == 'SCI-4' and any(repr(t) in v.message for t in never))]
+    assert not left, report.summary()
+    summary = info['episode_summary']
+    assert summary['sci3_missing'] == 0 and summary['sci5_violations'] == 0
+    assert summary['sci4_missing'] == len(never)
+
+
+def test_without_the_guard_a_random_policy_misses_required_sequences(problem):
+    """The guard test above can fail: the same random policy, unguarded, breaks SCI-3/4/5."""
+    missed = set()
+    for seed in range(4):
+        env = make(problem, **NO_GUARD)
+        random_episode(env, seed)
+        by = validate(env.schedule(), problem[0].rules).by_constraint()
+        missed |= {k for k in by if k.startswith('SCI-')}
+    assert missed & {'SCI-3', 'SCI-4', 'SCI-5'}, missed
+
+
+def test_guard_forces_a_due_calibration(problem):
+    """Once 21 h of Earth imaging have accrued, a possible calibration is the only choice."""
+    env = make(problem, guard={'sci4_urgent_remaining': 0.0})     # SCI-4 would be urgent too
+    env.reset(seed=0)
+    b = env.builder
+    while not b.done:
+        mask = env.action_masks()
+        imaging = min(b.earth_imaging().values())
+        if mask[env.cal_block]:
+            assert imaging >= env.cal_min - env.cal_first
+            assert mask.sum() == 1 and not mask[env.noop]
+            return
+        # Earth whenever possible (imaging accrues fastest), else wait.
+        env.step(env.earth_block if mask[env.earth_block] else env.noop)
+    pytest.fail('no calibration became possible in the horizon')
+
+
+def test_dense_j_partial_is_the_list_form(problem):
+    from carruthers_ros.model.cost import ScienceCost
+    scenario = problem[0]
+    cost = ScienceCost(scenario.instrument, scenario.stars[:40], seed=3)
+    dense = cost.dense_seconds()
+    obs = {}
+    rng = np.random.default_rng(0)
+    for (ch, flt) in cost.combinations[:4]:
+        for star in rng.choice(40, 6, replace=False):
+            target = scenario.stars[int(star)].target
+            seconds = int(rng.integers(60, 600))
+            obs.setdefault((ch, flt), []).append((target, seconds))
+            ci, k = cost.dense_index(ch, flt, target)
+            dense[ci, k] += seconds
+    for g in range(cost.n_ground_truths):
+        assert cost.J_partial_dense(dense, g) == pytest.approx(cost.J_partial(obs, g), rel=1e-12)
+    channel = scenario.instrument.channels[0]
+    assert cost.dense_index(channel.name, channel.blocked_filter.name,
+                            scenario.stars[0].target) is None     # the dark frame: no signal
 
 
 def test_determinism_with_seed(problem):

@@ -558,9 +558,10 @@ class ScienceCost:
         return np.minimum(value, cfg.unobserved_penalty).T
 
     def _table(self, observations: Observations, gsel: np.ndarray,
-               observed_only: bool) -> Dict[int, np.ndarray]:
+               observed_only: bool, rows=None) -> Dict[int, np.ndarray]:
         """combo index -> (G', |Lambda_f|) terms; unobserved combos get the penalty."""
-        rows = self._rows(observations)
+        if rows is None:
+            rows = self._rows(observations)
         penalty = self.config.unobserved_penalty
         out: Dict[int, np.ndarray] = {}
         for c in self._combos:
@@ -595,6 +596,34 @@ class ScienceCost:
             raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
         gsel = np.array([int(ground_truth_index)])
         return float(sum(v.sum() for v in self._table(observations, gsel, True).values()))
+
+    # ------------------------------------------------- dense form (the DRL env's J')
+
+    def dense_index(self, channel: str, filter: str, target: str) -> Optional[Tuple[int, int]]:
+        """(combination row, star column) of a `dense_seconds` array; None for the blank."""
+        if (channel, filter) in self._blocked:
+            return None
+        return self._combo(channel, filter).index, self._star(target)
+
+    def dense_seconds(self) -> np.ndarray:
+        """Zero seconds per (open combination, star): what `J_partial_dense` reads."""
+        return np.zeros((len(self._combos), len(self.stars)))
+
+    def J_partial_dense(self, seconds: np.ndarray, ground_truth_index: int) -> float:
+        """`J_partial` of observations held as a `dense_seconds` array (same value).
+
+        The environment adds each star block's seconds in place and asks for J' every two
+        simulated days; this skips rebuilding and parsing the observation lists.
+        """
+        G = len(self.config.ground_truths)
+        if not 0 <= int(ground_truth_index) < G:
+            raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
+        rows = {}
+        for ci in np.flatnonzero(seconds.any(axis=1)):
+            idx = np.flatnonzero(seconds[ci] > 0)
+            rows[int(ci)] = (idx, seconds[ci, idx])
+        gsel = np.array([int(ground_truth_index)])
+        return float(sum(v.sum() for v in self._table({}, gsel, True, rows).values()))
 
     def retrieve_trials(self, observations: Observations, channel: str, filter: str,
                         ground_truth_index: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
