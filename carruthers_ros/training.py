@@ -36,6 +36,8 @@ import json
 import multiprocessing as mp
 import os
 import re
+import sys
+import zipfile
 import time
 from dataclasses import asdict, dataclass, field
 from functools import partial
@@ -419,33 +421,61 @@ class TrainResult:
     resumed_from: Optional[str]
 
 
-def latest_checkpoint(out: Union[str, Path]) -> Optional[Path]:
-    """The newest ``checkpoints/model_<n>_steps.zip`` under ``out``, or None."""
+def _intact_zip(path: Path) -> bool:
+    """A checkpoint written to the end (a kill while SB3 writes one leaves a torn zip)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.testzip() is None
+    except (OSError, zipfile.BadZipFile, EOFError, ValueError):
+        return False
+
+
+def latest_checkpoint(out: Union[str, Path], intact_only: bool = False) -> Optional[Path]:
+    """The newest ``checkpoints/model_<n>_steps.zip`` under ``out``, or None.
+
+    With ``intact_only`` a torn or damaged checkpoint is skipped (with a warning on
+    stderr) in favour of the previous one.
+    """
     folder = Path(out) / 'checkpoints'
-    best, best_n = None, -1
+    found = []
     for p in folder.glob('model_*_steps.zip'):
         m = re.fullmatch(r'model_(\d+)_steps\.zip', p.name)
-        if m and int(m.group(1)) > best_n:
-            best, best_n = p, int(m.group(1))
-    return best
+        if m:
+            found.append((int(m.group(1)), p))
+    for _, p in sorted(found, reverse=True):
+        if not intact_only or _intact_zip(p):
+            return p
+        print(f'training: checkpoint {p} is damaged (torn write?); resuming from an earlier one',
+              file=sys.stderr, flush=True)
+    return None
 
 
 def _resume_source(out: Path):
     """(model, VecNormalize stats or None) to resume from: the newer of model.zip and the
     newest checkpoint (model.zip is written when a run ends or is interrupted)."""
-    ckpt = latest_checkpoint(out)
+    ckpt = latest_checkpoint(out, intact_only=True)
     ckpt_steps = int(re.findall(r'\d+', ckpt.name)[0]) if ckpt else -1
     final, final_steps = out / 'model.zip', -1
     meta = out / 'training.json'
-    if final.exists():
+    if final.exists() and not _intact_zip(final):
+        print(f'training: {final} is damaged; resuming from the newest intact checkpoint',
+              file=sys.stderr, flush=True)
+    elif final.exists():
         try:
             final_steps = int(json.loads(meta.read_text())['result']['timesteps'])
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, TypeError):
             final_steps = 0 if ckpt is None else -1
-    if final_steps > ckpt_steps or (ckpt is None and final.exists()):
+    if final_steps > ckpt_steps or (ckpt is None and final_steps >= 0):
         norm = out / 'vecnormalize.pkl'
         return final, (norm if norm.exists() else None)
     if ckpt is None:
+        damaged = sorted((out / 'checkpoints').glob('model_*_steps.zip'))
+        if final.exists():
+            damaged.append(final)
+        if damaged:
+            raise ValueError(f'cannot resume in {out}: every saved model is damaged '
+                             f'({", ".join(p.name for p in damaged)}); move them away to '
+                             'start afresh')
         return None, None
     norm = ckpt.with_name(f'model_vecnormalize_{ckpt_steps}_steps.pkl')
     return ckpt, (norm if norm.exists() else None)
@@ -512,7 +542,9 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                        cost_seed)
     segment = _segment(out)                        # 0 for a fresh run, k for the k-th resume
     suffix = f'_{segment}' if segment else ''
-    vec = VecMonitor(vec, filename=str(out / f'monitor{suffix}.csv'))
+    # SB3 names a monitor file '<name>.monitor.csv': a resumed segment writes its own.
+    monitor = 'monitor.csv' if not segment else f'resume{segment}.monitor.csv'
+    vec = VecMonitor(vec, filename=str(out / monitor))
     ppo_kwargs = dict(cfg.get('ppo') or {})
     algo = MaskablePPO if masking else PPO
     resumed_from = None
@@ -529,7 +561,11 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
         model.num_timesteps = 0                    # a fresh count: `total` more steps
         resumed_from = str(init_model)
     elif source is not None:
-        model = algo.load(str(source), env=vec, device='cpu')
+        try:
+            model = algo.load(str(source), env=vec, device='cpu')
+        except Exception as exc:        # an intact zip with unusable contents
+            vec.close()
+            raise ValueError(f'cannot resume from {source}: {exc}') from exc
         resumed_from = str(source)
     else:
         model = algo('MlpPolicy', vec, seed=seed, device='cpu', verbose=verbose, **ppo_kwargs)

@@ -1,0 +1,110 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""A crash during training (SIGKILL, no chance to save) loses at most one checkpoint interval.
+
+Training runs in its own process on the 4-day horizon (smoke networks, no J' so it is
+fast); it is killed once two checkpoints are on disk, then resumed here: the run goes on
+from the newest checkpoint, its step count continues, the earlier logs stay, and the
+resumed policy rolls out schedules the mask allowed.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from carruthers_ros.training import ProblemSpec, latest_checkpoint, train
+
+START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
+EVERY = 256
+
+SCRIPT = textwrap.dedent('''
+    import sys
+    from carruthers_ros.training import ProblemSpec, train
+    if __name__ == '__main__':
+        train(ProblemSpec(None, sys.argv[2], sys.argv[3]), profile='smoke', out=sys.argv[1],
+              total_timesteps=10 ** 7, cost=False, progress_bar=False, verbose=0,
+              profile_overrides={'checkpoint_every': %d})
+''' % EVERY)
+
+
+def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
+    out = tmp_path / 'run'
+    script = tmp_path / 'train_forever.py'
+    script.write_text(SCRIPT)
+    proc = subprocess.Popen([sys.executable, str(script), str(out), START, END],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            ckpts = sorted((out / 'checkpoints').glob('model_*_steps.zip'))
+            if len(ckpts) >= 2 or proc.poll() is not None:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[0][-3000:]
+        assert len(ckpts) >= 2, 'no two checkpoints within 120 s'
+        time.sleep(0.3)                    # somewhere inside the next interval
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert not (out / 'model.zip').exists(), 'a SIGKILLed run cannot have saved its model'
+    newest = latest_checkpoint(out)
+    steps = int(newest.stem.split('_')[1])
+    assert steps >= 2 * EVERY
+    monitor = (out / 'monitor.csv').read_text()
+
+    # Resume: 2 more checkpoint intervals on top of the newest checkpoint.
+    result = train(ProblemSpec(None, START, END), profile='smoke', out=out, resume=True,
+                   total_timesteps=steps + 2 * EVERY, cost=False, progress_bar=False,
+                   verbose=0, profile_overrides={'checkpoint_every': EVERY})
+    assert result.resumed_from == str(newest)
+    assert result.timesteps >= steps + 2 * EVERY
+    assert result.new_timesteps <= 2 * EVERY + 64      # it went on, it did not start over
+    meta = json.loads((out / 'training.json').read_text())
+    assert meta['result']['resumed_from'] == str(newest)
+    assert (out / 'monitor.csv').read_text() == monitor  # the killed segment's log is kept
+    assert (out / 'resume1.monitor.csv').exists()        # the resumed segment logs beside it
+
+    from carruthers_ros.rollout import rollout
+    ro = rollout(ProblemSpec(None, START, END), result.model_path, episodes=2, workers=1,
+                 progress=False)
+    for e in ro.episodes:
+        assert not any(c.startswith(('INST', 'POWER')) for c in e.constraints), e.constraints
+
+
+def test_a_torn_newest_checkpoint_falls_back_and_all_torn_is_a_clear_error(tmp_path):
+    from carruthers_ros.training import _resume_source
+    out = tmp_path / 'run'
+    spec = ProblemSpec(None, START, END)
+    train(spec, profile='smoke', out=out, total_timesteps=2 * EVERY, cost=False,
+          progress_bar=False, verbose=0, profile_overrides={'checkpoint_every': EVERY})
+    (out / 'model.zip').unlink()                  # as after a kill
+    good = latest_checkpoint(out)
+    # A kill while SB3 writes the next checkpoint leaves it torn.
+    torn = good.with_name('model_99999_steps.zip')
+    torn.write_bytes(good.read_bytes()[:300])
+    assert _resume_source(out)[0] == good
+    for p in (out / 'checkpoints').glob('model_*_steps.zip'):
+        p.write_bytes(b'PK\x03\x04 not a zip at all')
+    with pytest.raises(ValueError, match='damaged'):
+        train(spec, profile='smoke', out=out, resume=True, total_timesteps=4 * EVERY,
+              cost=False, progress_bar=False, verbose=0)
