@@ -1,5 +1,6 @@
 """carruthers_ros: DRL operations scheduling for the Carruthers Geocorona Observatory."""
 
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,6 +19,9 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/data', glob('data/*.csv')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
+        # Policies trained by `drl train` for the default scenario's horizons (policies/README.md).
+        *[('share/' + package_name + '/' + d, glob(d + '/*.zip') + glob(d + '/*.json')
+           + glob(d + '/*.md')) for d in sorted(glob('policies/*')) if os.path.isdir(d)],
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -67,7 +67,9 @@ def main(argv=None) -> int:
                '--params-file', options.params_file or str(find_data_file('config/nodes.yaml')),
                '--params-file', str(override),
                # The run's audit trail goes under the output directory (docs/audit.md).
-               '-p', f'audit_recorder_node:directory:={out / "audit"}']
+               '-p', f'audit_recorder_node:directory:={out / "audit"}',
+               # Warm-started policies (drl planner) too.
+               '-p', f'scheduler_node:policy_dir:={out / "drl"}']
     log = open(out / 'nodes.log', 'w')
     print(f'[1/4] starting the node set (log: {out / "nodes.log"})', flush=True)
     nodes = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)

@@ -51,7 +51,17 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
         result = _plan_heuristic(scenario, request, progress, candidates)
     elif planner == 'drl':
         from carruthers_ros.rollout import plan_cycle as drl_plan_cycle
-        result = drl_plan_cycle(scenario, request, progress)
+        try:
+            result = drl_plan_cycle(scenario, request, progress)
+        except ValueError as exc:
+            if not request.get('fallback_heuristic', True):
+                raise
+            # No usable policy: the operators still get a plan, and are told why it is
+            # not the DRL's (the status message and the cycle record carry the note).
+            progress('training', 0.05, f'drl planner unavailable ({exc}); planning with the '
+                     f"{request.get('heuristic', 'd_optimal')} heuristic instead")
+            result = _plan_heuristic(scenario, request, progress, candidates)
+            result.notes.insert(0, f'drl planner unavailable: {exc}')
     else:
         raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
     progress('validating', 0.97, 'checking the best schedule with the validator')

@@ -267,11 +267,14 @@ def plan_cycle(scenario, request: Mapping[str, Any],
                progress: Callable[[str, float, str], None]) -> CyclePlan:
     """One planning cycle on a prepared scenario (its blackout revision applied).
 
-    Request keys: ``policy_path`` (a trained MaskablePPO zip for this scenario's action
-    space), ``warm_start_steps`` (train this many steps from that policy, or from
-    scratch without one, on this scenario first: the paper's on-demand retraining),
-    ``rollouts`` (episodes, default 50), ``seed``, optional ``profile`` ('small') and
-    ``run_dir`` (where a warm-started policy is written; default a temporary folder).
+    The policy is the first of: ``policy_path`` (an operator's choice), ``last_policy``
+    (the previous cycle's, already adapted to an earlier revision) and the policy shipped
+    for this horizon (`shipped_policy`). When the policy was trained on another scenario
+    (another blackout revision: the fingerprint in its training.json differs) and
+    ``warm_start_steps`` > 0, it is first trained that many steps on this one: the paper's
+    on-demand retraining, started warm. Without any policy, ``warm_start_steps`` trains
+    from scratch. Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
+    ``run_dir`` (where an adapted policy is written; default a temporary folder).
     progress(phase, fraction, message) gets 'training' and 'rollout' updates.
     """
     import tempfile
@@ -279,16 +282,31 @@ def plan_cycle(scenario, request: Mapping[str, Any],
     from carruthers_ros.training import train
     started = time.perf_counter()
     spec = ProblemSpec.of(scenario)
-    policy = str(request.get('policy_path') or '')
     warm = int(request.get('warm_start_steps', 0) or 0)
     seed = int(request.get('seed', 0) or 0)
     notes: List[str] = []
-    if not policy and warm <= 0:
-        raise ValueError('the drl planner needs a policy_path (python -m carruthers_ros.drl_cli '
-                         'train ...) or warm_start_steps > 0 to train one in the cycle')
+    policy = str(request.get('policy_path') or '')
     if policy:
         _check_policy(policy, scenario)
-    if warm > 0:
+    else:
+        last = str(request.get('last_policy') or '')
+        if last and Path(last).exists():
+            try:
+                _check_policy(last, scenario)
+                policy = last
+            except ValueError as exc:
+                notes.append(f'previous policy not used: {exc}')
+        if not policy:
+            policy = shipped_policy(scenario) or ''
+    if not policy and warm <= 0:
+        raise ValueError(f'the drl planner has no policy for scenario {scenario.name!r} '
+                         f'({len(scenario.blocks)} blocks): give policy_path (drl train ...) '
+                         'or warm_start_steps > 0 to train one in the cycle')
+    fingerprint = scenario.fingerprint()
+    trained_on = policy_fingerprint(policy) if policy else None
+    if policy and trained_on == fingerprint:
+        notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): no retraining')
+    elif warm > 0:
         out = Path(request.get('run_dir') or tempfile.mkdtemp(prefix='drl-cycle-'))
 
         class _Report(BaseCallback):
@@ -299,13 +317,18 @@ def plan_cycle(scenario, request: Mapping[str, Any],
                              f'warm start: {self.model.num_timesteps}/{warm} steps')
                 return True
 
-        progress('training', 0.05, f'training {warm} steps on this scenario')
+        progress('training', 0.05, f'training {warm} steps on this scenario'
+                 + (f', starting from {policy}' if policy else ', from scratch'))
         result = train(spec, profile=str(request.get('profile', 'small')), out=out,
                        total_timesteps=warm, seed=seed, init_model=policy or None,
                        progress_bar=False, verbose=0, callback=_Report())
         notes.append(f'warm start: {result.new_timesteps} steps in {result.wall_s:.0f} s'
-                     + (f' from {policy}' if policy else ' from scratch'))
+                     + (f' from {policy}' if policy else ' from scratch')
+                     + f' on scenario {fingerprint}')
         policy = result.model_path
+    else:
+        notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
+                     f'{fingerprint}; used as is (warm_start_steps = 0)')
     episodes = int(request.get('rollouts', 50) or 50)
     progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
 
@@ -321,6 +344,29 @@ def plan_cycle(scenario, request: Mapping[str, Any],
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
                      chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,
                      policy, time.perf_counter() - started, notes)
+
+
+def shipped_policy(scenario) -> Optional[str]:
+    """The policy shipped with the package for this horizon (policies/<name>/model.zip), if
+    there is one and its actions are this scenario's block library."""
+    from carruthers_ros.model.paths import find_data_file
+    try:
+        path = find_data_file(f'policies/{scenario.name}/model.zip')
+    except FileNotFoundError:
+        return None
+    try:
+        _check_policy(str(path), scenario)
+    except ValueError:
+        return None
+    return str(path)
+
+
+def policy_fingerprint(policy: str) -> Optional[str]:
+    """The scenario fingerprint a policy was trained on (its training.json), if known."""
+    try:
+        return json.loads((Path(policy).parent / 'training.json').read_text()).get('fingerprint')
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def _trained_env(policy: str) -> Dict[str, Any]:
@@ -346,4 +392,4 @@ def _check_policy(policy: str, scenario) -> None:
 
 
 __all__ = ['CyclePlan', 'EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'plan_cycle',
-           'rollout', 'schedule_of']
+           'policy_fingerprint', 'rollout', 'schedule_of', 'shipped_policy']

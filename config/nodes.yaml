@@ -28,13 +28,17 @@ constraint_input_node:
 
 scheduler_node:
   ros__parameters:
-    planner: heuristic           # drl once a policy for the scenario ships; heuristic always works
-    heuristic: d_optimal
+    planner: drl                 # drl: MaskablePPO policy + Monte Carlo rollout; heuristic
+    heuristic: d_optimal         # the heuristic: a planner option, and drl's fallback
     variants: 2
     seed: 0
-    policy_path: ''
+    policy_path: ''              # empty: the previous cycle's policy, else the one shipped for
+                                 # the horizon (policies/, trained by `drl train`)
     rollouts: 50
-    warm_start_steps: 0
+    warm_start_steps: 30000      # when the blackouts differ from those the policy was trained on
+                                 # (a blackout update): train this many steps from it first
+    policy_dir: out/drl          # warm-started policies, one folder per cycle
+    fallback_heuristic: true     # no policy fits the scenario: plan with the heuristic, and say so
     settle_s: 1.0                # a burst of updates costs one planning cycle
 
 # The paper's two validation teams: mission operations judges spacecraft safety, science

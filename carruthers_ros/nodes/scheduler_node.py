@@ -20,6 +20,7 @@ cancels the cycle in flight. The candidate schedule is published for the
 validators; it is never marked feasible when the scheduler's own check rejects it.
 """
 
+import os
 import time
 from typing import Optional
 
@@ -62,7 +63,16 @@ class SchedulerNode(Node):
         self.rollouts = self.declare_parameter('rollouts', 50, ParameterDescriptor(
             description='Monte Carlo rollout episodes of the drl planner')).value
         self.train_steps = self.declare_parameter('warm_start_steps', 0, ParameterDescriptor(
-            description='drl: timesteps of warm-start training after a blackout change')).value
+            description='drl: timesteps of warm-start training when the blackouts differ from '
+                        "those the policy was trained on (0: use the policy as is)")).value
+        self.policy_dir = self.declare_parameter('policy_dir', 'out/drl', ParameterDescriptor(
+            description='drl: where warm-started policies are written, one folder per cycle '
+                        '(relative to the working directory)')).value
+        self.fallback_heuristic = self.declare_parameter(
+            'fallback_heuristic', True, ParameterDescriptor(
+                description='drl: plan with the heuristic (and say so) when no policy fits the '
+                            'scenario, rather than fail the cycle')).value
+        self.last_policy = ''                         # the newest cycle's policy: warm starts go on from it
         self.settle_s = self.declare_parameter('settle_s', 1.0, ParameterDescriptor(
             description='wait this long after the newest revision before planning, so a burst '
                         'of updates costs one planning cycle, not one per update')).value
@@ -119,7 +129,9 @@ class SchedulerNode(Node):
                            int(w.duration_s), w.reason, w.id) for w in bs.windows],
             'planner': self.planner, 'heuristic': self.heuristic, 'variants': self.variants,
             'seed': self.seed, 'policy_path': self.policy_path, 'rollouts': self.rollouts,
-            'warm_start_steps': self.train_steps,
+            'warm_start_steps': self.train_steps, 'last_policy': self.last_policy,
+            'run_dir': os.path.join(self.policy_dir, f'{self.run_id}-cycle{self.cycle}'),
+            'fallback_heuristic': bool(self.fallback_heuristic),
         }
         self.running = (self.cycle, bs.revision)
         self.running_inputs = (cs, bs)
@@ -145,6 +157,8 @@ class SchedulerNode(Node):
                 self.record(PlanningCycle.EVENT_FAILED, cycle, message=item[1])
             elif item[0] == 'result':
                 self.running = None
+                if item[1].get('method') == 'DRL' and item[1].get('policy_path'):
+                    self.last_policy = item[1]['policy_path']
                 self.publish_candidate(item[1], cycle, revision)
                 self.record(PlanningCycle.EVENT_FINISHED, cycle, result=item[1])
 

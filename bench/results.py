@@ -1,0 +1,571 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""The paper's evaluation on this machine, written to docs/RESULTS.md (issue 8).
+
+    .venv/bin/python bench/results.py --profile quick    # the whole page, reduced, < 15 min
+    .venv/bin/python bench/results.py --profile full     # the reported figures (hours)
+
+Every step writes its result under ``--runs`` (default runs/bench/<profile>) and is
+skipped when that result exists, so a long full profile can be stopped and started again
+(``--fresh`` redoes everything); the page is regenerated from whatever is there, and a
+step not run yet is shown as such. Steps, in order:
+
+1. heuristics and CP-SAT per horizon (the paper's Tables 1 and 2, plus wall time);
+2. DRL per horizon: MaskablePPO training (profile ``small``), then the Monte Carlo
+   rollout (the best feasible of N episodes is the DRL's row);
+3. agility: the readiness test's maneuver blackout shifted by three days, replanned by
+   (a) the trained policy as is, (b) a warm start from it, (c) a full retrain from scratch,
+   (d) the D-optimal heuristic;
+4. the masking ablation: plain PPO, same rewards and budget, no mask;
+5. throughput: environment steps/s with masks, training and rollout figures, validator
+   and J timings;
+6. pictures: training curves and the best schedule's timeline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+from typing import Any, Dict, List, Optional
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+PROFILES: Dict[str, Dict[str, Any]] = {
+    'quick': {
+        'horizons': ['one_month', 'two_month'], 'heuristic_variants': 1,
+        'cpsat_s': {'one_month': 15, 'two_month': 0},
+        'drl_steps': {'one_month': 40_000, 'two_month': 20_000}, 'episodes': 10,
+        'extra_seeds': [1], 'warm_steps': 10_000, 'retrain_steps': 40_000,
+        'ablation_steps': 40_000,
+    },
+    'full': {
+        'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
+        'cpsat_s': {'one_month': 120, 'two_month': 120},
+        'drl_steps': {'one_month': 2_000_000, 'two_month': 2_000_000}, 'episodes': 50,
+        'extra_seeds': [], 'warm_steps': 50_000, 'retrain_steps': 2_000_000,
+        'ablation_steps': 2_000_000,
+    },
+}
+# The paper's Tables 1 and 2 (its cost J and % time on stars per method), for the ordering
+# only: its scenario, ground truths and J scale are the mission's, not ours.
+PAPER = {
+    'one_month': {'baseline': (289.56, 52.0), 'a_optimal': (268.03, 51.1),
+                  'd_optimal': (283.31, 52.9), 'DRL': (256.98, 43.8)},
+    'two_month': {'baseline': (270.48, 36.9), 'a_optimal': (260.41, 35.7),
+                  'd_optimal': (252.64, 37.2), 'DRL': (189.94, 30.7)},
+}
+
+
+def log(message: str) -> None:
+    print(f'[{time.strftime("%H:%M:%S")}] {message}', flush=True)
+
+
+class Bench:
+    """The steps, each cached as JSON under ``runs``."""
+
+    def __init__(self, profile: str, runs: pathlib.Path, fresh: bool):
+        self.name = profile
+        self.p = PROFILES[profile]
+        self.runs = runs
+        self.fresh = fresh
+        runs.mkdir(parents=True, exist_ok=True)
+        self._scenarios: Dict[str, Any] = {}
+        self.after_step = None
+
+    # ------------------------------------------------------------ caching
+    def cached(self, key: str, fn):
+        path = self.runs / f'{key}.json'
+        if path.exists() and not self.fresh:
+            return json.loads(path.read_text())
+        log(f'{key}: running')
+        started = time.perf_counter()
+        value = fn()
+        value['step_wall_s'] = time.perf_counter() - started
+        path.write_text(json.dumps(value, indent=1, default=float))
+        log(f'{key}: done in {value["step_wall_s"]:.0f} s')
+        if self.after_step is not None:
+            self.after_step()                  # the page shows each result as it comes
+        return value
+
+    def load(self, key: str) -> Optional[Dict[str, Any]]:
+        path = self.runs / f'{key}.json'
+        return json.loads(path.read_text()) if path.exists() else None
+
+    def problem(self, horizon: str):
+        from carruthers_ros.scheduling_env import shared_problem
+        return shared_problem(horizon)
+
+    def shifted(self, horizon: str):
+        """The readiness test: the maneuver blackout moved by three days (as `make run`)."""
+        from carruthers_ros.model.blackouts import BlackoutChange, apply_change
+        from carruthers_ros.model.rules import DAY
+        from carruthers_ros.scheduling_env import prepared_problem, register_problem
+        key = f'shifted:{horizon}'
+        if key not in self._scenarios:
+            scenario, _ = self.problem(horizon)
+            maneuver = next(w for w in scenario.blackouts.windows if w.reason == 'maneuver')
+            by = 3 * DAY if maneuver.end + 3 * DAY <= scenario.horizon else -3 * DAY
+            change = BlackoutChange(scenario.blackouts.revision, shift=((maneuver.window_id, by),),
+                                    reason=f'maneuver moved by {by // DAY:+d} days')
+            moved = scenario.with_blackouts(apply_change(scenario.blackouts, change,
+                                                         scenario.blackout_rules))
+            self._scenarios[key] = prepared_problem(register_problem(moved)), by, maneuver
+        return self._scenarios[key]
+
+    # ------------------------------------------------------------ planners
+    def heuristics(self, horizon: str) -> Dict[str, Any]:
+        def run():
+            from carruthers_ros.plan_cli import run_heuristics, table_row
+            scenario, _ = self.problem(horizon)
+            results = run_heuristics(scenario, variants=self.p['heuristic_variants'])
+            return {'rows': [table_row(scenario, r) for r in results],
+                    'variants': self.p['heuristic_variants']}
+        return self.cached(f'heuristics_{horizon}', run)
+
+    def cpsat(self, horizon: str) -> Optional[Dict[str, Any]]:
+        limit = self.p['cpsat_s'].get(horizon, 0)
+        if not limit:
+            return None
+
+        def run():
+            from carruthers_ros.model.cost import ScienceCost
+            from carruthers_ros.model.cpsat import plan_cpsat
+            from carruthers_ros.plan_cli import table_row
+            scenario, tables = self.problem(horizon)
+            cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
+            result = plan_cpsat(scenario, cost, time_limit_s=limit, workers=2, tables=tables)
+            row = table_row(scenario, result)
+            row.update(status=result.status, gap=result.gap, time_limit_s=limit)
+            if not result.placements:
+                row['method'] = f'cpsat (no solution in {limit} s)'
+            return {'rows': [row]}
+        return self.cached(f'cpsat_{horizon}', run)
+
+    def drl(self, key: str, horizon: str, steps: int, seed: int = 0, masking: bool = True,
+            shifted: bool = False, init_model: Optional[str] = None) -> Dict[str, Any]:
+        """Train (or reuse a finished run folder), then roll out; the result row."""
+        def run():
+            from carruthers_ros.model.heuristics import PlanResult
+            from carruthers_ros.model.validator import validate
+            from carruthers_ros.plan_cli import table_row
+            from carruthers_ros.rollout import rollout, schedule_of
+            from carruthers_ros.training import ProblemSpec, train
+            if shifted:
+                (scenario, tables), _, _ = self.shifted(horizon)
+                spec = ProblemSpec.of(scenario, tables)
+            else:
+                spec = ProblemSpec(horizon=horizon)
+                scenario, tables = spec.problem()
+            out = self.runs / key
+            meta = out / 'training.json'
+            done = meta.exists() and json.loads(meta.read_text())['result']['timesteps'] >= steps
+            if done and not self.fresh:
+                trained = json.loads(meta.read_text())['result']
+                log(f'{key}: reusing the finished training in {out}')
+            else:
+                t = train(spec, profile='small', out=out, total_timesteps=steps, seed=seed,
+                          masking=masking, init_model=init_model,
+                          resume=init_model is None and not self.fresh,
+                          progress_bar=sys.stderr.isatty(), verbose=0)
+                trained = {'timesteps': t.timesteps, 'new_timesteps': t.new_timesteps,
+                           'wall_s': t.wall_s, 'steps_per_s': t.steps_per_s}
+            env_over = json.loads(meta.read_text()).get('env_overrides')
+            ro = rollout(spec, str(out / 'model.zip'), self.p['episodes'], 'auto', 1000,
+                         masking=masking, env_overrides=env_over,
+                         progress=sys.stderr.isatty())
+            chosen = ro.best or min(ro.episodes, key=lambda e: (e.violations, e.cost))
+            schedule = schedule_of(scenario, chosen.placements)
+            plan = PlanResult(method='DRL' if masking else 'PPO (no mask)', schedule=schedule,
+                              placements=chosen.placements,
+                              report=validate(schedule, scenario.rules), cost=chosen.cost,
+                              wall_s=ro.wall_s)
+            row = table_row(scenario, plan)
+            costs = sorted(e.cost for e in ro.episodes if e.feasible)
+            failed: Dict[str, int] = {}
+            for e in ro.episodes:
+                for c in e.constraints:
+                    failed[c] = failed.get(c, 0) + 1
+            return {'row': row, 'training': trained, 'rollout_wall_s': ro.wall_s,
+                    'rollout_workers': ro.workers, 'episodes': len(ro.episodes),
+                    'feasible': sum(e.feasible for e in ro.episodes),
+                    'best_J': costs[0] if costs else None,
+                    'median_J': costs[len(costs) // 2] if costs else None,
+                    'failed_by': failed, 'seed': seed, 'masking': masking, 'shifted': shifted,
+                    'placements': [list(p) for p in chosen.placements],
+                    'fingerprint': scenario.fingerprint(), 'run_dir': str(out)}
+        return self.cached(key, run)
+
+    def agility(self, base: Dict[str, Any], retrain: bool) -> Dict[str, Any]:
+        """The readiness test replanned: as is, warm start, heuristic; ``retrain``: from scratch."""
+        horizon = 'one_month'
+        base_model = str(pathlib.Path(base['run_dir']) / 'model.zip')
+
+        def as_is():
+            from carruthers_ros.rollout import rollout
+            from carruthers_ros.training import ProblemSpec
+            (scenario, tables), by, maneuver = self.shifted(horizon)
+            spec = ProblemSpec.of(scenario, tables)
+            ro = rollout(spec, base_model, self.p['episodes'], 'auto', 1000, progress=False)
+            return {'feasible': sum(e.feasible for e in ro.episodes),
+                    'episodes': len(ro.episodes),
+                    'best_J': ro.best.cost if ro.best else None, 'rollout_wall_s': ro.wall_s,
+                    'shift_days': by / 86400, 'maneuver': maneuver.window_id}
+        results = {'as_is': self.cached('agility_as_is', as_is)}
+        results['warm'] = self.drl('agility_warm', horizon, self.p['warm_steps'], seed=0,
+                                   shifted=True, init_model=base_model)
+        results['heuristic'] = self.cached('agility_heuristic', self._shifted_heuristic)
+        if retrain:
+            results['retrain'] = self.drl('agility_retrain', horizon, self.p['retrain_steps'],
+                                          seed=1, shifted=True)
+        return results
+
+    def _shifted_heuristic(self):
+        from carruthers_ros.plan_cli import run_heuristics, table_row
+        (scenario, _), _, _ = self.shifted('one_month')
+        started = time.perf_counter()
+        r = run_heuristics(scenario, ['d_optimal'], variants=self.p['heuristic_variants'])[0]
+        return {'row': table_row(scenario, r), 'wall_s': time.perf_counter() - started}
+
+    def throughput(self) -> Dict[str, Any]:
+        def run():
+            import numpy as np
+            from carruthers_ros.model.cost import ScienceCost
+            from carruthers_ros.model.validator import validate
+            from carruthers_ros.rollout import schedule_of
+            from carruthers_ros.scheduling_env import ScheduleEnv, observations_of
+            scenario, tables = self.problem('one_month')
+            out: Dict[str, Any] = {}
+            for label, cost in (('with_J_prime', None), ('without_J_prime', False)):
+                env = ScheduleEnv(scenario=scenario, tables=tables, cost=cost)
+                rng = np.random.default_rng(0)
+                steps, started = 0, time.perf_counter()
+                for ep in range(4):
+                    env.reset(seed=ep)
+                    done = False
+                    while not done:
+                        mask = env.action_masks()
+                        _, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
+                        steps += 1
+                out[f'env_steps_per_s_{label}'] = steps / (time.perf_counter() - started)
+            base = self.load('drl_one_month_s0')
+            if base:
+                schedule = schedule_of(scenario, base['placements'])
+                started = time.perf_counter()
+                validate(schedule, scenario.rules)
+                out['validator_s'] = time.perf_counter() - started
+                cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
+                obs = observations_of(cost, schedule.images, scenario.instrument)
+                cost.J(obs)
+                started = time.perf_counter()
+                cost.J(obs)
+                out['J_s'] = time.perf_counter() - started
+                started = time.perf_counter()
+                cost.J_partial(obs, 0)
+                out['J_partial_s'] = time.perf_counter() - started
+                out['images'] = len(schedule.images)
+            return out
+        return self.cached('throughput', run)
+
+    # ------------------------------------------------------------ pictures
+    def pictures(self, docs: pathlib.Path) -> List[str]:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+        made = []
+        curves = [('drl_one_month_s0', 'DRL one month'), ('drl_two_month_s0', 'DRL two months'),
+                  ('ablation_one_month', 'PPO, no mask (one month)'),
+                  ('agility_retrain', 'retrain, shifted maneuver')]
+        series = []
+        for key, label in curves:
+            rows = _progress_rows(self.runs / key)
+            if rows:
+                series.append((label, rows))
+        if series:
+            fig, axes = plt.subplots(1, 3, figsize=(16, 4))
+            for label, rows in series:
+                steps = [r['time/total_timesteps'] for r in rows]
+                for ax, column in zip(axes, ('rollout/ep_rew_mean', 'schedule/j_partial',
+                                             'schedule/required_ok')):
+                    pts = [(s, r[column]) for s, r in zip(steps, rows) if r.get(column) is not None]
+                    if pts:
+                        ax.plot(*zip(*pts), label=label)
+            for ax, title in zip(axes, ('episode reward', "final J' of the episode",
+                                        'share of episodes with SCI-3/4/5 met')):
+                ax.set_title(title)
+                ax.set_xlabel('environment steps')
+                ax.grid(alpha=0.3)
+            if axes[0].get_legend_handles_labels()[0]:
+                axes[0].legend(fontsize=8)
+            fig.tight_layout()
+            path = docs / f'results-{self.name}-training.png'
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            made.append(path.name)
+        base = self.load('drl_one_month_s0')
+        if base:
+            from carruthers_ros.plots import schedule_timeline
+            scenario, _ = self.problem('one_month')
+            path = docs / f'results-{self.name}-timeline.png'
+            schedule_timeline(scenario, [tuple(p) for p in base['placements']], path,
+                              f'one month: DRL best of {base["episodes"]} rollouts, '
+                              f'J = {base["row"]["cost"]:.3f}')
+            made.append(path.name)
+        return made
+
+
+def _progress_rows(run: pathlib.Path) -> List[Dict[str, float]]:
+    """SB3's progress.csv rows of every segment of a run, as floats."""
+    rows: List[Dict[str, float]] = []
+    for log_dir in sorted(run.glob('logs*')):
+        path = log_dir / 'progress.csv'
+        if not path.exists():
+            continue
+        with open(path) as f:
+            for r in csv.DictReader(f):
+                rows.append({k: float(v) for k, v in r.items() if v not in ('', None)})
+    return [r for r in rows if 'time/total_timesteps' in r]
+
+
+# ---------------------------------------------------------------- the page
+
+def _fmt(x, spec='.3f', none='—'):
+    return none if x is None else format(x, spec)
+
+
+def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
+    p = bench.p
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip() or 'unknown'
+    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
+                           capture_output=True, text=True).stdout.strip()
+    lines = [
+        '# Results: the paper\'s evaluation on this machine',
+        '',
+        f'Generated by `.venv/bin/python bench/results.py --profile {bench.name}` at commit '
+        f'`{commit}`{" (with uncommitted changes)" if dirty else ""}, '
+        f'{time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, on {os.cpu_count()} cores '
+        f'({platform.processor() or platform.machine()}), Python {platform.python_version()}. '
+        f'Profile `{bench.name}`: DRL training steps '
+        + ', '.join(f'{v:,} ({k})' for k, v in p['drl_steps'].items())
+        + f', {p["episodes"]} rollout episodes; '
+        f'heuristics best of {p["heuristic_variants"]} variant(s). Step results (JSON) are in '
+        f'`{bench.runs.relative_to(ROOT) if bench.runs.is_relative_to(ROOT) else bench.runs}`; '
+        'a step marked "not run" had not finished when the page was written.',
+        '',
+        'The scenario is our public-physics model of the mission (docs/scenario.md), not the '
+        "paper's proprietary one, so J is comparable between our planners, not with the "
+        "paper's numbers; the paper's J is given for the ordering only.",
+        '',
+    ]
+    from carruthers_ros.plan_cli import format_table  # noqa: F401 (same columns)
+    verdicts = []
+    for n, horizon in enumerate(p['horizons']):
+        title = 'Table 1: one month' if horizon == 'one_month' else 'Table 2: two months'
+        lines += [f'## {title}', '',
+                  '| method | J | # stars | % time on stars | # activity blocks | # images | '
+                  'feasible | wall time (s) | paper J |', '|---|---|---|---|---|---|---|---|---|']
+        rows = []
+        h = bench.load(f'heuristics_{horizon}')
+        rows += h['rows'] if h else []
+        c = bench.load(f'cpsat_{horizon}')
+        rows += c['rows'] if c else []
+        d = bench.load(f'drl_{horizon}_s0')
+        if d:
+            row = dict(d['row'])
+            row['wall_s'] = d['training']['wall_s'] + d['rollout_wall_s']
+            rows.append(row)
+        for r in rows:
+            key = next((k for k in PAPER[horizon] if r['method'] in (k, f'heuristic-{k}')
+                        or r['method'].replace('-', '_').endswith(k)), None)
+            paper = PAPER[horizon][key][0] if key else None
+            lines.append(f'| {r["method"]} | {r["cost"]:.3f} | {r["stars"]} | '
+                         f'{r["pct_time_on_stars"]:.1f} | {r["blocks"]} | {r["images"]} | '
+                         f'{"yes" if r["feasible"] else "NO"} | {r["wall_s"]:.1f} | '
+                         f'{_fmt(paper, ".2f")} |')
+        if not h:
+            lines.append('| heuristics | not run | | | | | | | |')
+        if not d:
+            lines.append('| DRL | not run | | | | | | | |')
+        lines.append('')
+        if d:
+            lines.append(f'DRL wall time = training ({d["training"]["timesteps"]:,} steps, '
+                         f'{d["training"]["wall_s"]:.0f} s at {d["training"]["steps_per_s"]:.0f} '
+                         f'steps/s) + rollout ({d["episodes"]} episodes, '
+                         f'{d["rollout_wall_s"]:.0f} s).')
+            others = [r for r in rows if r['method'] != 'DRL' and r['feasible']]
+            if others:
+                best = min(others, key=lambda r: r['cost'])
+                if d['row']['cost'] < best['cost']:
+                    verdicts.append(f'{horizon}: the DRL ({d["row"]["cost"]:.3f}) beats every '
+                                    f'other planner (best: {best["method"]} {best["cost"]:.3f}).')
+                else:
+                    verdicts.append(f'{horizon}: the DRL ({d["row"]["cost"]:.3f}) does **not** '
+                                    f'beat {best["method"]} ({best["cost"]:.3f}).')
+            lines.append('')
+    if verdicts:
+        lines += ['**Verdict.** ' + ' '.join(verdicts), '']
+
+    # 2. feasibility over seeds
+    lines += ['## Strict feasibility of the DRL rollouts', '',
+              'Share of the rollout episodes whose schedule passes all 19 checks (every hard '
+              'constraint and SCI-3/4/5). The required-sequence guard (docs/drl.md) is on.', '',
+              '| run | horizon | blackouts | seed | training steps | feasible | best J | '
+              'median J | failed checks |', '|---|---|---|---|---|---|---|---|---|']
+    runs = [(f'drl_{h}_s0', h, 'default') for h in p['horizons']]
+    runs += [(f'drl_one_month_s{s}', 'one_month', 'default') for s in p['extra_seeds']]
+    runs += [('agility_warm', 'one_month', 'maneuver shifted'),
+             ('agility_retrain', 'one_month', 'maneuver shifted')]
+    for key, horizon, blackouts in runs:
+        r = bench.load(key)
+        if not r:
+            lines.append(f'| {key} | {horizon} | {blackouts} | | | not run | | | |')
+            continue
+        lines.append(f'| {key} | {horizon} | {blackouts} | {r["seed"]} | '
+                     f'{r["training"]["timesteps"]:,} | {r["feasible"]}/{r["episodes"]} | '
+                     f'{_fmt(r["best_J"])} | {_fmt(r["median_J"])} | '
+                     f'{", ".join(f"{k} x{v}" for k, v in sorted(r["failed_by"].items())) or "none"} |')
+    lines.append('')
+
+    # 3. ablation
+    a = bench.load('ablation_one_month')
+    lines += ['## Masking ablation (one month)', '']
+    if a:
+        lines += [f'Plain PPO with the same rewards and budget ({a["training"]["timesteps"]:,} '
+                  f'steps), no action mask (a masked block is executed anyway, so the validator '
+                  f'sees what the policy chose): **{a["feasible"]}/{a["episodes"]} feasible**; '
+                  'failed checks: '
+                  + (', '.join(f'{k} x{v}' for k, v in sorted(a['failed_by'].items())) or 'none')
+                  + f'. Best J among all its episodes: {a["row"]["cost"]:.3f}.', '']
+    else:
+        lines += ['not run', '']
+
+    # 4. agility
+    lines += ['## Agility: the readiness test replanned', '']
+    ag = {k: bench.load(f'agility_{k}') for k in ('as_is', 'warm', 'heuristic', 'retrain')}
+    if ag['as_is']:
+        lines += [f'Maneuver blackout `{ag["as_is"]["maneuver"]}` shifted by '
+                  f'{ag["as_is"]["shift_days"]:+.0f} days; the paper needed about six hours to '
+                  'retrain for such a change.', '',
+                  '| replanning | wall time (s) | feasible rollouts | J |', '|---|---|---|---|',
+                  f'| trained policy as is (rollout only) | {ag["as_is"]["rollout_wall_s"]:.0f} | '
+                  f'{ag["as_is"]["feasible"]}/{ag["as_is"]["episodes"]} | '
+                  f'{_fmt(ag["as_is"]["best_J"])} |']
+        for key, label in (('warm', 'warm start from the trained policy'),
+                           ('retrain', 'full retrain from scratch')):
+            r = ag[key]
+            if r:
+                lines.append(f'| {label} ({r["training"]["timesteps"]:,} steps) | '
+                             f'{r["training"]["wall_s"] + r["rollout_wall_s"]:.0f} | '
+                             f'{r["feasible"]}/{r["episodes"]} | {_fmt(r["best_J"])} |')
+            else:
+                lines.append(f'| {label} | not run | | |')
+        if ag['heuristic']:
+            lines.append(f'| D-optimal heuristic | {ag["heuristic"]["wall_s"]:.0f} | 1/1 | '
+                         f'{ag["heuristic"]["row"]["cost"]:.3f} |')
+        lines.append('')
+    else:
+        lines += ['not run', '']
+
+    # 5. throughput
+    t = bench.load('throughput')
+    d1 = bench.load('drl_one_month_s0')
+    lines += ['## Throughput', '']
+    if t:
+        lines += ['| figure | value | target |', '|---|---|---|',
+                  f'| environment steps/s with masks, no J\' (one core) | '
+                  f'{t["env_steps_per_s_without_J_prime"]:,.0f} | ≥ 5,000 |',
+                  f'| environment steps/s with masks and J\' every 2 days | '
+                  f'{t["env_steps_per_s_with_J_prime"]:,.0f} | |']
+        if d1:
+            lines.append(f'| training steps/s end to end (2 cores, profile small) | '
+                         f'{d1["training"]["steps_per_s"]:,.0f} | ≥ 1,000 |')
+            lines.append(f'| rollout: {d1["episodes"]} episodes, one month '
+                         f'({d1["rollout_workers"]} worker(s)) | {d1["rollout_wall_s"]:.1f} s | |')
+        if 'validator_s' in t:
+            lines += [f'| validator, one-month schedule ({t["images"]} images) | '
+                      f'{t["validator_s"] * 1000:.0f} ms | |',
+                      f'| J (full, 10 ground truths) of that schedule | {t["J_s"] * 1000:.0f} ms | |',
+                      f'| J\' (one ground truth) | {t["J_partial_s"] * 1000:.0f} ms | |']
+        lines.append('')
+    else:
+        lines += ['not run', '']
+
+    # 6. pictures
+    if pictures:
+        lines += ['## Pictures', '']
+        for name in pictures:
+            lines += [f'![{name}]({name})', '']
+    lines += ['## Commands', '',
+              f'- whole page: `.venv/bin/python bench/results.py --profile {bench.name}`',
+              '- one DRL run by hand: `.venv/lib/carruthers_ros/drl plan --horizon one_month '
+              '--profile small --out runs/drl` (train, then 50 rollouts, table row and timeline '
+              'in runs/drl/plan)',
+              '- heuristics: `.venv/lib/carruthers_ros/plan --horizon one_month`',
+              '- CP-SAT: `.venv/bin/python bench/bench_cpsat.py`',
+              '- environment and training speed alone: `.venv/bin/python bench/bench_env.py`', '']
+    path.write_text('\n'.join(lines))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--profile', choices=sorted(PROFILES), default='quick')
+    parser.add_argument('--runs', default=None, help='step results (default runs/bench/<profile>)')
+    parser.add_argument('--page', default=None, help='default docs/RESULTS.md (full) or '
+                        'docs/RESULTS-quick.md (quick)')
+    parser.add_argument('--fresh', action='store_true', help='redo every step')
+    parser.add_argument('--page-only', action='store_true', help='only rewrite the page')
+    options = parser.parse_args(argv)
+    runs = pathlib.Path(options.runs) if options.runs else ROOT / 'runs' / 'bench' / options.profile
+    bench = Bench(options.profile, runs.resolve(), options.fresh)
+    docs = ROOT / 'docs'
+    page = pathlib.Path(options.page) if options.page else docs / (
+        'RESULTS.md' if options.profile == 'full' else f'RESULTS-{options.profile}.md')
+    started = time.perf_counter()
+    bench.after_step = lambda: write_page(bench, page, bench.pictures(page.parent))
+    if not options.page_only:
+        # Cheapest and most asked-for first; the long trainings last (each resumable).
+        p = bench.p
+        base = None
+        for horizon in p['horizons']:
+            bench.heuristics(horizon)
+            bench.cpsat(horizon)
+            if horizon == 'one_month':
+                base = bench.drl('drl_one_month_s0', horizon, p['drl_steps'][horizon])
+                bench.agility(base, retrain=False)
+                bench.throughput()
+        for horizon in p['horizons']:
+            if horizon != 'one_month':
+                bench.drl(f'drl_{horizon}_s0', horizon, p['drl_steps'][horizon])
+        bench.drl('ablation_one_month', 'one_month', p['ablation_steps'], masking=False)
+        if base is not None:
+            bench.agility(base, retrain=True)
+        for seed in p['extra_seeds']:
+            bench.drl(f'drl_one_month_s{seed}', 'one_month', p['drl_steps']['one_month'],
+                      seed=seed)
+    pictures = bench.pictures(page.parent)
+    write_page(bench, page, pictures)
+    log(f'{page} written ({time.perf_counter() - started:.0f} s)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
