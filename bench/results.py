@@ -60,9 +60,9 @@ PROFILES: Dict[str, Dict[str, Any]] = {
     'full': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
         'cpsat_s': {'one_month': 120, 'two_month': 120},
-        'drl_steps': {'one_month': 2_000_000, 'two_month': 2_000_000}, 'episodes': 50,
-        'extra_seeds': [], 'warm_steps': 50_000, 'retrain_steps': 2_000_000,
-        'ablation_steps': 2_000_000,
+        'drl_steps': {'one_month': 1_500_000, 'two_month': 1_500_000}, 'episodes': 50,
+        'extra_seeds': [], 'warm_steps': 50_000, 'retrain_steps': 1_500_000,
+        'ablation_steps': 1_500_000,
     },
 }
 # The paper's Tables 1 and 2 (its cost J and % time on stars per method), for the ordering

@@ -481,6 +481,27 @@ def _resume_source(out: Path):
     return ckpt, (norm if norm.exists() else None)
 
 
+def _sha256_of(relative: Union[str, Path]) -> str:
+    import hashlib
+    from carruthers_ros.model.paths import find_data_file
+    try:
+        path = Path(relative) if Path(relative).is_absolute() else find_data_file(str(relative))
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except (OSError, FileNotFoundError):
+        return ''
+
+
+def _git_commit() -> str:
+    """The source checkout's commit, if this runs from one (provenance of a policy)."""
+    import subprocess
+    try:
+        out = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parents[1], timeout=5)
+        return out.stdout.strip() if out.returncode == 0 else ''
+    except (OSError, subprocess.SubprocessError):
+        return ''
+
+
 def _segment(out: Path) -> int:
     """How many training segments already wrote logs in ``out`` (resumes append, not overwrite)."""
     return sum(1 for p in out.glob('logs*') if p.is_dir())
@@ -607,7 +628,9 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                 # The whole effective env section, so a rollout rebuilds this exact env
                 # even if config/training.yaml changes later.
                 'profile_config': cfg, 'env_overrides': env_config(env_over),
-                'algorithm': algo.__name__}
+                'algorithm': algo.__name__, 'argv': list(sys.argv),
+                'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
+                'commit': _git_commit()}
         (out / 'training.json').write_text(json.dumps(meta, indent=1, default=str))
     return result
 

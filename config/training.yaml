@@ -99,17 +99,18 @@ profiles:
         net_arch:
           pi: [128, 128]       # paper: two hidden layers 128-128
           vf: [256, 256, 128]  # paper: three hidden layers 256-256-128
-  small:                       # sized for a 2-core machine: ~25 min of training at ~1,400 steps/s
-    n_envs: 16                 # 16 x 128 = 2,048 steps per update, as with 8 x 256, but one policy
-    n_workers: 2               # forward per 16 env steps instead of per 8
-    total_timesteps: 2000000
+  small:                       # sized for a 2-core machine: ~30 min of training
+    n_envs: 16                 # 16 x 128 = 2,048 steps per update, as 8 x 256, but one policy
+    n_workers: 2               # forward per 16 env steps instead of per 8 (measured 856 -> 867
+    total_timesteps: 1500000   # steps/s); the update (80 minibatch steps) is the rest
     checkpoint_every: 100000
     torch_threads: 1
     normalize_reward: true     # returns span -400..+50: a normalised value target learns faster
     ppo:
       n_steps: 128
-      batch_size: 512          # with 5 epochs: 20 minibatch steps per update instead of 80; the
-      n_epochs: 5              # update was half the wall time (measured 856 -> 1,392 steps/s)
+      batch_size: 256
+      n_epochs: 10             # SB3 default. Fewer, larger minibatches (profile fast) run faster
+                               # but learn worse per hour: the update is what learns
       learning_rate: 3.0e-4
       gamma: 0.99
       gae_lambda: 0.95
@@ -119,6 +120,27 @@ profiles:
       policy_kwargs:
         net_arch:
           pi: [128, 128]       # the paper's networks
+          vf: [256, 256, 128]
+  fast:                        # the issue's >= 1,000 steps/s: measured 1,456 steps/s (2 M steps in
+    n_envs: 16                 # 23 min) but 20 minibatch steps per update instead of 80: its best
+    n_workers: 2               # one-month rollout was J 11.897 (29 stars), worse than the
+    total_timesteps: 2000000   # heuristics; kept for the throughput figure and comparison
+    checkpoint_every: 100000
+    torch_threads: 1
+    normalize_reward: true
+    ppo:
+      n_steps: 128
+      batch_size: 512
+      n_epochs: 5
+      learning_rate: 3.0e-4
+      gamma: 0.99
+      gae_lambda: 0.95
+      clip_range: 0.2
+      ent_coef: 0.005
+      vf_coef: 0.5
+      policy_kwargs:
+        net_arch:
+          pi: [128, 128]
           vf: [256, 256, 128]
   smoke:                       # tests: a few hundred steps
     n_envs: 2
