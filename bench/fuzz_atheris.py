@@ -11,11 +11,16 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Coverage-guided fuzzing (atheris) of the blackout-update path and the config loader.
+"""Coverage-guided fuzzing (atheris) of the blackout-update path, the config loader and the
+MCAP readers of the audit trail.
 
     source setup_env.sh
     python bench/fuzz_atheris.py updates -atheris_runs=20000
     python bench/fuzz_atheris.py config -atheris_runs=2000
+    python bench/fuzz_atheris.py mcap -atheris_runs=5000   # seeded with a real cycle file
+
+For ``mcap`` anything escaping `audit.scan`, `audit.recover` or the review tool's decoder is a
+crash: a damaged recording must be read for what is intact.
 
 An input "crashes" if anything but a ValueError (BlackoutUpdateError, ScenarioError,
 AuthError are ValueErrors) escapes: that is what a node callback would not survive.
@@ -105,7 +110,66 @@ def fuzz_config(data: bytes) -> None:
             pass
 
 
+_MCAP_DIR = None
+
+
+def fuzz_mcap(data: bytes) -> None:
+    import os
+    global _MCAP_DIR
+    if _MCAP_DIR is None:
+        import tempfile
+        _MCAP_DIR = tempfile.mkdtemp(prefix='fuzz-mcap-')
+    path = os.path.join(_MCAP_DIR, 'input.mcap')
+    with open(path, 'wb') as f:
+        f.write(data)
+    audit.scan(path)
+    review.read_cycle(path)
+    audit.recover(path, os.path.join(_MCAP_DIR, 'out.mcap'))
+
+
+def mcap_seed_corpus() -> str:
+    """A folder with one real cycle file, recorded by the recorder's own code (no DDS)."""
+    import tempfile
+    from pathlib import Path
+    from rclpy.serialization import serialize_message
+    from carruthers_interfaces.msg import BlackoutSet, ConstraintSet, PlanningCycle, Schedule
+    from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS, qos_to_dict,
+                                                          route_of, type_name)
+    from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CONSTRAINT_SET,
+                                    PLANNING_CYCLE)
+    root = Path(tempfile.mkdtemp(prefix='fuzz-mcap-seed-'))
+    now = [1_800_000_000 * 10 ** 9]
+
+    def info(topic):
+        cls, qos = TOPICS[topic]
+        return audit.Topic(topic, type_name(cls), [qos_to_dict(qos)],
+                           audit.type_hash(type_name(cls)))
+    rec = audit.CycleRecorder(audit.BagDirectory(root / 'bag', info, fsync=False),
+                              LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=1.0,
+                              open_wait_s=0.2, clock=lambda: now[0], log=lambda _: None)
+    for topic, msg in [(CONSTRAINT_SET, ConstraintSet(revision=1)),
+                       (BLACKOUT_SET, BlackoutSet(revision=1)),
+                       (PLANNING_CYCLE, PlanningCycle(planning_cycle_id=1, event='started')),
+                       (APPROVED_SCHEDULE, Schedule(planning_cycle_id=1, blackout_revision=1))]:
+        now[0] += 10 ** 8
+        data = serialize_message(msg)
+        rec.on_message(topic, data, now[0], now[0], 0, route_of(topic, data))
+    for _ in range(30):
+        now[0] += 10 ** 8
+        rec.tick(now[0])
+    corpus = root / 'corpus'
+    corpus.mkdir()
+    for k, p in enumerate(sorted((root / 'bag').glob('*.mcap'))):
+        (corpus / f'seed{k}').write_bytes(p.read_bytes())
+    return str(corpus)
+
+
 if __name__ == '__main__':
-    target = {'updates': fuzz_update, 'config': fuzz_config}[sys.argv.pop(1)]
+    mode = sys.argv.pop(1)
+    target = {'updates': fuzz_update, 'config': fuzz_config, 'mcap': fuzz_mcap}[mode]
+    if mode == 'mcap':
+        with atheris.instrument_imports():
+            from carruthers_ros import audit, review
+        sys.argv.append(mcap_seed_corpus())
     atheris.Setup(sys.argv, target)
     atheris.Fuzz()

@@ -216,8 +216,13 @@ def read_cycle(path: Path, index: int = 1) -> Cycle:
     found = audit.scan(path)
     cycle = Cycle(index, Path(path), found)
     factory = DecoderFactory()
-    restated = json.loads(found.meta(audit.CYCLE_METADATA).get('restated') or '[]')
-    restated_topics = [r['topic'] for r in restated]
+    try:
+        restated = json.loads(found.meta(audit.CYCLE_METADATA).get('restated') or '[]')
+        restated_topics = [str(r['topic']) for r in restated]
+    except (ValueError, TypeError, KeyError) as exc:
+        # A damaged metadata record (outside the CRC'd chunks): the messages still decode.
+        cycle.decode_errors.append(f'cycle metadata: unreadable list of restated topics ({exc})')
+        restated_topics = []
     for k, record in enumerate(found.messages):
         channel = found.channels.get(record.channel_id)
         if channel is None:

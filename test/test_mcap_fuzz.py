@@ -147,3 +147,20 @@ def test_arbitrary_bytes_are_not_an_mcap_file(tmp_path_factory, junk):
         assert audit.latest_message(directory, APPROVED_SCHEDULE) is None
     finally:
         shutil.rmtree(directory, ignore_errors=True)
+
+
+def test_damaged_cycle_metadata_is_reported_not_raised(recording, tmp_path):
+    """Found by atheris (bench/fuzz_atheris.py mcap): a metadata record lies outside the
+    CRC'd chunks, so one changed byte in its JSON reached json.loads in the review tool."""
+    data, _ = recording
+    key = b'restated\x02\x00\x00\x00[]'           # MCAP map entry: key, then u32 length + value
+    at = data.find(key)
+    assert at > 0, 'the cycle metadata lists the restated topics'
+    path = tmp_path / 'cycle.mcap'
+    path.write_bytes(data.replace(key, key[:-1] + b'x', 1))
+    found = audit.scan(path)
+    assert found.status == 'corrupt'                   # the data-section CRC says so
+    cycle = review.read_cycle(path)
+    assert any('restated' in e for e in cycle.decode_errors), cycle.decode_errors
+    assert len(cycle.messages) == len(found.messages)  # every message still decodes
+    review.show_lines([cycle], cycle)
