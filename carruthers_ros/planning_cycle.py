@@ -64,6 +64,10 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
             result.notes.insert(0, f'drl planner unavailable: {exc}')
     else:
         raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
+    previous = request.get('previous_blocks')
+    tolerance = float(request.get('stability_tolerance', 0.0) or 0.0)
+    if previous and tolerance > 0:
+        result = prefer_stable(scenario, result, previous, tolerance)
     progress('validating', 0.97, 'checking the best schedule with the validator')
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     from carruthers_ros.model.validator import validate
@@ -78,6 +82,53 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
             'candidates': candidates or _candidates_of(result),
             'chosen_candidate': _chosen_index(result, candidates or _candidates_of(result)),
             'policy_path': str(getattr(result, 'policy_path', '') or '')}
+
+
+def kept_blocks(scenario, placements, previous) -> int:
+    """How many of the previous plan's (block id, start s) pairs a candidate keeps as they are."""
+    mine = {(scenario.blocks[b].block_id, int(start)) for b, start in placements}
+    return sum((str(block_id), int(start)) in mine for block_id, start in previous)
+
+
+def prefer_stable(scenario, result: Any, previous, tolerance: float) -> Any:
+    """Plan stability: among the feasible candidates whose J is within ``tolerance`` (relative)
+    of the best, the one that keeps the most blocks of the previous approved plan.
+
+    Operators re-brief a plan block by block, so a replan after a small blackout change should
+    move what the change forces, not reshuffle the month for a J difference below the
+    retrieval's own noise. The candidates are the planner's own (rollout episodes or heuristic
+    variants); the best-J candidate wins ties.
+    """
+    pool = [c for c in (getattr(result, 'episodes', None) or getattr(result, 'variants', None)
+                        or []) if getattr(c, 'feasible', False) and getattr(c, 'placements', None)]
+    if not pool or not getattr(result, 'feasible', False):
+        return result
+    best_cost = min(c.cost for c in pool)
+    near = [c for c in pool if c.cost <= best_cost * (1.0 + tolerance)]
+    kept = {id(c): kept_blocks(scenario, c.placements, previous) for c in near}
+    chosen = max(near, key=lambda c: (kept[id(c)], -c.cost))
+    best = min(pool, key=lambda c: c.cost)
+    best_kept = kept.get(id(best), kept_blocks(scenario, best.placements, previous))
+    note = (f'plan stability: kept {kept[id(chosen)]} of {len(previous)} blocks of the previous '
+            f'plan with J {chosen.cost:.4f} (the best J, {best.cost:.4f}, keeps {best_kept}; '
+            f'tolerance {100 * tolerance:.2g} %)')
+    if chosen is best:
+        result.notes.append(note)
+        return result
+    if getattr(result, 'variants', None):           # a heuristic variant is a whole result
+        chosen.notes = list(result.notes) + [note]
+        chosen.variants = result.variants
+        return chosen
+    from carruthers_ros.rollout import schedule_of
+    result.schedule = schedule_of(scenario, chosen.placements)
+    result.placements = list(chosen.placements)
+    result.cost = chosen.cost
+    if hasattr(result, 'chosen_candidate'):
+        result.chosen_candidate = getattr(chosen, 'episode', getattr(chosen, 'variant', 0))
+    if hasattr(result, 'best'):
+        result.best = chosen
+    result.notes.append(note)
+    return result
 
 
 def candidate_record(index: int, result: Any, seed: int = -1) -> Dict[str, Any]:
@@ -135,6 +186,7 @@ def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables,
                                seed=int(request.get('seed', 0)))
     best = None
+    results = []
     for v in range(variants):
         result = planner.plan_variant(v)
         if candidates is not None:
@@ -144,6 +196,8 @@ def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
                  f'{"feasible" if result.feasible else "infeasible"}')
         if best is None or (result.feasible, -result.cost) > (best.feasible, -best.cost):
             best = result
+        results.append(result)
+    best.variants = results          # for plan stability's choice among them
     return best
 
 

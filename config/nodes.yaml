@@ -39,6 +39,9 @@ scheduler_node:
                                  # (a blackout update): train this many steps from it first
     policy_dir: out/drl          # warm-started policies, one folder per cycle
     fallback_heuristic: true     # no policy fits the scenario: plan with the heuristic, and say so
+    stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
+                                 # 0.5 % of the best J (J of one schedule spreads by 1.8 % between
+                                 # noise seeds of the cost: measured, 8 seeds, one month)
     settle_s: 1.0                # a burst of updates costs one planning cycle
 
 # The paper's two validation teams: mission operations judges spacecraft safety, science

@@ -70,3 +70,45 @@ def test_worker_cancels_a_cycle_in_flight():
     assert worker.busy
     assert worker.cancel() is True
     assert not worker.busy and worker.poll() == []
+
+
+def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small_scenario):
+    from dataclasses import dataclass, field
+    from carruthers_ros.planning_cycle import kept_blocks, prefer_stable
+    scenario = small_scenario
+    star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:6]
+
+    @dataclass
+    class Episode:
+        episode: int
+        cost: float
+        placements: list
+        feasible: bool = True
+
+    @dataclass
+    class Plan:
+        episodes: list
+        cost: float
+        placements: list
+        feasible: bool = True
+        chosen_candidate: int = 0
+        best: object = None
+        schedule: object = None
+        notes: list = field(default_factory=list)
+
+    old = [(star[0], 3600), (star[1], 7200), (star[2], 14400)]
+    previous = [(scenario.blocks[b].block_id, s) for b, s in old]
+    a = Episode(0, 10.00, [(star[3], 3600), (star[4], 7200)])        # best J, all moved
+    b = Episode(1, 10.04, old[:2] + [(star[5], 20000)])              # 0.4 % worse, keeps 2
+    c = Episode(2, 10.30, old)                                       # keeps all, 3 % worse
+    assert [kept_blocks(scenario, e.placements, previous) for e in (a, b, c)] == [0, 2, 3]
+
+    def plan():
+        return Plan([a, b, c], a.cost, a.placements, best=a)
+    chosen = prefer_stable(scenario, plan(), previous, 0.005)
+    assert chosen.chosen_candidate == 1 and chosen.cost == b.cost
+    assert chosen.placements == b.placements and 'kept 2 of 3' in chosen.notes[-1]
+    assert len(chosen.schedule.images) > 0
+    strict = prefer_stable(scenario, plan(), previous, 0.001)
+    assert strict.chosen_candidate == 0 and strict.cost == a.cost   # best J, still reported
+    assert 'keeps 0' in strict.notes[-1]

@@ -35,8 +35,9 @@ from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintS
 
 from carruthers_ros.msg_json import dict_to_message
 from carruthers_ros.planning_cycle import PlanningWorker
-from carruthers_ros.qos import (BLACKOUT_SET, CANDIDATE_SCHEDULE, CONSTRAINT_SET, EVENTS,
-                                LATCHED, PLANNING_CYCLE, PLANNING_STATUS)
+from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
+                                CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE,
+                                PLANNING_STATUS)
 
 
 def _iso(t) -> str:
@@ -73,6 +74,10 @@ class SchedulerNode(Node):
                 description='drl: plan with the heuristic (and say so) when no policy fits the '
                             'scenario, rather than fail the cycle')).value
         self.last_policy = ''                         # the newest cycle's policy: warm starts go on from it
+        self.stability = self.declare_parameter('stability_tolerance', 0.005, ParameterDescriptor(
+            description='plan stability: among candidates within this relative J of the best, '
+                        'prefer the one keeping most blocks of the approved plan (0: off)')).value
+        self.approved: Optional[Schedule] = None
         self.settle_s = self.declare_parameter('settle_s', 1.0, ParameterDescriptor(
             description='wait this long after the newest revision before planning, so a burst '
                         'of updates costs one planning cycle, not one per update')).value
@@ -91,11 +96,23 @@ class SchedulerNode(Node):
         self.status_publisher = self.create_publisher(PlanningStatus, PLANNING_STATUS, EVENTS)
         self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints, LATCHED)
         self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
+        self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
         self.timer = self.create_timer(0.2, self.poll)
 
     def on_constraints(self, msg: ConstraintSet):
         self.constraint_set = msg
         self.request_cycle()
+
+    def on_approved(self, msg: Schedule):
+        self.approved = msg                           # what a replan should disturb least
+
+    def previous_blocks(self, cs: ConstraintSet):
+        """The approved plan's (block id, start s from t0), if it is for this horizon."""
+        a = self.approved
+        if a is None or (a.horizon_start.sec, a.horizon_end.sec) != (cs.horizon_start.sec,
+                                                                      cs.horizon_end.sec):
+            return []
+        return [(b.id, int(b.start.sec - a.horizon_start.sec)) for b in a.blocks]
 
     def on_blackouts(self, msg: BlackoutSet):
         if self.blackout_set is not None and msg.revision <= self.blackout_set.revision:
@@ -132,6 +149,8 @@ class SchedulerNode(Node):
             'warm_start_steps': self.train_steps, 'last_policy': self.last_policy,
             'run_dir': os.path.join(self.policy_dir, f'{self.run_id}-cycle{self.cycle}'),
             'fallback_heuristic': bool(self.fallback_heuristic),
+            'previous_blocks': self.previous_blocks(cs),
+            'stability_tolerance': float(self.stability),
         }
         self.running = (self.cycle, bs.revision)
         self.running_inputs = (cs, bs)
