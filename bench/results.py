@@ -75,6 +75,9 @@ PAPER = {
 }
 
 
+HELDOUT_SEEDS = (1, 2, 3, 4)       # ScienceCost noise seeds for the held-out J column
+
+
 def log(message: str) -> None:
     print(f'[{time.strftime("%H:%M:%S")}] {message}', flush=True)
 
@@ -131,14 +134,32 @@ class Bench:
             self._scenarios[key] = prepared_problem(register_problem(moved)), by, maneuver
         return self._scenarios[key]
 
+    def heldout(self, scenario, placements) -> float:
+        """Mean J of a schedule over noise seeds no planner saw (every planner picks its best
+        candidate by J on seed 0: the DRL among 50 rollouts, a heuristic among its variants, so
+        part of a seed-0 lead can be that seed's noise; J spreads ~1.8 % between seeds)."""
+        from carruthers_ros.model.cost import ScienceCost
+        from carruthers_ros.rollout import schedule_of
+        key = ('costs', scenario.name)
+        if key not in self._scenarios:
+            self._scenarios[key] = [ScienceCost(scenario.instrument, scenario.stars, seed=s)
+                                    for s in HELDOUT_SEEDS]
+        images = schedule_of(scenario, [tuple(p) for p in placements]).images
+        values = [c.J(c.observations_from_images(images)) for c in self._scenarios[key]]
+        return float(sum(values) / len(values))
+
     # ------------------------------------------------------------ planners
     def heuristics(self, horizon: str) -> Dict[str, Any]:
         def run():
             from carruthers_ros.plan_cli import run_heuristics, table_row
             scenario, _ = self.problem(horizon)
             results = run_heuristics(scenario, variants=self.p['heuristic_variants'])
-            return {'rows': [table_row(scenario, r) for r in results],
-                    'variants': self.p['heuristic_variants']}
+            rows = []
+            for r in results:
+                row = table_row(scenario, r)
+                row['J_heldout'] = self.heldout(scenario, r.placements)
+                rows.append(row)
+            return {'rows': rows, 'variants': self.p['heuristic_variants']}
         return self.cached(f'heuristics_{horizon}', run)
 
     def cpsat(self, horizon: str) -> Optional[Dict[str, Any]]:
@@ -157,6 +178,8 @@ class Bench:
             row.update(status=result.status, gap=result.gap, time_limit_s=limit)
             if not result.placements:
                 row['method'] = f'cpsat (no solution in {limit} s)'
+            else:
+                row['J_heldout'] = self.heldout(scenario, result.placements)
             return {'rows': [row]}
         return self.cached(f'cpsat_{horizon}', run)
 
@@ -188,6 +211,10 @@ class Bench:
                           progress_bar=sys.stderr.isatty(), verbose=0)
                 trained = {'timesteps': t.timesteps, 'new_timesteps': t.new_timesteps,
                            'wall_s': t.wall_s, 'steps_per_s': t.steps_per_s}
+            # A resumed run: its wall time is every segment's (SB3's time_elapsed per log).
+            trained['wall_s'] = max(trained['wall_s'], _training_wall(out))
+            trained['steps_per_s'] = trained['timesteps'] / max(trained['wall_s'], 1e-9) \
+                if trained['wall_s'] > 0 else 0.0
             env_over = json.loads(meta.read_text()).get('env_overrides')
             ro = rollout(spec, str(out / 'model.zip'), self.p['episodes'], 'auto', 1000,
                          masking=masking, env_overrides=env_over,
@@ -199,6 +226,7 @@ class Bench:
                               report=validate(schedule, scenario.rules), cost=chosen.cost,
                               wall_s=ro.wall_s)
             row = table_row(scenario, plan)
+            row['J_heldout'] = self.heldout(scenario, chosen.placements)
             costs = sorted(e.cost for e in ro.episodes if e.feasible)
             failed: Dict[str, int] = {}
             for e in ro.episodes:
@@ -332,6 +360,21 @@ class Bench:
         return made
 
 
+def _training_wall(run: pathlib.Path) -> float:
+    """Training seconds over every segment of a run (the last time_elapsed of each log)."""
+    total = 0.0
+    for log_dir in sorted(run.glob('logs*')):
+        last = None
+        path = log_dir / 'progress.csv'
+        if path.exists():
+            with open(path) as f:
+                for r in csv.DictReader(f):
+                    if r.get('time/time_elapsed'):
+                        last = float(r['time/time_elapsed'])
+        total += last or 0.0
+    return total
+
+
 def _progress_rows(run: pathlib.Path) -> List[Dict[str, float]]:
     """SB3's progress.csv rows of every segment of a run, as floats."""
     rows: List[Dict[str, float]] = []
@@ -381,8 +424,9 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     for n, horizon in enumerate(p['horizons']):
         title = 'Table 1: one month' if horizon == 'one_month' else 'Table 2: two months'
         lines += [f'## {title}', '',
-                  '| method | J | # stars | % time on stars | # activity blocks | # images | '
-                  'feasible | wall time (s) | paper J |', '|---|---|---|---|---|---|---|---|---|']
+                  '| method | J | J, held-out seeds | # stars | % time on stars | '
+                  '# activity blocks | # images | feasible | wall time (s) | paper J |',
+                  '|---|---|---|---|---|---|---|---|---|---|']
         rows = []
         h = bench.load(f'heuristics_{horizon}')
         rows += h['rows'] if h else []
@@ -397,14 +441,15 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
             key = next((k for k in PAPER[horizon] if r['method'] in (k, f'heuristic-{k}')
                         or r['method'].replace('-', '_').endswith(k)), None)
             paper = PAPER[horizon][key][0] if key else None
-            lines.append(f'| {r["method"]} | {r["cost"]:.3f} | {r["stars"]} | '
+            lines.append(f'| {r["method"]} | {r["cost"]:.3f} | {_fmt(r.get("J_heldout"))} | '
+                         f'{r["stars"]} | '
                          f'{r["pct_time_on_stars"]:.1f} | {r["blocks"]} | {r["images"]} | '
                          f'{"yes" if r["feasible"] else "NO"} | {r["wall_s"]:.1f} | '
                          f'{_fmt(paper, ".2f")} |')
         if not h:
-            lines.append('| heuristics | not run | | | | | | | |')
+            lines.append('| heuristics | not run | | | | | | | | |')
         if not d:
-            lines.append('| DRL | not run | | | | | | | |')
+            lines.append('| DRL | not run | | | | | | | | |')
         lines.append('')
         if d:
             lines.append(f'DRL wall time = training ({d["training"]["timesteps"]:,} steps, '
@@ -412,14 +457,19 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                          f'steps/s) + rollout ({d["episodes"]} episodes, '
                          f'{d["rollout_wall_s"]:.0f} s).')
             others = [r for r in rows if r['method'] != 'DRL' and r['feasible']]
-            if others:
-                best = min(others, key=lambda r: r['cost'])
-                if d['row']['cost'] < best['cost']:
-                    verdicts.append(f'{horizon}: the DRL ({d["row"]["cost"]:.3f}) beats every '
-                                    f'other planner (best: {best["method"]} {best["cost"]:.3f}).')
+            for column, what in (('cost', 'J (seed 0, the one every planner optimised)'),
+                                 ('J_heldout', 'held-out J (seeds 1-4)')):
+                ranked = [r for r in others if r.get(column) is not None]
+                mine = d['row'].get(column)
+                if not ranked or mine is None:
+                    continue
+                best = min(ranked, key=lambda r: r[column])
+                if mine < best[column]:
+                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) beats every other '
+                                    f'planner (best: {best["method"]} {best[column]:.3f}).')
                 else:
-                    verdicts.append(f'{horizon}: the DRL ({d["row"]["cost"]:.3f}) does **not** '
-                                    f'beat {best["method"]} ({best["cost"]:.3f}).')
+                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) does **not** beat '
+                                    f'{best["method"]} ({best[column]:.3f}).')
             lines.append('')
     if verdicts:
         lines += ['**Verdict.** ' + ' '.join(verdicts), '']

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import queue
+import signal
 import time
 import traceback
 from typing import Any, Callable, Dict, List, Optional
@@ -202,6 +203,16 @@ def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
 
 
 def _child(request: Dict[str, Any], out: 'mp.Queue') -> None:
+    # Its own process group, so cancelling the cycle stops the training workers and the
+    # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
+    # parent still treats it as its daemon child: cancelled with the node, see cancel()).
+    import os
+    try:
+        os.setpgid(0, 0)
+    except OSError:
+        pass
+    mp.current_process().daemon = False
+
     def progress(phase: str, fraction: float, message: str) -> None:
         out.put(('progress', phase, float(fraction), message))
     try:
@@ -254,17 +265,32 @@ class PlanningWorker:
         return out
 
     def cancel(self) -> bool:
-        """Stop the cycle in flight, if any; True if one was running."""
+        """Stop the cycle in flight, if any, with every process it started; True if one ran."""
         was = self.busy
         if self._process is not None:
+            pid = self._process.pid
             if self._process.is_alive():
+                self._signal_group(pid, signal.SIGTERM)
                 self._process.terminate()
             self._process.join(timeout=10)
             if self._process.is_alive():
                 self._process.kill()
                 self._process.join(timeout=5)
+            self._signal_group(pid, signal.SIGKILL)     # workers left behind, if any
         self._reap()
         return was
+
+    @staticmethod
+    def _signal_group(pid: Optional[int], sig) -> None:
+        import os
+        if not pid:
+            return
+        try:
+            # The child's own group (pgid = its pid): while any member lives, Linux does not
+            # reuse that id, so this never reaches another group; ESRCH once all are gone.
+            os.killpg(pid, sig)
+        except (ProcessLookupError, PermissionError, OSError):
+            pass
 
     def _reap(self) -> None:
         if self._process is not None and not self._process.is_alive():

@@ -73,7 +73,7 @@ cmake --install "$build/msg_defs" > "$build/msg_defs/install.log" 2>&1 \
 
 say "install carruthers_ros (colcon layout: lib/carruthers_ros/<exe>, ament index)"
 # Reinstall whenever the package's sources, config or data change (a copy install takes ~3 s).
-pkg_hash=$(cd "$root" && find setup.py setup.cfg package.xml resource carruthers_ros config data \
+pkg_hash=$(cd "$root" && find setup.py setup.cfg package.xml resource carruthers_ros config data launch policies \
              -type f ! -name '*.pyc' -print0 2>/dev/null | sort -z | xargs -0 sha256sum | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamps/package" 2>/dev/null)" != "$pkg_hash" ] || \
    [ ! -f "$venv/share/ament_index/resource_index/packages/carruthers_ros" ]; then

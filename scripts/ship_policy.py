@@ -58,13 +58,17 @@ def main(argv=None) -> int:
     (out / 'training.json').write_text(json.dumps(meta, indent=1))
     sha = hashlib.sha256((out / 'model.zip').read_bytes()).hexdigest()
     result = meta['result']
+    sys.path.insert(0, str(ROOT / 'bench'))
+    from results import _training_wall       # every segment of a resumed run
+    wall = max(float(result['wall_s']), _training_wall(run))
+    segments = len(list(run.glob('logs*')))
     measured = ''
     if options.rollout:
         r = json.loads(pathlib.Path(options.rollout).read_text())
         feasible = r.get('feasible', None)
         if isinstance(feasible, (int, float)) and 'episodes' in r:
             measured = (f'{int(feasible)}/{r["episodes"]} rollouts feasible, best J '
-                        f'{r.get("best_J")}')
+                        f'{r.get("best_J"):.3f}')
         elif 'feasible_rate' in r:
             measured = f'{r["feasible_rate"] * 100:.0f} % of {r["episodes"]} rollouts feasible'
     command = ' '.join(meta.get('argv') or []) or '(not recorded)'
@@ -75,8 +79,10 @@ def main(argv=None) -> int:
             if line.startswith('| `') and '` |' in line:
                 rows[line.split('`')[1]] = line
     rows[horizon] = (f'| `{horizon}` | {result["timesteps"]:,} steps, profile '
-                     f'`{result["profile"]}`, seed {meta["seed"]}, {result["wall_s"]:.0f} s at '
-                     f'{result["steps_per_s"]:.0f} steps/s | `{command}` | '
+                     f'`{result["profile"]}`, seed {meta["seed"]}, {wall:.0f} s at '
+                     f'{result["timesteps"] / wall:.0f} steps/s'
+                     + (f' ({segments} segments: resumed from a checkpoint)' if segments > 1
+                        else '') + f' | `{command}` | '
                      f'`{(meta.get("commit") or "")[:10]}` | '
                      f'`{(meta.get("training_config_sha256") or "")[:12]}` | '
                      f'`{meta["fingerprint"]}` | `{sha[:12]}` | {measured} |')

@@ -41,6 +41,14 @@ def test_ament_index_lists_both_packages():
     assert 'carruthers_interfaces' in packages
     prefix = pathlib.Path(get_package_prefix('carruthers_ros'))
     assert (prefix / 'share' / 'carruthers_ros' / 'package.xml').is_file()
+    # Installed data beside it: config, launch file and the shipped policies with provenance.
+    share = prefix / 'share' / 'carruthers_ros'
+    assert (share / 'config' / 'training.yaml').is_file()
+    assert (share / 'launch' / 'carruthers_launch.py').is_file()
+    for folder in sorted((ROOT / 'policies').glob('*/model.zip')):
+        installed = share / 'policies' / folder.parent.name
+        assert (installed / 'model.zip').read_bytes() == folder.read_bytes()
+        assert (installed / 'training.json').is_file()
 
 
 def test_every_declared_executable_is_where_ros2_run_looks():

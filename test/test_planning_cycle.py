@@ -112,3 +112,46 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
     strict = prefer_stable(scenario, plan(), previous, 0.001)
     assert strict.chosen_candidate == 0 and strict.cost == a.cost   # best J, still reported
     assert 'keeps 0' in strict.notes[-1]
+
+
+def _descendants(pid):
+    """Every live process below pid (from /proc: no psutil here)."""
+    import os
+    children = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as f:
+                    ppid = int(f.read().rsplit(')', 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
+    """A DRL cycle trains with worker processes; cancelling it leaves none behind."""
+    import os
+    worker = PlanningWorker()
+    worker.start(request(planner='drl', warm_start_steps=10 ** 6, profile='small',
+                         end_utc='2025-11-14T00:00:00Z'))
+    deadline = time.monotonic() + 120
+    seen, family = [], []
+    while time.monotonic() < deadline:
+        seen += worker.poll()
+        family = _descendants(worker._process.pid)
+        if any(m[0] == 'progress' and 'warm start:' in m[3] for m in seen) and len(family) >= 2:
+            break
+        assert not any(m[0] == 'error' for m in seen), seen
+        time.sleep(0.2)
+    assert len(family) >= 2, f'expected training workers under the cycle, saw {family}'
+    assert worker.cancel() is True
+    time.sleep(0.5)
+    alive = [p for p in family if os.path.exists(f'/proc/{p}')
+             and open(f'/proc/{p}/stat').read().rsplit(')', 1)[1].split()[0] != 'Z']
+    assert not alive, f'left behind: {alive}'
