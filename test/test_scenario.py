@@ -74,3 +74,18 @@ def test_unreadable_config_file(tmp_path):
     bad.write_text('horizons: [unclosed')
     with pytest.raises(ScenarioError, match='cannot read scenario config'):
         load_scenario(config=bad)
+
+
+def test_the_times_of_a_named_horizon_are_that_horizon():
+    """A planning cycle rebuilds the scenario from the constraint set's times: it must be the
+    named horizon (same name and fingerprint), or the shipped policy for it is not found."""
+    import yaml
+    named = load_scenario('one_month')
+    config = yaml.safe_load(yaml.safe_dump(named.config, sort_keys=True))   # as sent
+    again = load_scenario('one_month', config=config, start_utc='2025-11-10T00:00:00Z',
+                          end_utc='2025-12-10T00:00:00Z')
+    assert again.name == 'one_month' and again.fingerprint() == named.fingerprint()
+    other = load_scenario(config=config, start_utc='2025-11-10T00:00:00Z',
+                          end_utc='2025-11-14T00:00:00Z')
+    assert other.name == '2025-11-10T00:00:00Z..2025-11-14T00:00:00Z'
+    assert other.fingerprint() != named.fingerprint()

@@ -146,8 +146,18 @@ def load_scenario(horizon: Optional[str] = None,
         end_utc = end_utc or _need(cfg, f'horizons.{name}.end_utc')
         cfg_used = dict(cfg)
     else:
-        name = f'{start_utc}..{end_utc}'
-        cfg_used = dict(cfg, horizons={name: {'start_utc': start_utc, 'end_utc': end_utc}})
+        # Times that are a named horizon's are that horizon (same name and fingerprint): a
+        # planning cycle rebuilds the scenario from the constraint set's times, and must find
+        # the policy shipped and trained for it.
+        horizons = cfg.get('horizons') if isinstance(cfg.get('horizons'), Mapping) else {}
+        named = [n for n, h in horizons.items() if isinstance(h, Mapping)
+                 and h.get('start_utc') == start_utc and h.get('end_utc') == end_utc]
+        if named and (horizon is None or horizon in named):
+            name = horizon if horizon in named else sorted(named)[0]
+            cfg_used = dict(cfg)
+        else:
+            name = f'{start_utc}..{end_utc}'
+            cfg_used = dict(cfg, horizons={name: {'start_utc': start_utc, 'end_utc': end_utc}})
     t0, t_end = parse_utc(start_utc), parse_utc(end_utc)
     with _section('step_s'):
         step = int(cfg.get('step_s', 30))
