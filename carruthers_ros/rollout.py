@@ -207,10 +207,18 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
             # interpreter per worker costs more than these episodes: run them here.
             workers = 1
     if workers == 1:
-        runner = EpisodeRunner(*args)
-        for job in jobs:
-            results.append(runner.run(*job))
-            bar(results[-1])
+        # One small MLP forward per decision: a single torch thread is fastest, and does not
+        # fight whatever else the machine runs (measured beside a training run: 2.0-2.3 s per
+        # one-month episode with 2 torch threads, 0.45-0.6 s with one).
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            runner = EpisodeRunner(*args)
+            for job in jobs:
+                results.append(runner.run(*job))
+                bar(results[-1])
+        finally:
+            torch.set_num_threads(threads)
     else:
         ctx = mp.get_context(start_method or 'fork')
         with ctx.Pool(workers, initializer=_init_worker, initargs=(args,)) as pool:
