@@ -228,7 +228,10 @@ def test_a_burst_of_100_updates_is_applied_in_order(node_set):
 
 
 def test_sigint_shuts_every_node_down_cleanly(node_set):
-    _, procs = node_set
+    client, procs = node_set
+    # Every node up and spinning (an approved plan for the current revision needs them all):
+    # a SIGINT still inside `import` is not the shutdown this test is about.
+    client.approved_for(client.current_blackouts(timeout=60).revision, CYCLE)
     for p in procs.values():
         assert p.poll() is None, p.communicate()[0][-2000:]
         os.killpg(p.pid, signal.SIGINT)

@@ -82,6 +82,13 @@ class SchedulerNode(Node):
             description='wait this long after the newest revision before planning, so a burst '
                         'of updates costs one planning cycle, not one per update')).value
         self.pending_since: Optional[float] = None
+        self.discovery_s = self.declare_parameter('discovery_settle_s', 2.0, ParameterDescriptor(
+            description='before the first cycle, wait until the subscribers of the cycle '
+                        'record have not changed for this long (at most 5x), so the audit '
+                        'recorder gets the first record too: a volatile message sent before '
+                        'DDS discovery matched a reader never reaches it')).value
+        self._started = time.monotonic()
+        self._subscribers = (-1, self._started)
 
         self.constraint_set: Optional[ConstraintSet] = None
         self.blackout_set: Optional[BlackoutSet] = None
@@ -131,9 +138,20 @@ class SchedulerNode(Node):
             self.running = None
         self.pending_since = time.monotonic()
 
+    def discovery_settled(self) -> bool:
+        """Has the set of readers of the cycle record stopped changing (or waited enough)?"""
+        now = time.monotonic()
+        count = self.cycle_publisher.get_subscription_count()
+        if count != self._subscribers[0]:
+            self._subscribers = (count, now)
+        return (now - self._subscribers[1] >= self.discovery_s
+                or now - self._started >= 5 * self.discovery_s)
+
     def plan(self):
         if self.constraint_set is None or self.blackout_set is None:
             return
+        if self.cycle == 0 and not self.discovery_settled():
+            return                              # poll() asks again in 0.2 s
         self.pending_since = None
         self.cycle += 1
         cs, bs = self.constraint_set, self.blackout_set
