@@ -418,6 +418,9 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
             out.append(f'  {_iso(s.header.stamp)}  {s.phase:<10} {100 * s.progress:3.0f}%  '
                        f'{s.message}')
     fin = c.finished
+    if fin is not None and list(fin.notes):
+        out.append('planner notes:')               # warm start, fallback, plan stability
+        out += [f'  {n}' for n in fin.notes]
     if fin is not None and fin.candidates:
         out.append(f'candidates ({len(fin.candidates)}; chosen: '
                    f'{fin.chosen_candidate if fin.chosen_candidate >= 0 else "none"}):')
