@@ -280,8 +280,8 @@ def plan_cycle(scenario, request: Mapping[str, Any],
     for this horizon (`shipped_policy`). When the policy was trained on another scenario
     (another blackout revision: the fingerprint in its training.json differs) and
     ``warm_start_steps`` > 0, it is first trained that many steps on this one: the paper's
-    on-demand retraining, started warm. Without any policy, ``warm_start_steps`` trains
-    from scratch. Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
+    on-demand retraining, started warm. Without any policy, ``scratch_steps`` trains one
+    from scratch (else ValueError: the node then falls back to its heuristic). Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
     ``run_dir`` (where an adapted policy is written; default a temporary folder).
     progress(phase, fraction, message) gets 'training' and 'rollout' updates.
     """
@@ -306,10 +306,14 @@ def plan_cycle(scenario, request: Mapping[str, Any],
                 notes.append(f'previous policy not used: {exc}')
         if not policy:
             policy = shipped_policy(scenario) or ''
+    if not policy:
+        # From scratch only when asked for: a few thousand steps from nothing plan worse than
+        # the heuristic the node falls back to.
+        warm = int(request.get('scratch_steps', 0) or 0)
     if not policy and warm <= 0:
         raise ValueError(f'the drl planner has no policy for scenario {scenario.name!r} '
                          f'({len(scenario.blocks)} blocks): give policy_path (drl train ...) '
-                         'or warm_start_steps > 0 to train one in the cycle')
+                         'or scratch_steps > 0 to train one in the cycle')
     fingerprint = scenario.fingerprint()
     trained_on = policy_fingerprint(policy) if policy else None
     if policy and trained_on == fingerprint:

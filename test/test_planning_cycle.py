@@ -138,7 +138,7 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     """A DRL cycle trains with worker processes; cancelling it leaves none behind."""
     import os
     worker = PlanningWorker()
-    worker.start(request(planner='drl', warm_start_steps=10 ** 6, profile='small',
+    worker.start(request(planner='drl', scratch_steps=10 ** 6, profile='small',
                          end_utc='2025-11-14T00:00:00Z'))
     deadline = time.monotonic() + 120
     seen, family = [], []

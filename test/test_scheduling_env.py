@@ -327,7 +327,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     from carruthers_ros.rollout import plan_cycle, policy_fingerprint
     scenario = problem[0]
     seen = []
-    first = plan_cycle(scenario, {'warm_start_steps': 128, 'rollouts': 2, 'profile': 'smoke',
+    first = plan_cycle(scenario, {'scratch_steps': 128, 'rollouts': 2, 'profile': 'smoke',
                                   'run_dir': str(tmp_path / 'c1')}, lambda *a: seen.append(a))
     assert {p for p, _, _ in seen} == {'training', 'rollout'}
     assert len(first.episodes) == 2 and first.placements
@@ -352,6 +352,8 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     assert policy_fingerprint(third.policy_path) == moved.fingerprint()
     with pytest.raises(ValueError, match='policy_path'):
         plan_cycle(scenario, {}, lambda *a: None)
+    with pytest.raises(ValueError, match='no policy'):       # warm starts need a policy
+        plan_cycle(scenario, {'warm_start_steps': 128}, lambda *a: None)
 
 
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
