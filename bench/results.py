@@ -335,9 +335,16 @@ class Bench:
                                              'schedule/required_ok')):
                     pts = [(s, r[column]) for s, r in zip(steps, rows) if r.get(column) is not None]
                     if pts:
-                        ax.plot(*zip(*pts), label=label)
-            for ax, title in zip(axes, ('episode reward', "final J' of the episode",
-                                        'share of episodes with SCI-3/4/5 met')):
+                        # Each logged value is a few episodes (each with its own ground truth
+                        # g): a running mean over 25 updates shows the trend.
+                        xs, ys = zip(*pts)
+                        k = min(25, len(ys))
+                        smooth = [sum(ys[max(0, i - k + 1):i + 1]) / len(ys[max(0, i - k + 1):i + 1])
+                                  for i in range(len(ys))]
+                        ax.plot(xs, smooth, label=label)
+            for ax, title in zip(axes, ('episode reward (running mean)',
+                                        "final J' of the episode (running mean)",
+                                        'share of episodes with SCI-3/4/5 met (running mean)')):
                 ax.set_title(title)
                 ax.set_xlabel('environment steps')
                 ax.grid(alpha=0.3)
@@ -457,22 +464,25 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                          f'steps/s) + rollout ({d["episodes"]} episodes, '
                          f'{d["rollout_wall_s"]:.0f} s).')
             others = [r for r in rows if r['method'] != 'DRL' and r['feasible']]
-            for column, what in (('cost', 'J (seed 0, the one every planner optimised)'),
+            for column, what in (('cost', 'J on seed 0 (what every planner optimised)'),
                                  ('J_heldout', 'held-out J (seeds 1-4)')):
-                ranked = [r for r in others if r.get(column) is not None]
                 mine = d['row'].get(column)
-                if not ranked or mine is None:
-                    continue
-                best = min(ranked, key=lambda r: r[column])
-                if mine < best[column]:
-                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) beats every other '
-                                    f'planner (best: {best["method"]} {best[column]:.3f}).')
-                else:
-                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) does **not** beat '
-                                    f'{best["method"]} ({best[column]:.3f}).')
+                parts = []
+                for group, label in (([r for r in others if r['method'].startswith('heuristic')],
+                                      'every heuristic (the paper\'s claim)'),
+                                     (others, 'every planner we have')):
+                    ranked = [r for r in group if r.get(column) is not None]
+                    if not ranked or mine is None:
+                        continue
+                    best = min(ranked, key=lambda r: r[column])
+                    word = 'beats' if mine < best[column] else '**does not beat**'
+                    parts.append(f'{word} {label} (best {best["method"]} {best[column]:.3f})')
+                if parts:
+                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) '
+                                    + '; '.join(parts) + '.')
             lines.append('')
     if verdicts:
-        lines += ['**Verdict.** ' + ' '.join(verdicts), '']
+        lines += ['**Verdict.**', ''] + [f'- {v}' for v in verdicts] + ['']
 
     # 2. feasibility over seeds
     lines += ['## Strict feasibility of the DRL rollouts', '',
