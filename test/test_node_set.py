@@ -59,6 +59,11 @@ def node_set(tmp_path_factory, ros_env_module):
     key = new_key()
     keys = write_key_file(tmp_path_factory.mktemp('keys') / 'operator_keys.yaml',
                           {'test-operator': key, 'other-operator': new_key()})
+    # The test's client listens before any node exists: reports are volatile, and one sent
+    # before DDS discovery matched a reader never reaches it (under load that takes seconds).
+    rclpy.init()
+    from carruthers_ros.operator import OperatorClient
+    client = OperatorClient('test_operator', operator_id='test-operator', key=bytes.fromhex(key))
     procs = {
         'constraint_input_node': node('constraint_input_node', f'scenario_config:={path}',
                                       f'start_utc:={START}', f'end_utc:={END}',
@@ -72,9 +77,6 @@ def node_set(tmp_path_factory, ros_env_module):
         'science_ops': node('validator_node', 'validator_name:=science_ops',
                             'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]', env=env),
     }
-    rclpy.init()
-    from carruthers_ros.operator import OperatorClient
-    client = OperatorClient('test_operator', operator_id='test-operator', key=bytes.fromhex(key))
     yield client, procs
     client.close()
     rclpy.try_shutdown()
