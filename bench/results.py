@@ -405,8 +405,11 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     p = bench.p
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip() or 'unknown'
-    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
-                           capture_output=True, text=True).stdout.strip()
+    # The page and its pictures are this command's own output: not a change to the code.
+    dirty = [line for line in subprocess.run(
+        ['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
+        capture_output=True, text=True).stdout.splitlines()
+        if not line[3:].startswith(('docs/RESULTS', 'docs/results-'))]
     lines = [
         '# Results: the paper\'s evaluation on this machine',
         '',
