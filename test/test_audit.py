@@ -320,6 +320,11 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
     try:
         wait_for(lambda: watcher.node.count_subscribers(CANDIDATE_SCHEDULE) >= 2, 60,
                  'the fresh validator')
+        # And its report publisher known to the watcher: a report is volatile, and one sent
+        # before discovery matched the watcher's reader would never reach it.
+        wait_for(lambda: watcher.node.count_publishers('/carruthers/validation_report') >= 1,
+                 60, "the fresh validator's report publisher")
+        time.sleep(1.0)
         replay = subprocess.run(
             [sys.executable, '-m', 'carruthers_ros.replay', str(run['a']), str(recorded.index),
              '--rate', '4', '--delay', '0.2', '--wait', '30', '--hold', '2', '--topics',
