@@ -61,7 +61,7 @@ PROFILES: Dict[str, Dict[str, Any]] = {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
         'cpsat_s': {'one_month': 120, 'two_month': 120},
         'drl_steps': {'one_month': 1_500_000, 'two_month': 1_500_000}, 'episodes': 50,
-        'extra_seeds': [], 'warm_steps': 50_000, 'retrain_steps': 1_500_000,
+        'extra_seeds': [1, 2], 'warm_steps': 50_000, 'retrain_steps': 1_500_000,
         'ablation_steps': 1_500_000,
     },
 }

@@ -77,6 +77,14 @@ Every constant is in config/training.yaml, section ``env.reward``:
   when the clock passes the target's last statically possible start). Same
   penalties, charged earlier: credit assignment over a ~400-decision episode.
 
+The episode summary (``info['episode_summary']``) is the env's own bookkeeping of
+SCI-3/4/5, not the validator's verdict. With the mask on the two agree (every masked
+rollout is validated). Without it (the ablation) they can differ in one known way: a block
+placed across a blackout (an INST-8 break) has its Earth imaging closed at the blackout's
+start here, while the validator carries the sticky span of the images after the blackout's
+start to the next event, so SCI-5 gaps count up to a few hours more there. That schedule is
+infeasible either way; the env does not model overlapping a blackout beyond executing it.
+
 ## Starting State
 
 t0 of the scenario, nothing executed. The ground truth g used by J' is drawn from
@@ -760,10 +768,14 @@ class ScheduleEnv(gym.Env):
             reward += self.rw['sci4_missing'] * missing4
         else:
             reward += self._charge_sci4(self.n_cells + 1)
+        # SCI-4 is "exactly once": the mask forbids a repeat, the unmasked ablation does not,
+        # and the validator fails a repeated target just as a missing one.
+        repeated4 = int((b.executed[self.sci4_blocks] > 1).sum())
         info['episode_summary'] = {
             'sci3_missing': len(missing_days), 'sci4_missing': missing4,
-            'sci5_violations': self._sci5_violations,
-            'required_ok': not missing_days and not missing4 and not self._sci5_violations,
+            'sci4_repeated': repeated4, 'sci5_violations': self._sci5_violations,
+            'required_ok': (not missing_days and not missing4 and not repeated4
+                            and not self._sci5_violations),
             'blocks': len(b.placements), 'star_blocks': self._n_star_blocks,
             'decisions': self._decisions, 'j_partial': self._last_j,
             'return': self._returns + reward,

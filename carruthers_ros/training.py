@@ -364,8 +364,8 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
 class EpisodeSummaryCallback(BaseCallback):
     """Logs the environments' episode summaries (required sequences, stars, J') per rollout."""
 
-    KEYS = ('required_ok', 'sci3_missing', 'sci4_missing', 'sci5_violations', 'star_blocks',
-            'blocks', 'decisions', 'j_partial')
+    KEYS = ('required_ok', 'sci3_missing', 'sci4_missing', 'sci4_repeated', 'sci5_violations',
+            'star_blocks', 'blocks', 'decisions', 'j_partial')
 
     def __init__(self, verbose: int = 0):
         super().__init__(verbose)

@@ -259,6 +259,23 @@ def test_unmasked_ablation_executes_anything(problem):
     assert len(env.builder.placements) == 1
 
 
+def test_unmasked_repeat_of_a_sci4_target_is_not_counted_as_met(problem):
+    """SCI-4 is 'exactly once': an unmasked repeat fails the summary as it fails the validator."""
+    env = make(problem, masking=False)
+    env.reset(seed=0)
+    target = next(int(b) for k, b in enumerate(env.sci4_blocks) if len(env.sci4_chances[k]))
+    env.step(target)
+    env.step(target)
+    term, info = False, {}
+    while not term:
+        _, _, term, _, info = env.step(env.noop)
+    summary = info['episode_summary']
+    assert summary['sci4_repeated'] == 1 and not summary['required_ok']
+    twice = [v for v in validate(env.schedule(), problem[0].rules).by_constraint()['SCI-4']
+             if 'occurs 2 times' in v.message]
+    assert len(twice) == 1, twice
+
+
 def test_alpha_schedule():
     assert se.alpha(0.0) == pytest.approx(1.0)
     assert se.alpha(1.0) == pytest.approx(30.0)
