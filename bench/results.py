@@ -55,14 +55,14 @@ PROFILES: Dict[str, Dict[str, Any]] = {
         'cpsat_s': {'one_month': 15, 'two_month': 0},
         'drl_steps': {'one_month': 40_000, 'two_month': 20_000}, 'episodes': 10,
         'extra_seeds': [1], 'warm_steps': 10_000, 'retrain_steps': 40_000,
-        'ablation_steps': 40_000,
+        'ablation_steps': 40_000, 'cost_pool': [10, 11],
     },
     'full': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
         'cpsat_s': {'one_month': 120, 'two_month': 120},
         'drl_steps': {'one_month': 1_500_000, 'two_month': 1_500_000}, 'episodes': 50,
         'extra_seeds': [1, 2], 'warm_steps': 50_000, 'retrain_steps': 1_500_000,
-        'ablation_steps': 1_500_000,
+        'ablation_steps': 1_500_000, 'cost_pool': list(range(10, 18)),
     },
 }
 # The paper's Tables 1 and 2 (its cost J and % time on stars per method), for the ordering
@@ -184,7 +184,8 @@ class Bench:
         return self.cached(f'cpsat_{horizon}', run)
 
     def drl(self, key: str, horizon: str, steps: int, seed: int = 0, masking: bool = True,
-            shifted: bool = False, init_model: Optional[str] = None) -> Dict[str, Any]:
+            shifted: bool = False, init_model: Optional[str] = None,
+            env_overrides: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
         """Train (or reuse a finished run folder), then roll out; the result row."""
         def run():
             from carruthers_ros.model.heuristics import PlanResult
@@ -206,7 +207,7 @@ class Bench:
                 log(f'{key}: reusing the finished training in {out}')
             else:
                 t = train(spec, profile='small', out=out, total_timesteps=steps, seed=seed,
-                          masking=masking, init_model=init_model,
+                          masking=masking, init_model=init_model, env_overrides=env_overrides,
                           resume=init_model is None and not self.fresh,
                           progress_bar=sys.stderr.isatty(), verbose=0)
                 trained = {'timesteps': t.timesteps, 'new_timesteps': t.new_timesteps,
@@ -238,6 +239,7 @@ class Bench:
                     'best_J': costs[0] if costs else None,
                     'median_J': costs[len(costs) // 2] if costs else None,
                     'failed_by': failed, 'seed': seed, 'masking': masking, 'shifted': shifted,
+                    'cost_seeds': list((env_over or {}).get('cost_seeds') or []),
                     'placements': [list(p) for p in chosen.placements],
                     'fingerprint': scenario.fingerprint(), 'run_dir': str(out)}
         return self.cached(key, run)
@@ -443,9 +445,14 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         c = bench.load(f'cpsat_{horizon}')
         rows += c['rows'] if c else []
         d = bench.load(f'drl_{horizon}_s0')
-        if d:
-            row = dict(d['row'])
-            row['wall_s'] = d['training']['wall_s'] + d['rollout_wall_s']
+        drl_runs = [(d, 'DRL')] if d else []
+        pooled = bench.load(f'drl_{horizon}_pool') if horizon == 'one_month' else None
+        if pooled:
+            drl_runs.append((pooled, 'DRL, cost-seed pool'))
+        for run, label in drl_runs:
+            row = dict(run['row'])
+            row['method'] = label
+            row['wall_s'] = run['training']['wall_s'] + run['rollout_wall_s']
             rows.append(row)
         for r in rows:
             key = next((k for k in PAPER[horizon] if r['method'] in (k, f'heuristic-{k}')
@@ -466,10 +473,17 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                          f'{d["training"]["wall_s"]:.0f} s at {d["training"]["steps_per_s"]:.0f} '
                          f'steps/s) + rollout ({d["episodes"]} episodes, '
                          f'{d["rollout_wall_s"]:.0f} s).')
-            others = [r for r in rows if r['method'] != 'DRL' and r['feasible']]
-            for column, what in (('cost', 'J on seed 0 (what every planner optimised)'),
-                                 ('J_heldout', 'held-out J (seeds 1-4)')):
-                mine = d['row'].get(column)
+            if pooled:
+                lines.append(f'DRL, cost-seed pool: the same training, but J\' of each episode '
+                             f'on a noise seed drawn from {pooled["cost_seeds"]} (none of them '
+                             'the evaluation seed 0 or the held-out seeds 1-4); its rollouts '
+                             'are scored, and the best chosen, on seed 0 like every planner.')
+            others = [r for r in rows if not r['method'].startswith('DRL') and r['feasible']]
+            for (run, drl_label), (column, what) in [
+                    (x, y) for x in drl_runs
+                    for y in (('cost', 'J on seed 0 (what every planner optimised)'),
+                              ('J_heldout', 'held-out J (seeds 1-4)'))]:
+                mine = run['row'].get(column)
                 parts = []
                 for group, label in (([r for r in others if r['method'].startswith('heuristic')],
                                       'every heuristic (the paper\'s claim)'),
@@ -481,7 +495,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                     word = 'beats' if mine < best[column] else '**does not beat**'
                     parts.append(f'{word} {label} (best {best["method"]} {best[column]:.3f})')
                 if parts:
-                    verdicts.append(f'{horizon}, {what}: the DRL ({mine:.3f}) '
+                    verdicts.append(f'{horizon}, {what}: the {drl_label} ({mine:.3f}) '
                                     + '; '.join(parts) + '.')
             lines.append('')
     if verdicts:
@@ -495,6 +509,8 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
               'median J | failed checks |', '|---|---|---|---|---|---|---|---|---|']
     runs = [(f'drl_{h}_s0', h, 'default') for h in p['horizons']]
     runs += [(f'drl_one_month_s{s}', 'one_month', 'default') for s in p['extra_seeds']]
+    if p.get('cost_pool'):
+        runs.append(('drl_one_month_pool', 'one_month', 'default'))
     runs += [('agility_warm', 'one_month', 'maneuver shifted'),
              ('agility_retrain', 'one_month', 'maneuver shifted')]
     for key, horizon, blackouts in runs:
@@ -507,6 +523,18 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                      f'{_fmt(r["best_J"])} | {_fmt(r["median_J"])} | '
                      f'{", ".join(f"{k} x{v}" for k, v in sorted(r["failed_by"].items())) or "none"} |')
     lines.append('')
+    seeds = [r for r in (bench.load(f'drl_one_month_s{s}') for s in [0] + list(p['extra_seeds']))
+             if r]
+    if len(seeds) > 1:
+        js = [r['best_J'] for r in seeds if r['best_J'] is not None]
+        held = [r['row'].get('J_heldout') for r in seeds if r['row'].get('J_heldout') is not None]
+        lines += [f'Over the {len(seeds)} training seeds of the default one-month scenario '
+                  f'({", ".join(str(r["seed"]) for r in seeds)}): '
+                  f'{sum(r["feasible"] for r in seeds)}/{sum(r["episodes"] for r in seeds)} '
+                  'rollouts feasible'
+                  + (f'; best J {min(js):.3f} to {max(js):.3f}' if js else '')
+                  + (f'; held-out J of the chosen schedule {min(held):.3f} to {max(held):.3f}'
+                     if held else '') + '.', '']
 
     # 3. ablation
     a = bench.load('ablation_one_month')
@@ -624,6 +652,9 @@ def main(argv=None) -> int:
         for seed in p['extra_seeds']:
             bench.drl(f'drl_one_month_s{seed}', 'one_month', p['drl_steps']['one_month'],
                       seed=seed)
+        if p.get('cost_pool'):
+            bench.drl('drl_one_month_pool', 'one_month', p['drl_steps']['one_month'],
+                      env_overrides={'cost_seeds': list(p['cost_pool'])})
     pictures = bench.pictures(page.parent)
     write_page(bench, page, pictures)
     log(f'{page} written ({time.perf_counter() - started:.0f} s)')

@@ -88,7 +88,10 @@ infeasible either way; the env does not model overlapping a blackout beyond exec
 ## Starting State
 
 t0 of the scenario, nothing executed. The ground truth g used by J' is drawn from
-``self.np_random`` at reset (``options={'ground_truth': g}`` fixes it).
+``self.np_random`` at reset (``options={'ground_truth': g}`` fixes it). With ``cost_seeds``
+(ours) the ScienceCost's noise seed is drawn there too, from that pool
+(``options={'cost_seed': s}`` fixes it): J' on one noise draw rewards a schedule fitted to
+that draw. The pool applies only when the env builds its own cost (``cost`` None).
 
 ## Episode End
 
@@ -300,9 +303,13 @@ class ScheduleEnv(gym.Env):
         self.tables = tables
         self.cfg = env_config(config)
         self._check_config(self.cfg)
+        # A pool of cost noise seeds, one drawn per episode (the env's own cost only).
+        self.cost_pool: Dict[int, Any] = {}
         if cost is None:
+            self.cost_pool = {int(s): shared_cost(scenario, int(s)) for s in self.cfg['cost_seeds']}
             cost = shared_cost(scenario, cost_seed)
         self.cost = cost if cost is not False else None
+        self.cost_seed = int(getattr(self.cost, 'seed', cost_seed))
         self.render_mode = render_mode
 
         t = tables
@@ -375,7 +382,7 @@ class ScheduleEnv(gym.Env):
                         row.append((where[0], where[1], seconds))
                 self._dense_items.append(row)
         self.builder = _Builder(scenario, tables)
-        self._j_empty: Optional[float] = None
+        self._j_empty: Dict[int, float] = {}
         self._started = False
 
     # ------------------------------------------------------------------ helpers
@@ -399,6 +406,10 @@ class ScheduleEnv(gym.Env):
                        '(unobserved | skip)')
         if not float(p['every_days']) > 0:
             bad.append(f"reward.partial.every_days={p['every_days']!r} (must be > 0)")
+        seeds = cfg.get('cost_seeds')
+        if not isinstance(seeds, (list, tuple)) or not all(
+                isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
+            bad.append(f'cost_seeds={seeds!r} (a list of non-negative integers)')
         if bad:
             raise ValueError('training config env section: ' + '; '.join(bad))
 
@@ -567,6 +578,14 @@ class ScheduleEnv(gym.Env):
         self._sci4_charged = np.zeros(len(self.sci4_blocks), dtype=bool)
         self._returns = 0.0
         self._decisions = 0
+        chosen = (options or {}).get('cost_seed')
+        if chosen is not None or self.cost_pool:
+            pool = sorted(self.cost_pool)
+            if chosen is None:
+                chosen = pool[int(self.np_random.integers(len(pool)))]
+            if int(chosen) not in self.cost_pool:
+                raise ValueError(f'options cost_seed {chosen!r} is not in the pool {pool}')
+            self.cost, self.cost_seed = self.cost_pool[int(chosen)], int(chosen)
         g = (options or {}).get('ground_truth')
         self._gt = int(g) if g is not None else int(self.np_random.integers(self.n_gt))
         if not 0 <= self._gt < self.n_gt:
@@ -575,7 +594,7 @@ class ScheduleEnv(gym.Env):
         reward = self._advance()            # t0 may lie where nothing is possible
         self._pending = reward              # paid with the first step (reset has no reward)
         self._refresh_mask()
-        return self._observe(), {'ground_truth': self._gt}
+        return self._observe(), {'ground_truth': self._gt, 'cost_seed': self.cost_seed}
 
     def step(self, action):
         if not self._started:
@@ -714,9 +733,10 @@ class ScheduleEnv(gym.Env):
         return float(self.cost.J_partial(observations, g))
 
     def _empty_value(self) -> float:
-        if self._j_empty is None:
-            self._j_empty = float(self.cost.J({})) / self.n_gt
-        return self._j_empty
+        key = id(self.cost)                       # the unobserved penalty is the cost's
+        if key not in self._j_empty:
+            self._j_empty[key] = float(self.cost.J({})) / self.n_gt
+        return self._j_empty[key]
 
     def _evaluate(self) -> float:
         """The paper's partial validation J' (improvement-based after the first)."""

@@ -351,7 +351,8 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
     """``n_envs`` ScheduleEnvs, in-process (n_workers 0) or grouped in worker processes."""
     spec.problem()                                  # build before forking: shared pages
     if cost is None:
-        shared_cost(spec.problem()[0], cost_seed)
+        for s in [cost_seed] + list(env_config(env_overrides)['cost_seeds']):
+            shared_cost(spec.problem()[0], s)
     fns = [partial(make_env, spec, env_overrides, cost, cost_seed) for _ in range(n_envs)]
     workers = resolve_workers(n_workers, n_envs)
     vec: VecEnv = DummyVecEnv(fns) if workers == 0 else GroupedSubprocVecEnv(fns, workers)

@@ -26,6 +26,9 @@ env:
   masking: true                # false: action_masks() allows everything and a masked block is
                                # executed anyway (the plain-PPO ablation)
   invalid_action: wait         # a masked block chosen while masking is on: wait | raise
+  cost_seeds: []               # ours: ScienceCost noise seeds, one drawn per episode for J'
+                               # ([]: the single cost_seed). J' on one draw fits that draw: the
+                               # seed-0 policy scored J 11.600 on seed 0, 11.953 on seeds 1-4
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
                                # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month

@@ -386,3 +386,30 @@ def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(prob
     assert 'drl planner unavailable' in result['notes'][0]
     with pytest.raises(ValueError, match='no policy'):
         run_planning_cycle(dict(request, fallback_heuristic=False), lambda *a: None)
+
+
+def test_cost_seed_pool_draws_one_noise_seed_per_episode(problem):
+    scenario, tables = problem
+    env = se.ScheduleEnv(scenario=scenario, tables=tables, config={'cost_seeds': [3, 5]})
+    drawn = {env.reset(seed=s)[1]['cost_seed'] for s in range(12)}
+    assert drawn == {3, 5}
+    assert env.cost is se.shared_cost(scenario, env.cost_seed)
+    # The same trajectory scored on two noise draws: J' (the reward) differs.
+    finals = {}
+    for s in (3, 5):
+        env.reset(seed=0, options={'cost_seed': s})
+        rng = np.random.default_rng(0)
+        term, info = False, {}
+        while not term:
+            _, _, term, _, info = env.step(required_first(env, rng))
+        finals[s] = info['episode_summary']['j_partial']
+    assert finals[3] != pytest.approx(finals[5], rel=1e-6), finals
+    with pytest.raises(ValueError, match='not in the pool'):
+        env.reset(seed=0, options={'cost_seed': 7})
+    # A cost handed in is used as is (rollouts score on their own seed).
+    fixed = se.ScheduleEnv(scenario=scenario, tables=tables, cost=FakeCost(),
+                           config={'cost_seeds': [3, 5]})
+    assert not fixed.cost_pool and isinstance(fixed.cost, FakeCost)
+    with pytest.raises(ValueError, match='cost_seeds'):
+        se.ScheduleEnv(scenario=scenario, tables=tables, cost=FakeCost(),
+                       config={'cost_seeds': [-1]})
