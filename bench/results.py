@@ -28,6 +28,8 @@ step not run yet is shown as such. Steps, in order:
    (a) the trained policy as is, (b) a warm start from it, (c) a full retrain from scratch,
    (d) the D-optimal heuristic;
 4. the masking ablation: plain PPO, same rewards and budget, no mask;
+   then more training seeds (feasibility over seeds) and a training whose J' draws each
+   episode's noise seed from a pool (``cost_pool``), against fitting one noise draw;
 5. throughput: environment steps/s with masks, training and rollout figures, validator
    and J timings;
 6. pictures: training curves and the best schedule's timeline.
@@ -323,7 +325,10 @@ class Bench:
         made = []
         curves = [('drl_one_month_s0', 'DRL one month'), ('drl_two_month_s0', 'DRL two months'),
                   ('ablation_one_month', 'PPO, no mask (one month)'),
-                  ('agility_retrain', 'retrain, shifted maneuver')]
+                  ('agility_retrain', 'retrain, shifted maneuver'),
+                  ('drl_one_month_pool', 'DRL one month, cost-seed pool')]
+        curves += [(f'drl_one_month_s{s}', f'DRL one month, seed {s}')
+                   for s in self.p['extra_seeds']]
         series = []
         for key, label in curves:
             rows = _progress_rows(self.runs / key)

@@ -1,0 +1,69 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""bench/results.py's page from step results (synthetic JSON: no planner runs here)."""
+
+import importlib.util
+import json
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='module')
+def results():
+    spec = importlib.util.spec_from_file_location('bench_results', ROOT / 'bench' / 'results.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def row(method, cost, heldout, feasible=True):
+    return {'method': method, 'cost': cost, 'J_heldout': heldout, 'stars': 80,
+            'pct_time_on_stars': 50.0, 'blocks': 300, 'images': 4000, 'feasible': feasible,
+            'wall_s': 10.0}
+
+
+def drl(seed, cost, heldout, feasible=50, cost_seeds=()):
+    return {'row': row('DRL', cost, heldout), 'seed': seed, 'episodes': 50,
+            'feasible': feasible, 'best_J': cost, 'median_J': cost + 0.1, 'failed_by': {},
+            'training': {'timesteps': 1000, 'wall_s': 100.0, 'steps_per_s': 10.0},
+            'rollout_wall_s': 5.0, 'rollout_workers': 1, 'cost_seeds': list(cost_seeds)}
+
+
+def test_page_reports_seeds_and_the_cost_seed_pool(results, tmp_path):
+    runs = tmp_path / 'runs'
+    bench = results.Bench('full', runs, fresh=False)
+    steps = {
+        'heuristics_one_month': {'rows': [row('heuristic-a-optimal', 11.6, 11.5)]},
+        'drl_one_month_s0': drl(0, 11.55, 11.9),
+        'drl_one_month_s1': drl(1, 11.70, 11.8, feasible=49),
+        'drl_one_month_pool': drl(0, 11.62, 11.45, cost_seeds=range(10, 18)),
+    }
+    for key, value in steps.items():
+        (runs / f'{key}.json').write_text(json.dumps(value))
+    page = tmp_path / 'RESULTS.md'
+    results.write_page(bench, page, [])
+    text = page.read_text()
+    assert '| DRL, cost-seed pool | 11.620 | 11.450 |' in text
+    assert 'the DRL (11.550) beats every heuristic' in text
+    assert 'held-out J (seeds 1-4): the DRL (11.900) **does not beat** every heuristic' in text
+    assert 'held-out J (seeds 1-4): the DRL, cost-seed pool (11.450) beats every heuristic' in text
+    assert '[10, 11, 12, 13, 14, 15, 16, 17]' in text
+    assert '| drl_one_month_s2 | one_month | default | | | not run |' in text
+    # Seeds 0 and 1 (seed 2 not run yet): 99 of 100 rollouts, J and held-out J ranges.
+    assert ('Over the 2 training seeds of the default one-month scenario (0, 1): 99/100 rollouts '
+            'feasible; best J 11.550 to 11.700; held-out J of the chosen schedule 11.800 to '
+            '11.900.') in text
