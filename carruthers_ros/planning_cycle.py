@@ -68,7 +68,8 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
     previous = request.get('previous_blocks')
     tolerance = float(request.get('stability_tolerance', 0.0) or 0.0)
     if previous and tolerance > 0:
-        result = prefer_stable(scenario, result, previous, tolerance)
+        result = prefer_stable(scenario, result, previous, tolerance,
+                               int(request.get('stability_window_s', 0) or 0))
     progress('validating', 0.97, 'checking the best schedule with the validator')
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     from carruthers_ros.model.validator import validate
@@ -85,20 +86,48 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
             'policy_path': str(getattr(result, 'policy_path', '') or '')}
 
 
-def kept_blocks(scenario, placements, previous) -> int:
-    """How many of the previous plan's (block id, start s) pairs a candidate keeps as they are."""
-    mine = {(scenario.blocks[b].block_id, int(start)) for b, start in placements}
-    return sum((str(block_id), int(start)) in mine for block_id, start in previous)
+def kept_blocks(scenario, placements, previous, window_s: int = 0) -> int:
+    """How many of the previous plan's (block id, start s) blocks a candidate keeps: the same
+    block starting within ``window_s`` of its previous start (0: exactly), each matched once.
+
+    A block moved by minutes is still the block operators briefed (its target, its images);
+    one moved by a day is not. Per block id the two start lists are sorted and matched
+    greedily, which on a line with one window is a maximum matching.
+    """
+    window = max(0, int(window_s))
+    mine: dict = {}
+    for b, start in placements:
+        mine.setdefault(scenario.blocks[b].block_id, []).append(int(start))
+    before: dict = {}
+    for block_id, start in previous:
+        before.setdefault(str(block_id), []).append(int(start))
+    kept = 0
+    for block_id, old in before.items():
+        new = sorted(mine.get(block_id, ()))
+        old.sort()
+        i = j = 0
+        while i < len(old) and j < len(new):
+            if abs(old[i] - new[j]) <= window:
+                kept += 1
+                i += 1
+                j += 1
+            elif new[j] < old[i]:
+                j += 1
+            else:
+                i += 1
+    return kept
 
 
-def prefer_stable(scenario, result: Any, previous, tolerance: float) -> Any:
+def prefer_stable(scenario, result: Any, previous, tolerance: float,
+                  window_s: int = 0) -> Any:
     """Plan stability: among the feasible candidates whose J is within ``tolerance`` (relative)
     of the best, the one that keeps the most blocks of the previous approved plan.
 
     Operators re-brief a plan block by block, so a replan after a small blackout change should
     move what the change forces, not reshuffle the month for a J difference below the
     retrieval's own noise. The candidates are the planner's own (rollout episodes or heuristic
-    variants); the best-J candidate wins ties.
+    variants); the best-J candidate wins ties. A block counts as kept when it starts within
+    ``window_s`` of its previous start (``kept_blocks``).
     """
     pool = [c for c in (getattr(result, 'episodes', None) or getattr(result, 'variants', None)
                         or []) if getattr(c, 'feasible', False) and getattr(c, 'placements', None)]
@@ -106,13 +135,15 @@ def prefer_stable(scenario, result: Any, previous, tolerance: float) -> Any:
         return result
     best_cost = min(c.cost for c in pool)
     near = [c for c in pool if c.cost <= best_cost * (1.0 + tolerance)]
-    kept = {id(c): kept_blocks(scenario, c.placements, previous) for c in near}
+    kept = {id(c): kept_blocks(scenario, c.placements, previous, window_s) for c in near}
     chosen = max(near, key=lambda c: (kept[id(c)], -c.cost))
     best = min(pool, key=lambda c: c.cost)
-    best_kept = kept.get(id(best), kept_blocks(scenario, best.placements, previous))
+    best_kept = kept.get(id(best), kept_blocks(scenario, best.placements, previous, window_s))
+    exact = kept_blocks(scenario, chosen.placements, previous, 0)
+    within = f'within {window_s / 60:g} min of their previous start, ' if window_s else ''
     note = (f'plan stability: kept {kept[id(chosen)]} of {len(previous)} blocks of the previous '
-            f'plan with J {chosen.cost:.4f} (the best J, {best.cost:.4f}, keeps {best_kept}; '
-            f'tolerance {100 * tolerance:.2g} %)')
+            f'plan ({within}{exact} at the same second) with J {chosen.cost:.4f} (the best J, '
+            f'{best.cost:.4f}, keeps {best_kept}; tolerance {100 * tolerance:.2g} %)')
     if chosen is best:
         result.notes.append(note)
         return result

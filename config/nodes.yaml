@@ -42,6 +42,9 @@ scheduler_node:
     stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
                                  # 0.5 % of the best J (J of one schedule spreads by 1.8 % between
                                  # noise seeds of the cost: measured, 8 seeds, one month)
+    stability_window_s: 3600     # a block still starting within an hour of its approved start is
+                                 # kept (same target and images). Measured on the shifted-maneuver
+                                 # warm start: 17 of 320 blocks kept exactly, 53 within an hour
     settle_s: 1.0                # a burst of updates costs one planning cycle
 
 # The paper's two validation teams: mission operations judges spacecraft safety, science

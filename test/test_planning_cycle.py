@@ -114,6 +114,22 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
     assert 'keeps 0' in strict.notes[-1]
 
 
+def test_kept_blocks_within_a_window_matches_each_block_once(small_scenario):
+    from carruthers_ros.planning_cycle import kept_blocks
+    scenario = small_scenario
+    star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:2]
+    ids = [scenario.blocks[b].block_id for b in star]
+    previous = [(ids[0], 3600), (ids[0], 90000), (ids[1], 7200)]
+    moved = [(star[0], 3600 + 1800), (star[0], 3600 + 2400), (star[1], 7200 - 3600),
+             (star[0], 90000 + 7200)]
+    assert kept_blocks(scenario, moved, previous) == 0                 # nothing at the same second
+    # Within an hour: star 0's first block (either candidate, counted once) and star 1's;
+    # star 0's second moved by two hours.
+    assert kept_blocks(scenario, moved, previous, 3600) == 2
+    assert kept_blocks(scenario, moved, previous, 7200) == 3
+    assert kept_blocks(scenario, [(star[1], 3600)], previous, 86400) == 1   # another block id
+
+
 def _descendants(pid):
     """Every live process below pid (from /proc: no psutil here)."""
     import os

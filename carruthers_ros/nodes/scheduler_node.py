@@ -77,6 +77,11 @@ class SchedulerNode(Node):
         self.stability = self.declare_parameter('stability_tolerance', 0.005, ParameterDescriptor(
             description='plan stability: among candidates within this relative J of the best, '
                         'prefer the one keeping most blocks of the approved plan (0: off)')).value
+        self.stability_window = self.declare_parameter(
+            'stability_window_s', 3600, ParameterDescriptor(
+                description='plan stability: an approved block counts as kept when the same block '
+                            'starts within this many seconds of its approved start (0: exactly)'
+            )).value
         self.approved: Optional[Schedule] = None
         self.settle_s = self.declare_parameter('settle_s', 1.0, ParameterDescriptor(
             description='wait this long after the newest revision before planning, so a burst '
@@ -169,6 +174,7 @@ class SchedulerNode(Node):
             'fallback_heuristic': bool(self.fallback_heuristic),
             'previous_blocks': self.previous_blocks(cs),
             'stability_tolerance': float(self.stability),
+            'stability_window_s': int(self.stability_window),
         }
         self.running = (self.cycle, bs.revision)
         self.running_inputs = (cs, bs)
