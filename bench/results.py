@@ -408,6 +408,17 @@ def _fmt(x, spec='.3f', none='—'):
     return none if x is None else format(x, spec)
 
 
+def _kept(bench: Bench, base: Optional[Dict[str, Any]], run: Dict[str, Any]) -> str:
+    """'exact / within 1 h' blocks of the base plan that a replanned schedule keeps."""
+    if not base or not run.get('placements'):
+        return ''
+    from carruthers_ros.planning_cycle import kept_blocks
+    scenario, _ = bench.problem('one_month')
+    previous = [(scenario.blocks[b].block_id, s) for b, s in base['placements']]
+    return (f'{kept_blocks(scenario, run["placements"], previous)} / '
+            f'{kept_blocks(scenario, run["placements"], previous, 3600)} of {len(previous)}')
+
+
 def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     p = bench.p
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
@@ -561,22 +572,29 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         lines += [f'Maneuver blackout `{ag["as_is"]["maneuver"]}` shifted by '
                   f'{ag["as_is"]["shift_days"]:+.0f} days; the paper needed about six hours to '
                   'retrain for such a change.', '',
-                  '| replanning | wall time (s) | feasible rollouts | J |', '|---|---|---|---|',
+                  '| replanning | wall time (s) | feasible rollouts | J | blocks of the original '
+                  'plan kept (same second / within 1 h) |', '|---|---|---|---|---|',
                   f'| trained policy as is (rollout only) | {ag["as_is"]["rollout_wall_s"]:.0f} | '
                   f'{ag["as_is"]["feasible"]}/{ag["as_is"]["episodes"]} | '
-                  f'{_fmt(ag["as_is"]["best_J"])} |']
+                  f'{_fmt(ag["as_is"]["best_J"])} | |']
+        base = bench.load('drl_one_month_s0')
         for key, label in (('warm', 'warm start from the trained policy'),
                            ('retrain', 'full retrain from scratch')):
             r = ag[key]
             if r:
                 lines.append(f'| {label} ({r["training"]["timesteps"]:,} steps) | '
                              f'{r["training"]["wall_s"] + r["rollout_wall_s"]:.0f} | '
-                             f'{r["feasible"]}/{r["episodes"]} | {_fmt(r["best_J"])} |')
+                             f'{r["feasible"]}/{r["episodes"]} | {_fmt(r["best_J"])} | '
+                             f'{_kept(bench, base, r)} |')
             else:
-                lines.append(f'| {label} | not run | | |')
+                lines.append(f'| {label} | not run | | | |')
         if ag['heuristic']:
             lines.append(f'| D-optimal heuristic | {ag["heuristic"]["wall_s"]:.0f} | 1/1 | '
-                         f'{ag["heuristic"]["row"]["cost"]:.3f} |')
+                         f'{ag["heuristic"]["row"]["cost"]:.3f} | |')
+        lines += ['', 'Blocks kept: of the one-month DRL plan before the shift, how many the '
+                  'replanned best schedule still has (the same block at the same second, or '
+                  'within an hour: `planning_cycle.kept_blocks`, what the scheduler\'s plan '
+                  'stability counts). The bench picks the best J, not the most stable candidate.']
         lines.append('')
     else:
         lines += ['not run', '']
