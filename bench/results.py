@@ -610,8 +610,15 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                   f'| environment steps/s with masks and J\' every 2 days | '
                   f'{t["env_steps_per_s_with_J_prime"]:,.0f} | |']
         if d1:
-            lines.append(f'| training steps/s end to end (2 cores, profile small) | '
-                         f'{d1["training"]["steps_per_s"]:,.0f} | ≥ 1,000 |')
+            # Each one-month training run's own figure: the machine was not always quiet (the
+            # first runs shared it with other steps and development work).
+            speeds = [(f'seed {r["seed"]}' + (', pool' if r.get('cost_seeds') else ''),
+                       r['training']['steps_per_s'])
+                      for r in (bench.load(k) for k in
+                                [f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
+                                + ['drl_one_month_pool']) if r]
+            lines.append('| training steps/s end to end (2 cores, profile small), one month | '
+                         + '; '.join(f'{v:,.0f} ({k})' for k, v in speeds) + ' | ≥ 1,000 |')
             lines.append(f'| rollout: {d1["episodes"]} episodes, one month '
                          f'({d1["rollout_workers"]} worker(s)) | {d1["rollout_wall_s"]:.1f} s | |')
         if 'validator_s' in t:
