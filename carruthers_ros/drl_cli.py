@@ -32,7 +32,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from carruthers_ros.training import ProblemSpec
 
@@ -60,6 +60,26 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument('--resume', action='store_true', help='continue from the newest checkpoint')
     p.add_argument('--n-envs', type=int, default=None)
     p.add_argument('--workers', default=None, help="env worker processes (auto, 0, N)")
+    p.add_argument('--cost-seeds', type=_seed_list, default=None, metavar='SEEDS',
+                   help="J' on a noise seed drawn per episode from these (e.g. 10-17 or "
+                        "10,12,14; config env.cost_seeds)")
+
+
+def _seed_list(text: str) -> List[int]:
+    """'10-17' or '10,12,14' (or a mix) as a list of non-negative integers."""
+    seeds: List[int] = []
+    try:
+        for part in filter(None, (x.strip() for x in text.split(','))):
+            lo, dash, hi = part.partition('-')
+            a, b = int(lo), int(hi if dash else lo)
+            if a < 0 or b < a:
+                raise ValueError(part)
+            seeds += range(a, b + 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected seeds like 10-17 or 10,12,14')
+    if not seeds:
+        raise argparse.ArgumentTypeError('no seeds given')
+    return seeds
 
 
 def _add_rollout(p: argparse.ArgumentParser) -> None:
@@ -79,6 +99,8 @@ def _do_train(options, spec: ProblemSpec):
     result = train(spec, profile=options.profile, out=options.out,
                    total_timesteps=options.timesteps, seed=options.seed, resume=options.resume,
                    masking=not options.no_mask, profile_overrides=over,
+                   env_overrides=({'cost_seeds': options.cost_seeds}
+                                  if options.cost_seeds else None),
                    progress_bar=not options.no_progress)
     print(f'trained {result.new_timesteps} steps ({result.timesteps} in all) in '
           f'{result.wall_s:.0f} s: {result.steps_per_s:.0f} steps/s; model {result.model_path}',
