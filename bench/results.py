@@ -43,6 +43,7 @@ import json
 import os
 import pathlib
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -78,6 +79,12 @@ PAPER = {
 
 
 HELDOUT_SEEDS = (1, 2, 3, 4)       # ScienceCost noise seeds for the held-out J column
+
+
+def ROBUSTNESS_RUNS(p: Dict[str, Any]) -> List[str]:
+    """The one-month DRL runs whose rollouts are all scored on the held-out seeds too."""
+    return ([f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
+            + (['drl_one_month_pool'] if p.get('cost_pool') else []))
 
 
 def log(message: str) -> None:
@@ -276,6 +283,34 @@ class Bench:
         started = time.perf_counter()
         r = run_heuristics(scenario, ['d_optimal'], variants=self.p['heuristic_variants'])[0]
         return {'row': table_row(scenario, r), 'wall_s': time.perf_counter() - started}
+
+    def robustness(self, key: str, horizon: str = 'one_month') -> Optional[Dict[str, Any]]:
+        """A finished DRL run's rollouts again, every feasible one scored on seed 0 and on the
+        held-out seeds: whether a held-out gap comes from the policy or from best-of-N on seed 0."""
+        done = self.load(key)
+        if not done:
+            return None
+
+        def run():
+            from carruthers_ros.rollout import rollout
+            from carruthers_ros.training import ProblemSpec
+            out = pathlib.Path(done['run_dir'])
+            spec = ProblemSpec(horizon=horizon)
+            scenario, _ = spec.problem()
+            env_over = json.loads((out / 'training.json').read_text()).get('env_overrides')
+            # The same rollout seeds as the step itself: the same 50 schedules.
+            ro = rollout(spec, str(out / 'model.zip'), done['episodes'], 'auto', 1000,
+                         env_overrides=env_over, progress=False)
+            pairs = [(e.cost, self.heldout(scenario, e.placements)) for e in ro.episodes
+                     if e.feasible]
+            seed0, held = [a for a, _ in pairs], [b for _, b in pairs]
+            return {'run': key, 'episodes': len(ro.episodes), 'feasible': len(pairs),
+                    'J_seed0': seed0, 'J_heldout': held,
+                    'median_J_seed0': float(statistics.median(seed0)) if pairs else None,
+                    'median_J_heldout': float(statistics.median(held)) if pairs else None,
+                    'best_J_reproduced': bool(pairs) and done['best_J'] is not None
+                    and abs(min(seed0) - done['best_J']) < 1e-9}
+        return self.cached(f'robustness_{key}', run)
 
     def throughput(self) -> Dict[str, Any]:
         def run():
@@ -552,6 +587,33 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                   + (f'; held-out J of the chosen schedule {min(held):.3f} to {max(held):.3f}'
                      if held else '') + '.', '']
 
+    # 2b. seed-0 fit or selection
+    robust = [r for r in (bench.load(f'robustness_{k}') for k in ROBUSTNESS_RUNS(p)) if r]
+    if robust:
+        lines += ['## Held-out J: the policy or the selection?', '',
+                  'Every feasible rollout of a run scored on seed 0 (the J every planner '
+                  'optimised and the best-of-N is chosen by) and on the held-out seeds 1-4. '
+                  'If the median rollout is as good held-out as on seed 0, a held-out gap of the '
+                  'chosen schedule is the best-of-N selection on seed 0\'s noise; if the '
+                  'median is worse held-out, the policy itself is fitted to seed 0.', '',
+                  '| run | feasible rollouts | median J, seed 0 | median J, held-out | '
+                  'chosen (best on seed 0): J, seed 0 / held-out |', '|---|---|---|---|---|']
+        for r in robust:
+            d = bench.load(r['run'])
+            chosen = (f'{d["best_J"]:.3f} / {_fmt(d["row"].get("J_heldout"))}'
+                      if d and d.get('best_J') is not None else '—')
+            lines.append(f'| {r["run"]} | {r["feasible"]}/{r["episodes"]} | '
+                         f'{_fmt(r["median_J_seed0"])} | {_fmt(r["median_J_heldout"])} | '
+                         f'{chosen} |')
+        lines.append('')
+        h = bench.load('heuristics_one_month')
+        ref = [r for r in (h['rows'] if h else []) if r.get('J_heldout') is not None]
+        if ref:
+            lines += ['For reference, the heuristics, which learn nothing from a noise draw '
+                      '(each is the best of its variants on seed 0), J on seed 0 / held-out: '
+                      + '; '.join(f'{r["method"]} {r["cost"]:.3f} / {r["J_heldout"]:.3f}'
+                                  for r in ref) + '.', '']
+
     # 3. ablation
     a = bench.load('ablation_one_month')
     lines += ['## Masking ablation (one month)', '']
@@ -685,6 +747,8 @@ def main(argv=None) -> int:
         if p.get('cost_pool'):
             bench.drl('drl_one_month_pool', 'one_month', p['drl_steps']['one_month'],
                       env_overrides={'cost_seeds': list(p['cost_pool'])})
+        for key in ROBUSTNESS_RUNS(p):
+            bench.robustness(key)
     pictures = bench.pictures(page.parent)
     write_page(bench, page, pictures)
     log(f'{page} written ({time.perf_counter() - started:.0f} s)')
