@@ -58,7 +58,7 @@ PROFILES: Dict[str, Dict[str, Any]] = {
         'cpsat_s': {'one_month': 15, 'two_month': 0},
         'drl_steps': {'one_month': 40_000, 'two_month': 20_000}, 'episodes': 10,
         'extra_seeds': [1], 'warm_steps': 10_000, 'retrain_steps': 40_000,
-        'ablation_steps': 40_000, 'cost_pool': [10, 11],
+        'ablation_steps': 40_000, 'cost_pool': [10, 11], 'long_steps': {'two_month': 40_000},
     },
     'full': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
@@ -66,6 +66,7 @@ PROFILES: Dict[str, Dict[str, Any]] = {
         'drl_steps': {'one_month': 1_500_000, 'two_month': 1_500_000}, 'episodes': 50,
         'extra_seeds': [1, 2], 'warm_steps': 50_000, 'retrain_steps': 1_500_000,
         'ablation_steps': 1_500_000, 'cost_pool': list(range(10, 18)),
+        'long_steps': {'two_month': 3_000_000},
     },
 }
 # The paper's Tables 1 and 2 (its cost J and % time on stars per method), for the ordering
@@ -284,6 +285,18 @@ class Bench:
         r = run_heuristics(scenario, ['d_optimal'], variants=self.p['heuristic_variants'])[0]
         return {'row': table_row(scenario, r), 'wall_s': time.perf_counter() - started}
 
+    def longer(self, horizon: str, steps: int) -> Optional[Dict[str, Any]]:
+        """The horizon's DRL run trained on to ``steps`` (a copy of its folder, resumed from its
+        last checkpoint): does a bigger budget close the gap to the heuristics?"""
+        import shutil
+        key, base = f'drl_{horizon}_long', self.runs / f'drl_{horizon}_s0'
+        if not (self.runs / f'{key}.json').exists() and not (self.runs / key).exists():
+            if not (base / 'model.zip').exists():
+                log(f'{key}: skipped, {base} has no finished training to go on from')
+                return None
+            shutil.copytree(base, self.runs / key)
+        return self.drl(key, horizon, steps)
+
     def robustness(self, key: str, horizon: str = 'one_month') -> Optional[Dict[str, Any]]:
         """A finished DRL run's rollouts again, every feasible one scored on seed 0 and on the
         held-out seeds: whether a held-out gap comes from the policy or from best-of-N on seed 0."""
@@ -361,7 +374,8 @@ class Bench:
         curves = [('drl_one_month_s0', 'DRL one month'), ('drl_two_month_s0', 'DRL two months'),
                   ('ablation_one_month', 'PPO, no mask (one month)'),
                   ('agility_retrain', 'retrain, shifted maneuver'),
-                  ('drl_one_month_pool', 'DRL one month, cost-seed pool')]
+                  ('drl_one_month_pool', 'DRL one month, cost-seed pool'),
+                  ('drl_two_month_long', 'DRL two months, trained on')]
         curves += [(f'drl_one_month_s{s}', f'DRL one month, seed {s}')
                    for s in self.p['extra_seeds']]
         series = []
@@ -500,6 +514,9 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         pooled = bench.load(f'drl_{horizon}_pool') if horizon == 'one_month' else None
         if pooled:
             drl_runs.append((pooled, 'DRL, cost-seed pool'))
+        longer = bench.load(f'drl_{horizon}_long')
+        if longer:
+            drl_runs.append((longer, f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps'))
         for run, label in drl_runs:
             row = dict(run['row'])
             row['method'] = label
@@ -529,6 +546,12 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                              f'on a noise seed drawn from {pooled["cost_seeds"]} (none of them '
                              'the evaluation seed 0 or the held-out seeds 1-4); its rollouts '
                              'are scored, and the best chosen, on seed 0 like every planner.')
+            if longer:
+                lines.append(f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps: the '
+                             f'DRL run above trained on from its last checkpoint (same seed and '
+                             f'config) to {longer["training"]["timesteps"]:,} steps; wall time '
+                             f'counts every segment ({longer["training"]["wall_s"]:.0f} s of '
+                             f'training), then {longer["episodes"]} rollouts.')
             others = [r for r in rows if not r['method'].startswith('DRL') and r['feasible']]
             for (run, drl_label), (column, what) in [
                     (x, y) for x in drl_runs
@@ -562,6 +585,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     runs += [(f'drl_one_month_s{s}', 'one_month', 'default') for s in p['extra_seeds']]
     if p.get('cost_pool'):
         runs.append(('drl_one_month_pool', 'one_month', 'default'))
+    runs += [(f'drl_{h}_long', h, 'default') for h in p.get('long_steps', {})]
     runs += [('agility_warm', 'one_month', 'maneuver shifted'),
              ('agility_retrain', 'one_month', 'maneuver shifted')]
     for key, horizon, blackouts in runs:
@@ -749,6 +773,8 @@ def main(argv=None) -> int:
                       env_overrides={'cost_seeds': list(p['cost_pool'])})
         for key in ROBUSTNESS_RUNS(p):
             bench.robustness(key)
+        for horizon, steps in p.get('long_steps', {}).items():
+            bench.longer(horizon, steps)
     pictures = bench.pictures(page.parent)
     write_page(bench, page, pictures)
     log(f'{page} written ({time.perf_counter() - started:.0f} s)')

@@ -51,6 +51,10 @@ def test_page_reports_seeds_and_the_cost_seed_pool(results, tmp_path):
         'drl_one_month_s0': drl(0, 11.55, 11.9),
         'drl_one_month_s1': drl(1, 11.70, 11.8, feasible=49),
         'drl_one_month_pool': drl(0, 11.62, 11.45, cost_seeds=range(10, 18)),
+        'heuristics_two_month': {'rows': [row('heuristic-a-optimal', 11.3, 11.2)]},
+        'drl_two_month_s0': drl(0, 11.65, 12.0),
+        'drl_two_month_long': dict(drl(0, 11.4, 11.9), training={
+            'timesteps': 3_000_000, 'wall_s': 3400.0, 'steps_per_s': 880.0}),
     }
     for key, value in steps.items():
         (runs / f'{key}.json').write_text(json.dumps(value))
@@ -62,6 +66,9 @@ def test_page_reports_seeds_and_the_cost_seed_pool(results, tmp_path):
     assert 'held-out J (seeds 1-4): the DRL (11.900) **does not beat** every heuristic' in text
     assert 'held-out J (seeds 1-4): the DRL, cost-seed pool (11.450) beats every heuristic' in text
     assert '[10, 11, 12, 13, 14, 15, 16, 17]' in text
+    assert '| DRL, 3.0 M steps | 11.400 | 11.900 |' in text
+    assert ('two_month, J on seed 0 (what every planner optimised): the DRL, 3.0 M steps '
+            '(11.400) **does not beat** every heuristic') in text
     assert '| drl_one_month_s2 | one_month | default | | | not run |' in text
     # Seeds 0 and 1 (seed 2 not run yet): 99 of 100 rollouts, J and held-out J ranges.
     assert ('Over the 2 training seeds of the default one-month scenario (0, 1): 99/100 rollouts '
