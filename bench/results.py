@@ -81,11 +81,22 @@ PAPER = {
 
 HELDOUT_SEEDS = (1, 2, 3, 4)       # ScienceCost noise seeds for the held-out J column
 
+# One-month DRL trainings with one reward change each (seed 0, the default budget): the key's
+# step name, the row's label, the env overrides and why.
+REWARD_VARIANTS = {
+    'drl_one_month_no_sci5_reward': (
+        'DRL, no SCI-5 reward', {'reward': {'sci5_done': 0.0}},
+        'our +2 per well-timed calibration (beyond the paper) with the guard already making '
+        'SCI-5 hold: the seed-0 policy ran 8 calibrations and 83 Earth blocks (25 % of the '
+        'month) where the heuristics run 3 and 30 (9 %)'),
+}
+
 
 def ROBUSTNESS_RUNS(p: Dict[str, Any]) -> List[str]:
     """The one-month DRL runs whose rollouts are all scored on the held-out seeds too."""
     return ([f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
-            + (['drl_one_month_pool'] if p.get('cost_pool') else []))
+            + (['drl_one_month_pool'] if p.get('cost_pool') else [])
+            + list(REWARD_VARIANTS))
 
 
 def log(message: str) -> None:
@@ -376,6 +387,7 @@ class Bench:
                   ('agility_retrain', 'retrain, shifted maneuver'),
                   ('drl_one_month_pool', 'DRL one month, cost-seed pool'),
                   ('drl_two_month_long', 'DRL two months, trained on')]
+        curves += [(key, f'{label} (one month)') for key, (label, _, _) in REWARD_VARIANTS.items()]
         curves += [(f'drl_one_month_s{s}', f'DRL one month, seed {s}')
                    for s in self.p['extra_seeds']]
         series = []
@@ -514,6 +526,13 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         pooled = bench.load(f'drl_{horizon}_pool') if horizon == 'one_month' else None
         if pooled:
             drl_runs.append((pooled, 'DRL, cost-seed pool'))
+        variants = []
+        if horizon == 'one_month':
+            for key, (label, over, why) in REWARD_VARIANTS.items():
+                run = bench.load(key)
+                if run:
+                    drl_runs.append((run, label))
+                    variants.append((label, over, why))
         longer = bench.load(f'drl_{horizon}_long')
         if longer:
             drl_runs.append((longer, f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps'))
@@ -546,6 +565,9 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                              f'on a noise seed drawn from {pooled["cost_seeds"]} (none of them '
                              'the evaluation seed 0 or the held-out seeds 1-4); its rollouts '
                              'are scored, and the best chosen, on seed 0 like every planner.')
+            for label, over, why in variants:
+                lines.append(f'{label}: the DRL\'s training with env overrides `{json.dumps(over)}`'
+                             f' ({why}).')
             if longer:
                 lines.append(f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps: the '
                              f'DRL run above trained on from its last checkpoint (same seed and '
@@ -585,6 +607,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     runs += [(f'drl_one_month_s{s}', 'one_month', 'default') for s in p['extra_seeds']]
     if p.get('cost_pool'):
         runs.append(('drl_one_month_pool', 'one_month', 'default'))
+    runs += [(key, 'one_month', 'default') for key in REWARD_VARIANTS]
     runs += [(f'drl_{h}_long', h, 'default') for h in p.get('long_steps', {})]
     runs += [('agility_warm', 'one_month', 'maneuver shifted'),
              ('agility_retrain', 'one_month', 'maneuver shifted')]
@@ -771,6 +794,8 @@ def main(argv=None) -> int:
         if p.get('cost_pool'):
             bench.drl('drl_one_month_pool', 'one_month', p['drl_steps']['one_month'],
                       env_overrides={'cost_seeds': list(p['cost_pool'])})
+        for key, (_, over, _) in REWARD_VARIANTS.items():
+            bench.drl(key, 'one_month', p['drl_steps']['one_month'], env_overrides=over)
         for key in ROBUSTNESS_RUNS(p):
             bench.robustness(key)
         for horizon, steps in p.get('long_steps', {}).items():
