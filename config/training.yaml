@@ -56,7 +56,9 @@ env:
                                # cal:andromeda (regime 2/3 only, gone after day 15) was never
                                # learnt in 300k steps; with 20 all 18 are by ~150k
     sci5_done: 2.0             # a correctly timed SCI-5 (ours: the paper rewards SCI-3/4 only;
-                               # without it the 21-24 h window is learnt far more slowly)
+                               # without it the 21-24 h window is learnt far more slowly). With
+                               # the guard on it buys extra calibrations (8 vs 3), yet 0 measured
+                               # worse J (11.756 vs 11.600: fewer distinct stars; docs/drl.md)
     sci3_missing: -50.0        # paper: heavy penalty per day left without SCI-3 (heavy: well
                                # above a whole episode's J' rewards, O(50))
     sci3_missing_at: day_end   # episode_end (the paper's wording) | day_end: the same penalty
