@@ -465,6 +465,11 @@ def _progress_rows(run: pathlib.Path) -> List[Dict[str, float]]:
 
 # ---------------------------------------------------------------- the page
 
+def _steps(n: int) -> str:
+    """'3.0 M steps' or '40,960 steps'."""
+    return f'{n / 1e6:.1f} M steps' if n >= 1_000_000 else f'{n:,} steps'
+
+
 def _fmt(x, spec='.3f', none='—'):
     return none if x is None else format(x, spec)
 
@@ -484,11 +489,12 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     p = bench.p
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip() or 'unknown'
-    # The page and its pictures are this command's own output: not a change to the code.
+    # The page, its pictures and the step results are this command's own output: not a change
+    # to the code.
     dirty = [line for line in subprocess.run(
         ['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
         capture_output=True, text=True).stdout.splitlines()
-        if not line[3:].startswith(('docs/RESULTS', 'docs/results-'))]
+        if not line[3:].startswith(('docs/RESULTS', 'docs/results-', 'runs/bench/'))]
     lines = [
         '# Results: the paper\'s evaluation on this machine',
         '',
@@ -535,7 +541,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                     variants.append((label, over, why))
         longer = bench.load(f'drl_{horizon}_long')
         if longer:
-            drl_runs.append((longer, f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps'))
+            drl_runs.append((longer, f'DRL, {_steps(longer["training"]["timesteps"])}'))
         for run, label in drl_runs:
             row = dict(run['row'])
             row['method'] = label
@@ -569,7 +575,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                 lines.append(f'{label}: the DRL\'s training with env overrides `{json.dumps(over)}`'
                              f' ({why}).')
             if longer:
-                lines.append(f'DRL, {longer["training"]["timesteps"] / 1e6:.1f} M steps: the '
+                lines.append(f'DRL, {_steps(longer["training"]["timesteps"])}: the '
                              f'DRL run above trained on from its last checkpoint (same seed and '
                              f'config) to {longer["training"]["timesteps"]:,} steps; wall time '
                              f'counts every segment ({longer["training"]["wall_s"]:.0f} s of '
