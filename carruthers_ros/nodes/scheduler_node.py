@@ -21,6 +21,7 @@ validators; it is never marked feasible when the scheduler's own check rejects i
 """
 
 import os
+import sys
 import time
 from typing import Optional
 
@@ -310,6 +311,13 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:
+        if rclpy.ok():
+            raise                               # a real failure
+        # SIGINT shut the context down under a callback in flight (the status timer during a
+        # cycle): rclpy then fails inside the executor ("Unable to convert call argument").
+        # That is the shutdown asked for, not a crash.
+        print(f'scheduler_node: shut down while a callback ran ({exc})', file=sys.stderr)
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,0 +1,57 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""scheduler_node's main(): a callback cut off by SIGINT's shutdown is a clean exit, a real
+failure is not. (CI caught the first: exit code 1 when SIGINT landed during a cycle.)
+
+Each case runs in its own process: main() initialises and shuts down rclpy's default context.
+"""
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+SCRIPT = textwrap.dedent('''
+    import sys
+    import rclpy
+    from carruthers_ros.nodes import scheduler_node as sn
+
+    class Node:
+        def destroy_node(self):
+            print('destroyed', flush=True)
+
+    def cut_off_by_shutdown(node):
+        rclpy.shutdown()                 # what rclpy's SIGINT handler does
+        raise RuntimeError('Unable to convert call argument 0 to Python object')
+
+    def real_failure(node):
+        raise RuntimeError('a real bug')
+
+    sn.SchedulerNode = Node
+    rclpy.spin = cut_off_by_shutdown if sys.argv[1] == 'shutdown' else real_failure
+    sn.main([])
+''')
+
+
+@pytest.mark.parametrize('case, code, says', [
+    ('shutdown', 0, 'shut down while a callback ran'),
+    ('failure', 1, 'a real bug'),
+])
+def test_scheduler_main_tells_shutdown_from_failure(case, code, says, ros_env):
+    done = subprocess.run([sys.executable, '-c', SCRIPT, case], env=ros_env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == code, done.stderr[-2000:]
+    assert says in done.stderr
+    assert 'destroyed' in done.stdout            # the node is destroyed either way
