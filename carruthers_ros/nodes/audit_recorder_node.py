@@ -42,6 +42,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
                                        PlanningStatus, Schedule, ValidationReport)
 
 from carruthers_ros import audit
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                 BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT, CANDIDATE_SCHEDULE,
                                 CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE, PLANNING_STATUS,
@@ -226,6 +227,8 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:
+        shutdown_or_raise('audit_recorder_node', exc)
     finally:
         if node is not None:
             node.destroy_node()

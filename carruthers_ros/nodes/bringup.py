@@ -26,6 +26,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
 from carruthers_ros.model.paths import find_data_file
+from carruthers_ros.nodes import shutdown_or_raise
 
 
 def node_args(argv):
@@ -61,6 +62,8 @@ def main(args=None):
     except ValueError as exc:
         print(f'bringup: {exc}', file=sys.stderr, flush=True)
         raise SystemExit(2)
+    except Exception as exc:
+        shutdown_or_raise('bringup', exc)
     finally:
         executor.shutdown()
         for node in reversed(nodes):

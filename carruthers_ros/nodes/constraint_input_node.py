@@ -36,6 +36,7 @@ from carruthers_ros.convert import blackout_change_from_msg, blackout_set_to_msg
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
 from carruthers_ros.msg_json import message_to_dict
 from carruthers_ros.model.scenario import load_config, load_scenario
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import (BLACKOUT_SET, BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                 CONSTRAINT_SET, EVENTS, LATCHED)
 
@@ -194,6 +195,8 @@ def main(args=None):
     except ValueError as exc:
         print(f'constraint_input_node: {exc}', flush=True)
         raise SystemExit(2)
+    except Exception as exc:
+        shutdown_or_raise('constraint_input_node', exc)
     finally:
         if node is not None:
             node.destroy_node()

@@ -28,6 +28,7 @@ from rclpy.node import Node
 from carruthers_interfaces.msg import Schedule
 
 from carruthers_ros.msg_json import message_to_dict
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import APPROVED_SCHEDULE, LATCHED
 
 
@@ -68,6 +69,8 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as exc:
+        shutdown_or_raise('schedule_listener', exc)
     finally:
         if node is not None:
             node.destroy_node()

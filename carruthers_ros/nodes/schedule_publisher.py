@@ -27,6 +27,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from carruthers_interfaces.msg import Schedule
 
 from carruthers_ros.msg_json import dict_to_message
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import APPROVED_SCHEDULE, LATCHED
 
 
@@ -62,6 +63,8 @@ def main(args=None):
     except (OSError, ValueError) as exc:
         print(f'schedule_publisher: {exc}', flush=True)
         raise SystemExit(1)
+    except Exception as exc:
+        shutdown_or_raise('schedule_publisher', exc)
     finally:
         if node is not None:
             node.destroy_node()

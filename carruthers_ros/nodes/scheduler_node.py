@@ -21,7 +21,6 @@ validators; it is never marked feasible when the scheduler's own check rejects i
 """
 
 import os
-import sys
 import time
 from typing import Optional
 
@@ -36,6 +35,7 @@ from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintS
 
 from carruthers_ros.msg_json import dict_to_message
 from carruthers_ros.planning_cycle import PlanningWorker
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
                                 CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE,
                                 PLANNING_STATUS)
@@ -311,13 +311,8 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:
-        if rclpy.ok():
-            raise                               # a real failure
-        # SIGINT shut the context down under a callback in flight (the status timer during a
-        # cycle): rclpy then fails inside the executor ("Unable to convert call argument").
-        # That is the shutdown asked for, not a crash.
-        print(f'scheduler_node: shut down while a callback ran ({exc})', file=sys.stderr)
+    except Exception as exc:            # e.g. the status timer cut off by SIGINT mid-cycle
+        shutdown_or_raise('scheduler_node', exc)
     finally:
         if node is not None:
             node.destroy_node()

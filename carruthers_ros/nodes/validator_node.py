@@ -36,6 +36,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, Constraint
                                        ValidationReport)
 
 from carruthers_ros.convert import blackout_set_from_msg, images_from_msg, report_to_msg
+from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                 CANDIDATE_SCHEDULE, CONSTRAINT_SET, EVENTS, LATCHED,
                                 VALIDATION_REPORT)
@@ -250,6 +251,8 @@ def main(args=None):
     except ValueError as exc:
         print(f'validator_node: {exc}', flush=True)
         raise SystemExit(2)
+    except Exception as exc:
+        shutdown_or_raise('validator_node', exc)
     finally:
         executor.shutdown()
         if node is not None:
