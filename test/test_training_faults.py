@@ -67,9 +67,11 @@ def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert not (out / 'model.zip').exists(), 'a SIGKILLed run cannot have saved its model'
-    newest = latest_checkpoint(out)
+    # The kill can land while a checkpoint is being written: resume skips that torn zip
+    # (test_a_torn_newest_checkpoint_... below), so the one to expect is the newest intact one.
+    newest = latest_checkpoint(out, intact_only=True)
     steps = int(newest.stem.split('_')[1])
-    assert steps >= 2 * EVERY
+    assert steps >= EVERY
     monitor = (out / 'monitor.csv').read_text()
 
     # Resume: 2 more checkpoint intervals on top of the newest checkpoint.
