@@ -92,10 +92,14 @@ REWARD_VARIANTS = {
 }
 
 
-def ROBUSTNESS_RUNS(p: Dict[str, Any]) -> List[str]:
+def seed_runs(p: Dict[str, Any]) -> List[str]:
+    """The one-month DRL runs of the default scenario and config, one per training seed."""
+    return [f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
+
+
+def robustness_runs(p: Dict[str, Any]) -> List[str]:
     """The one-month DRL runs whose rollouts are all scored on the held-out seeds too."""
-    return ([f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
-            + (['drl_one_month_pool'] if p.get('cost_pool') else [])
+    return (seed_runs(p) + (['drl_one_month_pool'] if p.get('cost_pool') else [])
             + list(REWARD_VARIANTS))
 
 
@@ -581,24 +585,23 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                              f'counts every segment ({longer["training"]["wall_s"]:.0f} s of '
                              f'training), then {longer["episodes"]} rollouts.')
             others = [r for r in rows if not r['method'].startswith('DRL') and r['feasible']]
-            for (run, drl_label), (column, what) in [
-                    (x, y) for x in drl_runs
-                    for y in (('cost', 'J on seed 0 (what every planner optimised)'),
-                              ('J_heldout', 'held-out J (seeds 1-4)'))]:
-                mine = run['row'].get(column)
-                parts = []
-                for group, label in (([r for r in others if r['method'].startswith('heuristic')],
-                                      'every heuristic (the paper\'s claim)'),
-                                     (others, 'every planner we have')):
-                    ranked = [r for r in group if r.get(column) is not None]
-                    if not ranked or mine is None:
-                        continue
-                    best = min(ranked, key=lambda r: r[column])
-                    word = 'beats' if mine < best[column] else '**does not beat**'
-                    parts.append(f'{word} {label} (best {best["method"]} {best[column]:.3f})')
-                if parts:
-                    verdicts.append(f'{horizon}, {what}: the {drl_label} ({mine:.3f}) '
-                                    + '; '.join(parts) + '.')
+            heuristic_rows = [r for r in others if r['method'].startswith('heuristic')]
+            for run, drl_label in drl_runs:
+                for column, what in (('cost', 'J on seed 0 (what every planner optimised)'),
+                                     ('J_heldout', 'held-out J (seeds 1-4)')):
+                    mine = run['row'].get(column)
+                    parts = []
+                    for group, label in ((heuristic_rows, 'every heuristic (the paper\'s claim)'),
+                                         (others, 'every planner we have')):
+                        ranked = [r for r in group if r.get(column) is not None]
+                        if not ranked or mine is None:
+                            continue
+                        best = min(ranked, key=lambda r: r[column])
+                        word = 'beats' if mine < best[column] else '**does not beat**'
+                        parts.append(f'{word} {label} (best {best["method"]} {best[column]:.3f})')
+                    if parts:
+                        verdicts.append(f'{horizon}, {what}: the {drl_label} ({mine:.3f}) '
+                                        + '; '.join(parts) + '.')
             lines.append('')
     if verdicts:
         lines += ['**Verdict.**', ''] + [f'- {v}' for v in verdicts] + ['']
@@ -627,8 +630,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                      f'{_fmt(r["best_J"])} | {_fmt(r["median_J"])} | '
                      f'{", ".join(f"{k} x{v}" for k, v in sorted(r["failed_by"].items())) or "none"} |')
     lines.append('')
-    seeds = [r for r in (bench.load(f'drl_one_month_s{s}') for s in [0] + list(p['extra_seeds']))
-             if r]
+    seeds = [r for r in map(bench.load, seed_runs(p)) if r]
     if len(seeds) > 1:
         js = [r['best_J'] for r in seeds if r['best_J'] is not None]
         held = [r['row'].get('J_heldout') for r in seeds if r['row'].get('J_heldout') is not None]
@@ -641,7 +643,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                      if held else '') + '.', '']
 
     # 2b. seed-0 fit or selection
-    robust = [r for r in (bench.load(f'robustness_{k}') for k in ROBUSTNESS_RUNS(p)) if r]
+    robust = [r for r in (bench.load(f'robustness_{k}') for k in robustness_runs(p)) if r]
     if robust:
         lines += ['## Held-out J: the policy or the selection?', '',
                   'Every feasible rollout of a run scored on seed 0 (the J every planner '
@@ -729,9 +731,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
             # first runs shared it with other steps and development work).
             speeds = [(f'seed {r["seed"]}' + (', pool' if r.get('cost_seeds') else ''),
                        r['training']['steps_per_s'])
-                      for r in (bench.load(k) for k in
-                                [f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
-                                + ['drl_one_month_pool']) if r]
+                      for r in map(bench.load, seed_runs(p) + ['drl_one_month_pool']) if r]
             lines.append('| training steps/s end to end (2 cores, profile small), one month | '
                          + '; '.join(f'{v:,.0f} ({k})' for k, v in speeds) + ' | ≥ 1,000 |')
             lines.append(f'| rollout: {d1["episodes"]} episodes, one month '
@@ -802,7 +802,7 @@ def main(argv=None) -> int:
                       env_overrides={'cost_seeds': list(p['cost_pool'])})
         for key, (_, over, _) in REWARD_VARIANTS.items():
             bench.drl(key, 'one_month', p['drl_steps']['one_month'], env_overrides=over)
-        for key in ROBUSTNESS_RUNS(p):
+        for key in robustness_runs(p):
             bench.robustness(key)
         for horizon, steps in p.get('long_steps', {}).items():
             bench.longer(horizon, steps)

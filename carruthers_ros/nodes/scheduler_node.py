@@ -34,8 +34,8 @@ from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintS
                                        PlanningCycle, PlanningStatus, Schedule)
 
 from carruthers_ros.msg_json import dict_to_message
-from carruthers_ros.planning_cycle import PlanningWorker
 from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.planning_cycle import PlanningWorker
 from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
                                 CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE,
                                 PLANNING_STATUS)
