@@ -39,7 +39,8 @@ from carruthers_ros.model.regimes import PowerRegimeTable  # noqa: E402
 from carruthers_ros.model.rules import (DAY, HOUR, ImageTemplate, MissionRules,  # noqa: E402
                                         StaticSequence)
 from carruthers_ros.model.schedule import Blackout, Image, Schedule  # noqa: E402
-from carruthers_ros.model.validator import validate  # noqa: E402
+from carruthers_ros.model.validator import (BOTH, READINGS, validate,  # noqa: E402
+                                            validate_readings)
 
 STEP = 30
 CHANNELS = ('NFI', 'WFI')
@@ -126,23 +127,34 @@ def build(days: int = 61, n_targets: int = 350, seed: int = 0
     return Schedule(images=images, blackouts=blackouts), rules
 
 
+def _time(label: str, schedule: Schedule, rules: MissionRules, repeat: int) -> None:
+    """Best and median wall time of each reading and of both together."""
+    for readings in READINGS + (BOTH,):
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            report = (validate_readings(schedule, rules) if readings == BOTH
+                      else validate(schedule, rules, readings=readings))
+            times.append(time.perf_counter() - t0)
+        print(f'{label}, {readings}: best {min(times) * 1e3:.0f} ms, median '
+              f'{sorted(times)[len(times) // 2] * 1e3:.0f} ms over {repeat} runs; '
+              f'{"OK" if report.ok else report.constraints}')
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--days', type=int, default=61)
     ap.add_argument('--repeat', type=int, default=5)
+    ap.add_argument('--schedule', default='', help='also time a saved schedule message JSON '
+                    '(plan --out writes <method>.schedule_msg.json)')
+    ap.add_argument('--horizon', default='two_month', help="the --schedule's horizon")
     args = ap.parse_args()
     schedule, rules = build(args.days)
     per_ch = {c: sum(1 for i in schedule.images if i.channel == c) for c in CHANNELS}
     print(f'{args.days} days, {len(schedule.images)} images {per_ch}, '
           f'{len(schedule.blackouts)} blackouts, regime table {rules.regimes.regime.shape}')
-    times = []
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        report = validate(schedule, rules)
-        times.append(time.perf_counter() - t0)
-    print(report.summary())
-    print(f'validate(): best {min(times) * 1e3:.0f} ms, median '
-          f'{sorted(times)[len(times) // 2] * 1e3:.0f} ms over {args.repeat} runs')
+    print(validate(schedule, rules).summary())
+    _time('synthetic', schedule, rules, args.repeat)
     # One injected violation per family, to time the reporting path too.
     bad = Schedule(images=list(schedule.images), blackouts=list(schedule.blackouts))
     first = bad.images[0]
@@ -151,6 +163,13 @@ def main() -> None:
     report = validate(bad, rules)
     print(f'with an injected fault: {(time.perf_counter() - t0) * 1e3:.0f} ms, '
           f'{len(report.violations)} violations {report.constraints}')
+    if args.schedule:
+        from carruthers_ros.model.scenario import load_scenario
+        from paired_j import schedule_images
+        scenario = load_scenario(args.horizon)
+        _, images, _, _ = schedule_images(scenario, pathlib.Path(args.schedule))
+        real = Schedule(images, list(scenario.blackouts.windows))
+        _time(f'{args.schedule} ({len(images)} images)', real, scenario.rules, args.repeat)
 
 
 if __name__ == '__main__':

@@ -214,7 +214,7 @@ class Bench:
         """Train (or reuse a finished run folder), then roll out; the result row."""
         def run():
             from carruthers_ros.model.heuristics import PlanResult
-            from carruthers_ros.model.validator import validate
+            from carruthers_ros.model.validator import validate_readings
             from carruthers_ros.plan_cli import table_row
             from carruthers_ros.rollout import rollout, schedule_of
             from carruthers_ros.training import ProblemSpec, train
@@ -249,7 +249,7 @@ class Bench:
             schedule = schedule_of(scenario, chosen.placements)
             plan = PlanResult(method='DRL' if masking else 'PPO (no mask)', schedule=schedule,
                               placements=chosen.placements,
-                              report=validate(schedule, scenario.rules), cost=chosen.cost,
+                              report=validate_readings(schedule, scenario.rules), cost=chosen.cost,
                               wall_s=ro.wall_s)
             row = table_row(scenario, plan)
             row['J_heldout'] = self.heldout(scenario, chosen.placements)
@@ -517,8 +517,13 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         "paper's proprietary one, so J is comparable between our planners, not with the "
         "paper's numbers; the paper's J is given for the ordering only.",
         '',
+        'Feasible (yes) means the schedule passes the validator in both of its readings: the '
+        "mission planner's and the paper's text wherever the two differ (docs/validator.md; "
+        'SCI-1 is the wall-clock span in both). Where a schedule passes only one, the cell '
+        'names it.',
+        '',
     ]
-    from carruthers_ros.plan_cli import format_table  # noqa: F401 (same columns)
+    from carruthers_ros.plan_cli import feasible_cell
     verdicts = []
     for n, horizon in enumerate(p['horizons']):
         title = 'Table 1: one month' if horizon == 'one_month' else 'Table 2: two months'
@@ -558,7 +563,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
             lines.append(f'| {r["method"]} | {r["cost"]:.3f} | {_fmt(r.get("J_heldout"))} | '
                          f'{r["stars"]} | '
                          f'{r["pct_time_on_stars"]:.1f} | {r["blocks"]} | {r["images"]} | '
-                         f'{"yes" if r["feasible"] else "NO"} | {r["wall_s"]:.1f} | '
+                         f'{feasible_cell(r)} | {r["wall_s"]:.1f} | '
                          f'{_fmt(paper, ".2f")} |')
         if not h:
             lines.append('| heuristics | not run | | | | | | | | |')

@@ -141,7 +141,8 @@ def report_to_msg(scenario, report, validator: str, cycle: int, revision: int,
     from carruthers_interfaces.msg import ConstraintViolation, ValidationReport
     msg = ValidationReport(validator=validator, planning_cycle_id=int(cycle),
                            blackout_revision=int(revision), ok=bool(report.ok),
-                           checks_run=list(report.checks_run), elapsed_s=float(elapsed))
+                           checks_run=list(report.checks_run), elapsed_s=float(elapsed),
+                           readings=report.readings)
     for v in report.violations:
         msg.violations.append(ConstraintViolation(
             constraint=v.constraint, message=v.message,

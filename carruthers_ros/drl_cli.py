@@ -113,7 +113,7 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
     from carruthers_ros.model.heuristics import PlanResult
     from carruthers_ros.plan_cli import write_results
     from carruthers_ros.rollout import rollout, schedule_of
-    from carruthers_ros.model.validator import validate
+    from carruthers_ros.model.validator import validate_readings
     from carruthers_ros.scheduling_env import load_training_config
     cfg = load_training_config()['rollout']
     episodes = options.episodes or int(cfg['episodes'])
@@ -139,7 +139,7 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
     schedule = schedule_of(scenario, chosen.placements)
     method = 'DRL' if not options.no_mask else 'PPO (no mask)'
     plan = PlanResult(method=method, schedule=schedule, placements=chosen.placements,
-                      report=validate(schedule, scenario.rules), cost=chosen.cost,
+                      report=validate_readings(schedule, scenario.rules), cost=chosen.cost,
                       wall_s=result.wall_s, variant=chosen.episode,
                       notes=[f'best of {episodes} rollouts, episode {chosen.episode} '
                              f'(seed {chosen.seed})'])

@@ -65,7 +65,18 @@ def table_row(scenario: Scenario, result: PlanResult) -> Dict[str, object]:
     return {'method': result.method, 'cost': result.cost, 'stars': len(stars),
             'pct_time_on_stars': 100.0 * star_time / scenario.horizon,
             'blocks': len(result.placements), 'images': len(result.schedule.images),
-            'feasible': result.feasible, 'wall_s': result.wall_s}
+            'feasible': result.feasible, 'readings': list(result.report.passed),
+            'wall_s': result.wall_s}
+
+
+def feasible_cell(row: Dict[str, object]) -> str:
+    """'yes' when a schedule passes both of the validator's readings; else which it passes."""
+    if row['feasible']:
+        return 'yes'
+    passed = row.get('readings')
+    if passed is None:
+        return 'NO'
+    return f'NO ({" and ".join(passed)} reading only)' if passed else 'NO (neither reading)'
 
 
 def format_table(scenario: Scenario, rows: Sequence[Dict[str, object]]) -> str:
@@ -75,7 +86,7 @@ def format_table(scenario: Scenario, rows: Sequence[Dict[str, object]]) -> str:
     for r in rows:
         lines.append(f'| {r["method"]} | {r["cost"]:.2f} | {r["stars"]} | '
                      f'{r["pct_time_on_stars"]:.1f} | {r["blocks"]} | {r["images"]} | '
-                     f'{"yes" if r["feasible"] else "NO"} | {r["wall_s"]:.1f} |')
+                     f'{feasible_cell(r)} | {r["wall_s"]:.1f} |')
     return '\n'.join(lines)
 
 

@@ -72,8 +72,8 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
                                int(request.get('stability_window_s', 0) or 0))
     progress('validating', 0.97, 'checking the best schedule with the validator')
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
-    from carruthers_ros.model.validator import validate
-    report = validate(result.schedule, scenario.rules)
+    from carruthers_ros.model.validator import validate_readings
+    report = validate_readings(result.schedule, scenario.rules)
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
                                     report.ok, int(request.get('cycle', 0)))
     return {'schedule': message, 'feasible': report.ok, 'method': result.method,

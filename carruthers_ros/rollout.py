@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from carruthers_ros.model.schedule import Image, Schedule
-from carruthers_ros.model.validator import validate
+from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.scheduling_env import observations_of, shared_cost
 from carruthers_ros.training import ProblemSpec, make_env
 
@@ -57,6 +57,8 @@ class EpisodeResult:
     decisions: int
     wall_s: float
     summary: Dict[str, Any] = field(default_factory=dict)
+    # The validator's readings the schedule passes ('mission', 'paper'); feasible needs both.
+    readings_passed: Tuple[str, ...] = ()
 
 
 @dataclass
@@ -141,14 +143,14 @@ class EpisodeRunner:
             if terminated or truncated:
                 break
         schedule = env.schedule()
-        report = validate(schedule, self.scenario.rules)
+        report = validate_readings(schedule, self.scenario.rules)
         cost = float(self.cost.J(observations_of(self.cost, schedule.images,
                                                  self.scenario.instrument)))
         summary = dict(info.get('episode_summary', {}))
         return EpisodeResult(episode, seed, report.ok, cost, report.constraints,
                              len(report.violations), env.placements(), total,
                              int(summary.get('decisions', 0)), time.perf_counter() - started,
-                             summary)
+                             summary, report.passed)
 
 
 _RUNNER: Optional[EpisodeRunner] = None

@@ -54,6 +54,8 @@ mission_ops_validator:
     validator_name: mission_ops
     checks: [INST-1, INST-2, INST-3, INST-4, INST-5, INST-6, INST-7, INST-8,
              POWER-1, POWER-2, POWER-3, POWER-4, POWER-5, POWER-6]
+    readings: mission            # or paper: the paper's text wherever docs/validator.md reads it
+                                 # otherwise (sticky pointing uncapped, POWER-5 on whole events)
     approver: true
     required_validators: [mission_ops, science_ops]
     restore_from: ''             # e.g. out/audit: a restarted approver republishes the last plan
@@ -62,6 +64,7 @@ science_ops_validator:
   ros__parameters:
     validator_name: science_ops
     checks: [SCI-1, SCI-2, SCI-3, SCI-4, SCI-5]
+    readings: mission
     approver: false
     required_validators: ['']
 

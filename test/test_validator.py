@@ -27,8 +27,9 @@ from carruthers_ros.model.regimes import PowerRegimeTable
 from carruthers_ros.model.rules import (DAY, HOUR, ImageTemplate, Limits, MissionRules,
                                         StaticSequence)
 from carruthers_ros.model.schedule import Blackout, Image, Schedule
-from carruthers_ros.model.validator import (CHECK_IDS, ScheduleError, validate,
-                                            ValidationReport, Violation)
+from carruthers_ros.model.validator import (BOTH, CHECK_IDS, ScheduleError, validate,
+                                            validate_readings, ValidationReport, Violation)
+
 
 STEP = 30
 TARGETS = ('earth', 'star:A', 'star:B', 'star:C', 'cal:moon', 'cal:lamp')
@@ -422,6 +423,17 @@ def test_sci1_dark_before_three_hours_of_imaging():
     assert v.images == (0, 1, 2) and v.time == 10800
 
 
+def test_sci1_is_judged_on_the_wall_clock_span_wheel_gaps_included():
+    rules = make_rules(H6)
+    # 10,770 s of span passes ...
+    assert_clean(validate(sched([img(0, 3600), img(3600, 3600), img(7200, 3570)]), rules))
+    # ... but 10,770 s of exposure whose 30 s filter-wheel gap makes it 10,800 s fails.
+    (v,) = assert_only(validate(sched([img(0, 3600), img(3600, 3600),
+                                       img(7230, 3570, filt='lya')]), rules), 'SCI-1', 1)
+    assert v.images == (0, 1, 2) and v.time == 10800
+    assert '03:00:00' in v.message
+
+
 def test_sci1_a_five_minute_dark_resets():
     rules = make_rules(H6)
 
@@ -429,12 +441,31 @@ def test_sci1_a_five_minute_dark_resets():
         return sched([img(0, 3600), img(3600, 3600), img(7230, dark, filt='blocked'),
                       img(7560, 3600), img(11160, 3600)])
     assert_clean(validate(s(300), rules))
-    assert_only(validate(s(299), rules), 'SCI-1', 4 * 3600 - 3 * 3600 + 1)
+    # A 299 s dark does not count: the span runs from 0 to 14,760 s.
+    (v,) = assert_only(validate(s(299), rules), 'SCI-1', 14760 - 3 * 3600 + 1)
+    assert v.images == (0, 1, 2, 3, 4)
 
 
-def test_sci1_idle_time_does_not_accumulate():
+def test_sci1_idle_between_blocks_opened_by_darks_is_legal():
     rules = make_rules(H12)
-    assert_clean(validate(sched([img(0, 3600), img(10 * HOUR, 3600)]), rules))
+    # Two blocks 10 h apart, each opened by its dark: the second block's dark overlaps any
+    # span that reaches into it, so the idle time is legal.
+    block = [(0, 300, 'blocked'), (330, 3600, 'open')]
+    images = [img(t0 + t, d, filt=f) for t0 in (0, 10 * HOUR) for t, d, f in block]
+    assert_clean(validate(sched(images), rules))
+    # Without the darks the wall clock runs through the idle time: 11 h with no dark.
+    (v,) = assert_only(validate(sched([img(0, 3600), img(10 * HOUR, 3600)]), rules),
+                       'SCI-1', 11 * HOUR - 3 * HOUR + 1)
+    assert v.images == (0, 1)
+
+
+def test_sci1_counts_each_dark_free_stretch_once_per_channel():
+    rules = make_rules(H12)
+    run = [img(0, 3600), img(3600, 3600), img(7200, 3600),          # 3 h: one row
+           img(10830, 300, filt='blocked'),
+           img(11160, 3600), img(14760, 3600)]                       # 2 h: legal
+    (v,) = assert_only(validate(sched(run + [img(0, 3600, channel='WFI')]), rules), 'SCI-1', 1)
+    assert v.message.startswith('NFI') and v.images == (0, 1, 2)
 
 
 def test_sci2_star_integration():
@@ -596,6 +627,71 @@ def test_regime_table_shorter_than_horizon_is_a_rules_error():
 def test_out_of_horizon_is_a_violation_not_an_error():
     rules = make_rules(H6)
     assert_only(validate(sched([img(H6 + 600, 600)]), rules), 'INST-2', 600)
+
+
+# ------------------------------------------------------------------------------ paper reading
+# readings='paper' follows the text where docs/validator.md reads it otherwise: the pointing is
+# held on an image's target until the next event begins (no 600 s cap), and POWER-5 needs
+# consecutive events whose whole spans are in regime 1.
+
+
+def test_paper_reading_holds_the_pointing_until_the_next_event():
+    # 600 s of regime-2 imaging, then 2 h idle: the mission reading counts 600 s of hold, the
+    # paper's the whole 2 h up to the next event.
+    rules = make_rules(H6, limits=Limits(regime2_per_day=1200))
+    s = sched([img(0, 600, filt='blocked', target='star:B'), img(600 + 2 * HOUR, 600)])
+    assert_clean(validate(s, rules))
+    rep = validate(s, rules, readings='paper')
+    assert rep.readings == 'paper' and rep.constraints == ('POWER-3',)
+    assert {v.amount for v in rep.violations} == {600 + 2 * HOUR - 1200}
+    # the image flush against the next event: no idle, so the readings agree
+    flush = sched([img(0, 600, filt='blocked', target='star:B'), img(1200, 600)])
+    assert validate(flush, rules, readings='paper').ok
+
+
+def test_paper_reading_of_power6_judges_the_whole_hold():
+    # star:B held from 600 s until the blackout at 5 h: every second of it is within 8 h of
+    # the blackout and outside regime 1; the mission reading sees only the image and 600 s.
+    rules = make_rules(10 * HOUR)
+    s = sched([img(0, 600, filt='blocked', target='star:B')], [bo(5 * HOUR, 600)])
+    mission = validate(s, rules, checks=['POWER-6'])
+    paper = validate(s, rules, checks=['POWER-6'], readings='paper')
+    assert {v.amount for v in mission.violations} == {1200}
+    assert {v.amount for v in paper.violations} == {5 * HOUR}
+
+
+def test_paper_reading_of_power5_needs_whole_event_spans_in_regime1():
+    # star:A images of 600 s every 4 h, each held in the paper's reading until the next one.
+    # star:A leaves regime 1 for 30 s just after each 600 s hold allowance: the mission reading
+    # points at Earth then (one regime-1 day), the paper's holds star:A through it, so no
+    # event's whole span is in regime 1.
+    starts = [k * 4 * HOUR for k in range(6)]
+    rules = make_rules(DAY, regime={'star:A': [(a + 1200, a + 1230, 2) for a in starts]})
+    s = sched([i for a in starts for i in both(a, 600, 'blocked', 'star:A')])
+    assert validate(s, rules, checks=['POWER-5']).ok
+    rep = validate(s, rules, checks=['POWER-5'], readings='paper')
+    assert {v.amount for v in rep.violations} == {8 * HOUR} and len(rep.violations) == 2
+    # the idle Earth before the first event is no event: 7 h of Earth events do not serve it
+    late = sched(both(17 * HOUR, 600))
+    assert validate(late, rules, checks=['POWER-5']).ok
+    assert not validate(late, rules, checks=['POWER-5'], readings='paper').ok
+    assert validate(sched(both(16 * HOUR, 600)), rules, checks=['POWER-5'],
+                    readings='paper').ok
+
+
+def test_validate_readings_says_which_readings_pass():
+    rules = make_rules(H6, limits=Limits(regime2_per_day=1200))
+    both_ok = validate_readings(sched([img(0, 600)]), rules)
+    assert both_ok.ok and both_ok.passed == ('mission', 'paper') and both_ok.readings == BOTH
+    idle = sched([img(0, 600, filt='blocked', target='star:B'), img(600 + 2 * HOUR, 600)])
+    one = validate_readings(idle, rules)
+    assert not one.ok and one.passed == ('mission',)
+    (v,) = one.violations
+    assert v.constraint == 'POWER-3' and v.message.endswith('[paper reading only]')
+    neither = validate_readings(sched([img(0, 3601)]), rules)
+    assert neither.passed == () and neither.constraints == ('INST-3',)
+    with pytest.raises(ValueError, match='unknown readings'):
+        validate(sched([]), rules, readings='lenient')
 
 
 # ------------------------------------------------------------------------------ report API

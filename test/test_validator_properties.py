@@ -21,6 +21,10 @@ the next event), and evaluates each equation over all pairs / all seconds / all 
 The calibration sequence is on a calibration target or, half the time, Earth-pointed (SCI-5
 then has to leave the sequence's own images out). The two must agree on what is violated,
 where, and by how much.
+
+The paper's reading (readings='paper') is checked the same way: the reference then holds an
+image's target until the next event with no cap, and POWER-5 counts only seconds of events
+whose whole span is in regime 1. SCI-1 is checked over all image pairs (wall-clock spans).
 """
 
 import numpy as np
@@ -29,7 +33,7 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 from carruthers_ros.model.regimes import PowerRegimeTable
 from carruthers_ros.model.rules import ImageTemplate, Limits, MissionRules, StaticSequence
 from carruthers_ros.model.schedule import Blackout, Image, Schedule
-from carruthers_ros.model.validator import validate
+from carruthers_ros.model.validator import validate, validate_readings
 
 STEP = 30
 T = 7200
@@ -85,8 +89,10 @@ def scenarios(draw):
 class Reference:
     """Each equation evaluated the slow way."""
 
-    def __init__(self, schedule, rules):
+    def __init__(self, schedule, rules, paper=False):
         self.sch, self.rules = schedule, rules
+        self.paper = paper
+        self.hold = T + 10 ** 6 if paper else LIM.slew_gap
         self.tix = rules.regimes.index
         per_sec = np.repeat(rules.regimes.regime, STEP, axis=1)
         self.reg = per_sec                                    # [target, second]
@@ -115,7 +121,7 @@ class Reference:
         for p, (_, end, kind, _, tid) in enumerate(ev):
             mine = own == p
             if kind == 0:
-                mine &= sec < end + LIM.slew_gap
+                mine &= sec < end + self.hold
             tgt[mine] = tid
         return ev, own, tgt
 
@@ -198,8 +204,12 @@ class Reference:
         return out
 
     def power5(self, c):
-        _, _, tgt = self.owner(c)
+        _, own, tgt = self.owner(c)
         r1 = (self.regime_of(tgt) == 1).astype(np.int64)
+        if self.paper:
+            # a second counts only if its event's whole span [s_m, s_c(m)) is regime 1
+            whole = {p: bool(r1[own == p].all()) for p in np.unique(own[own >= 0]).tolist()}
+            r1 = np.array([whole.get(p, False) for p in own.tolist()], dtype=np.int64)
         D, L = LIM.recovery_window, LIM.recovery_min
         # Maximal runs [a, b) of regime-1 seconds; for every window start t (seconds
         # [t, t + D)) best[t] is the longest piece of a run inside the window.
@@ -239,6 +249,21 @@ class Reference:
                         out.add((e[3], k, bad))
         return out
 
+    def sci1(self, c):
+        """Every violating pair (i, j) and the largest span excess, over all image pairs."""
+        ims = [(n, im) for n, im in enumerate(self.imgs) if im.channel == c]
+        darks = [im for _, im in ims if im.filter == 'blocked' and im.duration >= LIM.dark_min]
+        pairs, worst = set(), 0
+        for i, a in ims:
+            for j, b in ims:
+                if not (a.start < b.end and b.end - a.start >= LIM.dark_every):
+                    continue
+                if any(min(b.end, m.end) - max(a.start, m.start) > 0 for m in darks):
+                    continue
+                pairs.add((i, j))
+                worst = max(worst, b.end - a.start - LIM.dark_every + 1)
+        return pairs, worst
+
     def sci5(self, c, occ, cal_imgs):
         """Seconds owned by Earth images other than the calibration sequences' own images."""
         ev, own, _ = self.owner(c)
@@ -265,12 +290,9 @@ def _chan(v):
     return v.message.split(':')[0]
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scenarios())
-def test_validator_matches_brute_force(scenario):
-    schedule, rules = scenario
-    rep = validate(schedule, rules)
-    ref = Reference(schedule, rules)
+def _agree(schedule, rules, readings):
+    rep = validate(schedule, rules, readings=readings)
+    ref = Reference(schedule, rules, paper=readings == 'paper')
     inst = ref.inst()
     for cid in ('INST-1', 'INST-4', 'INST-5', 'INST-6'):
         assert {(v.images[0], v.images[1], v.amount) for v in _by(rep, cid)} == inst[cid], cid
@@ -303,3 +325,24 @@ def test_validator_matches_brute_force(scenario):
         assert {(v.time, v.amount) for v in _by(rep, 'SCI-5') if _chan(v) == c} == \
             ref.sci5(c, sorted(cal), set(cal.values())), c
 
+        rows = [v for v in _by(rep, 'SCI-1') if _chan(v) == c]
+        pairs, worst = ref.sci1(c)
+        assert max((v.amount for v in rows), default=0) == worst, c
+        assert all(any(i in v.images and j in v.images for v in rows) for i, j in pairs), c
+        assert bool(rows) == bool(pairs), c
+    return rep
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_validator_matches_brute_force(scenario):
+    _agree(*scenario, 'mission')
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_paper_reading_matches_brute_force(scenario):
+    paper = _agree(*scenario, 'paper')
+    both = validate_readings(*scenario)
+    assert both.ok == (validate(*scenario).ok and paper.ok)
+    assert ('paper' in both.passed) == paper.ok

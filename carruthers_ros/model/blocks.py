@@ -17,8 +17,10 @@ Every block, whatever made it, has the same shape: a target, image templates on
 both channels relative to the block start, and a footprint [start, start+duration)
 that it owns on both channels. Each block starts with a 600 s idle lead-in (the
 INST-6 slew and settle, which also covers INST-5's wheel move) and each channel's
-images start with a >= 5 min dark image (SCI-1), so a schedule of blocks that do
-not overlap satisfies INST-1..7 and SCI-1 by construction. `certify` checks that
+images start with a >= 5 min dark image (SCI-1), with another before the wall-clock
+span since the last one reaches 3 h, so a schedule of blocks that do not overlap
+satisfies INST-1..7 and SCI-1 by construction: a span reaching into the next block
+overlaps that block's opening dark. `certify` checks that
 claim for each block once, with the independent validator (tier-1 certification).
 """
 
@@ -127,15 +129,25 @@ def wheel_order(positions: Mapping[str, int], start: str, needed: Iterable[str],
 
 
 def with_darks(steps: List[Tuple[str, int]], dark: str, limits: Limits) -> List[Tuple[str, int]]:
-    """Start with a dark image and insert another before SCI-1's 3 h of open-filter imaging."""
+    """Start with a dark image, and insert another before SCI-1's 3 h span would be reached.
+
+    SCI-1 is judged on wall clock: from the start of the first image after a dark to the end
+    of the last image before the next one, filter-wheel gaps included, the span stays below
+    `dark_every`. The gaps counted here are the ones `channel_run` lays: one filter_gap
+    wherever the filter changes. The next block opens with its own dark, so the span never
+    reaches across a block boundary.
+    """
     out = [(dark, limits.dark_min)]
-    since_dark = 0
+    span = 0              # seconds from the first open-filter image after the last dark
+    previous = dark
     for filter_name, seconds in steps:
-        if since_dark + seconds >= limits.dark_every:
+        gap = limits.filter_gap if span and filter_name != previous else 0
+        if span + gap + seconds >= limits.dark_every:
             out.append((dark, limits.dark_min))
-            since_dark = 0
+            span, gap = 0, 0
         out.append((filter_name, seconds))
-        since_dark += seconds
+        span += gap + seconds
+        previous = filter_name
     return out
 
 

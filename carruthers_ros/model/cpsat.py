@@ -73,7 +73,7 @@ from .heuristics import HeuristicPlanner, PlanResult
 from .rules import DAY
 from .scenario import Scenario
 from .schedule import Image, Schedule
-from .validator import validate
+from .validator import validate_readings
 
 METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
@@ -807,7 +807,7 @@ class CpsatPlanner:
             if status == cp.UNKNOWN:
                 bound = float('nan')
         schedule = self.schedule(placements)
-        report = validate(schedule, self.scenario.rules)
+        report = validate_readings(schedule, self.scenario.rules)
         cost = (self.cost.J(observations_from_images(schedule.images))
                 if self.cost is not None else float('nan'))
         notes.append(f'CP-SAT {name}: {self.n_cand} candidates, hint {self.hint_source} '

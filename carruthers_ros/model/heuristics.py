@@ -44,7 +44,7 @@ from .cost import observations_from_images
 from .rules import DAY, HOUR
 from .scenario import Scenario
 from .schedule import Schedule
-from .validator import ValidationReport, validate
+from .validator import ValidationReport, validate_readings
 
 RULES = ('baseline', 'a_optimal', 'd_optimal')
 METHOD_NAMES = {'baseline': 'heuristic-baseline', 'a_optimal': 'heuristic-a-optimal',
@@ -266,7 +266,7 @@ class HeuristicPlanner:
         while True:
             builder = self._pass(variant, reservations)
             schedule = builder.schedule()
-            report = validate(schedule, self.scenario.rules)
+            report = validate_readings(schedule, self.scenario.rules)
             if report.ok or repairs >= self.max_repairs:
                 break
             added = self._reservations(report, builder, reservations)

@@ -84,9 +84,15 @@ class Scenario:
         return dataclasses.replace(self, blackouts=blackouts)
 
     def fingerprint(self) -> str:
-        """Hash of the configuration and blackout revision, for policies and audit records."""
+        """Hash of the configuration, block library and blackout revision.
+
+        The block library is what a policy acts on, and it is made by code (blocks.py) as well
+        as by configuration, so a change to how blocks are laid out changes the fingerprint too.
+        """
         blob = json.dumps({'config': self.config, 'blackouts': [
-            dataclasses.astuple(w) for w in self.blackouts.windows]}, sort_keys=True, default=str)
+            dataclasses.astuple(w) for w in self.blackouts.windows],
+            'blocks': [(b.block_id, b.kind, b.target, [dataclasses.astuple(i) for i in b.images])
+                       for b in self.blocks]}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -57,6 +57,16 @@ CHECK_IDS: Tuple[str, ...] = (
 
 _IMAGE, _BLACKOUT = 0, 1
 
+# The two readings of the paper's text (docs/validator.md, "Readings"). 'mission' is the
+# mission planner's documented reading; 'paper' follows the text wherever the two differ:
+# sticky pointing held to the next event with no 600 s cap, and POWER-5 judged on whole
+# event spans that are wholly in regime 1.
+MISSION, PAPER = 'mission', 'paper'
+READINGS: Tuple[str, ...] = (MISSION, PAPER)
+BOTH = 'mission+paper'
+# The checks whose verdict depends on the reading: they judge the held pointing timeline.
+READING_DEPENDENT: Tuple[str, ...] = ('POWER-3', 'POWER-4', 'POWER-5', 'POWER-6')
+
 
 class ScheduleError(ValueError):
     """The schedule (or the rules it is judged by) is malformed, so it cannot be judged."""
@@ -94,6 +104,9 @@ class ValidationReport:
 
     violations: List[Violation] = field(default_factory=list)
     checks_run: Tuple[str, ...] = CHECK_IDS
+    readings: str = MISSION
+    # The readings the schedule passes (of those judged): with BOTH, possibly just one.
+    passed: Tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -120,11 +133,12 @@ class ValidationReport:
     def summary(self, limit: int = 25) -> str:
         """A readable multi-line summary; at most ``limit`` violation lines."""
         n = len(self.checks_run)
+        how = f'{n} checks run, {self.readings} readings'
         if self.ok:
-            return f'schedule OK: {n} checks run, no violations'
+            return f'schedule OK: {how}, no violations'
         counts = ', '.join(f'{c} x{len(vs)}' for c, vs in self.by_constraint().items())
         lines = [f'schedule INVALID: {len(self.violations)} violations '
-                 f'({counts}); {n} checks run']
+                 f'({counts}); {how}']
         for v in self.violations[:limit]:
             where = []
             if v.images:
@@ -140,12 +154,15 @@ class ValidationReport:
 
 
 def validate(schedule: Schedule, rules: MissionRules, *,
-             checks: Optional[Iterable[str]] = None) -> ValidationReport:
+             checks: Optional[Iterable[str]] = None,
+             readings: str = MISSION) -> ValidationReport:
     """Judge ``schedule`` against every INST/POWER/SCI constraint of the paper.
 
     :param schedule: the images and blackouts to judge.
     :param rules: constants, power regimes and static sequences.
     :param checks: run only these paper ids (default: all 19, in CHECK_IDS order).
+    :param readings: ``'mission'`` (the documented mission-planner reading) or ``'paper'``
+        (the paper's text wherever the two differ; see READINGS).
     :return: a ValidationReport; ``report.ok`` is True iff nothing is violated.
     :raises ScheduleError: for malformed input (overlapping blackouts, non-positive durations,
         non-integer times, unknown targets/channels/filters, rules that cannot be applied).
@@ -158,11 +175,38 @@ def validate(schedule: Schedule, rules: MissionRules, *,
         if unknown:
             raise ValueError(f'unknown check ids {unknown}; known: {", ".join(CHECK_IDS)}')
         run = tuple(c for c in CHECK_IDS if c in wanted)
-    ctx = _Context(schedule, rules)
+    if readings not in READINGS:
+        raise ValueError(f'unknown readings {readings!r}; known: {", ".join(READINGS)}')
+    ctx = _Context(schedule, rules, readings)
     violations: List[Violation] = []
     for cid in run:
         violations.extend(_CHECKS[cid](ctx))
-    return ValidationReport(violations=violations, checks_run=run)
+    return ValidationReport(violations=violations, checks_run=run, readings=readings,
+                            passed=() if violations else (readings,))
+
+
+def validate_readings(schedule: Schedule, rules: MissionRules, *,
+                      checks: Optional[Iterable[str]] = None) -> ValidationReport:
+    """Judge ``schedule`` by both readings: ``ok`` only if it passes each.
+
+    The violations are the mission reading's, plus those of the paper's reading that the
+    mission reading does not report (their message says so); ``passed`` names the readings
+    the schedule passes. Only READING_DEPENDENT checks are run twice: the others do not
+    read the pointing timeline, so their verdict is the same in both readings.
+    """
+    mission = validate(schedule, rules, checks=checks, readings=MISSION)
+    twice = [c for c in mission.checks_run if c in READING_DEPENDENT]
+    paper = validate(schedule, rules, checks=twice, readings=PAPER)
+    seen = set(mission.violations)
+    extra = [Violation(v.constraint, f'{v.message} [paper reading only]', v.images, v.windows,
+                       v.time, v.amount) for v in paper.violations if v not in seen]
+    paper_ok = paper.ok and not any(v.constraint not in READING_DEPENDENT
+                                    for v in mission.violations)
+    passed = tuple(r for r, ok in ((MISSION, mission.ok), (PAPER, paper_ok)) if ok)
+    violations = sorted(mission.violations + extra,
+                        key=lambda v: CHECK_IDS.index(v.constraint))
+    return ValidationReport(violations=violations, checks_run=mission.checks_run,
+                            readings=BOTH, passed=passed)
 
 
 # --------------------------------------------------------------------------------------------
@@ -306,8 +350,12 @@ class _Channel:
         # s_c(x): start of the next event; after the last, t_f (never before x's own start).
         nxt = np.append(self.s[1:], ctx.T)
         self.nxt = np.maximum(nxt, self.s)
-        # Held pointing: an image's target until min(s_c(i), e_i + 600 s), then Earth.
-        hold_cap = np.where(self.kind == _IMAGE, self.e + ctx.lim.slew_gap, self.nxt)
+        # Held pointing: an image's target until min(s_c(i), e_i + 600 s), then Earth; in
+        # the paper's reading until s_c(i) ("until the next event begins").
+        if ctx.readings == PAPER:
+            hold_cap = self.nxt
+        else:
+            hold_cap = np.where(self.kind == _IMAGE, self.e + ctx.lim.slew_gap, self.nxt)
         self.hold = np.maximum(np.minimum(self.nxt, hold_cap), self.s)
         is_img = self.kind == _IMAGE
         self.img_pos = np.flatnonzero(is_img)             # event positions of images
@@ -343,8 +391,9 @@ class _Channel:
 class _Context:
     """Everything the checks share, computed once per validate() call."""
 
-    def __init__(self, schedule: Schedule, rules: MissionRules):
+    def __init__(self, schedule: Schedule, rules: MissionRules, readings: str = MISSION):
         self.rules = rules
+        self.readings = readings
         self.lim = rules.limits
         self.T = _int(rules.horizon, 'rules.horizon')
         if self.T <= 0:
@@ -917,6 +966,31 @@ def _worst_window(rs: np.ndarray, re_: np.ndarray, u: int, v: int, D: int, L: in
     return int(t[n]), int(best[n])
 
 
+def _regime1_event_runs(ctx: _Context, ch: _Channel) -> Tuple[np.ndarray, np.ndarray]:
+    """POWER-5 as written: maximal runs of consecutive events whose whole span is regime 1.
+
+    The equation asks p_1(tau_m, s_m, s_c(m)) = s_c(m) - s_m for every event m in [a, b], so
+    an event counts only if all of its span [s_m, s_c(m)] (clipped to the horizon) is regime 1
+    on its own target; the idle Earth before the first event is no event and does not count.
+    """
+    T = ctx.T
+    a = np.clip(ch.s, 0, T)
+    b = np.clip(ch.nxt, 0, T)
+    keep = b > a
+    a, b, tid = a[keep], b[keep], ch.tid[keep]
+    whole = ctx.regime.seconds(tid, 1, a, b) == b - a
+    a, b = a[whole], b[whole]
+    if not len(a):
+        return a, b
+    new = np.ones(len(a), bool)
+    new[1:] = a[1:] > b[:-1]           # spans of consecutive events touch
+    grp = np.cumsum(new) - 1
+    rs = a[new]
+    re_ = np.zeros(len(rs), np.int64)
+    np.maximum.at(re_, grp, b)
+    return rs, re_
+
+
 @_check('POWER-5')
 def _power5(ctx: _Context) -> Iterator[Violation]:
     """Every 24 h window holds a continuous stretch of >= 8 h in regime 1, per channel.
@@ -928,12 +1002,14 @@ def _power5(ctx: _Context) -> Iterator[Violation]:
     it starts part-way through an event's held span.
     A run [a, b] with b - a >= 8 h serves exactly the window starts t in [a + 8h - 24h, b - 8h];
     the uncovered window starts are reported as one violation per maximal range.
+    In the paper's reading the runs are those of whole event spans (_regime1_event_runs).
     """
     D, L, T = ctx.lim.recovery_window, ctx.lim.recovery_min, ctx.T
     if T < D:
         return
+    runs = _regime1_event_runs if ctx.readings == PAPER else _regime1_runs
     for c in ctx.channels:
-        rs, re_ = _regime1_runs(ctx, ctx.ch[c])
+        rs, re_ = runs(ctx, ctx.ch[c])
         long_ = (re_ - rs) >= L
         lo = np.maximum(rs[long_] + L - D, 0)
         hi = np.minimum(re_[long_] - L, T - D)
@@ -1017,36 +1093,50 @@ def _power6(ctx: _Context) -> Iterator[Violation]:
 
 @_check('SCI-1')
 def _sci1(ctx: _Context) -> Iterator[Violation]:
-    """A dark image (blocked filter, d >= 5 min) for every 3 h of non-blocked imaging.
+    """A dark image (blocked filter, d >= 5 min) overlaps every 3 h span of imaging, per channel.
 
-    Reading: per channel, the accumulated duration of non-blocked images between consecutive
-    qualifying dark images (and before the first / after the last) must stay below 3 h (the
-    equation's ">= 3 h" is the violation). Idle time does not accumulate: a wall-clock reading
-    would make any idle gap over 3 h a violation, which no planner intends. Blocked-filter
-    images shorter than 5 min neither accumulate nor reset.
+    As written: for images i, j on one channel with s_i < e_j and e_j - s_i >= 3 h, some image
+    m with f_m = blocked and d_m >= 5 min has Omega(s_i, e_j, s_m, e_m) > 0. The span is wall
+    clock (filter-wheel gaps, slews and idle time count); exactly 3 h needs a dark. Idle time
+    between blocks is legal because the next block opens with its dark, which overlaps any
+    span reaching into that block. Blocked images under 5 min do not count as darks.
+
+    For each image i the earliest qualifying dark ending after s_i starts at S_i; i is in
+    violation iff some image ends in [s_i + 3 h, S_i]. Images sharing S_i form one dark-free
+    stretch, reported once from its first start to its last end.
     """
     limit, dmin = ctx.lim.dark_every, ctx.lim.dark_min
     for c in ctx.channels:
-        acc, imgs, hit = 0, [], None
-
-        def close() -> Iterator[Violation]:
-            if acc >= limit:
-                yield Violation('SCI-1', f'{c}: {_hms(acc)} of non-blocked imaging without a '
-                                f'>= {dmin} s dark image (limit: below {_hms(limit)})',
-                                images=tuple(imgs), time=hit, amount=acc - limit + 1)
-
-        for i in ctx.ch[c].imgs.tolist():
-            d = int(ctx.img_d[i])
-            if ctx.blocked[i]:
-                if d >= dmin:
-                    yield from close()
-                    acc, imgs, hit = 0, [], None
-                continue
-            if hit is None and acc + d >= limit:
-                hit = int(ctx.img_s[i]) + (limit - acc)
-            acc += d
-            imgs.append(i)
-        yield from close()
+        idx = ctx.ch[c].imgs
+        if not len(idx):
+            continue
+        s, e = ctx.img_s[idx], ctx.img_e[idx]
+        dark = np.array([ctx.blocked[i] for i in idx.tolist()]) & (ctx.img_d[idx] >= dmin)
+        by_end = np.argsort(e[dark], kind='stable')
+        dark_e, dark_s = e[dark][by_end], s[dark][by_end]
+        never = np.iinfo(np.int64).max
+        # suffix minimum of dark starts over darks ordered by end: min s_m over e_m > t
+        next_dark = np.append(np.minimum.accumulate(dark_s[::-1])[::-1], never)
+        S = next_dark[np.searchsorted(dark_e, s, side='right')]
+        ends = np.sort(e)
+        q = np.searchsorted(ends, S, side='right') - 1
+        last_end = np.where(q >= 0, ends[np.maximum(q, 0)], s)    # no end: no span
+        bad = np.flatnonzero(last_end - s >= limit)
+        first: Dict[int, int] = {}
+        for n in bad.tolist():
+            key = int(S[n])
+            if key not in first or s[n] < s[first[key]]:
+                first[key] = n
+        for key in sorted(first, key=lambda k: int(s[first[k]])):
+            n = first[key]
+            a, b = int(s[n]), int(last_end[n])
+            inside = [int(i) for i, x, y in zip(idx.tolist(), s.tolist(), e.tolist())
+                      if x < b and y > a]
+            j = max(inside, key=lambda i: (int(ctx.img_e[i]) == b, -int(ctx.img_s[i])))
+            yield Violation('SCI-1', f'{c}: {_hms(b - a)} from the start of {ctx.desc(int(idx[n]))} '
+                            f'to the end of {ctx.desc(j)} with no >= {dmin} s dark image '
+                            f'overlapping it (limit: below {_hms(limit)})',
+                            images=tuple(inside), time=a + limit, amount=b - a - limit + 1)
 
 
 @_check('SCI-2')

@@ -59,6 +59,10 @@ class ValidatorNode(Node):
         checks = self.declare_parameter('checks', [''], ParameterDescriptor(
             description='paper constraint ids to check; empty: all 19')).value
         self.checks = [c for c in checks if c] or None
+        self.readings = self.declare_parameter('readings', 'mission', ParameterDescriptor(
+            description="which reading of the paper's text to judge by: mission (the "
+                        "documented mission-planner reading) or paper (the text wherever the "
+                        "two differ; docs/validator.md)", read_only=True)).value
         self.approver = self.declare_parameter('approver', False, ParameterDescriptor(
             description='collect the required reports and publish the approved schedule')).value
         required = self.declare_parameter('required_validators', [''], ParameterDescriptor(
@@ -68,10 +72,12 @@ class ValidatorNode(Node):
             description='approver: audit recording directory to restore the last approved '
                         'schedule from at start (a restart keeps the plan available)')).value
 
-        from carruthers_ros.model.validator import CHECK_IDS
+        from carruthers_ros.model.validator import CHECK_IDS, READINGS
         unknown = sorted(set(self.checks or ()) - set(CHECK_IDS))
         if unknown:
             raise ValueError(f'unknown check ids {unknown}; known: {", ".join(CHECK_IDS)}')
+        if self.readings not in READINGS:
+            raise ValueError(f'unknown readings {self.readings!r}; known: {", ".join(READINGS)}')
         self.constraint_set: Optional[ConstraintSet] = None
         self.blackout_sets: Dict[int, BlackoutSet] = {}
         self.current_revision = 0
@@ -160,11 +166,12 @@ class ValidatorNode(Node):
             scenario = self.scenario_for(msg.blackout_revision)
             schedule = ModelSchedule(images_from_msg(scenario, msg),
                                      list(scenario.blackouts.windows))
-            report = validate(schedule, scenario.rules, checks=self.checks)
+            report = validate(schedule, scenario.rules, checks=self.checks,
+                              readings=self.readings)
         except (ScheduleError, ValueError, KeyError) as exc:
             self.get_logger().error(f'cycle {key[0]}: malformed schedule: {exc}')
             out = ValidationReport(validator=self.validator_name, planning_cycle_id=key[0],
-                                   blackout_revision=key[1], ok=False)
+                                   blackout_revision=key[1], ok=False, readings=self.readings)
             out.violations.append(_malformed(str(exc)))
         else:
             out = report_to_msg(scenario, report, self.validator_name, key[0], key[1],
@@ -177,7 +184,8 @@ class ValidatorNode(Node):
         self.report_publisher.publish(out)
         self.get_logger().info(
             f'cycle {key[0]} (revision {key[1]}): {"clean" if out.ok else "REJECTED"}, '
-            f'{len(out.violations)} violations, {len(out.checks_run)} checks')
+            f'{len(out.violations)} violations, {len(out.checks_run)} checks, '
+            f'{self.readings} readings')
 
     def on_report(self, msg: ValidationReport):
         key = (msg.planning_cycle_id, msg.blackout_revision)

@@ -11,6 +11,9 @@ uint64 blackout_revision
 bool ok
 # Constraint ids of the checks that ran.
 string[] checks_run
+# The reading of the paper's text judged by: "mission" (the documented mission-planner reading)
+# or "paper" (the text wherever the two differ; docs/validator.md).
+string readings
 # Every violation found (empty when ok).
 ConstraintViolation[] violations
 # Wall time the validation took, seconds.
