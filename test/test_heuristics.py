@@ -19,6 +19,7 @@ import pytest
 from carruthers_ros.model.builder import MaskTables, _diff
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.heuristics import RULES, HeuristicPlanner
+from carruthers_ros.model.validator import PAPER, validate
 
 
 @pytest.fixture(scope='module')
@@ -38,6 +39,10 @@ def test_each_heuristic_plans_a_validator_clean_schedule(small_scenario, setup, 
     assert impossible and any('cannot be met' in n for n in result.notes)
     for v in result.report.violations:
         assert v.constraint == 'SCI-4' and any(t in v.message for t in impossible), v
+    # ... in both readings: the planner's report is validate_readings', and the paper's
+    # reading alone (uncapped hold, POWER-5 on whole event spans) finds nothing else.
+    paper = validate(result.schedule, small_scenario.rules, readings=PAPER)
+    assert paper.constraints == ('SCI-4',), paper.summary()
     assert np.isfinite(result.cost)
     kinds = [small_scenario.blocks[b].kind for b, _ in result.placements]
     assert kinds.count('star') > 5 and kinds.count('earth') >= 4
@@ -78,3 +83,15 @@ def test_oed_heuristics_beat_the_random_baseline(small_scenario, setup):
     j = {rule: HeuristicPlanner(small_scenario, rule, cost=cost, tables=tables).plan(2).cost
          for rule in RULES}
     assert min(j['a_optimal'], j['d_optimal']) < j['baseline']
+
+
+def test_one_month_heuristic_schedules_pass_both_readings():
+    """The default one-month scenario, every heuristic: SCI-1 on the wall-clock span and the
+    paper's reading both hold (they did not before the block library counted wheel gaps)."""
+    from carruthers_ros.model.scenario import load_scenario
+    from carruthers_ros.plan_cli import run_heuristics
+    scenario = load_scenario('one_month')
+    for result in run_heuristics(scenario, variants=1):
+        assert result.report.passed == ('mission', 'paper'), (result.method,
+                                                              result.report.summary())
+        assert validate(result.schedule, scenario.rules, readings=PAPER).ok
