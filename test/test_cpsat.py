@@ -114,3 +114,30 @@ def test_candidate_budget_helpers():
     cells = np.arange(100)
     assert len(_spread(cells, 10)) == 10 and _spread(cells, 10)[0] == 0
     assert _spread(cells, 10)[-1] == 99 and len(_spread(cells, 200)) == 100
+
+
+def test_hold_cuts_leave_out_a_block_the_paper_reading_rejects(small_scenario):
+    """A block followed by idle holds its target in the paper's reading: the cut leaves it
+    out of the model, and a block followed at once (or an Earth block) gets no cut."""
+    from carruthers_ros.model.validator import PAPER, ValidationReport, Violation
+    tables = MaskTables(small_scenario)
+    planner = CpsatPlanner(small_scenario, None, tables=tables, hint=None,
+                           config=CpsatConfig(star_per_slot=1.0))
+    stars = [i for i in planner.star_cand if planner.ck[i] + 40 < planner.n_slots]
+    a = stars[0]
+    # a second block starting right after a's footprint, and one far later (idle after a)
+    after = [j for j in range(planner.n_cand) if planner.ck[j] == planner.c_last_slot[a] + 1]
+    late = [j for j in range(planner.n_cand) if planner.ck[j] >= planner.c_last_slot[a] + 30]
+    assert after and late
+    slot_s = planner.config.slot_s
+    place = [(int(planner.cb[i]), int(planner.ck[i]) * slot_s) for i in (a, late[0])]
+    violation = Violation('POWER-3', 'held [paper reading only]', images=(0,), time=0,
+                          amount=1, only_in=PAPER)
+    assert planner._hold_cuts(place, ValidationReport([violation])) == 1
+    assert planner.left_out == {a}
+    followed = [(int(planner.cb[i]), int(planner.ck[i]) * slot_s) for i in (a, after[0])]
+    planner.left_out.clear()
+    assert planner._hold_cuts(followed, ValidationReport([violation])) == 0
+    # the mission reading's own violations are no reason for a cut
+    mission = Violation('POWER-3', 'over budget', images=(0,), time=0, amount=1)
+    assert planner._hold_cuts(place, ValidationReport([mission])) == 0

@@ -58,6 +58,7 @@ Every schedule is judged by the independent validator and scored with the full J
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections import defaultdict
@@ -67,13 +68,13 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
-from .builder import MaskTables, ScheduleBuilder, _diff
+from .builder import TAIL, MaskTables, ScheduleBuilder, _diff
 from .cost import observations_from_images
 from .heuristics import HeuristicPlanner, PlanResult
 from .rules import DAY
 from .scenario import Scenario
 from .schedule import Image, Schedule
-from .validator import validate_readings
+from .validator import PAPER, validate_readings
 
 METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
@@ -95,6 +96,11 @@ class CpsatConfig:
     objective_scale: float = 1e6       # the largest first-visit gain, as an integer
     j_every_s: float = 5.0             # full J of an incumbent at most this often (0: never)
     hint_fallback: bool = True         # a hint the model cannot complete: use the grid heuristic
+    # The paper's reading holds a target until the next event (docs/validator.md): a solution
+    # that breaks it only there gets lazy cuts (an offending block must be followed at once)
+    # and is solved again from itself, at most this many rounds of this many seconds.
+    paper_rounds: int = 4
+    paper_round_s: float = 30.0
     seed: int = 0
     # CP-SAT parameters (docs/cpsat.md: probing and symmetry detection cost more than they
     # give on these models within a few minutes).
@@ -256,6 +262,8 @@ class CpsatPlanner:
         self.progress = progress or (lambda message: None)
         started = time.perf_counter()
         self._geometry()
+        self.grid_result: Optional[PlanResult] = None       # set when the grid is the hint
+        self.left_out: set = set()                           # candidates the hold cuts forbid
         self.extra_slots: List[Tuple[int, int]] = []
         self.hint_source = 'none' if hint is None else (hint if isinstance(hint, str)
                                                          else 'given')
@@ -397,7 +405,9 @@ class CpsatPlanner:
         self.c_positive = t.all_r1[self.c_start, b]
         self._star_cand = [i for i in range(self.n_cand) if kinds[i] == STAR]
         self.span_a = self.c_start + t.first[b]
-        self.span_b = np.minimum(self.c_start + t.end[b] + t.tail, t.n_cells)
+        # The pointing span runs to the next slot (where the next block can start) plus that
+        # block's lead-in: the hold of both readings when the next block follows at once.
+        self.span_b = np.minimum((self.c_last_slot + 1) * G + t.tail, t.n_cells)
         self.c_day = self.span_a // t.day
 
     # ------------------------------------------------------------------- model
@@ -808,6 +818,41 @@ class CpsatPlanner:
                 bound = float('nan')
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
+        rounds = 0
+        while (placements and any(v.only_in == PAPER for v in report.violations)
+               and rounds < self.config.paper_rounds):
+            cuts = self._hold_cuts(placements, report)
+            if not cuts:
+                break
+            rounds += 1
+            self.progress(f'cpsat: the paper reading breaks {", ".join(report.constraints)}; '
+                          f'{cuts} hold cut(s), round {rounds}')
+            self.model.ClearHints()
+            for i, v in enumerate(self.x):
+                self.model.AddHint(v, solver.BooleanValue(v) and i not in self.left_out)
+            p.max_time_in_seconds = float(self.config.paper_round_s)
+            p.repair_hint = True
+            status = solver.Solve(self.model, callback)
+            name = solver.StatusName(status)
+            if status not in (cp.OPTIMAL, cp.FEASIBLE):
+                notes.append(f'CP-SAT found no solution with the hold cuts ({name})')
+                break
+            placements = self._placements(solver.BooleanValue)
+            proxy = solver.ObjectiveValue() / self.scale
+            bound = solver.BestObjectiveBound() / self.scale
+            schedule = self.schedule(placements)
+            report = validate_readings(schedule, self.scenario.rules)
+        grid = self.grid_result
+        if (placements and any(v.only_in == PAPER for v in report.violations)
+                and grid is not None and grid.report.ok and self.hint_source == 'grid'):
+            notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
+                         'the grid hint, which passes both readings, is the result')
+            placements, schedule, report = list(grid.placements), grid.schedule, grid.report
+            name = f'{name} (grid hint)'
+        solve_s = time.perf_counter() - started
+        if rounds:
+            notes.append(f'CP-SAT: {rounds} round(s) of hold cuts for the paper reading; '
+                         f'passes {" and ".join(report.passed) or "neither reading"}')
         cost = (self.cost.J(observations_from_images(schedule.images))
                 if self.cost is not None else float('nan'))
         notes.append(f'CP-SAT {name}: {self.n_cand} candidates, hint {self.hint_source} '
@@ -819,6 +864,51 @@ class CpsatPlanner:
                            bound=bound, incumbents=callback.incumbents, build_s=self.build_s,
                            solve_s=solve_s, n_candidates=self.n_cand,
                            unobservable=list(self.unobservable), time_limit_s=time_limit_s)
+
+    def _hold_cuts(self, placements: Placements, report) -> int:
+        """Lazy cuts for the paper's reading: offending blocks must be followed at once.
+
+        In the paper's reading a block's last target stays pointed until the next event, so a
+        non-Earth block followed by idle holds its target longer than the model counts. Each
+        such placed block involved in a violation of the paper's reading only (by its images,
+        or for POWER-5 by lying within two days after the violation) is left out.
+        """
+        t, G, m, x = self.tables, self.G, self.model, self.x
+        rules = self.scenario.rules
+        step = t.step
+        paper_only = [v for v in report.violations if v.only_in == PAPER]
+        if not paper_only:
+            return 0
+        placed = sorted(self.index[(b, start // self.config.slot_s)] for b, start in placements)
+        placed.sort(key=lambda i: int(self.ck[i]))
+        owner: List[int] = []                     # schedule image index -> candidate
+        for i in placed:
+            owner += [i] * len(self.scenario.blocks[int(self.cb[i])].images)
+        involved = {owner[n] for v in paper_only for n in v.images if n < len(owner)}
+        times = [v.time // step for v in paper_only if not v.images]
+        bo_start = sorted(w.start // step for w in self.scenario.blackouts.windows)
+        cuts = 0
+        for n, i in enumerate(placed):
+            if self.scenario.blocks[int(self.cb[i])].target == rules.earth_sequence.target:
+                continue
+            follow = int(self.c_last_slot[i]) + 1
+            nxt = int(self.ck[placed[n + 1]]) if n + 1 < len(placed) else None
+            if nxt == follow:
+                continue
+            end = int(self.span_b[i])
+            k = bisect.bisect_left(bo_start, int(self.c_end[i]))
+            if (k < len(bo_start) and bo_start[k] <= end) or end >= t.n_cells:
+                continue                           # a blackout or t_f ends the hold in time
+            late = any(0 <= int(self.c_end[i]) - a <= 2 * t.day for a in times)
+            if i not in involved and not late:
+                continue
+            # Leave the block out (forcing a follower instead makes CP-SAT's hint repair
+            # slow: measured, no solution in 30 s): the rest of the solution stays a hint
+            # that is feasible at once.
+            m.Add(x[i] == 0)
+            self.left_out.add(i)
+            cuts += 1
+        return cuts
 
     def _placements(self, value: Callable[[object], bool], only_stars: bool = False
                     ) -> List[Tuple[int, int]]:
@@ -948,7 +1038,12 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     """
     from unittest import mock
     from . import heuristics
-    tables = tables or MaskTables(scenario)
+    # A block ends anywhere in a slot and the next starts on the next boundary at the
+    # earliest, its first image a lead-in later: the paper's reading holds the target that
+    # long, so the grid builder's mask counts a tail of up to a slot more than the 600 s.
+    tail = TAIL + slot_s - scenario.step
+    if tables is None or tables.tail * tables.step != tail:
+        tables = MaskTables(scenario, tail=tail)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed)
     with mock.patch.object(heuristics, 'ScheduleBuilder', builder):

@@ -82,6 +82,8 @@ class Violation:
     :param windows: indices into ``schedule.blackouts`` of the blackouts involved (ascending).
     :param time: seconds from t0 where the violation is (first offending second or block start).
     :param amount: by how much it is violated (seconds, or occurrences for SCI-3/SCI-4); >= 1.
+    :param only_in: '' when the report's own reading finds it; PAPER when validate_readings
+        found it in the paper's reading only.
     """
 
     constraint: str
@@ -90,6 +92,7 @@ class Violation:
     windows: Tuple[int, ...] = ()
     time: int = 0
     amount: int = 0
+    only_in: str = ''
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'images', tuple(sorted({int(i) for i in self.images})))
@@ -199,7 +202,8 @@ def validate_readings(schedule: Schedule, rules: MissionRules, *,
     paper = validate(schedule, rules, checks=twice, readings=PAPER)
     seen = set(mission.violations)
     extra = [Violation(v.constraint, f'{v.message} [paper reading only]', v.images, v.windows,
-                       v.time, v.amount) for v in paper.violations if v not in seen]
+                       v.time, v.amount, only_in=PAPER) for v in paper.violations
+             if v not in seen]
     paper_ok = paper.ok and not any(v.constraint not in READING_DEPENDENT
                                     for v in mission.violations)
     passed = tuple(r for r, ok in ((MISSION, mission.ok), (PAPER, paper_ok)) if ok)
