@@ -73,7 +73,7 @@ def node_set(tmp_path_factory, ros_env_module):
                             'checks:=[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'
                             'POWER-1,POWER-2,POWER-3,POWER-4,POWER-5,POWER-6]',
                             'approver:=true', 'required_validators:=[mission_ops,science_ops]',
-                            env=env),
+                            'readings:=paper', env=env),
         'science_ops': node('validator_node', 'validator_name:=science_ops',
                             'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]', env=env),
     }
@@ -102,6 +102,9 @@ def test_first_approved_schedule(node_set):
     reports = {r.validator: r for r in client.reports if r.planning_cycle_id ==
                approved.planning_cycle_id}
     assert set(reports) == {'mission_ops', 'science_ops'} and all(r.ok for r in reports.values())
+    # mission ops judges by the paper's reading here, science ops by the mission planner's
+    assert (reports['mission_ops'].readings, reports['science_ops'].readings) == ('paper',
+                                                                                 'mission')
 
 
 @pytest.mark.parametrize('bad, reason', [
@@ -250,3 +253,11 @@ def test_sigint_shuts_every_node_down_cleanly(node_set):
 def _children_of(pid):
     out = subprocess.run(['pgrep', '-P', str(pid)], capture_output=True, text=True).stdout
     return {int(x) for x in out.split()}
+
+
+@pytest.mark.parametrize('param, reason', [('readings:=lenient', 'unknown readings'),
+                                           ('checks:=[INST-9]', 'unknown check ids')])
+def test_validator_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
+    proc = node('validator_node', 'validator_name:=mission_ops', param, env=ros_env_module)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and reason in out, out
