@@ -43,6 +43,8 @@ def main(argv=None) -> int:
     parser.add_argument('--cpsat-s', type=float, default=120.0)
     parser.add_argument('--policy', default='')
     parser.add_argument('--episodes', type=int, default=50)
+    parser.add_argument('--no-heuristics', action='store_true',
+                        help='skip the heuristics (two months: 6 minutes each on 2 cores)')
     options = parser.parse_args(argv)
     from carruthers_ros.convert import schedule_message_dict
     from carruthers_ros.model.cost import ScienceCost
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
     options.out.mkdir(parents=True, exist_ok=True)
     schedules = []                                  # (label, placements, images, J seed 0)
     started = time.perf_counter()
-    for r in run_heuristics(scenario, variants=3):
+    for r in ([] if options.no_heuristics else run_heuristics(scenario, variants=3)):
         schedules.append((r.method, r.placements, r.schedule, r.cost))
     if options.cpsat_s > 0:
         cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)

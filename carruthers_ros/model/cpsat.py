@@ -818,6 +818,7 @@ class CpsatPlanner:
                 bound = float('nan')
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
+        first_name = name
         rounds = 0
         while (placements and any(v.only_in == PAPER for v in report.violations)
                and rounds < self.config.paper_rounds):
@@ -848,7 +849,7 @@ class CpsatPlanner:
             notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
                          'the grid hint, which passes both readings, is the result')
             placements, schedule, report = list(grid.placements), grid.schedule, grid.report
-            name = f'{name} (grid hint)'
+            name = f'{first_name}, grid hint returned'
         solve_s = time.perf_counter() - started
         if rounds:
             notes.append(f'CP-SAT: {rounds} round(s) of hold cuts for the paper reading; '
