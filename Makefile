@@ -6,7 +6,7 @@ setup:
 
 # The main job on the embedded default scenario.
 run: setup
-	@bash scripts/with_env.sh python -m carruthers_ros.main
+	@bash scripts/with_env.sh python -m carruthers_ros.tools.readiness_demo
 
 test: setup
 	@bash scripts/with_env.sh python -m pytest -q test

@@ -35,10 +35,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from carruthers_ros.model.builder import MaskTables  # noqa: E402
 from carruthers_ros.model.cost import ScienceCost  # noqa: E402
-from carruthers_ros.model.cpsat import CpsatConfig, CpsatPlanner  # noqa: E402
-from carruthers_ros.model.heuristics import RULES, HeuristicPlanner  # noqa: E402
+from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner  # noqa: E402
+from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner  # noqa: E402
 from carruthers_ros.model.scenario import load_scenario  # noqa: E402
-from carruthers_ros.plan_cli import format_table, table_row  # noqa: E402
+from carruthers_ros.tools.plan_cli import format_table, table_row  # noqa: E402
 
 
 def log(message: str) -> None:

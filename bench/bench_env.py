@@ -39,7 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from carruthers_ros import scheduling_env as se  # noqa: E402
+from carruthers_ros.drl import env as se  # noqa: E402
 
 
 def env_speed(horizon: str, episodes: int, with_cost: bool) -> dict:
@@ -63,7 +63,7 @@ def env_speed(horizon: str, episodes: int, with_cost: bool) -> dict:
 
 
 def train_speed(horizon: str, profile: str, steps: int) -> dict:
-    from carruthers_ros.training import ProblemSpec, train
+    from carruthers_ros.drl.training import ProblemSpec, train
     with tempfile.TemporaryDirectory() as out:
         r = train(ProblemSpec(horizon), profile=profile, out=out, total_timesteps=steps,
                   progress_bar=False, verbose=0, profile_overrides={'checkpoint_every': 0})

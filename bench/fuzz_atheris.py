@@ -19,8 +19,8 @@ MCAP readers of the audit trail.
     python bench/fuzz_atheris.py config -atheris_runs=2000
     python bench/fuzz_atheris.py mcap -atheris_runs=5000   # seeded with a real cycle file
 
-For ``mcap`` anything escaping `audit.scan`, `audit.recover` or the review tool's decoder is a
-crash: a damaged recording must be read for what is intact.
+For ``mcap`` anything escaping `bag_reader.scan`, `bag_reader.recover` or the review tool's
+decoder is a crash: a damaged recording must be read for what is intact.
 
 An input "crashes" if anything but a ValueError (BlackoutUpdateError, ScenarioError,
 AuthError are ValueErrors) escapes: that is what a node callback would not survive.
@@ -35,11 +35,11 @@ with atheris.instrument_imports():
     import yaml
     from builtin_interfaces.msg import Time
     from carruthers_interfaces.msg import Blackout, BlackoutUpdate
-    from carruthers_ros.auth import UpdateVerifier, sign
-    from carruthers_ros.convert import blackout_change_from_msg
+    from carruthers_ros.interfaces.auth import UpdateVerifier, sign
+    from carruthers_ros.interfaces.convert import blackout_change_from_msg
     from carruthers_ros.model.blackouts import apply_change
     from carruthers_ros.model.scenario import ScenarioError, load_config, load_scenario
-    from carruthers_ros.msg_json import dict_to_message, message_to_dict
+    from carruthers_ros.interfaces.msg_json import dict_to_message, message_to_dict
 
 SCENARIO = None
 KEY = b'k' * 32
@@ -122,9 +122,9 @@ def fuzz_mcap(data: bytes) -> None:
     path = os.path.join(_MCAP_DIR, 'input.mcap')
     with open(path, 'wb') as f:
         f.write(data)
-    audit.scan(path)
+    bag_reader.scan(path)
     review.read_cycle(path)
-    audit.recover(path, os.path.join(_MCAP_DIR, 'out.mcap'))
+    bag_reader.recover(path, os.path.join(_MCAP_DIR, 'out.mcap'))
 
 
 def mcap_seed_corpus() -> str:
@@ -135,16 +135,16 @@ def mcap_seed_corpus() -> str:
     from carruthers_interfaces.msg import BlackoutSet, ConstraintSet, PlanningCycle, Schedule
     from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS, qos_to_dict,
                                                           route_of, type_name)
-    from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CONSTRAINT_SET,
-                                    PLANNING_CYCLE)
+    from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CONSTRAINT_SET,
+                                                  PLANNING_CYCLE)
     root = Path(tempfile.mkdtemp(prefix='fuzz-mcap-seed-'))
     now = [1_800_000_000 * 10 ** 9]
 
     def info(topic):
         cls, qos = TOPICS[topic]
-        return audit.Topic(topic, type_name(cls), [qos_to_dict(qos)],
-                           audit.type_hash(type_name(cls)))
-    rec = audit.CycleRecorder(audit.BagDirectory(root / 'bag', info, fsync=False),
+        return bag_recorder.Topic(topic, type_name(cls), [qos_to_dict(qos)],
+                           bag_format.type_hash(type_name(cls)))
+    rec = bag_recorder.CycleRecorder(bag_recorder.BagDirectory(root / 'bag', info, fsync=False),
                               LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=1.0,
                               open_wait_s=0.2, clock=lambda: now[0], log=lambda _: None)
     for topic, msg in [(CONSTRAINT_SET, ConstraintSet(revision=1)),
@@ -169,7 +169,7 @@ if __name__ == '__main__':
     target = {'updates': fuzz_update, 'config': fuzz_config, 'mcap': fuzz_mcap}[mode]
     if mode == 'mcap':
         with atheris.instrument_imports():
-            from carruthers_ros import audit, review
+            from carruthers_ros.audit import bag_format, bag_reader, bag_recorder, review
         sys.argv.append(mcap_seed_corpus())
     atheris.Setup(sys.argv, target)
     atheris.Fuzz()

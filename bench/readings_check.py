@@ -44,12 +44,12 @@ def main(argv=None) -> int:
     parser.add_argument('--policy', default='')
     parser.add_argument('--episodes', type=int, default=50)
     options = parser.parse_args(argv)
-    from carruthers_ros.convert import schedule_message_dict
+    from carruthers_ros.interfaces.convert import schedule_message_dict
     from carruthers_ros.model.cost import ScienceCost
-    from carruthers_ros.model.cpsat import plan_cpsat
+    from carruthers_ros.planners.cpsat import plan_cpsat
     from carruthers_ros.model.scenario import load_scenario
     from carruthers_ros.model.validator import MISSION, PAPER, validate
-    from carruthers_ros.plan_cli import run_heuristics
+    from carruthers_ros.tools.plan_cli import run_heuristics
     scenario = load_scenario(options.horizon)
     options.out.mkdir(parents=True, exist_ok=True)
     schedules = []                                  # (label, placements, images, J seed 0)
@@ -62,8 +62,8 @@ def main(argv=None) -> int:
         schedules.append((f'cpsat ({r.status}, {options.cpsat_s:.0f} s)', r.placements,
                           r.schedule, r.cost))
     if options.policy:
-        from carruthers_ros.rollout import rollout, schedule_of
-        from carruthers_ros.training import ProblemSpec
+        from carruthers_ros.drl.rollout import rollout, schedule_of
+        from carruthers_ros.drl.training import ProblemSpec
         meta = json.loads((pathlib.Path(options.policy).parent / 'training.json').read_text())
         ro = rollout(ProblemSpec(horizon=options.horizon), options.policy, options.episodes,
                      env_overrides=meta['env_overrides'], progress=False)

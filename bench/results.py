@@ -139,14 +139,14 @@ class Bench:
         return json.loads(path.read_text()) if path.exists() else None
 
     def problem(self, horizon: str):
-        from carruthers_ros.scheduling_env import shared_problem
+        from carruthers_ros.drl.env import shared_problem
         return shared_problem(horizon)
 
     def shifted(self, horizon: str):
         """The readiness test: the maneuver blackout moved by three days (as `make run`)."""
         from carruthers_ros.model.blackouts import BlackoutChange, apply_change
         from carruthers_ros.model.rules import DAY
-        from carruthers_ros.scheduling_env import prepared_problem, register_problem
+        from carruthers_ros.drl.env import prepared_problem, register_problem
         key = f'shifted:{horizon}'
         if key not in self._scenarios:
             scenario, _ = self.problem(horizon)
@@ -164,7 +164,7 @@ class Bench:
         candidate by J on seed 0: the DRL among 50 rollouts, a heuristic among its variants, so
         part of a seed-0 lead can be that seed's noise; J spreads ~1.8 % between seeds)."""
         from carruthers_ros.model.cost import ScienceCost
-        from carruthers_ros.rollout import schedule_of
+        from carruthers_ros.drl.rollout import schedule_of
         key = ('costs', scenario.name)
         if key not in self._scenarios:
             self._scenarios[key] = [ScienceCost(scenario.instrument, scenario.stars, seed=s)
@@ -176,7 +176,7 @@ class Bench:
     # ------------------------------------------------------------ planners
     def heuristics(self, horizon: str) -> Dict[str, Any]:
         def run():
-            from carruthers_ros.plan_cli import run_heuristics, table_row
+            from carruthers_ros.tools.plan_cli import run_heuristics, table_row
             scenario, _ = self.problem(horizon)
             results = run_heuristics(scenario, variants=self.p['heuristic_variants'])
             rows = []
@@ -194,8 +194,8 @@ class Bench:
 
         def run():
             from carruthers_ros.model.cost import ScienceCost
-            from carruthers_ros.model.cpsat import plan_cpsat
-            from carruthers_ros.plan_cli import table_row
+            from carruthers_ros.planners.cpsat import plan_cpsat
+            from carruthers_ros.tools.plan_cli import table_row
             scenario, tables = self.problem(horizon)
             cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
             result = plan_cpsat(scenario, cost, time_limit_s=limit, workers=2, tables=tables)
@@ -213,11 +213,11 @@ class Bench:
             env_overrides: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
         """Train (or reuse a finished run folder), then roll out; the result row."""
         def run():
-            from carruthers_ros.model.heuristics import PlanResult
+            from carruthers_ros.planners.result import PlanResult
             from carruthers_ros.model.validator import validate_readings
-            from carruthers_ros.plan_cli import table_row
-            from carruthers_ros.rollout import rollout, schedule_of
-            from carruthers_ros.training import ProblemSpec, train
+            from carruthers_ros.tools.plan_cli import table_row
+            from carruthers_ros.drl.rollout import rollout, schedule_of
+            from carruthers_ros.drl.training import ProblemSpec, train
             if shifted:
                 (scenario, tables), _, _ = self.shifted(horizon)
                 spec = ProblemSpec.of(scenario, tables)
@@ -275,8 +275,8 @@ class Bench:
         base_model = str(pathlib.Path(base['run_dir']) / 'model.zip')
 
         def as_is():
-            from carruthers_ros.rollout import rollout
-            from carruthers_ros.training import ProblemSpec
+            from carruthers_ros.drl.rollout import rollout
+            from carruthers_ros.drl.training import ProblemSpec
             (scenario, tables), by, maneuver = self.shifted(horizon)
             spec = ProblemSpec.of(scenario, tables)
             ro = rollout(spec, base_model, self.p['episodes'], 'auto', 1000, progress=False)
@@ -294,7 +294,7 @@ class Bench:
         return results
 
     def _shifted_heuristic(self):
-        from carruthers_ros.plan_cli import run_heuristics, table_row
+        from carruthers_ros.tools.plan_cli import run_heuristics, table_row
         (scenario, _), _, _ = self.shifted('one_month')
         started = time.perf_counter()
         r = run_heuristics(scenario, ['d_optimal'], variants=self.p['heuristic_variants'])[0]
@@ -320,8 +320,8 @@ class Bench:
             return None
 
         def run():
-            from carruthers_ros.rollout import rollout
-            from carruthers_ros.training import ProblemSpec
+            from carruthers_ros.drl.rollout import rollout
+            from carruthers_ros.drl.training import ProblemSpec
             out = pathlib.Path(done['run_dir'])
             spec = ProblemSpec(horizon=horizon)
             scenario, _ = spec.problem()
@@ -345,8 +345,8 @@ class Bench:
             import numpy as np
             from carruthers_ros.model.cost import ScienceCost
             from carruthers_ros.model.validator import validate
-            from carruthers_ros.rollout import schedule_of
-            from carruthers_ros.scheduling_env import ScheduleEnv, observations_of
+            from carruthers_ros.drl.rollout import schedule_of
+            from carruthers_ros.drl.env import ScheduleEnv, observations_of
             scenario, tables = self.problem('one_month')
             out: Dict[str, Any] = {}
             for label, cost in (('with_J_prime', None), ('without_J_prime', False)):
@@ -429,7 +429,7 @@ class Bench:
             made.append(path.name)
         base = self.load('drl_one_month_s0')
         if base:
-            from carruthers_ros.plots import schedule_timeline
+            from carruthers_ros.audit.plots import schedule_timeline
             scenario, _ = self.problem('one_month')
             path = docs / f'results-{self.name}-timeline.png'
             schedule_timeline(scenario, [tuple(p) for p in base['placements']], path,
@@ -482,7 +482,7 @@ def _kept(bench: Bench, base: Optional[Dict[str, Any]], run: Dict[str, Any]) -> 
     """'exact / within 1 h' blocks of the base plan that a replanned schedule keeps."""
     if not base or not run.get('placements'):
         return ''
-    from carruthers_ros.planning_cycle import kept_blocks
+    from carruthers_ros.cycle.planning_cycle import kept_blocks
     scenario, _ = bench.problem('one_month')
     previous = [(scenario.blocks[b].block_id, s) for b, s in base['placements']]
     return (f'{kept_blocks(scenario, run["placements"], previous)} / '
@@ -523,7 +523,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         'names it.',
         '',
     ]
-    from carruthers_ros.plan_cli import feasible_cell
+    from carruthers_ros.tools.plan_cli import feasible_cell
     verdicts = []
     for n, horizon in enumerate(p['horizons']):
         title = 'Table 1: one month' if horizon == 'one_month' else 'Table 2: two months'

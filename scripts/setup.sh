@@ -79,6 +79,11 @@ if [ "$(cat "$stamps/package" 2>/dev/null)" != "$pkg_hash" ] || \
    [ ! -f "$venv/share/ament_index/resource_index/packages/carruthers_ros" ]; then
   # The command colcon's ament_python build runs; setup.cfg's [install] install_scripts puts the
   # executables in lib/carruthers_ros, where `ros2 run` looks, and data_files add the ament index entry.
+  # Remove what the previous install wrote first: a module moved or renamed in the source
+  # must not stay importable from the venv under its old name.
+  if [ -f "$build/carruthers_ros/install.log" ]; then
+    { grep "^$venv/" "$build/carruthers_ros/install.log" || true; } | tr '\n' '\0' | xargs -0 rm -f
+  fi
   rm -rf "$build/carruthers_ros/build"; mkdir -p "$build/carruthers_ros"
   (cd "$root" && "$venv/bin/python" setup.py egg_info --egg-base "$build/carruthers_ros" \
       build --build-base "$build/carruthers_ros/build" \

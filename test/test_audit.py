@@ -36,7 +36,7 @@ import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
-from carruthers_ros import audit  # noqa: E402
+from carruthers_ros.audit import bag_format, bag_reader  # noqa: E402
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-12T00:00:00Z'
 CYCLE = 180.0
@@ -112,8 +112,8 @@ def cycle_files(directory):
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
     from carruthers_ros.model.scenario import load_config
-    from carruthers_ros.operator import OperatorClient
-    from carruthers_ros.qos import PLANNING_CYCLE
+    from carruthers_ros.tools.operator_client import OperatorClient
+    from carruthers_ros.interfaces.topics import PLANNING_CYCLE
     cfg = copy.deepcopy(load_config())
     targets = yaml.safe_load(open(os.path.join(os.path.dirname(__file__), '..', 'config',
                                                'calibration_targets.yaml')))['targets']
@@ -152,7 +152,7 @@ def run(tmp_path_factory):
         # Kill B while cycle 2 is in flight: as soon as its file has a chunk on disk.
         def cycle2_on_disk():
             files = sorted((root / 'b').glob('*_cycle2.mcap'))
-            return files and audit.scan(files[0]).messages and files[0]
+            return files and bag_reader.scan(files[0]).messages and files[0]
         killed_file = wait_for(cycle2_on_disk, CYCLE, "recorder B's cycle 2 file")
         os.killpg(procs['recorder_b'].pid, signal.SIGKILL)
         procs['recorder_b'].wait(timeout=10)
@@ -219,7 +219,7 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
         for c in reader.connections:
             assert c.msgdef.data.count('=' * 80) >= 1 and 'MSG: ' in c.msgdef.data
             store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-            assert c.digest == audit.type_hash(c.msgtype) and c.digest.startswith('RIHS01_')
+            assert c.digest == bag_format.type_hash(c.msgtype) and c.digest.startswith('RIHS01_')
             durability = {q.durability.name for q in c.ext.offered_qos_profiles}
             assert durability == ({'TRANSIENT_LOCAL'} if c.topic in LATCHED_TOPICS
                                   else {'VOLATILE'}), (c.topic, durability)
@@ -273,9 +273,10 @@ def test_files_follow_the_ros2_mcap_conventions(run):
         # Data CRCs on (and right), and the cycle's metadata first after the header.
         records = list(StreamReader(str(path), validate_crcs=True, emit_chunks=True).records)
         assert [r for r in records if isinstance(r, DataEnd)][0].data_section_crc != 0
-        assert type(records[1]).__name__ == 'Metadata' and records[1].name == audit.CYCLE_METADATA
+        assert type(records[1]).__name__ == 'Metadata'
+        assert records[1].name == bag_format.CYCLE_METADATA
     second = sorted(run['a'].glob('*_cycle2.mcap'))[0]
-    meta = audit.scan(second).meta(audit.CYCLE_METADATA)
+    meta = bag_reader.scan(second).meta(bag_format.CYCLE_METADATA)
     assert meta['planning_cycle_id'] == '2' and meta['planner'] == 'heuristic'
     assert meta['blackout_revision'] == str(run['second'].blackout_revision)
     assert len(meta['config_sha256']) == 64
@@ -286,28 +287,28 @@ def test_sigkill_mid_cycle_leaves_the_earlier_cycles_intact(run):
     b = run['b']
     closed = cycle_files(b)
     assert len(closed) == 1 and closed[0].endswith('_cycle1.mcap'), closed
-    assert audit.scan(b / closed[0]).status == 'ok'
+    assert bag_reader.scan(b / closed[0]).status == 'ok'
     with Reader(b) as reader:                 # the bag as metadata.yaml describes it reads
         assert sum(1 for _ in reader.messages()) == reader.message_count > 0
-    cut = audit.scan(run['killed_file'])
+    cut = bag_reader.scan(run['killed_file'])
     assert cut.status == 'truncated', cut.problems
     assert 'not closed' in cut.summary_line()
-    assert cut.messages and cut.meta(audit.CYCLE_METADATA)['planning_cycle_id'] == '2'
-    from carruthers_ros.review import main as review
+    assert cut.messages and cut.meta(bag_format.CYCLE_METADATA)['planning_cycle_id'] == '2'
+    from carruthers_ros.audit.review import main as review
     buf = io.StringIO()
     from contextlib import redirect_stdout
     with redirect_stdout(buf):
         assert review([str(b)]) == 0
     text = buf.getvalue()
     assert 'TRUNCATED' in text and 'recorder stopped while writing it' in text
-    out, _ = audit.recover(run['killed_file'])
-    again = audit.scan(out)
+    out, _ = bag_reader.recover(run['killed_file'])
+    again = bag_reader.scan(out)
     assert again.status == 'ok' and len(again.messages) == len(cut.messages)
 
 
 def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
-    from carruthers_ros.qos import CANDIDATE_SCHEDULE
-    from carruthers_ros.review import read_recording
+    from carruthers_ros.interfaces.topics import CANDIDATE_SCHEDULE
+    from carruthers_ros.audit.review import read_recording
     cycles = read_recording(run['a'])
     recorded = next(c for c in cycles if c.cycle_id == 2)
     from rclpy.serialization import deserialize_message
@@ -326,8 +327,8 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
                  60, "the fresh validator's report publisher")
         time.sleep(1.0)
         replay = subprocess.run(
-            [sys.executable, '-m', 'carruthers_ros.replay', str(run['a']), str(recorded.index),
-             '--rate', '4', '--delay', '0.2', '--wait', '30', '--hold', '2', '--topics',
+            [sys.executable, '-m', 'carruthers_ros.audit.replay', str(run['a']),
+             str(recorded.index), '--rate', '4', '--delay', '0.2', '--wait', '30', '--hold', '2', '--topics',
              '/carruthers/constraint_set', '/carruthers/blackouts', CANDIDATE_SCHEDULE],
             env=run['env'], capture_output=True, text=True, timeout=120)
         assert replay.returncode == 0, replay.stdout + replay.stderr
@@ -345,7 +346,7 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
 
 def test_review_lists_shows_draws_and_reports(run, tmp_path):
     from contextlib import redirect_stdout
-    from carruthers_ros.review import main as review
+    from carruthers_ros.audit.review import main as review
     buf = io.StringIO()
     with redirect_stdout(buf):
         assert review([str(run['root'] / 'a')]) == 0
@@ -366,16 +367,16 @@ def test_review_lists_shows_draws_and_reports(run, tmp_path):
 
 
 def test_damaged_files_say_what_is_wrong_and_keep_what_is_intact(run, tmp_path):
-    from carruthers_ros.review import list_lines, read_cycle
+    from carruthers_ros.audit.review import list_lines, read_cycle
     source = sorted(run['a'].glob('*_cycle2.mcap'))[0]
     data = source.read_bytes()
-    whole = audit.scan(source)
+    whole = bag_reader.scan(source)
     # Cut short: everything before the cut is kept.
     cut = tmp_path / 'cut.mcap'
     chunk_at = _chunk_offsets(data)
     assert len(chunk_at) >= 2
     cut.write_bytes(data[:chunk_at[-1] + 40])          # inside the last chunk
-    short = audit.scan(cut)
+    short = bag_reader.scan(cut)
     assert short.status == 'truncated' and 'cut off' in short.summary_line()
     assert 0 < len(short.messages) < len(whole.messages)
     kept = len(short.messages)
@@ -385,18 +386,18 @@ def test_damaged_files_say_what_is_wrong_and_keep_what_is_intact(run, tmp_path):
     flipped[chunk_at[1] + 60] ^= 0xFF
     bad = tmp_path / 'bad.mcap'
     bad.write_bytes(bytes(flipped))
-    broken = audit.scan(bad)
+    broken = bag_reader.scan(bad)
     assert broken.status == 'corrupt' and broken.chunks_lost == 1
     assert any('chunk at byte' in p for p in broken.problems)
     assert 0 < len(broken.messages) < len(whole.messages)
     lines = list_lines([read_cycle(bad, 1)])
     assert any('CORRUPT' in line for line in lines) and any('lost' in line for line in lines)
-    out, _ = audit.recover(bad, tmp_path / 'fixed.mcap')
-    assert audit.scan(out).status == 'ok'
+    out, _ = bag_reader.recover(bad, tmp_path / 'fixed.mcap')
+    assert bag_reader.scan(out).status == 'ok'
     # Not an MCAP file at all.
     junk = tmp_path / 'junk.mcap'
     junk.write_bytes(b'PK\x03\x04 not a recording')
-    assert 'not an MCAP file' in audit.scan(junk).summary_line()
+    assert 'not an MCAP file' in bag_reader.scan(junk).summary_line()
 
 
 def _chunk_offsets(data):

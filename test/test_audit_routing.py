@@ -29,12 +29,12 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUpdate,  # noqa: E402
                                        ConstraintSet, PlanningCycle, PlanningStatus, Schedule)
 
-from carruthers_ros import audit  # noqa: E402
+from carruthers_ros.audit import bag_format, bag_reader, bag_recorder  # noqa: E402
 from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS,  # noqa: E402
                                                       qos_to_dict, route_of, type_name)
-from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,  # noqa: E402
-                                BLACKOUT_UPDATE, CANDIDATE_SCHEDULE, CONSTRAINT_SET,
-                                PLANNING_CYCLE, PLANNING_STATUS)
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE,  # noqa: E402
+                                              BLACKOUT_SET, BLACKOUT_UPDATE, CANDIDATE_SCHEDULE,
+                                              CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
 
 S = 1_000_000_000
 
@@ -45,10 +45,10 @@ class Feed:
 
         def info(topic):
             cls, qos = TOPICS[topic]
-            return audit.Topic(topic, type_name(cls), [qos_to_dict(qos)],
-                               audit.type_hash(type_name(cls)))
-        self.bag = audit.BagDirectory(path, info, fsync=False)
-        self.rec = audit.CycleRecorder(self.bag, LATCHED_TOPICS, list(TOPICS), linger_s=1.0,
+            return bag_recorder.Topic(topic, type_name(cls), [qos_to_dict(qos)],
+                               bag_format.type_hash(type_name(cls)))
+        self.bag = bag_recorder.BagDirectory(path, info, fsync=False)
+        self.rec = bag_recorder.CycleRecorder(self.bag, LATCHED_TOPICS, list(TOPICS), linger_s=1.0,
                                        idle_s=3.0, open_wait_s=0.5, clock=lambda: self.now,
                                        log=lambda _: None)
 
@@ -68,7 +68,7 @@ class Feed:
         return info['rosbag2_bagfile_information']['relative_file_paths']
 
     def topics_in(self, name):
-        found = audit.scan(self.bag.path / name)
+        found = bag_reader.scan(self.bag.path / name)
         return [found.channels[m.channel_id].topic for m in found.messages]
 
 
@@ -102,10 +102,10 @@ def test_a_cycle_file_holds_its_cycle_and_closes_after_the_decision(tmp_path):
     assert f.topics_in('0001_cycle1.mcap') == [
         CONSTRAINT_SET, BLACKOUT_SET, PLANNING_STATUS, PLANNING_CYCLE, CANDIDATE_SCHEDULE,
         APPROVAL_DECISION, APPROVED_SCHEDULE]
-    found = audit.scan(tmp_path / 'bag' / '0001_cycle1.mcap')
-    meta = found.meta(audit.CYCLE_METADATA)
+    found = bag_reader.scan(tmp_path / 'bag' / '0001_cycle1.mcap')
+    meta = found.meta(bag_format.CYCLE_METADATA)
     assert meta['opened_by'] == 'planning_cycle' and meta['seed'] == '7'
-    assert found.meta(audit.END_METADATA)['outcome'] == 'approved'
+    assert found.meta(bag_format.END_METADATA)['outcome'] == 'approved'
     # The update waits for the next cycle, which starts from the latched state restated.
     f.send(BLACKOUT_SET, BlackoutSet(revision=2))
     f.send(PLANNING_CYCLE, started(2, revision=2))
@@ -115,11 +115,11 @@ def test_a_cycle_file_holds_its_cycle_and_closes_after_the_decision(tmp_path):
     assert f.topics_in('0002_cycle2.mcap') == [
         CONSTRAINT_SET, APPROVED_SCHEDULE, BLACKOUT_UPDATE, BLACKOUT_SET, PLANNING_CYCLE,
         APPROVAL_DECISION]
-    second = audit.scan(tmp_path / 'bag' / '0002_cycle2.mcap')
-    restated = json.loads(second.meta(audit.CYCLE_METADATA)['restated'])
+    second = bag_reader.scan(tmp_path / 'bag' / '0002_cycle2.mcap')
+    restated = json.loads(second.meta(bag_format.CYCLE_METADATA)['restated'])
     assert [r['topic'] for r in restated] == [CONSTRAINT_SET, APPROVED_SCHEDULE]
-    assert second.meta(audit.END_METADATA)['outcome'] == 'not approved'
-    from carruthers_ros.review import read_cycle
+    assert second.meta(bag_format.END_METADATA)['outcome'] == 'not approved'
+    from carruthers_ros.audit.review import read_cycle
     cycle = read_cycle(tmp_path / 'bag' / '0002_cycle2.mcap', 2)
     assert [m.restated for m in cycle.messages][:3] == [True, True, False]
     assert cycle.plan_in_force.planning_cycle_id == 1 and cycle.approved is None
@@ -133,7 +133,7 @@ def test_cancelled_superseded_idle_and_shutdown(tmp_path):
     f.send(PLANNING_CYCLE, started(3, revision=3))       # supersedes 2 (no end seen)
     f.wait(1.5)
     assert f.files() == ['0001_cycle1.mcap', '0002_cycle2.mcap']
-    ends = [audit.scan(tmp_path / 'bag' / n).meta(audit.END_METADATA)['outcome']
+    ends = [bag_reader.scan(tmp_path / 'bag' / n).meta(bag_format.END_METADATA)['outcome']
             for n in f.files()]
     assert ends == ['cancelled', 'superseded']
     f.send(APPROVAL_DECISION, decided(3, revision=3))
@@ -147,10 +147,10 @@ def test_cancelled_superseded_idle_and_shutdown(tmp_path):
     f.wait(1.0)
     assert f.files()[-1] == '0004_idle.mcap' and f.bag.in_progress == '0005_cycle9.mcap'
     f.rec.close()
-    last = audit.scan(tmp_path / 'bag' / '0005_cycle9.mcap')
+    last = bag_reader.scan(tmp_path / 'bag' / '0005_cycle9.mcap')
     assert last.status == 'ok'
-    assert last.meta(audit.CYCLE_METADATA)['opened_by'].startswith('planning_status')
-    assert last.meta(audit.END_METADATA)['outcome'] == 'incomplete'
+    assert last.meta(bag_format.CYCLE_METADATA)['opened_by'].startswith('planning_status')
+    assert last.meta(bag_format.END_METADATA)['outcome'] == 'incomplete'
     assert f.bag.in_progress is None and f.files()[-1] == '0005_cycle9.mcap'
 
 
@@ -166,28 +166,28 @@ def test_an_update_after_the_schedule_is_out_leads_to_the_next_cycle(tmp_path):
     f.wait(1.5)
     assert f.topics_in('0001_cycle1.mcap') == [PLANNING_CYCLE, CANDIDATE_SCHEDULE,
                                                PLANNING_STATUS, APPROVAL_DECISION]
-    first = audit.scan(tmp_path / 'bag' / '0001_cycle1.mcap').meta(audit.END_METADATA)
+    first = bag_reader.scan(tmp_path / 'bag' / '0001_cycle1.mcap').meta(bag_format.END_METADATA)
     assert first['outcome'] == 'not approved'
     f.rec.close()
     assert f.topics_in('0002_cycle2.mcap') == [BLACKOUT_UPDATE, BLACKOUT_SET, PLANNING_CYCLE]
 
 
 def test_replay_keeps_the_recorded_spacing_divided_by_the_rate():
-    from carruthers_ros.replay import plan, qos_from_metadata
+    from carruthers_ros.audit.replay import plan, qos_from_metadata
     times = [(1_000 * S, None), (1_002 * S, None), (1_010 * S, None)]
     assert plan(times, 1.0) == [0.0, 2.0, 10.0]
     assert plan(times, 4.0) == [0.0, 0.5, 2.5]
     assert plan(times, 0) == [0.0, 0.0, 0.0]
-    latched = qos_from_metadata({'offered_qos_profiles': audit.qos_yaml(
+    latched = qos_from_metadata({'offered_qos_profiles': bag_format.qos_yaml(
         [qos_to_dict(TOPICS[CONSTRAINT_SET][1])])})
     assert latched.durability.name == 'TRANSIENT_LOCAL' and latched.depth == 1
-    events = qos_from_metadata({'offered_qos_profiles': audit.qos_yaml(
+    events = qos_from_metadata({'offered_qos_profiles': bag_format.qos_yaml(
         [qos_to_dict(TOPICS[PLANNING_STATUS][1])])})
     assert events.durability.name == 'VOLATILE' and events.depth == 100
 
 
 def test_schema_text_is_the_root_then_each_dependency_once():
-    text = audit.message_definition('carruthers_interfaces/msg/Schedule')
+    text = bag_format.message_definition('carruthers_interfaces/msg/Schedule')
     names = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
     assert names == sorted(set(names), key=names.index)        # each once
     assert set(names) == {'std_msgs/Header', 'builtin_interfaces/Time',

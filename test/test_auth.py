@@ -19,8 +19,8 @@ import os
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from carruthers_ros.auth import (AuthError, UpdateVerifier, canonical_content, load_keys, new_key,
-                                 sign, write_key_file)
+from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, canonical_content,
+                                            load_keys, new_key, sign, write_key_file)
 
 KEY = bytes.fromhex(new_key())
 

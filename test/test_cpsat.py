@@ -22,10 +22,10 @@ pytest.importorskip('ortools')
 
 from carruthers_ros.model.builder import MaskTables  # noqa: E402
 from carruthers_ros.model.cost import ScienceCost  # noqa: E402
-from carruthers_ros.model.cpsat import (CpsatConfig, CpsatPlanner, CpsatResult,  # noqa: E402
-                                        _spread, _star_budget, proxy_gains)
-from carruthers_ros.model.heuristics import HeuristicPlanner  # noqa: E402
-from carruthers_ros.plan_cli import table_row  # noqa: E402
+from carruthers_ros.planners.cpsat import (CpsatConfig, CpsatPlanner, CpsatResult,  # noqa: E402
+                                           _spread, _star_budget, proxy_gains)
+from carruthers_ros.planners.heuristics import HeuristicPlanner  # noqa: E402
+from carruthers_ros.tools.plan_cli import table_row  # noqa: E402
 
 SOLVE_S = 8.0
 

@@ -17,7 +17,7 @@ import argparse
 
 import pytest
 
-from carruthers_ros import drl_cli
+from carruthers_ros.tools import drl_cli
 
 
 def test_cost_seed_lists():

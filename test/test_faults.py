@@ -31,7 +31,7 @@ import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
-from carruthers_ros.auth import new_key, write_key_file  # noqa: E402
+from carruthers_ros.interfaces.auth import new_key, write_key_file  # noqa: E402
 from carruthers_ros.model.scenario import load_config  # noqa: E402
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
@@ -106,7 +106,7 @@ def nodes(tmp_path_factory):
 
 
 def client(ns, name):
-    from carruthers_ros.operator import OperatorClient
+    from carruthers_ros.tools.operator_client import OperatorClient
     return OperatorClient(name, operator_id='ops', key=bytes.fromhex(ns.key))
 
 
@@ -153,7 +153,7 @@ def test_kill_each_node_mid_cycle_and_restart(nodes):
 
     # The recorder dies mid-file: every cycle recorded before it is still readable.
     nodes.kill('audit_recorder_node')
-    from carruthers_ros.review import read_recording
+    from carruthers_ros.audit.review import read_recording
     cycles = read_recording(nodes.audit / 'faults')
     approved_revisions = {c.approved.blackout_revision for c in cycles if c.approved is not None}
     assert {1, revision} <= approved_revisions

@@ -27,7 +27,7 @@ from carruthers_interfaces.msg import Blackout as BlackoutMsg
 from carruthers_interfaces.msg import BlackoutUpdate
 from builtin_interfaces.msg import Time
 
-from carruthers_ros.convert import blackout_change_from_msg
+from carruthers_ros.interfaces.convert import blackout_change_from_msg
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
 from carruthers_ros.model.scenario import ScenarioError, load_config, load_scenario
 

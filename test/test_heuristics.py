@@ -18,7 +18,7 @@ import pytest
 
 from carruthers_ros.model.builder import MaskTables, _diff
 from carruthers_ros.model.cost import ScienceCost
-from carruthers_ros.model.heuristics import RULES, HeuristicPlanner
+from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 from carruthers_ros.model.validator import PAPER, validate
 
 
@@ -89,7 +89,7 @@ def test_one_month_heuristic_schedules_pass_both_readings():
     """The default one-month scenario, every heuristic: SCI-1 on the wall-clock span and the
     paper's reading both hold (they did not before the block library counted wheel gaps)."""
     from carruthers_ros.model.scenario import load_scenario
-    from carruthers_ros.plan_cli import run_heuristics
+    from carruthers_ros.tools.plan_cli import run_heuristics
     scenario = load_scenario('one_month')
     for result in run_heuristics(scenario, variants=1):
         assert result.report.passed == ('mission', 'paper'), (result.method,

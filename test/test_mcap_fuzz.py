@@ -15,8 +15,8 @@
 
 One real cycle file is recorded (the recorder's own code path, without DDS); hypothesis
 flips, cuts and splices its bytes. Every reader the project has must cope: the scanner
-(`audit.scan`), the recovery writer, the review tool (decode, list, show) and the
-restore path of a restarted validator (`audit.latest_message` then deserialization).
+(`bag_reader.scan`), the recovery writer, the review tool (decode, list, show) and the
+restore path of a restarted validator (`bag_reader.latest_message` then deserialization).
 """
 
 import shutil
@@ -31,11 +31,12 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from carruthers_interfaces.msg import (ActivityBlock, ApprovalDecision, BlackoutSet,  # noqa: E402
                                        ConstraintSet, PlanningCycle, Schedule)
 
-from carruthers_ros import audit, review  # noqa: E402
+from carruthers_ros.audit import bag_format, bag_reader, bag_recorder, review  # noqa: E402
 from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS,  # noqa: E402
                                                       qos_to_dict, route_of, type_name)
-from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,  # noqa: E402
-                                CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE)
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE,  # noqa: E402
+                                              BLACKOUT_SET, CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              PLANNING_CYCLE)
 
 S = 1_000_000_000
 
@@ -48,10 +49,10 @@ def recording(tmp_path_factory):
 
     def info(topic):
         cls, qos = TOPICS[topic]
-        return audit.Topic(topic, type_name(cls), [qos_to_dict(qos)],
-                           audit.type_hash(type_name(cls)))
-    bag = audit.BagDirectory(root / 'bag', info, fsync=False)
-    rec = audit.CycleRecorder(bag, LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=2.0,
+        return bag_recorder.Topic(topic, type_name(cls), [qos_to_dict(qos)],
+                           bag_format.type_hash(type_name(cls)))
+    bag = bag_recorder.BagDirectory(root / 'bag', info, fsync=False)
+    rec = bag_recorder.CycleRecorder(bag, LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=2.0,
                               open_wait_s=0.2, clock=lambda: now[0], log=lambda _: None)
     blocks = [ActivityBlock(id=f'star:hip{k}', kind='star', target=f'star:hip{k}') for k in range(6)]
     schedule = Schedule(planning_cycle_id=1, blackout_revision=1, blocks=blocks, method='fuzz')
@@ -72,25 +73,25 @@ def recording(tmp_path_factory):
         now[0] += S // 10
         rec.tick(now[0])
     files = sorted((root / 'bag').glob('*.mcap'))
-    assert len(files) == 1 and audit.scan(files[0]).intact
+    assert len(files) == 1 and bag_reader.scan(files[0]).intact
     return files[0].read_bytes(), schedule
 
 
 def _check_readers(path, directory):
-    found = audit.scan(path)
+    found = bag_reader.scan(path)
     assert found.status in ('ok', 'truncated', 'corrupt')
     assert found.status == 'ok' or found.problems           # a damaged file says what is wrong
     cycle = review.read_cycle(path)
     review.list_lines([cycle])
     review.show_lines([cycle], cycle)
-    data = audit.latest_message(directory, APPROVED_SCHEDULE)
+    data = bag_reader.latest_message(directory, APPROVED_SCHEDULE)
     if data is not None:
         try:
             deserialize_message(data, Schedule)
         except Exception as exc:      # what validator_node.restore catches and reports
             assert str(exc)
-    output, _ = audit.recover(path, directory / 'out.recovered.mcap')
-    again = audit.scan(output)
+    output, _ = bag_reader.recover(path, directory / 'out.recovered.mcap')
+    again = bag_reader.scan(output)
     assert again.intact and len(again.messages) <= len(found.messages)
     return found
 
@@ -101,7 +102,8 @@ def test_the_intact_file_reads_back_whole(recording, tmp_path):
     path.write_bytes(data)
     found = _check_readers(path, tmp_path)
     assert found.intact and len(found.messages) == 6
-    restored = deserialize_message(audit.latest_message(tmp_path, APPROVED_SCHEDULE), Schedule)
+    restored = deserialize_message(bag_reader.latest_message(tmp_path, APPROVED_SCHEDULE),
+                                   Schedule)
     assert [b.id for b in restored.blocks] == [b.id for b in schedule.blocks]
 
 
@@ -139,12 +141,12 @@ def test_damaged_recordings_are_read_for_what_is_intact(recording, tmp_path_fact
 def test_arbitrary_bytes_are_not_an_mcap_file(tmp_path_factory, junk):
     directory = tmp_path_factory.mktemp('junk')
     path = directory / 'junk.mcap'
-    path.write_bytes(audit.MAGIC + junk if junk[:1] == b'\x01' else junk)
+    path.write_bytes(bag_reader.MAGIC + junk if junk[:1] == b'\x01' else junk)
     try:
-        found = audit.scan(path)
+        found = bag_reader.scan(path)
         assert not found.intact and found.problems
         review.read_cycle(path)
-        assert audit.latest_message(directory, APPROVED_SCHEDULE) is None
+        assert bag_reader.latest_message(directory, APPROVED_SCHEDULE) is None
     finally:
         shutil.rmtree(directory, ignore_errors=True)
 
@@ -158,7 +160,7 @@ def test_damaged_cycle_metadata_is_reported_not_raised(recording, tmp_path):
     assert at > 0, 'the cycle metadata lists the restated topics'
     path = tmp_path / 'cycle.mcap'
     path.write_bytes(data.replace(key, key[:-1] + b'x', 1))
-    found = audit.scan(path)
+    found = bag_reader.scan(path)
     assert found.status == 'corrupt'                   # the data-section CRC says so
     cycle = review.read_cycle(path)
     assert any('restated' in e for e in cycle.decode_errors), cycle.decode_errors

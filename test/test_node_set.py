@@ -55,14 +55,14 @@ def node_set(tmp_path_factory, ros_env_module):
     path = tmp_path_factory.mktemp('cfg') / 'scenario.yaml'
     path.write_text(yaml.safe_dump(cfg))
     env = ros_env_module
-    from carruthers_ros.auth import new_key, write_key_file
+    from carruthers_ros.interfaces.auth import new_key, write_key_file
     key = new_key()
     keys = write_key_file(tmp_path_factory.mktemp('keys') / 'operator_keys.yaml',
                           {'test-operator': key, 'other-operator': new_key()})
     # The test's client listens before any node exists: reports are volatile, and one sent
     # before DDS discovery matched a reader never reaches it (under load that takes seconds).
     rclpy.init()
-    from carruthers_ros.operator import OperatorClient
+    from carruthers_ros.tools.operator_client import OperatorClient
     client = OperatorClient('test_operator', operator_id='test-operator', key=bytes.fromhex(key))
     procs = {
         'constraint_input_node': node('constraint_input_node', f'scenario_config:={path}',
@@ -126,8 +126,8 @@ def test_malformed_update_is_rejected_and_the_approved_plan_stays(node_set, bad,
 
 
 def test_unsigned_forged_replayed_and_stale_updates_are_rejected(node_set):
-    from carruthers_ros.auth import sign
-    from carruthers_ros.msg_json import message_to_dict
+    from carruthers_ros.interfaces.auth import sign
+    from carruthers_ros.interfaces.msg_json import message_to_dict
     client, _ = node_set
     before = client.current_blackouts()
     window = before.windows[0]

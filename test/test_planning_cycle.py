@@ -18,7 +18,8 @@ import time
 import pytest
 
 from carruthers_ros.model.scenario import load_config
-from carruthers_ros.planning_cycle import PlanningWorker, run_planning_cycle
+from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+from carruthers_ros.cycle.worker import PlanningWorker
 
 REQUEST = {'cycle': 3, 'revision': 1, 'config': None, 'scenario_name': None,
            'start_utc': '2025-11-10T00:00:00Z', 'end_utc': '2025-11-12T00:00:00Z',
@@ -74,7 +75,7 @@ def test_worker_cancels_a_cycle_in_flight():
 
 def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small_scenario):
     from dataclasses import dataclass, field
-    from carruthers_ros.planning_cycle import kept_blocks, prefer_stable
+    from carruthers_ros.cycle.planning_cycle import kept_blocks, prefer_stable
     scenario = small_scenario
     star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:6]
 
@@ -115,7 +116,7 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
 
 
 def test_kept_blocks_within_a_window_matches_each_block_once(small_scenario):
-    from carruthers_ros.planning_cycle import kept_blocks
+    from carruthers_ros.cycle.planning_cycle import kept_blocks
     scenario = small_scenario
     star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:2]
     ids = [scenario.blocks[b].block_id for b in star]

@@ -22,7 +22,7 @@ from ament_index_python.packages import get_package_prefix
 from builtin_interfaces.msg import Time
 from carruthers_interfaces.msg import ActivityBlock, Image, Schedule
 
-from carruthers_ros.msg_json import dict_to_message, message_to_dict
+from carruthers_ros.interfaces.msg_json import dict_to_message, message_to_dict
 
 T0 = 1762732800  # 2025-11-10T00:00:00Z
 

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from carruthers_ros import scheduling_env as se
+from carruthers_ros.drl import env as se
 from carruthers_ros.model.validator import validate
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
@@ -296,8 +296,8 @@ def test_partial_rewards_telescope(problem):
 
 
 def test_training_smoke_and_rollout(problem, tmp_path):
-    from carruthers_ros.rollout import rollout
-    from carruthers_ros.training import ProblemSpec, latest_checkpoint, train
+    from carruthers_ros.drl.rollout import rollout
+    from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
     spec = ProblemSpec(None, START, END)
     started = time.perf_counter()
     result = train(spec, profile='smoke', out=tmp_path, cost=FakeCost(), progress_bar=False,
@@ -317,7 +317,7 @@ def test_training_smoke_and_rollout(problem, tmp_path):
 
 def test_grouped_vec_env_matches_dummy(problem):
     from stable_baselines3.common.vec_env import DummyVecEnv
-    from carruthers_ros.training import GroupedSubprocVecEnv
+    from carruthers_ros.drl.training import GroupedSubprocVecEnv
     fns = [lambda: make(problem) for _ in range(3)]
     grouped, dummy = GroupedSubprocVecEnv(fns, 2), DummyVecEnv(fns)
     try:
@@ -341,7 +341,8 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     """The scheduler node's DRL cycle: train on a prepared scenario, then reuse the policy;
     after a blackout change the previous cycle's policy is warm-started, never restarted."""
     from carruthers_ros.model.blackouts import BlackoutChange, apply_change
-    from carruthers_ros.rollout import plan_cycle, policy_fingerprint
+    from carruthers_ros.cycle.drl_cycle import plan_cycle
+    from carruthers_ros.drl.policies import policy_fingerprint
     scenario = problem[0]
     seen = []
     first = plan_cycle(scenario, {'scratch_steps': 128, 'rollouts': 2, 'profile': 'smoke',
@@ -374,7 +375,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
 
 
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
-    from carruthers_ros.planning_cycle import run_planning_cycle
+    from carruthers_ros.cycle.planning_cycle import run_planning_cycle
     scenario = problem[0]
     request = {'cycle': 1, 'revision': scenario.blackouts.revision, 'config': scenario.config,
                'scenario_name': None, 'start_utc': START, 'end_utc': END,

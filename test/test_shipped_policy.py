@@ -24,8 +24,9 @@ import pathlib
 import pytest
 
 from carruthers_ros.model.scenario import load_scenario
-from carruthers_ros.rollout import rollout, shipped_policy
-from carruthers_ros.training import ProblemSpec
+from carruthers_ros.drl.policies import shipped_policy
+from carruthers_ros.drl.rollout import rollout
+from carruthers_ros.drl.training import ProblemSpec
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHIPPED = sorted(d for d in (ROOT / 'policies').glob('*') if (d / 'model.zip').exists())

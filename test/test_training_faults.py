@@ -29,14 +29,14 @@ import time
 
 import pytest
 
-from carruthers_ros.training import ProblemSpec, latest_checkpoint, train
+from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 EVERY = 256
 
 SCRIPT = textwrap.dedent('''
     import sys
-    from carruthers_ros.training import ProblemSpec, train
+    from carruthers_ros.drl.training import ProblemSpec, train
     if __name__ == '__main__':
         train(ProblemSpec(None, sys.argv[2], sys.argv[3]), profile='smoke', out=sys.argv[1],
               total_timesteps=10 ** 7, cost=False, progress_bar=False, verbose=0,
@@ -86,7 +86,7 @@ def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
     assert (out / 'monitor.csv').read_text() == monitor  # the killed segment's log is kept
     assert (out / 'resume1.monitor.csv').exists()        # the resumed segment logs beside it
 
-    from carruthers_ros.rollout import rollout
+    from carruthers_ros.drl.rollout import rollout
     ro = rollout(ProblemSpec(None, START, END), result.model_path, episodes=2, workers=1,
                  progress=False)
     for e in ro.episodes:
@@ -94,7 +94,7 @@ def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
 
 
 def test_a_torn_newest_checkpoint_falls_back_and_all_torn_is_a_clear_error(tmp_path):
-    from carruthers_ros.training import _resume_source
+    from carruthers_ros.drl.training import _resume_source
     out = tmp_path / 'run'
     spec = ProblemSpec(None, START, END)
     train(spec, profile='smoke', out=out, total_timesteps=2 * EVERY, cost=False,

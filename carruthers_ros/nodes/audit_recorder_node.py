@@ -18,7 +18,7 @@
 Subscribes to every topic of the node set with raw (serialized) subscriptions and
 writes the bytes it receives, unchanged, to a rosbag2 directory
 (<directory>/<session>/, with metadata.yaml) of ROS 2 MCAP files: one per planning
-cycle, closed when the cycle ends (see carruthers_ros.audit for the rules), chunks
+cycle, closed when the cycle ends (see carruthers_ros.audit.bag_recorder for the rules), chunks
 zstd-compressed and flushed every `flush_s` so a crash loses at most that much.
 Review a recording with `review`, republish it with `replay`; docs/audit.md.
 """
@@ -41,12 +41,13 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
                                        BlackoutUpdateResult, ConstraintSet, PlanningCycle,
                                        PlanningStatus, Schedule, ValidationReport)
 
-from carruthers_ros import audit
+from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
-                                BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT, CANDIDATE_SCHEDULE,
-                                CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE, PLANNING_STATUS,
-                                VALIDATION_REPORT)
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
+                                              BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
+                                              PLANNING_STATUS, VALIDATION_REPORT)
 
 # Every topic of the node set: (message class, the QoS its publishers use).
 TOPICS = {
@@ -130,7 +131,7 @@ def qos_to_dict(q: QoSProfile, designed: Optional[QoSProfile] = None) -> Dict[st
     history, depth = q.history, q.depth
     if designed is not None and history in (HistoryPolicy.UNKNOWN, HistoryPolicy.SYSTEM_DEFAULT):
         history, depth = designed.history, designed.depth
-    return audit.qos_dict(history.name.lower(), depth, q.reliability.name.lower(),
+    return bag_format.qos_dict(history.name.lower(), depth, q.reliability.name.lower(),
                           q.durability.name.lower(), q.liveliness.name.lower(),
                           _duration(q.deadline), _duration(q.lifespan),
                           _duration(q.liveliness_lease_duration),
@@ -166,9 +167,9 @@ class AuditRecorderNode(Node):
         while path.exists():
             n += 1
             path = Path(directory) / f'{session}_{n}'
-        self.bag = audit.BagDirectory(path, self.topic_info, chunk_size=int(chunk),
+        self.bag = bag_recorder.BagDirectory(path, self.topic_info, chunk_size=int(chunk),
                                       fsync=bool(fsync))
-        self.recorder = audit.CycleRecorder(
+        self.recorder = bag_recorder.CycleRecorder(
             self.bag, LATCHED_TOPICS, list(TOPICS), linger_s=float(linger), idle_s=float(idle),
             flush_s=float(flush), no_decision_s=float(no_decision),
             log=lambda text: self.get_logger().info(text))
@@ -195,7 +196,7 @@ class AuditRecorderNode(Node):
                                      int(info.get('publication_sequence_number') or 0), route)
         return on_message
 
-    def topic_info(self, topic: str) -> audit.Topic:
+    def topic_info(self, topic: str) -> bag_recorder.Topic:
         """Type, offered QoS (from the publishers on the graph) and type hash of a topic."""
         msg_class, designed = TOPICS[topic]
         name = type_name(msg_class)
@@ -209,7 +210,7 @@ class AuditRecorderNode(Node):
                 digest = f'RIHS0{endpoint.topic_type_hash.version}_{bytes(value).hex()}'
         if not profiles:          # no publisher on the graph now: the node set's design
             profiles = [qos_to_dict(designed)]
-        return audit.Topic(topic, name, profiles, digest or audit.type_hash(name))
+        return bag_recorder.Topic(topic, name, profiles, digest or bag_format.type_hash(name))
 
     def destroy_node(self):
         # Every open file is closed properly: a clean stop loses nothing.

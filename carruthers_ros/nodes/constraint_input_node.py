@@ -14,7 +14,7 @@
 """Constraint inputs: the scenario configuration and the blackout set, latched.
 
 Accepts BlackoutUpdate messages, authenticates each (HMAC-SHA256 per operator, see
-carruthers_ros/auth.py), checks it against the current revision and the configured
+carruthers_ros/interfaces/auth.py), checks it against the current revision and the configured
 rules, and answers every update with a BlackoutUpdateResult; an
 accepted update publishes the next BlackoutSet revision, a rejected one leaves the
 current revision exactly as it was.
@@ -31,14 +31,15 @@ import yaml
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
                                        ConstraintSet)
 
-from carruthers_ros.auth import AuthError, UpdateVerifier, load_keys
-from carruthers_ros.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
+from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys
+from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
-from carruthers_ros.msg_json import message_to_dict
+from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.qos import (BLACKOUT_SET, BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                CONSTRAINT_SET, EVENTS, LATCHED)
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.interfaces.topics import (BLACKOUT_SET, BLACKOUT_UPDATE,
+                                              BLACKOUT_UPDATE_RESULT, CONSTRAINT_SET)
 
 
 class ConstraintInputNode(Node):

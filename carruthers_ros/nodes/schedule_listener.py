@@ -27,9 +27,10 @@ from rclpy.node import Node
 
 from carruthers_interfaces.msg import Schedule
 
-from carruthers_ros.msg_json import message_to_dict
+from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.qos import APPROVED_SCHEDULE, LATCHED
+from carruthers_ros.interfaces.qos import LATCHED
+from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE
 
 
 class ScheduleListener(Node):

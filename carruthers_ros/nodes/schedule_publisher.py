@@ -26,9 +26,10 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from carruthers_interfaces.msg import Schedule
 
-from carruthers_ros.msg_json import dict_to_message
+from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.qos import APPROVED_SCHEDULE, LATCHED
+from carruthers_ros.interfaces.qos import LATCHED
+from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE
 
 
 class SchedulePublisher(Node):

@@ -33,12 +33,12 @@ import yaml
 from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintSet,
                                        PlanningCycle, PlanningStatus, Schedule)
 
-from carruthers_ros.msg_json import dict_to_message
+from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.planning_cycle import PlanningWorker
-from carruthers_ros.qos import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
-                                CONSTRAINT_SET, EVENTS, LATCHED, PLANNING_CYCLE,
-                                PLANNING_STATUS)
+from carruthers_ros.cycle.worker import PlanningWorker
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
+                                              CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
 
 
 def _iso(t) -> str:

@@ -35,11 +35,12 @@ import yaml
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, ConstraintSet, Schedule,
                                        ValidationReport)
 
-from carruthers_ros.convert import blackout_set_from_msg, images_from_msg, report_to_msg
+from carruthers_ros.interfaces.convert import blackout_set_from_msg, images_from_msg, report_to_msg
 from carruthers_ros.nodes import shutdown_or_raise
-from carruthers_ros.qos import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
-                                CANDIDATE_SCHEDULE, CONSTRAINT_SET, EVENTS, LATCHED,
-                                VALIDATION_REPORT)
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              VALIDATION_REPORT)
 
 
 def _iso(t) -> str:
@@ -107,7 +108,7 @@ class ValidatorNode(Node):
     def restore(self, directory: str):
         """Republish (latched) the last approved schedule the audit trail holds."""
         from rclpy.serialization import deserialize_message
-        from carruthers_ros.audit import latest_message
+        from carruthers_ros.audit.bag_reader import latest_message
         data = latest_message(directory, APPROVED_SCHEDULE)
         if data is None:
             self.get_logger().info(f'no approved schedule recorded under {directory} yet')

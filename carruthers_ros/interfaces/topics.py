@@ -11,28 +11,11 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Topic names and QoS profiles of the node set, chosen in one place."""
+"""The node set's topic names, in one place and without rclpy.
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-# Latched state (constraint set, blackout set, approved schedule): a late joiner must get the
-# current value, so both ends use TRANSIENT_LOCAL; KEEP_LAST 1 because only the newest matters.
-LATCHED = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    # Schedules are large and must arrive whole and once.
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-
-# Event streams (blackout updates, their results, status, reports): every message matters, none is
-# replayed to late joiners.
-EVENTS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+The nodes pair each with a QoS profile from `qos`; the review and replay tools, the
+audit trail and the tests read recordings by these names without importing ROS.
+"""
 
 CANDIDATE_SCHEDULE = '/carruthers/schedule/candidate'
 APPROVED_SCHEDULE = '/carruthers/schedule/approved'

@@ -33,41 +33,21 @@ each heuristic is kept.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .blocks import CALIBRATION_TARGET, STAR
-from .builder import MaskTables, ScheduleBuilder, _diff
-from .cost import observations_from_images
-from .rules import DAY, HOUR
-from .scenario import Scenario
-from .schedule import Schedule
-from .validator import ValidationReport, validate_readings
+from carruthers_ros.model.blocks import CALIBRATION_TARGET, STAR
+from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.cost import observations_from_images
+from carruthers_ros.model.rules import DAY, HOUR
+from carruthers_ros.model.scenario import Scenario
+from carruthers_ros.model.validator import ValidationReport, validate_readings
+from carruthers_ros.planners.result import PlanResult
 
 RULES = ('baseline', 'a_optimal', 'd_optimal')
 METHOD_NAMES = {'baseline': 'heuristic-baseline', 'a_optimal': 'heuristic-a-optimal',
                 'd_optimal': 'heuristic-d-optimal'}
-
-
-@dataclass
-class PlanResult:
-    """One planned schedule with its verdict and score."""
-
-    method: str
-    schedule: Schedule
-    placements: List[Tuple[int, int]]          # (block index, start s)
-    report: ValidationReport
-    cost: float
-    wall_s: float
-    variant: int = 0
-    repairs: int = 0
-    notes: List[str] = field(default_factory=list)
-
-    @property
-    def feasible(self) -> bool:
-        return self.report.ok
 
 
 class StarSelector:

@@ -23,21 +23,19 @@ number of workers.
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import os
 import time
-from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
 
+from carruthers_ros.drl.env import observations_of, shared_cost
+from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
 from carruthers_ros.model.schedule import Image, Schedule
 from carruthers_ros.model.validator import validate_readings
-from carruthers_ros.scheduling_env import observations_of, shared_cost
-from carruthers_ros.training import ProblemSpec, make_env
 
 torch.distributions.Distribution.set_default_validate_args(False)
 
@@ -203,7 +201,6 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
 
     results: List[EpisodeResult] = []
     if start_method is None and workers > 1:
-        from carruthers_ros.training import default_start_method
         if default_start_method() != 'fork':
             # A process that already runs other threads cannot fork safely, and a fresh
             # interpreter per worker costs more than these episodes: run them here.
@@ -254,156 +251,4 @@ def _progress(total: int, enabled: bool):
     return update
 
 
-# ------------------------------------------------------------- a planning cycle
-
-@dataclass
-class CyclePlan:
-    """What a planning cycle of the scheduler node needs from the DRL planner."""
-
-    method: str
-    schedule: Schedule
-    placements: List[Tuple[int, int]]
-    cost: float
-    feasible: bool
-    episodes: List[EpisodeResult]
-    best: Optional[EpisodeResult]
-    chosen_candidate: int
-    policy_path: str
-    wall_s: float
-    notes: List[str] = field(default_factory=list)
-
-
-def plan_cycle(scenario, request: Mapping[str, Any],
-               progress: Callable[[str, float, str], None]) -> CyclePlan:
-    """One planning cycle on a prepared scenario (its blackout revision applied).
-
-    The policy is the first of: ``policy_path`` (an operator's choice), ``last_policy``
-    (the previous cycle's, already adapted to an earlier revision) and the policy shipped
-    for this horizon (`shipped_policy`). When the policy was trained on another scenario
-    (another blackout revision: the fingerprint in its training.json differs) and
-    ``warm_start_steps`` > 0, it is first trained that many steps on this one: the paper's
-    on-demand retraining, started warm. Without any policy, ``scratch_steps`` trains one
-    from scratch (else ValueError: the node then falls back to its heuristic). Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
-    ``run_dir`` (where an adapted policy is written; default a temporary folder).
-    progress(phase, fraction, message) gets 'training' and 'rollout' updates.
-    """
-    import tempfile
-    from stable_baselines3.common.callbacks import BaseCallback
-    from carruthers_ros.training import train
-    started = time.perf_counter()
-    spec = ProblemSpec.of(scenario)
-    warm = int(request.get('warm_start_steps', 0) or 0)
-    seed = int(request.get('seed', 0) or 0)
-    notes: List[str] = []
-    policy = str(request.get('policy_path') or '')
-    if policy:
-        _check_policy(policy, scenario)
-    else:
-        last = str(request.get('last_policy') or '')
-        if last and Path(last).exists():
-            try:
-                _check_policy(last, scenario)
-                policy = last
-            except ValueError as exc:
-                notes.append(f'previous policy not used: {exc}')
-        if not policy:
-            policy = shipped_policy(scenario) or ''
-    if not policy:
-        # From scratch only when asked for: a few thousand steps from nothing plan worse than
-        # the heuristic the node falls back to.
-        warm = int(request.get('scratch_steps', 0) or 0)
-    if not policy and warm <= 0:
-        raise ValueError(f'the drl planner has no policy for scenario {scenario.name!r} '
-                         f'({len(scenario.blocks)} blocks): give policy_path (drl train ...) '
-                         'or scratch_steps > 0 to train one in the cycle')
-    fingerprint = scenario.fingerprint()
-    trained_on = policy_fingerprint(policy) if policy else None
-    if policy and trained_on == fingerprint:
-        notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): no retraining')
-    elif warm > 0:
-        out = Path(request.get('run_dir') or tempfile.mkdtemp(prefix='drl-cycle-'))
-
-        class _Report(BaseCallback):
-            def _on_step(self) -> bool:
-                if self.n_calls % 64 == 0:
-                    done = min(1.0, self.model.num_timesteps / warm)
-                    progress('training', 0.05 + 0.45 * done,
-                             f'warm start: {self.model.num_timesteps}/{warm} steps')
-                return True
-
-        progress('training', 0.05, f'training {warm} steps on this scenario'
-                 + (f', starting from {policy}' if policy else ', from scratch'))
-        result = train(spec, profile=str(request.get('profile', 'small')), out=out,
-                       total_timesteps=warm, seed=seed, init_model=policy or None,
-                       progress_bar=False, verbose=0, callback=_Report())
-        notes.append(f'warm start: {result.new_timesteps} steps in {result.wall_s:.0f} s'
-                     + (f' from {policy}' if policy else ' from scratch')
-                     + f' on scenario {fingerprint}')
-        policy = result.model_path
-    else:
-        notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
-                     f'{fingerprint}; used as is (warm_start_steps = 0)')
-    episodes = int(request.get('rollouts', 50) or 50)
-    progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
-
-    def tick(result: EpisodeResult, done: int, total: int) -> None:
-        progress('rollout', 0.5 + 0.45 * done / total,
-                 f'episode {done}/{total}: {"feasible" if result.feasible else "infeasible"}'
-                 f', J = {result.cost:.3f}')
-
-    ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
-                 env_overrides=_trained_env(policy), on_episode=tick)
-    chosen = ro.best or min(ro.episodes, key=lambda e: (e.violations, e.cost))
-    notes.append(ro.summary())
-    return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
-                     chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,
-                     policy, time.perf_counter() - started, notes)
-
-
-def shipped_policy(scenario) -> Optional[str]:
-    """The policy shipped with the package for this horizon (policies/<name>/model.zip), if
-    there is one and its actions are this scenario's block library."""
-    from carruthers_ros.model.paths import find_data_file
-    try:
-        path = find_data_file(f'policies/{scenario.name}/model.zip')
-    except FileNotFoundError:
-        return None
-    try:
-        _check_policy(str(path), scenario)
-    except ValueError:
-        return None
-    return str(path)
-
-
-def policy_fingerprint(policy: str) -> Optional[str]:
-    """The scenario fingerprint a policy was trained on (its training.json), if known."""
-    try:
-        return json.loads((Path(policy).parent / 'training.json').read_text()).get('fingerprint')
-    except (OSError, ValueError, AttributeError):
-        return None
-
-
-def _trained_env(policy: str) -> Dict[str, Any]:
-    """The env settings a policy was trained with (training.json beside it), if known."""
-    meta = Path(policy).parent / 'training.json'
-    try:
-        return dict(json.loads(meta.read_text()).get('env_overrides') or {})
-    except (OSError, ValueError):
-        return {}
-
-
-def _check_policy(policy: str, scenario) -> None:
-    """A policy fits a scenario only if its action space is the scenario's block library."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-    if not Path(policy).exists():
-        raise ValueError(f'policy {policy} does not exist')
-    data, _, _ = load_from_zip_file(policy, device='cpu', load_data=True)
-    n = getattr(data.get('action_space'), 'n', None)
-    if n is not None and int(n) != len(scenario.blocks) + 1:
-        raise ValueError(f'policy {policy} has {int(n) - 1} block actions, scenario '
-                         f'{scenario.name} has {len(scenario.blocks)} blocks: retrain it '
-                         '(warm_start_steps > 0 without policy_path) for this horizon')
-
-
-__all__ = ['CyclePlan', 'EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'plan_cycle',
-           'policy_fingerprint', 'rollout', 'schedule_of', 'shipped_policy']
+__all__ = ['EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'rollout', 'schedule_of']

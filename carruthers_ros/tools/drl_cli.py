@@ -13,11 +13,11 @@
 # limitations under the License.
 """The DRL scheduler from the command line: train, roll out, or both (plan).
 
-    python -m carruthers_ros.drl_cli train --profile small --horizon one_month --out runs/m1
-    python -m carruthers_ros.drl_cli rollout --model runs/m1/model.zip --out runs/m1/plan
-    python -m carruthers_ros.drl_cli plan --profile small --horizon two_month --out runs/m2
+    python -m carruthers_ros.tools.drl_cli train --profile small --horizon one_month --out runs/m1
+    python -m carruthers_ros.tools.drl_cli rollout --model runs/m1/model.zip --out runs/m1/plan
+    python -m carruthers_ros.tools.drl_cli plan --profile small --horizon two_month --out runs/m2
 
-``train`` writes the model, checkpoints and logs (see carruthers_ros.training);
+``train`` writes the model, checkpoints and logs (see carruthers_ros.drl.training);
 ``--resume`` continues from the newest checkpoint. ``rollout`` runs the Monte Carlo
 rollout and writes, like the heuristics' planner: the best feasible schedule as
 JSON, its validator report, the table row (J, # stars, % of the horizon on stars,
@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from carruthers_ros.training import ProblemSpec
+from carruthers_ros.drl.training import ProblemSpec
 
 
 def _spec(options, fallback: Optional[Dict[str, Any]] = None) -> ProblemSpec:
@@ -90,7 +90,7 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
 
 
 def _do_train(options, spec: ProblemSpec):
-    from carruthers_ros.training import train
+    from carruthers_ros.drl.training import train
     over: Dict[str, Any] = {}
     if options.n_envs is not None:
         over['n_envs'] = options.n_envs
@@ -110,11 +110,11 @@ def _do_train(options, spec: ProblemSpec):
 
 def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
                 env_overrides: Optional[Dict[str, Any]]) -> int:
-    from carruthers_ros.model.heuristics import PlanResult
-    from carruthers_ros.plan_cli import write_results
-    from carruthers_ros.rollout import rollout, schedule_of
+    from carruthers_ros.planners.result import PlanResult
+    from carruthers_ros.tools.plan_cli import write_results
+    from carruthers_ros.drl.rollout import rollout, schedule_of
     from carruthers_ros.model.validator import validate_readings
-    from carruthers_ros.scheduling_env import load_training_config
+    from carruthers_ros.drl.env import load_training_config
     cfg = load_training_config()['rollout']
     episodes = options.episodes or int(cfg['episodes'])
     workers = options.rollout_workers or cfg['workers']

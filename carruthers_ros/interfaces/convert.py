@@ -23,7 +23,7 @@ from carruthers_interfaces.msg import ActivityBlock as ActivityBlockMsg
 from carruthers_interfaces.msg import Image as ImageMsg
 from carruthers_interfaces.msg import Schedule as ScheduleMsg
 
-from carruthers_ros.msg_json import message_to_dict
+from carruthers_ros.interfaces.msg_json import message_to_dict
 
 
 def stamp(scenario, seconds: int) -> Time:

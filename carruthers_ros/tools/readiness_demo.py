@@ -46,8 +46,8 @@ def main(argv=None) -> int:
 
     import rclpy
     from carruthers_interfaces.msg import Schedule
-    from carruthers_ros.msg_json import message_to_dict
-    from carruthers_ros.operator import OperatorClient, block_changes
+    from carruthers_ros.interfaces.msg_json import message_to_dict
+    from carruthers_ros.tools.operator_client import OperatorClient, block_changes
 
     out = Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     # The mission configuration authenticates blackout updates: this run's operator gets a
     # fresh key in a private file outside the repository.
     import tempfile
-    from carruthers_ros.auth import new_key, write_key_file
+    from carruthers_ros.interfaces.auth import new_key, write_key_file
     from carruthers_ros.model.paths import find_data_file
     secrets_dir = Path(tempfile.mkdtemp(prefix='carruthers-keys-'))
     key = new_key()
@@ -158,9 +158,9 @@ def _write(path: Path, data) -> None:
 
 def _pictures(first, second, first_blackouts, second_blackouts, out: Path) -> None:
     """Timeline pictures of both approved plans, drawn from the messages."""
-    from carruthers_ros.convert import blackout_set_from_msg, placements_from_msg
+    from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
     from carruthers_ros.model.scenario import load_scenario
-    from carruthers_ros.plots import schedule_timeline
+    from carruthers_ros.audit.plots import schedule_timeline
     from datetime import datetime, timezone
 
     def iso(t):

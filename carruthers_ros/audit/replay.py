@@ -33,7 +33,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import yaml
 
-from carruthers_ros import audit
+from carruthers_ros.audit import bag_format
 
 
 def plan(messages: Sequence[Tuple[int, object]], rate: float) -> List[float]:
@@ -69,7 +69,7 @@ def message_class(type_name: str):
 
 
 def main(argv: Optional[Iterable[str]] = None) -> int:
-    from carruthers_ros.review import pick, read_cycle, recording_files
+    from carruthers_ros.audit.review import pick, read_cycle, recording_files
     parser = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
     parser.add_argument('path', help='a recording (bag directory), one of its files, or out/audit')
     parser.add_argument('cycle', nargs='?', help='# of the file in `review PATH`, or "last"; '
@@ -132,7 +132,7 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
                 skipped.add(m.topic)
                 continue
             recorded = dict(m.channel.metadata).get('topic_type_hash', '')
-            installed = audit.type_hash(type_name)
+            installed = bag_format.type_hash(type_name)
             if recorded and installed and recorded != installed and not options.force:
                 print(f'replay: {m.topic}: recorded with another definition of {type_name} '
                       f'({recorded[:18]}.., installed {installed[:18]}..); skipped '

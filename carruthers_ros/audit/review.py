@@ -38,18 +38,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
-from carruthers_ros import audit
-
-CONSTRAINT_SET = '/carruthers/constraint_set'
-BLACKOUT_SET = '/carruthers/blackouts'
-BLACKOUT_UPDATE = '/carruthers/blackouts/update'
-BLACKOUT_UPDATE_RESULT = '/carruthers/blackouts/update_result'
-CANDIDATE_SCHEDULE = '/carruthers/schedule/candidate'
-APPROVED_SCHEDULE = '/carruthers/schedule/approved'
-VALIDATION_REPORT = '/carruthers/validation_report'
-PLANNING_STATUS = '/carruthers/planning_status'
-PLANNING_CYCLE = '/carruthers/planning_cycle'
-APPROVAL_DECISION = '/carruthers/approval_decision'
+from carruthers_ros.audit import bag_format, bag_reader
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
+                                              BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
+                                              PLANNING_STATUS, VALIDATION_REPORT)
 
 
 def _t(stamp) -> float:
@@ -82,18 +75,18 @@ class Cycle:
 
     index: int
     path: Path
-    scan: audit.Scan
+    scan: bag_reader.Scan
     messages: List[Recorded] = field(default_factory=list)
     decode_errors: List[str] = field(default_factory=list)
     in_progress: bool = False      # metadata.yaml names it as the file being written
 
     @property
     def meta(self) -> Dict[str, str]:
-        return self.scan.meta(audit.CYCLE_METADATA)
+        return self.scan.meta(bag_format.CYCLE_METADATA)
 
     @property
     def end(self) -> Dict[str, str]:
-        return self.scan.meta(audit.END_METADATA)
+        return self.scan.meta(bag_format.END_METADATA)
 
     @property
     def kind(self) -> str:
@@ -213,11 +206,11 @@ def read_cycle(path: Path, index: int = 1) -> Cycle:
     """Scan one file (recovering what is intact) and decode its messages with the message
     definitions stored in it."""
     from mcap_ros2.decoder import DecoderFactory
-    found = audit.scan(path)
+    found = bag_reader.scan(path)
     cycle = Cycle(index, Path(path), found)
     factory = DecoderFactory()
     try:
-        restated = json.loads(found.meta(audit.CYCLE_METADATA).get('restated') or '[]')
+        restated = json.loads(found.meta(bag_format.CYCLE_METADATA).get('restated') or '[]')
         restated_topics = [str(r['topic']) for r in restated]
     except (ValueError, TypeError, KeyError) as exc:
         # A damaged metadata record (outside the CRC'd chunks): the messages still decode.
@@ -226,15 +219,16 @@ def read_cycle(path: Path, index: int = 1) -> Cycle:
     for k, record in enumerate(found.messages):
         channel = found.channels.get(record.channel_id)
         if channel is None:
-            cycle.decode_errors.append(f'message at {audit.utc(record.log_time)}: its channel '
-                                       'definition was lost')
+            cycle.decode_errors.append(f'message at {bag_format.utc(record.log_time)}: its '
+                                       'channel definition was lost')
             continue
         schema = found.schemas.get(channel.schema_id)
         try:
             decoder = factory.decoder_for(channel.message_encoding, schema)
             value = decoder(record.data) if decoder else None
         except Exception as exc:
-            cycle.decode_errors.append(f'{channel.topic} at {audit.utc(record.log_time)}: {exc}')
+            cycle.decode_errors.append(
+                f'{channel.topic} at {bag_format.utc(record.log_time)}: {exc}')
             continue
         is_restated = k < len(restated_topics) and restated_topics[k] == channel.topic
         cycle.messages.append(Recorded(channel.topic, record.log_time, record.publish_time, value,
@@ -485,9 +479,9 @@ def timeline(c: Cycle, path: Path, schedule=None) -> Path:
     """The cycle's schedule against time (plots.schedule_timeline), rebuilt from the
     constraint set and blackout revision recorded with it."""
     import yaml
-    from carruthers_ros.convert import blackout_set_from_msg, placements_from_msg
+    from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
     from carruthers_ros.model.scenario import load_scenario
-    from carruthers_ros.plots import schedule_timeline
+    from carruthers_ros.audit.plots import schedule_timeline
     cs, bs = c.constraint_set, c.blackout_set
     schedule = schedule if schedule is not None else c.candidate
     if cs is None or schedule is None:
@@ -594,7 +588,7 @@ def main(argv=None) -> int:
     options = parser.parse_args(argv)
     try:
         if options.recover:
-            out, found = audit.recover(options.path, options.output)
+            out, found = bag_reader.recover(options.path, options.output)
             print(f'{options.path}: {found.summary_line()}')
             print(f'wrote {out}: {len(found.messages)} messages')
             return 0 if found.messages or found.intact else 1

@@ -66,14 +66,15 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
-from .builder import MaskTables, ScheduleBuilder, _diff
-from .cost import observations_from_images
-from .heuristics import HeuristicPlanner, PlanResult
-from .rules import DAY
-from .scenario import Scenario
-from .schedule import Image, Schedule
-from .validator import validate_readings
+from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
+from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.cost import observations_from_images
+from carruthers_ros.model.rules import DAY
+from carruthers_ros.model.scenario import Scenario
+from carruthers_ros.model.schedule import Image, Schedule
+from carruthers_ros.model.validator import validate_readings
+from carruthers_ros.planners.heuristics import HeuristicPlanner
+from carruthers_ros.planners.result import PlanResult
 
 METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
@@ -947,7 +948,7 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     POWER-1..6 and INST-8 by construction.
     """
     from unittest import mock
-    from . import heuristics
+    from carruthers_ros.planners import heuristics
     tables = tables or MaskTables(scenario)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed)

@@ -11,34 +11,34 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""One planning cycle, run in a child process so the scheduler node keeps answering.
+"""One planning cycle: build the scenario, plan, check the result with the validator.
 
-The node hands a request (the constraint set's config, the horizon, the blackout
-windows of one revision, the planner settings) to a PlanningWorker; the worker's
-process builds the scenario, plans, checks the result with the validator, and
-sends back progress and the Schedule message (as a dict). Cancelling a cycle
-terminates the process, so a newer blackout revision never waits for an old one.
+`run_planning_cycle` runs in the child process a `worker.PlanningWorker` starts: it
+builds the scenario of the request (the constraint set's config, the horizon, the
+blackout windows of one revision), plans with the heuristic or the DRL planner,
+prefers the candidate that keeps most of the approved plan, and returns the
+Schedule message (as a dict) and what the audit trail records of the cycle.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import queue
-import signal
 import time
-import traceback
 from typing import Any, Callable, Dict, List, Optional
+
+from carruthers_ros.interfaces.convert import schedule_message_dict
+from carruthers_ros.model.blackouts import BlackoutSet
+from carruthers_ros.model.builder import MaskTables
+from carruthers_ros.model.cost import ScienceCost
+from carruthers_ros.model.scenario import load_scenario
+from carruthers_ros.model.schedule import Blackout
+from carruthers_ros.model.validator import validate_readings
+from carruthers_ros.planners.heuristics import HeuristicPlanner
 
 Progress = Callable[[str, float, str], None]
 
 
 def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str, Any]:
     """Plan one cycle; progress(phase, fraction 0..1, message). No ROS import but messages."""
-    from carruthers_ros.convert import schedule_message_dict
-    from carruthers_ros.model.blackouts import BlackoutSet
-    from carruthers_ros.model.schedule import Blackout
-    from carruthers_ros.model.scenario import load_scenario
-
     started = time.perf_counter()
     progress('training', 0.02, 'building the scenario')
     scenario = load_scenario(request.get('scenario_name'), config=request['config'],
@@ -51,7 +51,8 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
     if planner == 'heuristic':
         result = _plan_heuristic(scenario, request, progress, candidates)
     elif planner == 'drl':
-        from carruthers_ros.rollout import plan_cycle as drl_plan_cycle
+        # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
+        from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
         try:
             result = drl_plan_cycle(scenario, request, progress)
         except ValueError as exc:
@@ -72,7 +73,6 @@ def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str,
                                int(request.get('stability_window_s', 0) or 0))
     progress('validating', 0.97, 'checking the best schedule with the validator')
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
-    from carruthers_ros.model.validator import validate_readings
     report = validate_readings(result.schedule, scenario.rules)
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
                                     report.ok, int(request.get('cycle', 0)))
@@ -151,7 +151,7 @@ def prefer_stable(scenario, result: Any, previous, tolerance: float,
         chosen.notes = list(result.notes) + [note]
         chosen.variants = result.variants
         return chosen
-    from carruthers_ros.rollout import schedule_of
+    from carruthers_ros.drl.rollout import schedule_of   # lazy: torch, as above
     result.schedule = schedule_of(scenario, chosen.placements)
     result.placements = list(chosen.placements)
     result.cost = chosen.cost
@@ -207,9 +207,6 @@ def _chosen_index(result: Any, candidates: List[Dict[str, Any]]) -> int:
 
 def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
                     candidates: Optional[List[Dict[str, Any]]] = None):
-    from carruthers_ros.model.builder import MaskTables
-    from carruthers_ros.model.cost import ScienceCost
-    from carruthers_ros.model.heuristics import HeuristicPlanner
     rule = request.get('heuristic', 'd_optimal')
     variants = int(request.get('variants', 2))
     progress('training', 0.05, 'precomputing the action mask')
@@ -231,102 +228,3 @@ def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
         results.append(result)
     best.variants = results          # for plan stability's choice among them
     return best
-
-
-def _child(request: Dict[str, Any], out: 'mp.Queue') -> None:
-    # Its own process group, so cancelling the cycle stops the training workers and the
-    # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
-    # parent still treats it as its daemon child: cancelled with the node, see cancel()).
-    import os
-    try:
-        os.setpgid(0, 0)
-    except OSError:
-        pass
-    mp.current_process().daemon = False
-
-    def progress(phase: str, fraction: float, message: str) -> None:
-        out.put(('progress', phase, float(fraction), message))
-    try:
-        out.put(('result', run_planning_cycle(request, progress)))
-    except Exception as exc:  # reported to the node, which publishes it as a failed cycle
-        out.put(('error', f'{type(exc).__name__}: {exc}', traceback.format_exc(limit=8)))
-
-
-class PlanningWorker:
-    """A planning cycle in a spawned child process, with progress and cancellation."""
-
-    def __init__(self):
-        self._ctx = mp.get_context('spawn')   # never fork a process that runs DDS threads
-        self._process: Optional[mp.Process] = None
-        self._queue: Optional[mp.Queue] = None
-        self.request: Optional[Dict[str, Any]] = None
-
-    @property
-    def busy(self) -> bool:
-        return self._process is not None and self._process.is_alive()
-
-    def start(self, request: Dict[str, Any]) -> None:
-        self.cancel()
-        self.request = request
-        self._queue = self._ctx.Queue()
-        self._process = self._ctx.Process(target=_child, args=(request, self._queue),
-                                          name=f'planning-cycle-{request.get("cycle", 0)}',
-                                          daemon=True)
-        self._process.start()
-
-    def poll(self) -> List[tuple]:
-        """Messages from the child since the last poll; ('error', ...) if it died silently."""
-        out: List[tuple] = []
-        if self._queue is None:
-            return out
-        while True:
-            try:
-                out.append(self._queue.get_nowait())
-            except queue.Empty:
-                break
-        finished = any(m[0] in ('result', 'error') for m in out)
-        if not finished and self._process is not None and not self._process.is_alive():
-            code = self._process.exitcode
-            out.append(('error', f'planning process exited with code {code}', ''))
-            finished = True
-        if finished:
-            if self._process is not None:
-                self._process.join(timeout=10)   # it has said its last word
-            self._reap()
-        return out
-
-    def cancel(self) -> bool:
-        """Stop the cycle in flight, if any, with every process it started; True if one ran."""
-        was = self.busy
-        if self._process is not None:
-            pid = self._process.pid
-            if self._process.is_alive():
-                self._signal_group(pid, signal.SIGTERM)
-                self._process.terminate()
-            self._process.join(timeout=10)
-            if self._process.is_alive():
-                self._process.kill()
-                self._process.join(timeout=5)
-            self._signal_group(pid, signal.SIGKILL)     # workers left behind, if any
-        self._reap()
-        return was
-
-    @staticmethod
-    def _signal_group(pid: Optional[int], sig) -> None:
-        import os
-        if not pid:
-            return
-        try:
-            # The child's own group (pgid = its pid): while any member lives, Linux does not
-            # reuse that id, so this never reaches another group; ESRCH once all are gone.
-            os.killpg(pid, sig)
-        except (ProcessLookupError, PermissionError, OSError):
-            pass
-
-    def _reap(self) -> None:
-        if self._process is not None and not self._process.is_alive():
-            self._process.join(timeout=1)
-            self._process = None
-        if self._process is None and self._queue is not None:
-            self._queue.close()
-            self._queue = None

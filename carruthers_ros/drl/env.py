@@ -819,7 +819,7 @@ class ScheduleEnv(gym.Env):
 def register() -> None:
     """Register ``carruthers/ScheduleEnv-v0`` with Gymnasium (idempotent)."""
     if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point='carruthers_ros.scheduling_env:ScheduleEnv')
+        gym.register(id=ENV_ID, entry_point='carruthers_ros.drl.env:ScheduleEnv')
 
 
 register()

@@ -52,9 +52,9 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, VecEnv,
                                               VecMonitor, VecNormalize)
 
-from carruthers_ros.scheduling_env import (ScheduleEnv, deep_merge, env_config,
-                                           load_training_config, prepared_problem,
-                                           register_problem, shared_cost, shared_problem)
+from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_training_config,
+                                    prepared_problem, register_problem, shared_cost,
+                                    shared_problem)
 
 # sb3-contrib pitfall: MaskableCategorical re-validates its arguments on every masking.
 torch.distributions.Distribution.set_default_validate_args(False)
@@ -497,7 +497,7 @@ def _git_commit() -> str:
     import subprocess
     try:
         out = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parents[1], timeout=5)
+                             cwd=Path(__file__).resolve().parents[2], timeout=5)
         return out.stdout.strip() if out.returncode == 0 else ''
     except (OSError, subprocess.SubprocessError):
         return ''

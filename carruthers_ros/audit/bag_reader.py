@@ -1,0 +1,247 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""The audit trail's reading side: `scan` reads an MCAP file record by record, checking
+every CRC, and keeps what is intact of a truncated or corrupt one; `recover` writes that
+to a new file; `latest_message` finds a topic's newest message in a directory of recordings.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
+
+from carruthers_ros.audit.bag_format import PROFILE, RECOVERY_METADATA, utc
+
+
+# ------------------------------------------------------------------ reading, checking, recovering
+
+MAGIC = b'\x89MCAP0\r\n'
+
+
+@dataclass
+class Scan:
+    """Everything intact in one MCAP file, and what is wrong with the rest."""
+
+    path: Path
+    status: str = 'ok'                 # 'ok', 'truncated' or 'corrupt'
+    problems: List[str] = field(default_factory=list)
+    header: Any = None
+    schemas: Dict[int, Any] = field(default_factory=dict)
+    channels: Dict[int, Any] = field(default_factory=dict)
+    messages: List[Any] = field(default_factory=list)       # mcap Message records, file order
+    metadata: List[Any] = field(default_factory=list)       # mcap Metadata records
+    statistics: Any = None
+    chunks: int = 0
+    chunks_lost: int = 0
+    bytes_read: int = 0
+    size: int = 0
+
+    @property
+    def intact(self) -> bool:
+        return self.status == 'ok'
+
+    def meta(self, name: str) -> Dict[str, str]:
+        """The first metadata record of that name (empty if none survived)."""
+        return next((dict(m.metadata) for m in self.metadata if m.name == name), {})
+
+    def summary_line(self) -> str:
+        if self.status == 'ok':
+            return 'ok'
+        return (f'{self.status}: ' + '; '.join(self.problems)
+                + f' — recovered {len(self.messages)} messages from {self.chunks} intact chunks'
+                + (f', {self.chunks_lost} chunks lost' if self.chunks_lost else ''))
+
+
+def scan(path) -> Scan:
+    """Read an MCAP file record by record, checking the chunk, data-section and summary
+    CRCs; keep every intact record. A truncated file (the recorder stopped while writing
+    it) or a damaged chunk costs only what is damaged: later chunks are still read, as
+    long as the record framing is intact."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.opcode import Opcode
+    from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
+                              Schema, Statistics)
+    from mcap.stream_reader import breakup_chunk
+
+    path = Path(path)
+    out = Scan(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        out.status = 'corrupt'
+        out.problems.append(f'cannot read the file: {exc}')
+        return out
+    out.size = len(data)
+    if len(data) < len(MAGIC) or data[:len(MAGIC)] != MAGIC:
+        out.status = 'corrupt'
+        out.problems.append('not an MCAP file (no MCAP magic at its start)'
+                            if data else 'the file is empty')
+        return out
+
+    def parse(cls, body: bytes, length: int):
+        stream = ReadDataStream(io.BytesIO(body))
+        return cls.read(stream, length) if cls is Message else cls.read(stream)
+
+    readers = {Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
+               Opcode.MESSAGE: Message, Opcode.CHUNK: Chunk, Opcode.METADATA: Metadata,
+               Opcode.DATA_END: DataEnd, Opcode.STATISTICS: Statistics, Opcode.FOOTER: Footer}
+    known = {int(o) for o in Opcode}
+    pos = len(MAGIC)
+    footer = None
+    data_end = None
+    while pos < len(data):
+        if pos + 9 > len(data):
+            out.problems.append(f'cut off at byte {pos} of {len(data)} inside a record header')
+            break
+        opcode = data[pos]
+        (length,) = struct.unpack_from('<Q', data, pos + 1)
+        if opcode not in known and opcode < 0x80:
+            out.problems.append(f'unreadable record header at byte {pos} (opcode {opcode:#x}): '
+                                'nothing after it can be located')
+            out.status = 'corrupt'
+            break
+        end = pos + 9 + length
+        if end > len(data):
+            name = Opcode(opcode).name.lower() if opcode in known else f'{opcode:#x}'
+            out.problems.append(f'cut off at byte {len(data)}: a {name} record at byte {pos} '
+                                f'needs {length} bytes, {len(data) - pos - 9} are there')
+            break
+        body = data[pos + 9:end]
+        cls = readers.get(opcode)
+        record = None
+        try:
+            record = parse(cls, body, length) if cls is not None else None
+        except Exception as exc:  # a damaged record: keep going with the next one
+            out.status = 'corrupt'
+            out.problems.append(f'damaged {cls.__name__} record at byte {pos}: {exc}')
+        if isinstance(record, Chunk):
+            try:
+                records = breakup_chunk(record, validate_crc=True)
+            except Exception as exc:
+                out.status = 'corrupt'
+                out.chunks_lost += 1
+                out.problems.append(f'chunk at byte {pos} is damaged ({exc}); its messages '
+                                    f'{utc(record.message_start_time)}..'
+                                    f'{utc(record.message_end_time)} are lost')
+            else:
+                out.chunks += 1
+                for r in records:
+                    _keep(out, r)
+        elif isinstance(record, Header):
+            out.header = record
+        elif isinstance(record, Metadata):
+            out.metadata.append(record)
+        elif isinstance(record, (Schema, Channel, Message)):
+            _keep(out, record)
+        elif isinstance(record, DataEnd):
+            data_end = record
+            crc = zlib.crc32(data[:pos])
+            if record.data_section_crc and record.data_section_crc != crc:
+                out.status = 'corrupt'
+                out.problems.append('the data section CRC does not match: some bytes before '
+                                    f'byte {pos} were changed')
+        elif isinstance(record, Statistics):
+            out.statistics = record
+        elif isinstance(record, Footer):
+            footer = record
+            if record.summary_crc and record.summary_start:
+                crc = zlib.crc32(data[record.summary_start:pos + 1 + 8 + 8 + 8])
+                if crc != record.summary_crc:
+                    out.status = 'corrupt'
+                    out.problems.append('the summary section CRC does not match')
+            pos = end
+            break
+        pos = end
+    out.bytes_read = pos
+    if footer is None:
+        if out.status == 'ok':
+            out.status = 'truncated'
+        if not out.problems:
+            out.problems.append(f'ends at byte {len(data)} without a footer')
+        out.problems[-1] += (' (the file was not closed: the recorder stopped while writing it)'
+                             if data_end is None else '')
+    elif data[pos:pos + len(MAGIC)] != MAGIC:
+        out.status = 'corrupt' if out.status == 'ok' else out.status
+        out.problems.append('no MCAP magic after the footer')
+    return out
+
+
+def _keep(out: Scan, record) -> None:
+    from mcap.records import Channel, Message, Schema
+    if isinstance(record, Schema):
+        out.schemas.setdefault(record.id, record)
+    elif isinstance(record, Channel):
+        out.channels.setdefault(record.id, record)
+    elif isinstance(record, Message):
+        out.messages.append(record)
+
+
+def recover(path, output=None) -> Tuple[Path, Scan]:
+    """Write what is intact of an MCAP file to a new, properly closed one (by default
+    <name>.recovered.mcap beside it). Returns its path and the scan of the source."""
+    from mcap.writer import CompressionType, Writer
+    found = scan(path)
+    path = Path(path)
+    output = Path(output) if output else path.with_name(path.stem + '.recovered.mcap')
+    usable = [m for m in found.messages if m.channel_id in found.channels]
+    with open(output, 'wb') as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        header = found.header
+        writer.start(profile=header.profile if header else PROFILE,
+                     library=(header.library if header else '') + ' (recovered by carruthers_ros)')
+        for m in found.metadata:
+            writer.add_metadata(m.name, dict(m.metadata))
+        writer.add_metadata(RECOVERY_METADATA, {
+            'source': str(path), 'status': found.status, 'problems': json.dumps(found.problems),
+            'messages_recovered': str(len(usable)), 'chunks_lost': str(found.chunks_lost)})
+        schema_ids = {}
+        for sid, s in sorted(found.schemas.items()):
+            schema_ids[sid] = writer.register_schema(s.name, s.encoding, s.data)
+        channel_ids = {}
+        for cid, c in sorted(found.channels.items()):
+            channel_ids[cid] = writer.register_channel(c.topic, c.message_encoding,
+                                                       schema_ids.get(c.schema_id, 0),
+                                                       dict(c.metadata))
+        for m in usable:
+            writer.add_message(channel_ids[m.channel_id], log_time=m.log_time, data=m.data,
+                               publish_time=m.publish_time, sequence=m.sequence)
+        writer.finish()
+    return output, found
+
+
+def latest_message(directory, topic: str) -> Optional[bytes]:
+    """The serialized bytes of the newest message on `topic` anywhere in a directory of
+    recordings (bag directories or MCAP files), or None. Damaged files give what is intact:
+    this is how a restarted node gets back what it had published before it died."""
+    root = Path(directory).expanduser()
+    if not root.exists():
+        return None
+    best: Optional[Tuple[int, bytes]] = None
+    for path in sorted(root.rglob('*.mcap')):
+        if path.name.endswith('.recovered.mcap'):
+            continue
+        try:
+            found = scan(path)
+        except (OSError, ValueError):
+            continue
+        wanted = {cid for cid, ch in found.channels.items() if ch.topic == topic}
+        for record in found.messages:
+            if record.channel_id in wanted and (best is None or record.log_time >= best[0]):
+                best = (record.log_time, bytes(record.data))
+    return best[1] if best else None

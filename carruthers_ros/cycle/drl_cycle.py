@@ -1,0 +1,137 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""The DRL side of a planning cycle: pick a policy, warm-start it if the scenario moved, roll out.
+
+The heuristic side and the cycle around both are in `planning_cycle`.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, List, Mapping, Optional, Tuple
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipped_policy,
+                                         trained_env)
+from carruthers_ros.drl.rollout import EpisodeResult, rollout, schedule_of
+from carruthers_ros.drl.training import ProblemSpec, train
+from carruthers_ros.model.schedule import Schedule
+
+
+@dataclass
+class CyclePlan:
+    """What a planning cycle of the scheduler node needs from the DRL planner."""
+
+    method: str
+    schedule: Schedule
+    placements: List[Tuple[int, int]]
+    cost: float
+    feasible: bool
+    episodes: List[EpisodeResult]
+    best: Optional[EpisodeResult]
+    chosen_candidate: int
+    policy_path: str
+    wall_s: float
+    notes: List[str] = field(default_factory=list)
+
+
+def plan_cycle(scenario, request: Mapping[str, Any],
+               progress: Callable[[str, float, str], None]) -> CyclePlan:
+    """One planning cycle on a prepared scenario (its blackout revision applied).
+
+    The policy is the first of: ``policy_path`` (an operator's choice), ``last_policy``
+    (the previous cycle's, already adapted to an earlier revision) and the policy shipped
+    for this horizon (`shipped_policy`). When the policy was trained on another scenario
+    (another blackout revision: the fingerprint in its training.json differs) and
+    ``warm_start_steps`` > 0, it is first trained that many steps on this one: the paper's
+    on-demand retraining, started warm. Without any policy, ``scratch_steps`` trains one
+    from scratch (else ValueError: the node then falls back to its heuristic). Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
+    ``run_dir`` (where an adapted policy is written; default a temporary folder).
+    progress(phase, fraction, message) gets 'training' and 'rollout' updates.
+    """
+    started = time.perf_counter()
+    spec = ProblemSpec.of(scenario)
+    warm = int(request.get('warm_start_steps', 0) or 0)
+    seed = int(request.get('seed', 0) or 0)
+    notes: List[str] = []
+    policy = str(request.get('policy_path') or '')
+    if policy:
+        check_policy(policy, scenario)
+    else:
+        last = str(request.get('last_policy') or '')
+        if last and Path(last).exists():
+            try:
+                check_policy(last, scenario)
+                policy = last
+            except ValueError as exc:
+                notes.append(f'previous policy not used: {exc}')
+        if not policy:
+            policy = shipped_policy(scenario) or ''
+    if not policy:
+        # From scratch only when asked for: a few thousand steps from nothing plan worse than
+        # the heuristic the node falls back to.
+        warm = int(request.get('scratch_steps', 0) or 0)
+    if not policy and warm <= 0:
+        raise ValueError(f'the drl planner has no policy for scenario {scenario.name!r} '
+                         f'({len(scenario.blocks)} blocks): give policy_path (drl train ...) '
+                         'or scratch_steps > 0 to train one in the cycle')
+    fingerprint = scenario.fingerprint()
+    trained_on = policy_fingerprint(policy) if policy else None
+    if policy and trained_on == fingerprint:
+        notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): no retraining')
+    elif warm > 0:
+        out = Path(request.get('run_dir') or tempfile.mkdtemp(prefix='drl-cycle-'))
+
+        class _Report(BaseCallback):
+            def _on_step(self) -> bool:
+                if self.n_calls % 64 == 0:
+                    done = min(1.0, self.model.num_timesteps / warm)
+                    progress('training', 0.05 + 0.45 * done,
+                             f'warm start: {self.model.num_timesteps}/{warm} steps')
+                return True
+
+        progress('training', 0.05, f'training {warm} steps on this scenario'
+                 + (f', starting from {policy}' if policy else ', from scratch'))
+        result = train(spec, profile=str(request.get('profile', 'small')), out=out,
+                       total_timesteps=warm, seed=seed, init_model=policy or None,
+                       progress_bar=False, verbose=0, callback=_Report())
+        notes.append(f'warm start: {result.new_timesteps} steps in {result.wall_s:.0f} s'
+                     + (f' from {policy}' if policy else ' from scratch')
+                     + f' on scenario {fingerprint}')
+        policy = result.model_path
+    else:
+        notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
+                     f'{fingerprint}; used as is (warm_start_steps = 0)')
+    episodes = int(request.get('rollouts', 50) or 50)
+    progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
+
+    def tick(result: EpisodeResult, done: int, total: int) -> None:
+        progress('rollout', 0.5 + 0.45 * done / total,
+                 f'episode {done}/{total}: {"feasible" if result.feasible else "infeasible"}'
+                 f', J = {result.cost:.3f}')
+
+    ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
+                 env_overrides=trained_env(policy), on_episode=tick)
+    chosen = ro.best or min(ro.episodes, key=lambda e: (e.violations, e.cost))
+    notes.append(ro.summary())
+    return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
+                     chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,
+                     policy, time.perf_counter() - started, notes)
+
+
+__all__ = ['CyclePlan', 'plan_cycle']

@@ -1,0 +1,128 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""A planning cycle in a child process, so the scheduler node keeps answering.
+
+The node hands a request to a PlanningWorker; the worker's process runs
+`planning_cycle.run_planning_cycle` and sends back progress and the result. Cancelling
+a cycle terminates the process, so a newer blackout revision never waits for an old one.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import signal
+import traceback
+from typing import Any, Dict, List, Optional
+
+
+def _child(request: Dict[str, Any], out: 'mp.Queue') -> None:
+    # Its own process group, so cancelling the cycle stops the training workers and the
+    # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
+    # parent still treats it as its daemon child: cancelled with the node, see cancel()).
+    try:
+        os.setpgid(0, 0)
+    except OSError:
+        pass
+    mp.current_process().daemon = False
+
+    def progress(phase: str, fraction: float, message: str) -> None:
+        out.put(('progress', phase, float(fraction), message))
+    try:
+        # Imported here, in the child only: the cycle loads the mission model (astropy) and
+        # maybe torch, which the node's own process never needs.
+        from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+        out.put(('result', run_planning_cycle(request, progress)))
+    except Exception as exc:  # reported to the node, which publishes it as a failed cycle
+        out.put(('error', f'{type(exc).__name__}: {exc}', traceback.format_exc(limit=8)))
+
+
+class PlanningWorker:
+    """A planning cycle in a spawned child process, with progress and cancellation."""
+
+    def __init__(self):
+        self._ctx = mp.get_context('spawn')   # never fork a process that runs DDS threads
+        self._process: Optional[mp.Process] = None
+        self._queue: Optional[mp.Queue] = None
+        self.request: Optional[Dict[str, Any]] = None
+
+    @property
+    def busy(self) -> bool:
+        return self._process is not None and self._process.is_alive()
+
+    def start(self, request: Dict[str, Any]) -> None:
+        self.cancel()
+        self.request = request
+        self._queue = self._ctx.Queue()
+        self._process = self._ctx.Process(target=_child, args=(request, self._queue),
+                                          name=f'planning-cycle-{request.get("cycle", 0)}',
+                                          daemon=True)
+        self._process.start()
+
+    def poll(self) -> List[tuple]:
+        """Messages from the child since the last poll; ('error', ...) if it died silently."""
+        out: List[tuple] = []
+        if self._queue is None:
+            return out
+        while True:
+            try:
+                out.append(self._queue.get_nowait())
+            except queue.Empty:
+                break
+        finished = any(m[0] in ('result', 'error') for m in out)
+        if not finished and self._process is not None and not self._process.is_alive():
+            code = self._process.exitcode
+            out.append(('error', f'planning process exited with code {code}', ''))
+            finished = True
+        if finished:
+            if self._process is not None:
+                self._process.join(timeout=10)   # it has said its last word
+            self._reap()
+        return out
+
+    def cancel(self) -> bool:
+        """Stop the cycle in flight, if any, with every process it started; True if one ran."""
+        was = self.busy
+        if self._process is not None:
+            pid = self._process.pid
+            if self._process.is_alive():
+                self._signal_group(pid, signal.SIGTERM)
+                self._process.terminate()
+            self._process.join(timeout=10)
+            if self._process.is_alive():
+                self._process.kill()
+                self._process.join(timeout=5)
+            self._signal_group(pid, signal.SIGKILL)     # workers left behind, if any
+        self._reap()
+        return was
+
+    @staticmethod
+    def _signal_group(pid: Optional[int], sig) -> None:
+        if not pid:
+            return
+        try:
+            # The child's own group (pgid = its pid): while any member lives, Linux does not
+            # reuse that id, so this never reaches another group; ESRCH once all are gone.
+            os.killpg(pid, sig)
+        except (ProcessLookupError, PermissionError, OSError):
+            pass
+
+    def _reap(self) -> None:
+        if self._process is not None and not self._process.is_alive():
+            self._process.join(timeout=1)
+            self._process = None
+        if self._process is None and self._queue is not None:
+            self._queue.close()
+            self._queue = None

@@ -1,0 +1,76 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""Which trained policy a scenario can use: the shipped ones, and what a policy was trained on.
+
+A policy's ``training.json`` (written beside ``model.zip`` by `train`) records the scenario
+fingerprint and the env settings it was trained with; its action space must be the
+scenario's block library.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Dict, Optional
+
+from carruthers_ros.model.paths import find_data_file
+
+
+def shipped_policy(scenario) -> Optional[str]:
+    """The policy shipped with the package for this horizon (policies/<name>/model.zip), if
+    there is one and its actions are this scenario's block library."""
+    try:
+        path = find_data_file(f'policies/{scenario.name}/model.zip')
+    except FileNotFoundError:
+        return None
+    try:
+        check_policy(str(path), scenario)
+    except ValueError:
+        return None
+    return str(path)
+
+
+def policy_fingerprint(policy: str) -> Optional[str]:
+    """The scenario fingerprint a policy was trained on (its training.json), if known."""
+    try:
+        return json.loads((Path(policy).parent / 'training.json').read_text()).get('fingerprint')
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def trained_env(policy: str) -> Dict[str, Any]:
+    """The env settings a policy was trained with (training.json beside it), if known."""
+    meta = Path(policy).parent / 'training.json'
+    try:
+        return dict(json.loads(meta.read_text()).get('env_overrides') or {})
+    except (OSError, ValueError):
+        return {}
+
+
+def check_policy(policy: str, scenario) -> None:
+    """A policy fits a scenario only if its action space is the scenario's block library."""
+    # Lazy: stable_baselines3 imports torch, which a caller that only asks for a
+    # fingerprint should not pay for.
+    from stable_baselines3.common.save_util import load_from_zip_file
+    if not Path(policy).exists():
+        raise ValueError(f'policy {policy} does not exist')
+    data, _, _ = load_from_zip_file(policy, device='cpu', load_data=True)
+    n = getattr(data.get('action_space'), 'n', None)
+    if n is not None and int(n) != len(scenario.blocks) + 1:
+        raise ValueError(f'policy {policy} has {int(n) - 1} block actions, scenario '
+                         f'{scenario.name} has {len(scenario.blocks)} blocks: retrain it '
+                         '(warm_start_steps > 0 without policy_path) for this horizon')
+
+
+__all__ = ['check_policy', 'policy_fingerprint', 'shipped_policy', 'trained_env']
