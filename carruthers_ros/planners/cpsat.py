@@ -947,13 +947,11 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     only decides on slot boundaries (waiting to the next one), so the mask still keeps
     POWER-1..6 and INST-8 by construction.
     """
-    from unittest import mock
-    from carruthers_ros.planners import heuristics
     tables = tables or MaskTables(scenario)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
-    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed)
-    with mock.patch.object(heuristics, 'ScheduleBuilder', builder):
-        result = planner.plan(variants)
+    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed,
+                               builder_cls=builder)
+    result = planner.plan(variants)
     result.method = f'{result.method}-grid'
     return result
 

@@ -33,7 +33,7 @@ each heuristic is kept.
 from __future__ import annotations
 
 import time
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Type
 
 import numpy as np
 
@@ -87,12 +87,18 @@ class StarSelector:
 
 
 class HeuristicPlanner:
-    """One heuristic (a selection rule) with its repair loop and perturbed variants."""
+    """One heuristic (a selection rule) with its repair loop and perturbed variants.
+
+    :param builder_cls: the ScheduleBuilder (sub)class each pass walks the clock with; CP-SAT's
+        grid hint passes one that decides only on slot boundaries.
+    """
 
     def __init__(self, scenario: Scenario, rule: str = 'baseline', cost=None,
                  tables: Optional[MaskTables] = None, seed: int = 0,
-                 max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None):
+                 max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None,
+                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder):
         self.scenario = scenario
+        self.builder_cls = builder_cls
         self.rule = rule
         self.cost = cost
         self.tables = tables or MaskTables(scenario)
@@ -111,7 +117,7 @@ class HeuristicPlanner:
         """Build one schedule; reservations: cell -> block that must start there."""
         rng = np.random.default_rng([self.seed, variant])
         t = self.tables
-        builder = ScheduleBuilder(self.scenario, t)
+        builder = self.builder_cls(self.scenario, t)
         selector = StarSelector(self.rule, self.scenario, self.cost, rng)
         # Perturbation: each day's Earth sequence waits until a random offset into the
         # day, and the SCI-4 targets are tried in a random order (variant 0: none).
