@@ -13,24 +13,32 @@
 # limitations under the License.
 """A planning cycle in its child process: result, failure report, cancellation."""
 
+import pickle
 import time
+from dataclasses import replace
 
 import pytest
 
-from carruthers_ros.model.scenario import load_config
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
+from carruthers_ros.model.scenario import load_config
 
-REQUEST = {'cycle': 3, 'revision': 1, 'config': None, 'scenario_name': None,
-           'start_utc': '2025-11-10T00:00:00Z', 'end_utc': '2025-11-12T00:00:00Z',
-           'blackouts': [(36000, 3600, 'maneuver', 'm1')], 'planner': 'heuristic',
-           'heuristic': 'baseline', 'variants': 1}
+REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
+                       end_utc='2025-11-12T00:00:00Z',
+                       blackouts=((36000, 3600, 'maneuver', 'm1'),), revision=1, cycle=3,
+                       settings=PlannerSettings(planner='heuristic', heuristic='baseline',
+                                                variants=1))
 
 
-def request(**over):
-    r = dict(REQUEST, config=load_config())
-    r.update(over)
-    return r
+def request(end_utc=REQUEST.end_utc, **settings):
+    return replace(REQUEST, config=load_config(), end_utc=end_utc,
+                   settings=replace(REQUEST.settings, **settings))
+
+
+def test_a_request_crosses_into_the_child_process_intact():
+    r = replace(request(planner='drl', policy_path='p.zip'), previous_blocks=(('EARTH-1', 60),))
+    assert pickle.loads(pickle.dumps(r)) == r
 
 
 def test_cycle_returns_a_checked_schedule_message():
@@ -155,7 +163,7 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     """A DRL cycle trains with worker processes; cancelling it leaves none behind."""
     import os
     worker = PlanningWorker()
-    worker.start(request(planner='drl', scratch_steps=10 ** 6, profile='small',
+    worker.start(request(planner='drl', scratch_steps=10 ** 6, training_profile='small',
                          end_utc='2025-11-14T00:00:00Z'))
     deadline = time.monotonic() + 120
     seen, family = [], []

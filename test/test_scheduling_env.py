@@ -342,19 +342,22 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     after a blackout change the previous cycle's policy is warm-started, never restarted."""
     from carruthers_ros.model.blackouts import BlackoutChange, apply_change
     from carruthers_ros.cycle.drl_cycle import plan_cycle
+    from carruthers_ros.cycle.request import PlannerSettings
     from carruthers_ros.drl.policies import policy_fingerprint
     scenario = problem[0]
     seen = []
-    first = plan_cycle(scenario, {'scratch_steps': 128, 'rollouts': 2, 'profile': 'smoke',
-                                  'run_dir': str(tmp_path / 'c1')}, lambda *a: seen.append(a))
+    first = plan_cycle(scenario, PlannerSettings(scratch_steps=128, rollouts=2,
+                                                 training_profile='smoke',
+                                                 run_dir=str(tmp_path / 'c1')),
+                       lambda *a: seen.append(a))
     assert {p for p, _, _ in seen} == {'training', 'rollout'}
     assert len(first.episodes) == 2 and first.placements
     assert not any(c.startswith(('INST', 'POWER')) for c in first.episodes[0].constraints)
     assert policy_fingerprint(first.policy_path) == scenario.fingerprint()
     # Same scenario: the policy is used as is, even with warm_start_steps set.
-    again = plan_cycle(scenario, {'last_policy': first.policy_path, 'rollouts': 1,
-                                  'warm_start_steps': 128, 'profile': 'smoke',
-                                  'run_dir': str(tmp_path / 'c2')}, lambda *a: None)
+    again = plan_cycle(scenario, PlannerSettings(last_policy=first.policy_path, rollouts=1,
+                                                 warm_start_steps=128, training_profile='smoke',
+                                                 run_dir=str(tmp_path / 'c2')), lambda *a: None)
     assert again.policy_path == first.policy_path and len(again.episodes) == 1
     assert any('no retraining' in n for n in again.notes), again.notes
     # A blackout update: the previous policy is trained further on the new revision.
@@ -362,31 +365,36 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     moved = scenario.with_blackouts(apply_change(
         scenario.blackouts, BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
         scenario.blackout_rules))
-    third = plan_cycle(moved, {'last_policy': first.policy_path, 'rollouts': 1,
-                               'warm_start_steps': 128, 'profile': 'smoke',
-                               'run_dir': str(tmp_path / 'c3')}, lambda *a: None)
+    third = plan_cycle(moved, PlannerSettings(last_policy=first.policy_path, rollouts=1,
+                                              warm_start_steps=128, training_profile='smoke',
+                                              run_dir=str(tmp_path / 'c3')), lambda *a: None)
     assert third.policy_path == str(tmp_path / 'c3' / 'model.zip')
     assert any(f'from {first.policy_path}' in n for n in third.notes), third.notes
     assert policy_fingerprint(third.policy_path) == moved.fingerprint()
     with pytest.raises(ValueError, match='policy_path'):
-        plan_cycle(scenario, {}, lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(), lambda *a: None)
     with pytest.raises(ValueError, match='no policy'):       # warm starts need a policy
-        plan_cycle(scenario, {'warm_start_steps': 128}, lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(warm_start_steps=128), lambda *a: None)
 
 
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
+    from dataclasses import replace
     from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+    from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
     scenario = problem[0]
-    request = {'cycle': 1, 'revision': scenario.blackouts.revision, 'config': scenario.config,
-               'scenario_name': None, 'start_utc': START, 'end_utc': END,
-               'blackouts': [(w.start, w.duration, w.reason, w.window_id)
-                             for w in scenario.blackouts.windows],
-               'planner': 'drl', 'heuristic': 'baseline', 'variants': 1, 'warm_start_steps': 0}
+    request = CycleRequest(config=scenario.config, start_utc=START, end_utc=END,
+                           blackouts=tuple((w.start, w.duration, w.reason, w.window_id)
+                                           for w in scenario.blackouts.windows),
+                           revision=scenario.blackouts.revision, cycle=1,
+                           settings=PlannerSettings(planner='drl', heuristic='baseline',
+                                                    variants=1, warm_start_steps=0))
     result = run_planning_cycle(request, lambda *a: None)
     assert result['method'].startswith('heuristic') and result['feasible'] in (True, False)
     assert 'drl planner unavailable' in result['notes'][0]
     with pytest.raises(ValueError, match='no policy'):
-        run_planning_cycle(dict(request, fallback_heuristic=False), lambda *a: None)
+        run_planning_cycle(replace(request, settings=replace(request.settings,
+                                                             fallback_heuristic=False)),
+                           lambda *a: None)
 
 
 def test_cost_seed_pool_draws_one_noise_seed_per_episode(problem):

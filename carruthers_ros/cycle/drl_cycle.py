@@ -22,10 +22,11 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, List, Mapping, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from carruthers_ros.cycle.request import PlannerSettings
 from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipped_policy,
                                          trained_env)
 from carruthers_ros.drl.rollout import EpisodeResult, rollout, schedule_of
@@ -50,30 +51,29 @@ class CyclePlan:
     notes: List[str] = field(default_factory=list)
 
 
-def plan_cycle(scenario, request: Mapping[str, Any],
+def plan_cycle(scenario, settings: PlannerSettings,
                progress: Callable[[str, float, str], None]) -> CyclePlan:
     """One planning cycle on a prepared scenario (its blackout revision applied).
 
-    The policy is the first of: ``policy_path`` (an operator's choice), ``last_policy``
-    (the previous cycle's, already adapted to an earlier revision) and the policy shipped
-    for this horizon (`shipped_policy`). When the policy was trained on another scenario
-    (another blackout revision: the fingerprint in its training.json differs) and
-    ``warm_start_steps`` > 0, it is first trained that many steps on this one: the paper's
-    on-demand retraining, started warm. Without any policy, ``scratch_steps`` trains one
-    from scratch (else ValueError: the node then falls back to its heuristic). Other keys: ``rollouts`` (default 50), ``seed``, ``profile`` ('small'),
-    ``run_dir`` (where an adapted policy is written; default a temporary folder).
+    The policy is the first of: ``settings.policy_path`` (an operator's choice),
+    ``settings.last_policy`` (the previous cycle's, already adapted to an earlier revision)
+    and the policy shipped for this horizon (`shipped_policy`). When the policy was trained
+    on another scenario (another blackout revision: the fingerprint in its training.json
+    differs) and ``warm_start_steps`` > 0, it is first trained that many steps on this one:
+    the paper's on-demand retraining, started warm. Without any policy, ``scratch_steps``
+    trains one from scratch (else ValueError: the node then falls back to its heuristic).
     progress(phase, fraction, message) gets 'training' and 'rollout' updates.
     """
     started = time.perf_counter()
     spec = ProblemSpec.of(scenario)
-    warm = int(request.get('warm_start_steps', 0) or 0)
-    seed = int(request.get('seed', 0) or 0)
+    warm = int(settings.warm_start_steps or 0)
+    seed = int(settings.seed or 0)
     notes: List[str] = []
-    policy = str(request.get('policy_path') or '')
+    policy = str(settings.policy_path or '')
     if policy:
         check_policy(policy, scenario)
     else:
-        last = str(request.get('last_policy') or '')
+        last = str(settings.last_policy or '')
         if last and Path(last).exists():
             try:
                 check_policy(last, scenario)
@@ -85,17 +85,17 @@ def plan_cycle(scenario, request: Mapping[str, Any],
     if not policy:
         # From scratch only when asked for: a few thousand steps from nothing plan worse than
         # the heuristic the node falls back to.
-        warm = int(request.get('scratch_steps', 0) or 0)
+        warm = int(settings.scratch_steps or 0)
     if not policy and warm <= 0:
         raise ValueError(f'the drl planner has no policy for scenario {scenario.name!r} '
-                         f'({len(scenario.blocks)} blocks): give policy_path (drl train ...) '
-                         'or scratch_steps > 0 to train one in the cycle')
+                         f'({len(scenario.blocks)} blocks): train one with `drl train` and '
+                         "give it as the scheduler's policy_path parameter")
     fingerprint = scenario.fingerprint()
     trained_on = policy_fingerprint(policy) if policy else None
     if policy and trained_on == fingerprint:
         notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): no retraining')
     elif warm > 0:
-        out = Path(request.get('run_dir') or tempfile.mkdtemp(prefix='drl-cycle-'))
+        out = Path(settings.run_dir or tempfile.mkdtemp(prefix='drl-cycle-'))
 
         class _Report(BaseCallback):
             def _on_step(self) -> bool:
@@ -107,7 +107,7 @@ def plan_cycle(scenario, request: Mapping[str, Any],
 
         progress('training', 0.05, f'training {warm} steps on this scenario'
                  + (f', starting from {policy}' if policy else ', from scratch'))
-        result = train(spec, profile=str(request.get('profile', 'small')), out=out,
+        result = train(spec, profile=settings.training_profile, out=out,
                        total_timesteps=warm, seed=seed, init_model=policy or None,
                        progress_bar=False, verbose=0, callback=_Report())
         notes.append(f'warm start: {result.new_timesteps} steps in {result.wall_s:.0f} s'
@@ -117,7 +117,7 @@ def plan_cycle(scenario, request: Mapping[str, Any],
     else:
         notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
                      f'{fingerprint}; used as is (warm_start_steps = 0)')
-    episodes = int(request.get('rollouts', 50) or 50)
+    episodes = int(settings.rollouts or 50)
     progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
 
     def tick(result: EpisodeResult, done: int, total: int) -> None:

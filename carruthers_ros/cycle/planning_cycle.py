@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from typing import Any, Callable, Dict, List, Optional
 
+from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.interfaces.convert import schedule_message_dict
 from carruthers_ros.model.blackouts import BlackoutSet
 from carruthers_ros.model.builder import MaskTables
@@ -37,45 +38,46 @@ from carruthers_ros.planners.heuristics import HeuristicPlanner
 Progress = Callable[[str, float, str], None]
 
 
-def run_planning_cycle(request: Dict[str, Any], progress: Progress) -> Dict[str, Any]:
+def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, Any]:
     """Plan one cycle; progress(phase, fraction 0..1, message). No ROS import but messages."""
     started = time.perf_counter()
+    settings = request.settings
     progress('training', 0.02, 'building the scenario')
-    scenario = load_scenario(request.get('scenario_name'), config=request['config'],
-                             start_utc=request['start_utc'], end_utc=request['end_utc'])
-    windows = tuple(Blackout(*w) for w in request['blackouts'])
-    scenario = scenario.with_blackouts(BlackoutSet(int(request['revision']), windows,
-                                                   request.get('reason', '')))
-    planner = request.get('planner', 'heuristic')
+    scenario = load_scenario(request.scenario_name, config=request.config,
+                             start_utc=request.start_utc, end_utc=request.end_utc)
+    windows = tuple(Blackout(*w) for w in request.blackouts)
+    scenario = scenario.with_blackouts(BlackoutSet(int(request.revision), windows,
+                                                   request.reason))
+    planner = settings.planner
     candidates: List[Dict[str, Any]] = []      # every candidate, for the audit trail
     if planner == 'heuristic':
-        result = _plan_heuristic(scenario, request, progress, candidates)
+        result = _plan_heuristic(scenario, settings, progress, candidates)
     elif planner == 'drl':
         # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
         from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
         try:
-            result = drl_plan_cycle(scenario, request, progress)
+            result = drl_plan_cycle(scenario, settings, progress)
         except ValueError as exc:
-            if not request.get('fallback_heuristic', True):
+            if not settings.fallback_heuristic:
                 raise
             # No usable policy: the operators still get a plan, and are told why it is
             # not the DRL's (the status message and the cycle record carry the note).
             progress('training', 0.05, f'drl planner unavailable ({exc}); planning with the '
-                     f"{request.get('heuristic', 'd_optimal')} heuristic instead")
-            result = _plan_heuristic(scenario, request, progress, candidates)
+                     f'{settings.heuristic} heuristic instead')
+            result = _plan_heuristic(scenario, settings, progress, candidates)
             result.notes.insert(0, f'drl planner unavailable: {exc}')
     else:
         raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
-    previous = request.get('previous_blocks')
-    tolerance = float(request.get('stability_tolerance', 0.0) or 0.0)
+    previous = request.previous_blocks
+    tolerance = float(settings.stability_tolerance or 0.0)
     if previous and tolerance > 0:
         result = prefer_stable(scenario, result, previous, tolerance,
-                               int(request.get('stability_window_s', 0) or 0))
+                               int(settings.stability_window_s or 0))
     progress('validating', 0.97, 'checking the best schedule with the validator')
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     report = validate_readings(result.schedule, scenario.rules)
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
-                                    report.ok, int(request.get('cycle', 0)))
+                                    report.ok, int(request.cycle))
     return {'schedule': message, 'feasible': report.ok, 'method': result.method,
             'cost': result.cost, 'violations': [f'{v.constraint}: {v.message}'
                                                 for v in report.violations[:20]],
@@ -205,21 +207,21 @@ def _chosen_index(result: Any, candidates: List[Dict[str, Any]]) -> int:
     return next((k for k, c in enumerate(candidates) if c['index'] == int(chosen)), -1)
 
 
-def _plan_heuristic(scenario, request: Dict[str, Any], progress: Progress,
+def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
                     candidates: Optional[List[Dict[str, Any]]] = None):
-    rule = request.get('heuristic', 'd_optimal')
-    variants = int(request.get('variants', 2))
+    rule = settings.heuristic
+    variants = int(settings.variants)
+    seed = int(settings.seed)
     progress('training', 0.05, 'precomputing the action mask')
     tables = MaskTables(scenario)
-    cost = ScienceCost(scenario.instrument, scenario.stars, seed=int(request.get('seed', 0)))
-    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables,
-                               seed=int(request.get('seed', 0)))
+    cost = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
+    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed)
     best = None
     results = []
     for v in range(variants):
         result = planner.plan_variant(v)
         if candidates is not None:
-            candidates.append(candidate_record(v, result, int(request.get('seed', 0))))
+            candidates.append(candidate_record(v, result, seed))
         progress('rollout', 0.1 + 0.85 * (v + 1) / variants,
                  f'{result.method} variant {v + 1}/{variants}: J = {result.cost:.3f}, '
                  f'{"feasible" if result.feasible else "infeasible"}')

@@ -25,10 +25,12 @@ import os
 import queue
 import signal
 import traceback
-from typing import Any, Dict, List, Optional
+from typing import List, Optional
+
+from carruthers_ros.cycle.request import CycleRequest
 
 
-def _child(request: Dict[str, Any], out: 'mp.Queue') -> None:
+def _child(request: CycleRequest, out: 'mp.Queue') -> None:
     # Its own process group, so cancelling the cycle stops the training workers and the
     # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
     # parent still treats it as its daemon child: cancelled with the node, see cancel()).
@@ -56,18 +58,18 @@ class PlanningWorker:
         self._ctx = mp.get_context('spawn')   # never fork a process that runs DDS threads
         self._process: Optional[mp.Process] = None
         self._queue: Optional[mp.Queue] = None
-        self.request: Optional[Dict[str, Any]] = None
+        self.request: Optional[CycleRequest] = None
 
     @property
     def busy(self) -> bool:
         return self._process is not None and self._process.is_alive()
 
-    def start(self, request: Dict[str, Any]) -> None:
+    def start(self, request: CycleRequest) -> None:
         self.cancel()
         self.request = request
         self._queue = self._ctx.Queue()
         self._process = self._ctx.Process(target=_child, args=(request, self._queue),
-                                          name=f'planning-cycle-{request.get("cycle", 0)}',
+                                          name=f'planning-cycle-{request.cycle}',
                                           daemon=True)
         self._process.start()
 

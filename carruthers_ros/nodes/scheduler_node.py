@@ -22,6 +22,7 @@ validators; it is never marked feasible when the scheduler's own check rejects i
 
 import os
 import time
+from dataclasses import replace
 from typing import Optional
 
 import rclpy
@@ -35,6 +36,7 @@ from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintS
 
 from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
@@ -52,37 +54,11 @@ class SchedulerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('scheduler_node', **kwargs)
-        self.planner = self.declare_parameter('planner', 'heuristic', ParameterDescriptor(
-            description="'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'")).value
-        self.heuristic = self.declare_parameter('heuristic', 'd_optimal', ParameterDescriptor(
-            description='heuristic rule: baseline, a_optimal or d_optimal')).value
-        self.variants = self.declare_parameter('variants', 2, ParameterDescriptor(
-            description='heuristic placements per cycle (1 unperturbed + perturbed)')).value
-        self.seed = self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='seed of every random draw of a cycle')).value
-        self.policy_path = self.declare_parameter('policy_path', '', ParameterDescriptor(
-            description='trained policy for the drl planner; empty: the shipped one')).value
-        self.rollouts = self.declare_parameter('rollouts', 50, ParameterDescriptor(
-            description='Monte Carlo rollout episodes of the drl planner')).value
-        self.train_steps = self.declare_parameter('warm_start_steps', 0, ParameterDescriptor(
-            description='drl: timesteps of warm-start training when the blackouts differ from '
-                        "those the policy was trained on (0: use the policy as is)")).value
+        self.settings = self.declare_planner_settings()
         self.policy_dir = self.declare_parameter('policy_dir', 'out/drl', ParameterDescriptor(
             description='drl: where warm-started policies are written, one folder per cycle '
                         '(relative to the working directory)')).value
-        self.fallback_heuristic = self.declare_parameter(
-            'fallback_heuristic', True, ParameterDescriptor(
-                description='drl: plan with the heuristic (and say so) when no policy fits the '
-                            'scenario, rather than fail the cycle')).value
         self.last_policy = ''                         # the newest cycle's policy: warm starts go on from it
-        self.stability = self.declare_parameter('stability_tolerance', 0.005, ParameterDescriptor(
-            description='plan stability: among candidates within this relative J of the best, '
-                        'prefer the one keeping most blocks of the approved plan (0: off)')).value
-        self.stability_window = self.declare_parameter(
-            'stability_window_s', 3600, ParameterDescriptor(
-                description='plan stability: an approved block counts as kept when the same block '
-                            'starts within this many seconds of its approved start (0: exactly)'
-            )).value
         self.approved: Optional[Schedule] = None
         self.settle_s = self.declare_parameter('settle_s', 1.0, ParameterDescriptor(
             description='wait this long after the newest revision before planning, so a burst '
@@ -111,6 +87,52 @@ class SchedulerNode(Node):
         self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
         self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
         self.timer = self.create_timer(0.2, self.poll)
+
+    def declare_planner_settings(self) -> PlannerSettings:
+        """Declare the planner parameters and read them into the settings every cycle gets."""
+        def declare(name, default, description):
+            return self.declare_parameter(name, default, ParameterDescriptor(
+                description=description)).value
+        return PlannerSettings(
+            planner=str(declare('planner', 'heuristic',
+                                "'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'")),
+            heuristic=str(declare('heuristic', 'd_optimal',
+                                  'heuristic rule: baseline, a_optimal or d_optimal')),
+            variants=int(declare('variants', 2,
+                                 'heuristic placements per cycle (1 unperturbed + perturbed)')),
+            seed=int(declare('seed', 0, 'seed of every random draw of a cycle')),
+            policy_path=str(declare('policy_path', '',
+                                    'trained policy for the drl planner; empty: the shipped one')),
+            rollouts=int(declare('rollouts', 50, 'Monte Carlo rollout episodes of the drl planner')),
+            warm_start_steps=int(declare(
+                'warm_start_steps', 0,
+                'drl: timesteps of warm-start training when the blackouts differ from those the '
+                'policy was trained on (0: use the policy as is)')),
+            fallback_heuristic=bool(declare(
+                'fallback_heuristic', True,
+                'drl: plan with the heuristic (and say so) when no policy fits the scenario, '
+                'rather than fail the cycle')),
+            stability_tolerance=float(declare(
+                'stability_tolerance', 0.005,
+                'plan stability: among candidates within this relative J of the best, prefer '
+                'the one keeping most blocks of the approved plan (0: off)')),
+            stability_window_s=int(declare(
+                'stability_window_s', 3600,
+                'plan stability: an approved block counts as kept when the same block starts '
+                'within this many seconds of its approved start (0: exactly)')))
+
+    def cycle_request(self, cs: ConstraintSet, bs: BlackoutSet) -> CycleRequest:
+        """The request of the next cycle: the inputs as the model reads them, and the settings."""
+        t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
+        return CycleRequest(
+            config=yaml.safe_load(cs.config_yaml), start_utc=_iso(cs.horizon_start),
+            end_utc=_iso(cs.horizon_end),
+            blackouts=tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)),
+                             int(w.duration_s), w.reason, w.id) for w in bs.windows),
+            revision=bs.revision, cycle=self.cycle, scenario_name=cs.scenario_name,
+            reason=bs.reason, previous_blocks=tuple(self.previous_blocks(cs)),
+            settings=replace(self.settings, last_policy=self.last_policy, run_dir=os.path.join(
+                self.policy_dir, f'{self.run_id}-cycle{self.cycle}')))
 
     def on_constraints(self, msg: ConstraintSet):
         self.constraint_set = msg
@@ -161,28 +183,13 @@ class SchedulerNode(Node):
         self.pending_since = None
         self.cycle += 1
         cs, bs = self.constraint_set, self.blackout_set
-        t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
-        request = {
-            'cycle': self.cycle, 'revision': bs.revision, 'reason': bs.reason,
-            'config': yaml.safe_load(cs.config_yaml), 'scenario_name': cs.scenario_name,
-            'start_utc': _iso(cs.horizon_start), 'end_utc': _iso(cs.horizon_end),
-            'blackouts': [(int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)),
-                           int(w.duration_s), w.reason, w.id) for w in bs.windows],
-            'planner': self.planner, 'heuristic': self.heuristic, 'variants': self.variants,
-            'seed': self.seed, 'policy_path': self.policy_path, 'rollouts': self.rollouts,
-            'warm_start_steps': self.train_steps, 'last_policy': self.last_policy,
-            'run_dir': os.path.join(self.policy_dir, f'{self.run_id}-cycle{self.cycle}'),
-            'fallback_heuristic': bool(self.fallback_heuristic),
-            'previous_blocks': self.previous_blocks(cs),
-            'stability_tolerance': float(self.stability),
-            'stability_window_s': int(self.stability_window),
-        }
+        request = self.cycle_request(cs, bs)
         self.running = (self.cycle, bs.revision)
         self.running_inputs = (cs, bs)
         self.worker.start(request)
         self.record(PlanningCycle.EVENT_STARTED, self.cycle)
         self.status('training', 0.0, f'planning cycle {self.cycle} against blackout revision '
-                    f'{bs.revision} ({self.planner})', *self.running)
+                    f'{bs.revision} ({self.settings.planner})', *self.running)
 
     def poll(self):
         if (self.pending_since is not None
@@ -239,12 +246,13 @@ class SchedulerNode(Node):
             scenario_name=cs.scenario_name, horizon_start=cs.horizon_start,
             horizon_end=cs.horizon_end, blackout_revision=int(bs.revision),
             blackout_reason=bs.reason, n_blackout_windows=len(bs.windows),
-            planner=self.planner, heuristic=self.heuristic, variants=int(self.variants),
-            seed=int(self.seed), rollouts=int(self.rollouts),
-            warm_start_steps=int(self.train_steps), chosen_candidate=-1,
+            planner=self.settings.planner, heuristic=self.settings.heuristic,
+            variants=self.settings.variants, seed=self.settings.seed,
+            rollouts=self.settings.rollouts, warm_start_steps=self.settings.warm_start_steps,
+            chosen_candidate=-1,
             cost=float('nan'), message=message)
-        policy = (result or {}).get('policy_path') or self.policy_path
-        if self.planner == 'drl':
+        policy = (result or {}).get('policy_path') or self.settings.policy_path
+        if self.settings.planner == 'drl':
             msg.policy_path = str(policy)
             msg.policy_sha256 = _sha256_file(policy)
             msg.training_config_yaml = (result or {}).get('training_config_yaml') or \

@@ -1,0 +1,105 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""What the scheduler node asks of one planning cycle, as typed data.
+
+The node builds a `CycleRequest` from its parameters and the latest inputs
+(`SchedulerNode.cycle_request`); the cycle runs in a spawned child process, so both
+classes hold plain, picklable values only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional, Tuple
+
+# A blackout window relative to the horizon start: (start s, duration s, reason, window id).
+Window = Tuple[int, int, str, str]
+# A block of the approved plan: (block id, start s from the horizon start).
+PlacedBlock = Tuple[str, int]
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How a cycle plans: the scheduler node's planner parameters (config/nodes.yaml).
+
+    :param planner: 'heuristic' or 'drl'.
+    :param heuristic: the heuristic rule (baseline, a_optimal, d_optimal), also the drl
+        planner's fallback.
+    :param variants: heuristic placements per cycle (1 unperturbed, the rest perturbed).
+    :param seed: seed of every random draw of the cycle.
+    :param policy_path: drl: the operator's policy; empty: the previous cycle's, else the
+        shipped one.
+    :param rollouts: drl: Monte Carlo rollout episodes (0: the default, 50).
+    :param warm_start_steps: drl: training steps on this scenario when the policy was trained
+        on another one (0: use it as is).
+    :param last_policy: drl: the previous cycle's policy, already adapted to an earlier
+        blackout revision (set by the node, not a parameter).
+    :param run_dir: drl: where a warm-started policy is written (empty: a temporary folder).
+    :param fallback_heuristic: drl: plan with the heuristic, and say so, when no policy fits.
+    :param stability_tolerance: plan stability: relative J within which the candidate that
+        keeps most of the approved plan wins (0: off).
+    :param stability_window_s: plan stability: a block is kept when it starts within this
+        many seconds of its approved start.
+    :param scratch_steps: drl: with no policy at all, train one from scratch for this many
+        steps in the cycle (0: no policy is an error). Not a node parameter, because a few
+        thousand steps from nothing plan worse than the heuristic the node falls back to;
+        offline callers and the tests use it.
+    :param training_profile: the config/training.yaml profile of training in a cycle.
+    """
+
+    planner: str = 'heuristic'
+    heuristic: str = 'd_optimal'
+    variants: int = 2
+    seed: int = 0
+    policy_path: str = ''
+    rollouts: int = 50
+    warm_start_steps: int = 0
+    last_policy: str = ''
+    run_dir: str = ''
+    fallback_heuristic: bool = True
+    stability_tolerance: float = 0.0
+    stability_window_s: int = 0
+    scratch_steps: int = 0
+    training_profile: str = 'small'
+
+
+@dataclass(frozen=True)
+class CycleRequest:
+    """One planning cycle: the scenario to build, the blackout revision, how to plan.
+
+    :param config: the constraint set's scenario config (parsed YAML).
+    :param start_utc: horizon start, ISO-8601 UTC.
+    :param end_utc: horizon end, ISO-8601 UTC.
+    :param blackouts: the revision's windows, relative to the horizon start.
+    :param revision: the blackout revision planned against.
+    :param cycle: the node's planning cycle id (stamped on the Schedule message).
+    :param scenario_name: the constraint set's scenario name (None: the config's).
+    :param reason: the blackout revision's reason.
+    :param previous_blocks: the approved plan, which plan stability disturbs least.
+    :param settings: the planner settings.
+    """
+
+    config: Optional[Dict[str, Any]]
+    start_utc: str
+    end_utc: str
+    blackouts: Tuple[Window, ...]
+    revision: int
+    cycle: int = 0
+    scenario_name: Optional[str] = None
+    reason: str = ''
+    previous_blocks: Tuple[PlacedBlock, ...] = ()
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
+
+
+__all__ = ['CycleRequest', 'PlacedBlock', 'PlannerSettings', 'Window']
