@@ -1,5 +1,5 @@
 # carruthers_ros: the two commands of the README, and the setup they share.
-.PHONY: setup run test clean
+.PHONY: setup run test test-fast clean
 
 setup:
 	@bash scripts/setup.sh
@@ -10,6 +10,11 @@ run: setup
 
 test: setup
 	@bash scripts/with_env.sh python -m pytest -q test
+
+# The fast loop while working: everything but the tests marked slow (node sets, training,
+# rollouts, full-horizon planning).
+test-fast: setup
+	@bash scripts/with_env.sh python -m pytest -q -m "not slow" test
 
 clean:
 	rm -rf .venv build setup_env.sh

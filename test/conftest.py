@@ -11,10 +11,15 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Test-session environment: DDS on loopback, a domain id and ROS_HOME of this run's own."""
+"""Test-session environment: DDS on loopback, a domain id and ROS_HOME of this run's own.
+
+Also the `slow` marker (`make test-fast` leaves those tests out) and `wait_for`, the one
+way a test waits for a condition.
+"""
 
 import os
 import tempfile
+import time
 
 import pytest
 
@@ -24,6 +29,23 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 if 'ROS_HOME' not in os.environ:
     os.environ['ROS_HOME'] = tempfile.mkdtemp(prefix='carruthers-test-ros-home-')
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        'markers', 'slow: over about 2 s here (node sets, training, rollouts, full-horizon '
+        'planning); make test-fast runs the rest')
+
+
+def wait_for(predicate, timeout, what):
+    """Poll ``predicate`` until it returns something true (returned), or raise TimeoutError."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
 
 
 @pytest.fixture

@@ -33,10 +33,14 @@ import time
 
 import pytest
 import yaml
+from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
 from carruthers_ros.audit import bag_format, bag_reader  # noqa: E402
+
+# Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
+pytestmark = pytest.mark.slow
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-12T00:00:00Z'
 CYCLE = 180.0
@@ -48,16 +52,6 @@ def start(module, *params, env, package='carruthers_ros.nodes'):
         command += ['-p', p]
     return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
-
-
-def wait_for(predicate, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
 
 
 class Watcher:

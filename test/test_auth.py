@@ -97,6 +97,7 @@ def test_bad_key_files_say_why(tmp_path, content, reason):
         load_keys(path)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.dictionaries(st.sampled_from(['update_id', 'reason', 'operator_id', 'remove']),
                        st.one_of(st.text(max_size=20), st.lists(st.text(max_size=8), max_size=3)),

@@ -97,6 +97,7 @@ def test_certification_rejects_a_broken_block(broken, constraint):
     assert constraint in {v.constraint for v in cert.violations}
 
 
+@pytest.mark.slow
 def test_every_block_of_the_default_library_is_certified(small_scenario):
     certs = certify_library(small_scenario.blocks, small_scenario.rules)
     assert certs and all(c.ok for c in certs.values()), [

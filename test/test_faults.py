@@ -34,6 +34,9 @@ rclpy = pytest.importorskip('rclpy')
 from carruthers_ros.interfaces.auth import new_key, write_key_file  # noqa: E402
 from carruthers_ros.model.scenario import load_config  # noqa: E402
 
+# Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
+pytestmark = pytest.mark.slow
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE = 240.0
 HARD = ('[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'

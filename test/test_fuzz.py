@@ -61,6 +61,7 @@ def current(small_scenario):
     return small_scenario, [w.window_id for w in small_scenario.blackouts.windows]
 
 
+@pytest.mark.slow
 def test_fuzzed_blackout_updates_are_applied_or_rejected_with_a_reason(current):
     scenario, current_ids = current
 
@@ -112,6 +113,7 @@ JUNK = st.one_of(st.none(), st.integers(-5, 10 ** 6), st.floats(allow_nan=True),
                  st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(PATHS), JUNK)
 def test_fuzzed_scenario_configs_load_or_fail_clearly(path, junk):

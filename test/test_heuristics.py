@@ -28,6 +28,7 @@ def setup(small_scenario):
             ScienceCost(small_scenario.instrument, small_scenario.stars, seed=0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('rule', RULES)
 def test_each_heuristic_plans_a_validator_clean_schedule(small_scenario, setup, rule):
     tables, cost = setup
@@ -55,6 +56,7 @@ def test_same_seed_same_schedule(small_scenario, setup):
     assert a.placements == b.placements and a.cost == b.cost
 
 
+@pytest.mark.slow
 def test_only_do_no_harm_stars_before_the_final_required_observation(small_scenario, setup):
     tables, cost = setup
     result = HeuristicPlanner(small_scenario, 'd_optimal', cost=cost, tables=tables).plan_variant(0)
@@ -78,6 +80,7 @@ def test_a_reservation_is_kept(small_scenario, setup):
     assert (sci4, slot * tables.step) in [(p.block, p.start) for p in builder.placements]
 
 
+@pytest.mark.slow
 def test_oed_heuristics_beat_the_random_baseline(small_scenario, setup):
     tables, cost = setup
     j = {rule: HeuristicPlanner(small_scenario, rule, cost=cost, tables=tables).plan(2).cost
@@ -85,6 +88,7 @@ def test_oed_heuristics_beat_the_random_baseline(small_scenario, setup):
     assert min(j['a_optimal'], j['d_optimal']) < j['baseline']
 
 
+@pytest.mark.slow
 def test_one_month_heuristic_schedules_pass_both_readings():
     """The default one-month scenario, every heuristic: SCI-1 on the wall-clock span and the
     paper's reading both hold (they did not before the block library counted wheel gaps)."""

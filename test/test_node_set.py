@@ -33,6 +33,9 @@ from carruthers_interfaces.msg import Blackout, Schedule  # noqa: E402
 
 from carruthers_ros.model.scenario import load_config  # noqa: E402
 
+# Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
+pytestmark = pytest.mark.slow
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE = 240.0   # seconds allowed for one planning cycle on a loaded 2-core machine
 

@@ -18,6 +18,7 @@ import time
 from dataclasses import replace
 
 import pytest
+from conftest import wait_for
 
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
@@ -53,21 +54,25 @@ def test_cycle_returns_a_checked_schedule_message():
     assert msg['feasibility'] == 2                       # FEASIBILITY_INFEASIBLE
 
 
-def wait_for(worker, kind, timeout=120):
-    deadline = time.monotonic() + timeout
+def wait_for_message(worker, kind, timeout=120):
+    """Everything the worker sent until (and with) its first message of this kind."""
     seen = []
-    while time.monotonic() < deadline:
-        seen += worker.poll()
-        if any(m[0] == kind for m in seen):
-            return seen
-        time.sleep(0.1)
-    raise AssertionError(f'no {kind} in {seen}')
+
+    def arrived():
+        seen.extend(worker.poll())
+        return any(m[0] == kind for m in seen)
+    try:
+        wait_for(arrived, timeout, f'a {kind!r} message from the planning worker')
+    except TimeoutError as exc:
+        raise AssertionError(f'{exc}; it sent {seen}') from None
+    return seen
 
 
+@pytest.mark.slow
 def test_worker_reports_a_bad_request_as_an_error():
     worker = PlanningWorker()
     worker.start(request(planner='nonsense'))
-    messages = wait_for(worker, 'error')
+    messages = wait_for_message(worker, 'error')
     assert any('unknown planner' in m[1] for m in messages if m[0] == 'error')
     assert not worker.busy
 
@@ -75,7 +80,7 @@ def test_worker_reports_a_bad_request_as_an_error():
 def test_worker_cancels_a_cycle_in_flight():
     worker = PlanningWorker()
     worker.start(request(end_utc='2025-12-10T00:00:00Z', variants=5))
-    wait_for(worker, 'progress')
+    wait_for_message(worker, 'progress')
     assert worker.busy
     assert worker.cancel() is True
     assert not worker.busy and worker.poll() == []
@@ -159,6 +164,7 @@ def _descendants(pid):
     return out
 
 
+@pytest.mark.slow
 def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     """A DRL cycle trains with worker processes; cancelling it leaves none behind."""
     import os

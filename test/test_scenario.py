@@ -34,6 +34,7 @@ def test_default_scenario_is_the_papers_one_month():
     assert (s.regimes.regime[s.regimes.index['earth']] == 1).all()
 
 
+@pytest.mark.slow
 def test_two_month_horizon_holds_the_halo_insertion_maneuver():
     s = load_scenario('two_month')
     assert 'maneuver-hoi' in s.blackouts.by_id()
@@ -76,6 +77,7 @@ def test_unreadable_config_file(tmp_path):
         load_scenario(config=bad)
 
 
+@pytest.mark.slow
 def test_the_times_of_a_named_horizon_are_that_horizon():
     """A planning cycle rebuilds the scenario from the constraint set's times: it must be the
     named horizon (same name and fingerprint), or the shipped policy for it is not found."""

@@ -18,6 +18,7 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
 from ament_index_python.packages import get_package_prefix
 from builtin_interfaces.msg import Time
 from carruthers_interfaces.msg import ActivityBlock, Image, Schedule
@@ -74,6 +75,7 @@ def test_json_form_round_trips():
     assert message_to_dict(dict_to_message(json.loads(json.dumps(sent)), Schedule)) == sent
 
 
+@pytest.mark.slow
 def test_two_processes_exchange_a_nested_schedule(tmp_path, ros_env):
     sent = message_to_dict(make_schedule())
     plan = tmp_path / 'plan.json'

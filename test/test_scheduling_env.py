@@ -295,6 +295,7 @@ def test_partial_rewards_telescope(problem):
     assert sum(rewards) == pytest.approx(-2.0 * last)
 
 
+@pytest.mark.slow
 def test_training_smoke_and_rollout(problem, tmp_path):
     from carruthers_ros.drl.rollout import rollout
     from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
@@ -315,6 +316,7 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     assert time.perf_counter() - started < 30
 
 
+@pytest.mark.slow
 def test_grouped_vec_env_matches_dummy(problem):
     from stable_baselines3.common.vec_env import DummyVecEnv
     from carruthers_ros.drl.training import GroupedSubprocVecEnv
@@ -337,6 +339,7 @@ def test_grouped_vec_env_matches_dummy(problem):
         grouped.close()
 
 
+@pytest.mark.slow
 def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     """The scheduler node's DRL cycle: train on a prepared scenario, then reuse the policy;
     after a blackout change the previous cycle's policy is warm-started, never restarted."""
@@ -377,6 +380,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
         plan_cycle(scenario, PlannerSettings(warm_start_steps=128), lambda *a: None)
 
 
+@pytest.mark.slow
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
     from dataclasses import replace
     from carruthers_ros.cycle.planning_cycle import run_planning_cycle

@@ -39,6 +39,7 @@ def test_a_policy_ships_for_the_default_horizon():
         assert f'| `{d.name}` |' in readme             # its command and hashes are written down
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('folder', SHIPPED, ids=[d.name for d in SHIPPED])
 def test_shipped_policy_fits_its_scenario_and_plans_feasibly(folder):
     meta = json.loads((folder / 'training.json').read_text())

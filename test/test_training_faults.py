@@ -31,6 +31,9 @@ import pytest
 
 from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
 
+# Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
+pytestmark = pytest.mark.slow
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 EVERY = 256
 

@@ -28,6 +28,7 @@ whose whole span is in regime 1. SCI-1 is checked over all image pairs (wall-clo
 """
 
 import numpy as np
+import pytest
 from hypothesis import given, HealthCheck, settings, strategies as st
 
 from carruthers_ros.model.regimes import PowerRegimeTable
@@ -333,12 +334,14 @@ def _agree(schedule, rules, readings):
     return rep
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_validator_matches_brute_force(scenario):
     _agree(*scenario, 'mission')
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_paper_reading_matches_brute_force(scenario):
