@@ -62,7 +62,8 @@ def main(argv=None) -> int:
         schedules.append((f'cpsat ({r.status}, {options.cpsat_s:.0f} s)', r.placements,
                           r.schedule, r.cost))
     if options.policy:
-        from carruthers_ros.drl.rollout import rollout, schedule_of
+        from carruthers_ros.drl.rollout import rollout
+        from carruthers_ros.model.schedule import schedule_of
         from carruthers_ros.drl.training import ProblemSpec
         meta = json.loads((pathlib.Path(options.policy).parent / 'training.json').read_text())
         ro = rollout(ProblemSpec(horizon=options.horizon), options.policy, options.episodes,

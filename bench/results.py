@@ -164,7 +164,7 @@ class Bench:
         candidate by J on seed 0: the DRL among 50 rollouts, a heuristic among its variants, so
         part of a seed-0 lead can be that seed's noise; J spreads ~1.8 % between seeds)."""
         from carruthers_ros.model.cost import ScienceCost
-        from carruthers_ros.drl.rollout import schedule_of
+        from carruthers_ros.model.schedule import schedule_of
         key = ('costs', scenario.name)
         if key not in self._scenarios:
             self._scenarios[key] = [ScienceCost(scenario.instrument, scenario.stars, seed=s)
@@ -216,7 +216,8 @@ class Bench:
             from carruthers_ros.planners.result import PlanResult
             from carruthers_ros.model.validator import validate_readings
             from carruthers_ros.tools.plan_cli import table_row
-            from carruthers_ros.drl.rollout import rollout, schedule_of
+            from carruthers_ros.drl.rollout import rollout
+            from carruthers_ros.model.schedule import schedule_of
             from carruthers_ros.drl.training import ProblemSpec, train
             if shifted:
                 (scenario, tables), _, _ = self.shifted(horizon)
@@ -245,7 +246,7 @@ class Bench:
             ro = rollout(spec, str(out / 'model.zip'), self.p['episodes'], 'auto', 1000,
                          masking=masking, env_overrides=env_over,
                          progress=sys.stderr.isatty())
-            chosen = ro.best or min(ro.episodes, key=lambda e: (e.violations, e.cost))
+            chosen = ro.chosen()
             schedule = schedule_of(scenario, chosen.placements)
             plan = PlanResult(method='DRL' if masking else 'PPO (no mask)', schedule=schedule,
                               placements=chosen.placements,
@@ -345,7 +346,7 @@ class Bench:
             import numpy as np
             from carruthers_ros.model.cost import ScienceCost
             from carruthers_ros.model.validator import validate
-            from carruthers_ros.drl.rollout import schedule_of
+            from carruthers_ros.model.schedule import schedule_of
             from carruthers_ros.drl.env import ScheduleEnv, observations_of
             scenario, tables = self.problem('one_month')
             out: Dict[str, Any] = {}

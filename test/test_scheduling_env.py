@@ -314,6 +314,12 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     for e in ro.episodes:
         assert not any(c.startswith(('INST', 'POWER')) for c in e.constraints)
     assert time.perf_counter() - started < 30
+    # The rollout as the result type every planner returns (what `drl rollout` writes).
+    plan = ro.plan_result(spec.problem()[0])
+    chosen = ro.chosen()
+    assert plan.method == 'DRL' and plan.variant == chosen.episode
+    assert plan.placements == chosen.placements and plan.cost == chosen.cost
+    assert plan.feasible == chosen.feasible
 
 
 @pytest.mark.slow

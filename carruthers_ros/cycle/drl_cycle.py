@@ -29,9 +29,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from carruthers_ros.cycle.request import PlannerSettings
 from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipped_policy,
                                          trained_env)
-from carruthers_ros.drl.rollout import EpisodeResult, rollout, schedule_of
+from carruthers_ros.drl.rollout import EpisodeResult, rollout
 from carruthers_ros.drl.training import ProblemSpec, train
-from carruthers_ros.model.schedule import Schedule
+from carruthers_ros.model.schedule import Schedule, schedule_of
 
 
 @dataclass
@@ -127,7 +127,7 @@ def plan_cycle(scenario, settings: PlannerSettings,
 
     ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
                  env_overrides=trained_env(policy), on_episode=tick)
-    chosen = ro.best or min(ro.episodes, key=lambda e: (e.violations, e.cost))
+    chosen = ro.chosen()
     notes.append(ro.summary())
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
                      chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,

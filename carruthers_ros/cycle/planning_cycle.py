@@ -31,7 +31,7 @@ from carruthers_ros.model.blackouts import BlackoutSet
 from carruthers_ros.model.builder import MaskTables
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.scenario import load_scenario
-from carruthers_ros.model.schedule import Blackout
+from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 
@@ -153,7 +153,6 @@ def prefer_stable(scenario, result: Any, previous, tolerance: float,
         chosen.notes = list(result.notes) + [note]
         chosen.variants = result.variants
         return chosen
-    from carruthers_ros.drl.rollout import schedule_of   # lazy: torch, as above
     result.schedule = schedule_of(scenario, chosen.placements)
     result.placements = list(chosen.placements)
     result.cost = chosen.cost

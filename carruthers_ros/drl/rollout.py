@@ -27,15 +27,16 @@ import multiprocessing as mp
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 import torch
 
 from carruthers_ros.drl.env import observations_of, shared_cost
 from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
-from carruthers_ros.model.schedule import Image, Schedule
+from carruthers_ros.model.schedule import schedule_of
 from carruthers_ros.model.validator import validate_readings
+from carruthers_ros.planners.result import PlanResult
 
 torch.distributions.Distribution.set_default_validate_args(False)
 
@@ -72,6 +73,20 @@ class RolloutResult:
     def feasible_rate(self) -> float:
         return sum(e.feasible for e in self.episodes) / max(1, len(self.episodes))
 
+    def chosen(self) -> EpisodeResult:
+        """The plan: the best feasible episode, else the least bad (fewest violations, then J)."""
+        return self.best or min(self.episodes, key=lambda e: (e.violations, e.cost))
+
+    def plan_result(self, scenario, method: str = 'DRL') -> PlanResult:
+        """The chosen episode as the result type every planner returns (validated again)."""
+        chosen = self.chosen()
+        schedule = schedule_of(scenario, chosen.placements)
+        return PlanResult(method=method, schedule=schedule, placements=chosen.placements,
+                          report=validate_readings(schedule, scenario.rules), cost=chosen.cost,
+                          wall_s=self.wall_s, variant=chosen.episode,
+                          notes=[f'best of {len(self.episodes)} rollouts, episode '
+                                 f'{chosen.episode} (seed {chosen.seed})'])
+
     def summary(self) -> str:
         costs = [e.cost for e in self.episodes if e.feasible]
         failed: Dict[str, int] = {}
@@ -87,15 +102,6 @@ class RolloutResult:
         if failed:
             line += '; infeasible by: ' + ', '.join(f'{k} x{v}' for k, v in sorted(failed.items()))
         return line
-
-
-def schedule_of(scenario, placements: Sequence[Tuple[int, int]]) -> Schedule:
-    """The image-level schedule of (block, start) placements."""
-    images: List[Image] = []
-    for b, start in placements:
-        images += [Image(i.start, i.duration, i.channel, i.filter, i.target, b)
-                   for i in scenario.blocks[b].place(start)]
-    return Schedule(images, list(scenario.blackouts.windows))
 
 
 # ------------------------------------------------------------------- episode runner
@@ -251,4 +257,4 @@ def _progress(total: int, enabled: bool):
     return update
 
 
-__all__ = ['EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'rollout', 'schedule_of']
+__all__ = ['EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'rollout']

@@ -46,7 +46,7 @@ import numpy as np
 from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, ActivityBlock
 from .rules import DAY
 from .scenario import Scenario
-from .schedule import CHANNELS, EARTH, Image, Schedule
+from .schedule import CHANNELS, EARTH, Schedule, schedule_of
 
 TAIL = 600  # seconds a channel stays on its target after an image when idle
 
@@ -347,11 +347,7 @@ class ScheduleBuilder:
 
     # --------------------------------------------------------------- results
     def schedule(self) -> Schedule:
-        images: List[Image] = []
-        for p in self.placements:
-            images += [Image(i.start, i.duration, i.channel, i.filter, i.target, p.block)
-                       for i in self.scenario.blocks[p.block].place(p.start)]
-        return Schedule(images, list(self.scenario.blackouts.windows))
+        return schedule_of(self.scenario, [(p.block, p.start) for p in self.placements])
 
     def block_sequence(self) -> List[Tuple[ActivityBlock, int]]:
         return [(self.scenario.blocks[p.block], p.start) for p in self.placements]

@@ -21,7 +21,7 @@ nothing here assumes the grid.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Tuple
+from typing import List, Sequence, Tuple
 
 # The two co-aligned GCI channels: narrow-field and wide-field imager.
 CHANNELS: Tuple[str, str] = ('NFI', 'WFI')
@@ -72,6 +72,19 @@ class Schedule:
     def on_channel(self, channel: str) -> List[Image]:
         return sorted((i for i in self.images if i.channel == channel),
                       key=lambda i: (i.start, i.end))
+
+
+def schedule_of(scenario, placements: Sequence[Tuple[int, int]]) -> Schedule:
+    """The image-level schedule of (block index, start s) placements in a scenario.
+
+    Each block's images, tagged with the block, and the scenario's blackout windows: what the
+    validator judges and J scores, whichever planner placed the blocks.
+    """
+    images: List[Image] = []
+    for b, start in placements:
+        images += [Image(i.start, i.duration, i.channel, i.filter, i.target, b)
+                   for i in scenario.blocks[b].place(start)]
+    return Schedule(images, list(scenario.blackouts.windows))
 
 
 def overlap(sx: int, ex: int, sy: int, ey: int) -> int:

@@ -71,7 +71,7 @@ from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
 from carruthers_ros.model.cost import observations_from_images
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario
-from carruthers_ros.model.schedule import Image, Schedule
+from carruthers_ros.model.schedule import Schedule, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
@@ -833,11 +833,7 @@ class CpsatPlanner:
         return self._star_cand
 
     def schedule(self, placements: Placements) -> Schedule:
-        images: List[Image] = []
-        for b, start in placements:
-            images += [Image(i.start, i.duration, i.channel, i.filter, i.target, b)
-                       for i in self.scenario.blocks[b].place(start)]
-        return Schedule(images, list(self.scenario.blackouts.windows))
+        return schedule_of(self.scenario, placements)
 
 
 def _zero(v) -> bool:

@@ -34,7 +34,10 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from carruthers_ros.drl.training import ProblemSpec
+from carruthers_ros.drl.env import load_training_config
+from carruthers_ros.drl.rollout import rollout
+from carruthers_ros.drl.training import ProblemSpec, train
+from carruthers_ros.tools.plan_cli import write_results
 
 
 def _spec(options, fallback: Optional[Dict[str, Any]] = None) -> ProblemSpec:
@@ -90,7 +93,6 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
 
 
 def _do_train(options, spec: ProblemSpec):
-    from carruthers_ros.drl.training import train
     over: Dict[str, Any] = {}
     if options.n_envs is not None:
         over['n_envs'] = options.n_envs
@@ -110,11 +112,6 @@ def _do_train(options, spec: ProblemSpec):
 
 def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
                 env_overrides: Optional[Dict[str, Any]]) -> int:
-    from carruthers_ros.planners.result import PlanResult
-    from carruthers_ros.tools.plan_cli import write_results
-    from carruthers_ros.drl.rollout import rollout, schedule_of
-    from carruthers_ros.model.validator import validate_readings
-    from carruthers_ros.drl.env import load_training_config
     cfg = load_training_config()['rollout']
     episodes = options.episodes or int(cfg['episodes'])
     workers = options.rollout_workers or cfg['workers']
@@ -135,14 +132,7 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
                   'blocks': len(e.placements), 'return': e.episode_return,
                   'decisions': e.decisions, 'wall_s': e.wall_s} for e in result.episodes],
     }, indent=1))
-    chosen = result.best or min(result.episodes, key=lambda e: (e.violations, e.cost))
-    schedule = schedule_of(scenario, chosen.placements)
-    method = 'DRL' if not options.no_mask else 'PPO (no mask)'
-    plan = PlanResult(method=method, schedule=schedule, placements=chosen.placements,
-                      report=validate_readings(schedule, scenario.rules), cost=chosen.cost,
-                      wall_s=result.wall_s, variant=chosen.episode,
-                      notes=[f'best of {episodes} rollouts, episode {chosen.episode} '
-                             f'(seed {chosen.seed})'])
+    plan = result.plan_result(scenario, 'DRL' if not options.no_mask else 'PPO (no mask)')
     print(write_results(scenario, [plan], out))
     print(f'written to {out}/', flush=True)
     return 0 if result.best is not None else 1
