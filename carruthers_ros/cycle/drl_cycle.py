@@ -93,7 +93,8 @@ def plan_cycle(scenario, settings: PlannerSettings,
     fingerprint = scenario.fingerprint()
     trained_on = policy_fingerprint(policy) if policy else None
     if policy and trained_on == fingerprint:
-        notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): no retraining')
+        notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): '
+                     'no retraining')
     elif warm > 0:
         out = Path(settings.run_dir or tempfile.mkdtemp(prefix='drl-cycle-'))
 

@@ -94,8 +94,9 @@ class SchedulerNode(Node):
             return self.declare_parameter(name, default, ParameterDescriptor(
                 description=description)).value
         return PlannerSettings(
-            planner=str(declare('planner', 'heuristic',
-                                "'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'")),
+            planner=str(declare(
+                'planner', 'heuristic',
+                "'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'")),
             heuristic=str(declare('heuristic', 'd_optimal',
                                   'heuristic rule: baseline, a_optimal or d_optimal')),
             variants=int(declare('variants', 2,
@@ -103,7 +104,8 @@ class SchedulerNode(Node):
             seed=int(declare('seed', 0, 'seed of every random draw of a cycle')),
             policy_path=str(declare('policy_path', '',
                                     'trained policy for the drl planner; empty: the shipped one')),
-            rollouts=int(declare('rollouts', 50, 'Monte Carlo rollout episodes of the drl planner')),
+            rollouts=int(declare('rollouts', 50,
+                                 'Monte Carlo rollout episodes of the drl planner')),
             warm_start_steps=int(declare(
                 'warm_start_steps', 0,
                 'drl: timesteps of warm-start training when the blackouts differ from those the '
