@@ -19,8 +19,8 @@ import os
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from carruthers_ros.auth import (AuthError, UpdateVerifier, canonical_content, load_keys, new_key,
-                                 sign, write_key_file)
+from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, canonical_content,
+                                            load_keys, new_key, sign, write_key_file)
 
 KEY = bytes.fromhex(new_key())
 
@@ -97,6 +97,7 @@ def test_bad_key_files_say_why(tmp_path, content, reason):
         load_keys(path)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.dictionaries(st.sampled_from(['update_id', 'reason', 'operator_id', 'remove']),
                        st.one_of(st.text(max_size=20), st.lists(st.text(max_size=8), max_size=3)),

@@ -31,8 +31,11 @@ import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
-from carruthers_ros.auth import new_key, write_key_file  # noqa: E402
+from carruthers_ros.interfaces.auth import new_key, write_key_file  # noqa: E402
 from carruthers_ros.model.scenario import load_config  # noqa: E402
+
+# Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
+pytestmark = pytest.mark.slow
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE = 240.0
@@ -106,7 +109,7 @@ def nodes(tmp_path_factory):
 
 
 def client(ns, name):
-    from carruthers_ros.operator import OperatorClient
+    from carruthers_ros.tools.operator_client import OperatorClient
     return OperatorClient(name, operator_id='ops', key=bytes.fromhex(ns.key))
 
 
@@ -153,7 +156,7 @@ def test_kill_each_node_mid_cycle_and_restart(nodes):
 
     # The recorder dies mid-file: every cycle recorded before it is still readable.
     nodes.kill('audit_recorder_node')
-    from carruthers_ros.review import read_recording
+    from carruthers_ros.audit.review import read_recording
     cycles = read_recording(nodes.audit / 'faults')
     approved_revisions = {c.approved.blackout_revision for c in cycles if c.approved is not None}
     assert {1, revision} <= approved_revisions

@@ -27,7 +27,7 @@ from carruthers_interfaces.msg import Blackout as BlackoutMsg
 from carruthers_interfaces.msg import BlackoutUpdate
 from builtin_interfaces.msg import Time
 
-from carruthers_ros.convert import blackout_change_from_msg
+from carruthers_ros.interfaces.convert import blackout_change_from_msg
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
 from carruthers_ros.model.scenario import ScenarioError, load_config, load_scenario
 
@@ -61,6 +61,7 @@ def current(small_scenario):
     return small_scenario, [w.window_id for w in small_scenario.blackouts.windows]
 
 
+@pytest.mark.slow
 def test_fuzzed_blackout_updates_are_applied_or_rejected_with_a_reason(current):
     scenario, current_ids = current
 
@@ -112,6 +113,7 @@ JUNK = st.one_of(st.none(), st.integers(-5, 10 ** 6), st.floats(allow_nan=True),
                  st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.sampled_from(PATHS), JUNK)
 def test_fuzzed_scenario_configs_load_or_fail_clearly(path, junk):

@@ -13,23 +13,33 @@
 # limitations under the License.
 """A planning cycle in its child process: result, failure report, cancellation."""
 
+import pickle
 import time
+from dataclasses import replace
 
 import pytest
+from conftest import wait_for
 
+from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
+from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.model.scenario import load_config
-from carruthers_ros.planning_cycle import PlanningWorker, run_planning_cycle
 
-REQUEST = {'cycle': 3, 'revision': 1, 'config': None, 'scenario_name': None,
-           'start_utc': '2025-11-10T00:00:00Z', 'end_utc': '2025-11-12T00:00:00Z',
-           'blackouts': [(36000, 3600, 'maneuver', 'm1')], 'planner': 'heuristic',
-           'heuristic': 'baseline', 'variants': 1}
+REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
+                       end_utc='2025-11-12T00:00:00Z',
+                       blackouts=((36000, 3600, 'maneuver', 'm1'),), revision=1, cycle=3,
+                       settings=PlannerSettings(planner='heuristic', heuristic='baseline',
+                                                variants=1))
 
 
-def request(**over):
-    r = dict(REQUEST, config=load_config())
-    r.update(over)
-    return r
+def request(end_utc=REQUEST.end_utc, **settings):
+    return replace(REQUEST, config=load_config(), end_utc=end_utc,
+                   settings=replace(REQUEST.settings, **settings))
+
+
+def test_a_request_crosses_into_the_child_process_intact():
+    r = replace(request(planner='drl', policy_path='p.zip'), previous_blocks=(('EARTH-1', 60),))
+    assert pickle.loads(pickle.dumps(r)) == r
 
 
 def test_cycle_returns_a_checked_schedule_message():
@@ -44,21 +54,25 @@ def test_cycle_returns_a_checked_schedule_message():
     assert msg['feasibility'] == 2                       # FEASIBILITY_INFEASIBLE
 
 
-def wait_for(worker, kind, timeout=120):
-    deadline = time.monotonic() + timeout
+def wait_for_message(worker, kind, timeout=120):
+    """Everything the worker sent until (and with) its first message of this kind."""
     seen = []
-    while time.monotonic() < deadline:
-        seen += worker.poll()
-        if any(m[0] == kind for m in seen):
-            return seen
-        time.sleep(0.1)
-    raise AssertionError(f'no {kind} in {seen}')
+
+    def arrived():
+        seen.extend(worker.poll())
+        return any(m[0] == kind for m in seen)
+    try:
+        wait_for(arrived, timeout, f'a {kind!r} message from the planning worker')
+    except TimeoutError as exc:
+        raise AssertionError(f'{exc}; it sent {seen}') from None
+    return seen
 
 
+@pytest.mark.slow
 def test_worker_reports_a_bad_request_as_an_error():
     worker = PlanningWorker()
     worker.start(request(planner='nonsense'))
-    messages = wait_for(worker, 'error')
+    messages = wait_for_message(worker, 'error')
     assert any('unknown planner' in m[1] for m in messages if m[0] == 'error')
     assert not worker.busy
 
@@ -66,7 +80,7 @@ def test_worker_reports_a_bad_request_as_an_error():
 def test_worker_cancels_a_cycle_in_flight():
     worker = PlanningWorker()
     worker.start(request(end_utc='2025-12-10T00:00:00Z', variants=5))
-    wait_for(worker, 'progress')
+    wait_for_message(worker, 'progress')
     assert worker.busy
     assert worker.cancel() is True
     assert not worker.busy and worker.poll() == []
@@ -74,7 +88,7 @@ def test_worker_cancels_a_cycle_in_flight():
 
 def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small_scenario):
     from dataclasses import dataclass, field
-    from carruthers_ros.planning_cycle import kept_blocks, prefer_stable
+    from carruthers_ros.cycle.planning_cycle import kept_blocks, prefer_stable
     scenario = small_scenario
     star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:6]
 
@@ -115,7 +129,7 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
 
 
 def test_kept_blocks_within_a_window_matches_each_block_once(small_scenario):
-    from carruthers_ros.planning_cycle import kept_blocks
+    from carruthers_ros.cycle.planning_cycle import kept_blocks
     scenario = small_scenario
     star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:2]
     ids = [scenario.blocks[b].block_id for b in star]
@@ -150,11 +164,12 @@ def _descendants(pid):
     return out
 
 
+@pytest.mark.slow
 def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     """A DRL cycle trains with worker processes; cancelling it leaves none behind."""
     import os
     worker = PlanningWorker()
-    worker.start(request(planner='drl', scratch_steps=10 ** 6, profile='small',
+    worker.start(request(planner='drl', scratch_steps=10 ** 6, training_profile='small',
                          end_utc='2025-11-14T00:00:00Z'))
     deadline = time.monotonic() + 120
     seen, family = [], []

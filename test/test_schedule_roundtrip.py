@@ -18,11 +18,12 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
 from ament_index_python.packages import get_package_prefix
 from builtin_interfaces.msg import Time
 from carruthers_interfaces.msg import ActivityBlock, Image, Schedule
 
-from carruthers_ros.msg_json import dict_to_message, message_to_dict
+from carruthers_ros.interfaces.msg_json import dict_to_message, message_to_dict
 
 T0 = 1762732800  # 2025-11-10T00:00:00Z
 
@@ -74,6 +75,7 @@ def test_json_form_round_trips():
     assert message_to_dict(dict_to_message(json.loads(json.dumps(sent)), Schedule)) == sent
 
 
+@pytest.mark.slow
 def test_two_processes_exchange_a_nested_schedule(tmp_path, ros_env):
     sent = message_to_dict(make_schedule())
     plan = tmp_path / 'plan.json'

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from carruthers_ros import scheduling_env as se
+from carruthers_ros.drl import env as se
 from carruthers_ros.model.validator import validate
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
@@ -295,9 +295,10 @@ def test_partial_rewards_telescope(problem):
     assert sum(rewards) == pytest.approx(-2.0 * last)
 
 
+@pytest.mark.slow
 def test_training_smoke_and_rollout(problem, tmp_path):
-    from carruthers_ros.rollout import rollout
-    from carruthers_ros.training import ProblemSpec, latest_checkpoint, train
+    from carruthers_ros.drl.rollout import rollout
+    from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
     spec = ProblemSpec(None, START, END)
     started = time.perf_counter()
     result = train(spec, profile='smoke', out=tmp_path, cost=FakeCost(), progress_bar=False,
@@ -313,11 +314,18 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     for e in ro.episodes:
         assert not any(c.startswith(('INST', 'POWER')) for c in e.constraints)
     assert time.perf_counter() - started < 30
+    # The rollout as the result type every planner returns (what `drl rollout` writes).
+    plan = ro.plan_result(spec.problem()[0])
+    chosen = ro.chosen()
+    assert plan.method == 'DRL' and plan.variant == chosen.episode
+    assert plan.placements == chosen.placements and plan.cost == chosen.cost
+    assert plan.feasible == chosen.feasible
 
 
+@pytest.mark.slow
 def test_grouped_vec_env_matches_dummy(problem):
     from stable_baselines3.common.vec_env import DummyVecEnv
-    from carruthers_ros.training import GroupedSubprocVecEnv
+    from carruthers_ros.drl.training import GroupedSubprocVecEnv
     fns = [lambda: make(problem) for _ in range(3)]
     grouped, dummy = GroupedSubprocVecEnv(fns, 2), DummyVecEnv(fns)
     try:
@@ -337,23 +345,28 @@ def test_grouped_vec_env_matches_dummy(problem):
         grouped.close()
 
 
+@pytest.mark.slow
 def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     """The scheduler node's DRL cycle: train on a prepared scenario, then reuse the policy;
     after a blackout change the previous cycle's policy is warm-started, never restarted."""
     from carruthers_ros.model.blackouts import BlackoutChange, apply_change
-    from carruthers_ros.rollout import plan_cycle, policy_fingerprint
+    from carruthers_ros.cycle.drl_cycle import plan_cycle
+    from carruthers_ros.cycle.request import PlannerSettings
+    from carruthers_ros.drl.policies import policy_fingerprint
     scenario = problem[0]
     seen = []
-    first = plan_cycle(scenario, {'scratch_steps': 128, 'rollouts': 2, 'profile': 'smoke',
-                                  'run_dir': str(tmp_path / 'c1')}, lambda *a: seen.append(a))
+    first = plan_cycle(scenario, PlannerSettings(scratch_steps=128, rollouts=2,
+                                                 training_profile='smoke',
+                                                 run_dir=str(tmp_path / 'c1')),
+                       lambda *a: seen.append(a))
     assert {p for p, _, _ in seen} == {'training', 'rollout'}
     assert len(first.episodes) == 2 and first.placements
     assert not any(c.startswith(('INST', 'POWER')) for c in first.episodes[0].constraints)
     assert policy_fingerprint(first.policy_path) == scenario.fingerprint()
     # Same scenario: the policy is used as is, even with warm_start_steps set.
-    again = plan_cycle(scenario, {'last_policy': first.policy_path, 'rollouts': 1,
-                                  'warm_start_steps': 128, 'profile': 'smoke',
-                                  'run_dir': str(tmp_path / 'c2')}, lambda *a: None)
+    again = plan_cycle(scenario, PlannerSettings(last_policy=first.policy_path, rollouts=1,
+                                                 warm_start_steps=128, training_profile='smoke',
+                                                 run_dir=str(tmp_path / 'c2')), lambda *a: None)
     assert again.policy_path == first.policy_path and len(again.episodes) == 1
     assert any('no retraining' in n for n in again.notes), again.notes
     # A blackout update: the previous policy is trained further on the new revision.
@@ -361,31 +374,37 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     moved = scenario.with_blackouts(apply_change(
         scenario.blackouts, BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
         scenario.blackout_rules))
-    third = plan_cycle(moved, {'last_policy': first.policy_path, 'rollouts': 1,
-                               'warm_start_steps': 128, 'profile': 'smoke',
-                               'run_dir': str(tmp_path / 'c3')}, lambda *a: None)
+    third = plan_cycle(moved, PlannerSettings(last_policy=first.policy_path, rollouts=1,
+                                              warm_start_steps=128, training_profile='smoke',
+                                              run_dir=str(tmp_path / 'c3')), lambda *a: None)
     assert third.policy_path == str(tmp_path / 'c3' / 'model.zip')
     assert any(f'from {first.policy_path}' in n for n in third.notes), third.notes
     assert policy_fingerprint(third.policy_path) == moved.fingerprint()
     with pytest.raises(ValueError, match='policy_path'):
-        plan_cycle(scenario, {}, lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(), lambda *a: None)
     with pytest.raises(ValueError, match='no policy'):       # warm starts need a policy
-        plan_cycle(scenario, {'warm_start_steps': 128}, lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(warm_start_steps=128), lambda *a: None)
 
 
+@pytest.mark.slow
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
-    from carruthers_ros.planning_cycle import run_planning_cycle
+    from dataclasses import replace
+    from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+    from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
     scenario = problem[0]
-    request = {'cycle': 1, 'revision': scenario.blackouts.revision, 'config': scenario.config,
-               'scenario_name': None, 'start_utc': START, 'end_utc': END,
-               'blackouts': [(w.start, w.duration, w.reason, w.window_id)
-                             for w in scenario.blackouts.windows],
-               'planner': 'drl', 'heuristic': 'baseline', 'variants': 1, 'warm_start_steps': 0}
+    request = CycleRequest(config=scenario.config, start_utc=START, end_utc=END,
+                           blackouts=tuple((w.start, w.duration, w.reason, w.window_id)
+                                           for w in scenario.blackouts.windows),
+                           revision=scenario.blackouts.revision, cycle=1,
+                           settings=PlannerSettings(planner='drl', heuristic='baseline',
+                                                    variants=1, warm_start_steps=0))
     result = run_planning_cycle(request, lambda *a: None)
     assert result['method'].startswith('heuristic') and result['feasible'] in (True, False)
     assert 'drl planner unavailable' in result['notes'][0]
     with pytest.raises(ValueError, match='no policy'):
-        run_planning_cycle(dict(request, fallback_heuristic=False), lambda *a: None)
+        run_planning_cycle(replace(request, settings=replace(request.settings,
+                                                             fallback_heuristic=False)),
+                           lambda *a: None)
 
 
 def test_cost_seed_pool_draws_one_noise_seed_per_episode(problem):

@@ -24,8 +24,9 @@ import pathlib
 import pytest
 
 from carruthers_ros.model.scenario import load_scenario
-from carruthers_ros.rollout import rollout, shipped_policy
-from carruthers_ros.training import ProblemSpec
+from carruthers_ros.drl.policies import shipped_policy
+from carruthers_ros.drl.rollout import rollout
+from carruthers_ros.drl.training import ProblemSpec
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHIPPED = sorted(d for d in (ROOT / 'policies').glob('*') if (d / 'model.zip').exists())
@@ -38,6 +39,7 @@ def test_a_policy_ships_for_the_default_horizon():
         assert f'| `{d.name}` |' in readme             # its command and hashes are written down
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('folder', SHIPPED, ids=[d.name for d in SHIPPED])
 def test_shipped_policy_fits_its_scenario_and_plans_feasibly(folder):
     meta = json.loads((folder / 'training.json').read_text())

@@ -67,14 +67,15 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
-from .builder import TAIL, MaskTables, ScheduleBuilder, _diff
-from .cost import observations_from_images
-from .heuristics import HeuristicPlanner, PlanResult
-from .rules import DAY
-from .scenario import Scenario
-from .schedule import Image, Schedule
-from .validator import PAPER, validate_readings
+from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
+from carruthers_ros.model.builder import TAIL, MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.cost import observations_from_images
+from carruthers_ros.model.rules import DAY
+from carruthers_ros.model.scenario import Scenario
+from carruthers_ros.model.schedule import Schedule, schedule_of
+from carruthers_ros.model.validator import PAPER, validate_readings
+from carruthers_ros.planners.heuristics import HeuristicPlanner
+from carruthers_ros.planners.result import PlanResult
 
 METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
@@ -923,11 +924,7 @@ class CpsatPlanner:
         return self._star_cand
 
     def schedule(self, placements: Placements) -> Schedule:
-        images: List[Image] = []
-        for b, start in placements:
-            images += [Image(i.start, i.duration, i.channel, i.filter, i.target, b)
-                       for i in self.scenario.blocks[b].place(start)]
-        return Schedule(images, list(self.scenario.blackouts.windows))
+        return schedule_of(self.scenario, placements)
 
 
 def _zero(v) -> bool:
@@ -1037,8 +1034,6 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     only decides on slot boundaries (waiting to the next one), so the mask still keeps
     POWER-1..6 and INST-8 by construction.
     """
-    from unittest import mock
-    from . import heuristics
     # A block ends anywhere in a slot and the next starts on the next boundary at the
     # earliest, its first image a lead-in later: the paper's reading holds the target that
     # long, so the grid builder's mask counts a tail of up to a slot more than the 600 s.
@@ -1046,9 +1041,9 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     if tables is None or tables.tail * tables.step != tail:
         tables = MaskTables(scenario, tail=tail)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
-    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed)
-    with mock.patch.object(heuristics, 'ScheduleBuilder', builder):
-        result = planner.plan(variants)
+    planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed,
+                               builder_cls=builder)
+    result = planner.plan(variants)
     result.method = f'{result.method}-grid'
     return result
 

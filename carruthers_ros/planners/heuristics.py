@@ -33,41 +33,21 @@ each heuristic is kept.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Type
 
 import numpy as np
 
-from .blocks import CALIBRATION_TARGET, STAR
-from .builder import MaskTables, ScheduleBuilder, _diff
-from .cost import observations_from_images
-from .rules import DAY, HOUR
-from .scenario import Scenario
-from .schedule import Schedule
-from .validator import ValidationReport, validate_readings
+from carruthers_ros.model.blocks import CALIBRATION_TARGET, STAR
+from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.cost import observations_from_images
+from carruthers_ros.model.rules import DAY, HOUR
+from carruthers_ros.model.scenario import Scenario
+from carruthers_ros.model.validator import ValidationReport, validate_readings
+from carruthers_ros.planners.result import PlanResult
 
 RULES = ('baseline', 'a_optimal', 'd_optimal')
 METHOD_NAMES = {'baseline': 'heuristic-baseline', 'a_optimal': 'heuristic-a-optimal',
                 'd_optimal': 'heuristic-d-optimal'}
-
-
-@dataclass
-class PlanResult:
-    """One planned schedule with its verdict and score."""
-
-    method: str
-    schedule: Schedule
-    placements: List[Tuple[int, int]]          # (block index, start s)
-    report: ValidationReport
-    cost: float
-    wall_s: float
-    variant: int = 0
-    repairs: int = 0
-    notes: List[str] = field(default_factory=list)
-
-    @property
-    def feasible(self) -> bool:
-        return self.report.ok
 
 
 class StarSelector:
@@ -107,12 +87,18 @@ class StarSelector:
 
 
 class HeuristicPlanner:
-    """One heuristic (a selection rule) with its repair loop and perturbed variants."""
+    """One heuristic (a selection rule) with its repair loop and perturbed variants.
+
+    :param builder_cls: the ScheduleBuilder (sub)class each pass walks the clock with; CP-SAT's
+        grid hint passes one that decides only on slot boundaries.
+    """
 
     def __init__(self, scenario: Scenario, rule: str = 'baseline', cost=None,
                  tables: Optional[MaskTables] = None, seed: int = 0,
-                 max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None):
+                 max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None,
+                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder):
         self.scenario = scenario
+        self.builder_cls = builder_cls
         self.rule = rule
         self.cost = cost
         self.tables = tables or MaskTables(scenario)
@@ -131,7 +117,7 @@ class HeuristicPlanner:
         """Build one schedule; reservations: cell -> block that must start there."""
         rng = np.random.default_rng([self.seed, variant])
         t = self.tables
-        builder = ScheduleBuilder(self.scenario, t)
+        builder = self.builder_cls(self.scenario, t)
         selector = StarSelector(self.rule, self.scenario, self.cost, rng)
         # Perturbation: each day's Earth sequence waits until a random offset into the
         # day, and the SCI-4 targets are tried in a random order (variant 0: none).
