@@ -91,7 +91,8 @@ def main():
     blocks = observations(order[:200], combos, required, lambda s, c: c)
     mid = observations(order[:60], combos, required, lambda s, c: c)
 
-    print(f'ScienceCost init, cold (flux of {len(stars)} stars, 10 combinations): {init_ms:.0f} ms')
+    print(f'ScienceCost init, cold (flux of {len(stars)} stars, 10 combinations): '
+          f'{init_ms:.0f} ms')
     print(f'{"case":44s} {"rows":>5s} {"J ms":>7s} {"Jp ms":>7s} {"J":>8s}')
     for name, obs in (('200 stars x 2 combinations', spread),
                       ('200 stars x 10 combinations (star blocks)', blocks),

@@ -56,7 +56,6 @@ def run_horizon(name: str, limits, cold, workers: int, seed: int):
         result = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed).plan(1)
         rows.append(table_row(scenario, result))
         log(f'{name}: {result.method} J = {result.cost:.3f} ({result.wall_s:.1f} s)')
-    started = time.perf_counter()
     planner = CpsatPlanner(scenario, cost, tables=tables, config=CpsatConfig(seed=seed),
                            hint='grid', progress=log)
     grid = planner.grid_result

@@ -11,9 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Held-out J of saved schedules, as paired differences over many noise seeds.
+r"""Held-out J of saved schedules, as paired differences over many noise seeds.
 
-    .venv/bin/python bench/paired_j.py --horizon one_month A.schedule_msg.json B.schedule_msg.json ...
+    .venv/bin/python bench/paired_j.py --horizon one_month \
+        A.schedule_msg.json B.schedule_msg.json ...
 
 Each file is a Schedule message as JSON (`plan --out` writes `<method>.schedule_msg.json`).
 Its images are read as they are, so schedules made with another block library (an older

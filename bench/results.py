@@ -271,7 +271,8 @@ class Bench:
         return self.cached(key, run)
 
     def agility(self, base: Dict[str, Any], retrain: bool) -> Dict[str, Any]:
-        """The readiness test replanned: as is, warm start, heuristic; ``retrain``: from scratch."""
+        """The readiness test replanned: as is, warm start, heuristic; ``retrain``: from
+        scratch."""
         horizon = 'one_month'
         base_model = str(pathlib.Path(base['run_dir']) / 'model.zip')
 
@@ -315,7 +316,8 @@ class Bench:
 
     def robustness(self, key: str, horizon: str = 'one_month') -> Optional[Dict[str, Any]]:
         """A finished DRL run's rollouts again, every feasible one scored on seed 0 and on the
-        held-out seeds: whether a held-out gap comes from the policy or from best-of-N on seed 0."""
+        held-out seeds: whether a held-out gap comes from the policy or from best-of-N on
+        seed 0."""
         done = self.load(key)
         if not done:
             return None
@@ -406,13 +408,15 @@ class Bench:
                 steps = [r['time/total_timesteps'] for r in rows]
                 for ax, column in zip(axes, ('rollout/ep_rew_mean', 'schedule/j_partial',
                                              'schedule/required_ok')):
-                    pts = [(s, r[column]) for s, r in zip(steps, rows) if r.get(column) is not None]
+                    pts = [(s, r[column]) for s, r in zip(steps, rows)
+                           if r.get(column) is not None]
                     if pts:
                         # Each logged value is a few episodes (each with its own ground truth
                         # g): a running mean over 25 updates shows the trend.
                         xs, ys = zip(*pts)
                         k = min(25, len(ys))
-                        smooth = [sum(ys[max(0, i - k + 1):i + 1]) / len(ys[max(0, i - k + 1):i + 1])
+                        smooth = [sum(ys[max(0, i - k + 1):i + 1])
+                                  / len(ys[max(0, i - k + 1):i + 1])
                                   for i in range(len(ys))]
                         ax.plot(xs, smooth, label=label)
             for ax, title in zip(axes, ('episode reward (running mean)',
@@ -582,8 +586,8 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                              'the evaluation seed 0 or the held-out seeds 1-4); its rollouts '
                              'are scored, and the best chosen, on seed 0 like every planner.')
             for label, over, why in variants:
-                lines.append(f'{label}: the DRL\'s training with env overrides `{json.dumps(over)}`'
-                             f' ({why}).')
+                lines.append(f'{label}: the DRL\'s training with env overrides '
+                             f'`{json.dumps(over)}` ({why}).')
             if longer:
                 lines.append(f'DRL, {_steps(longer["training"]["timesteps"])}: the '
                              f'DRL run above trained on from its last checkpoint (same seed and '
@@ -631,10 +635,11 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         if not r:
             lines.append(f'| {key} | {horizon} | {blackouts} | | | not run | | | |')
             continue
+        failed = ', '.join(f'{k} x{v}' for k, v in sorted(r['failed_by'].items())) or 'none'
         lines.append(f'| {key} | {horizon} | {blackouts} | {r["seed"]} | '
                      f'{r["training"]["timesteps"]:,} | {r["feasible"]}/{r["episodes"]} | '
                      f'{_fmt(r["best_J"])} | {_fmt(r["median_J"])} | '
-                     f'{", ".join(f"{k} x{v}" for k, v in sorted(r["failed_by"].items())) or "none"} |')
+                     f'{failed} |')
     lines.append('')
     seeds = [r for r in map(bench.load, seed_runs(p)) if r]
     if len(seeds) > 1:
@@ -745,7 +750,8 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         if 'validator_s' in t:
             lines += [f'| validator, one-month schedule ({t["images"]} images) | '
                       f'{t["validator_s"] * 1000:.0f} ms | |',
-                      f'| J (full, 10 ground truths) of that schedule | {t["J_s"] * 1000:.0f} ms | |',
+                      f'| J (full, 10 ground truths) of that schedule | '
+                      f'{t["J_s"] * 1000:.0f} ms | |',
                       f'| J\' (one ground truth) | {t["J_partial_s"] * 1000:.0f} ms | |']
         lines.append('')
     else:
@@ -776,7 +782,8 @@ def main(argv=None) -> int:
     parser.add_argument('--fresh', action='store_true', help='redo every step')
     parser.add_argument('--page-only', action='store_true', help='only rewrite the page')
     options = parser.parse_args(argv)
-    runs = pathlib.Path(options.runs) if options.runs else ROOT / 'runs' / 'bench' / options.profile
+    runs = (pathlib.Path(options.runs) if options.runs
+            else ROOT / 'runs' / 'bench' / options.profile)
     bench = Bench(options.profile, runs.resolve(), options.fresh)
     docs = ROOT / 'docs'
     page = pathlib.Path(options.page) if options.page else docs / (

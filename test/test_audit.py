@@ -323,7 +323,8 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
         replay = subprocess.run(
             [sys.executable, '-m', 'carruthers_ros.audit.replay', str(run['a']),
              str(recorded.index), '--rate', '4', '--delay', '0.2', '--wait', '30', '--hold', '2',
-             '--topics', '/carruthers/constraint_set', '/carruthers/blackouts', CANDIDATE_SCHEDULE],
+             '--topics', '/carruthers/constraint_set', '/carruthers/blackouts',
+             CANDIDATE_SCHEDULE],
             env=run['env'], capture_output=True, text=True, timeout=120)
         assert replay.returncode == 0, replay.stdout + replay.stderr
         report = wait_for(lambda: watcher.decoded('/carruthers/validation_report')[before:], 60,

@@ -49,7 +49,10 @@ def solved(planner):
 
 def test_small_horizon_schedule_is_validator_clean(small_scenario, planner, solved):
     result = solved
-    assert isinstance(result, CpsatResult) and result.status in ('FEASIBLE', 'OPTIMAL')
+    # The solution, or (where it breaks the paper's reading and the hold cuts do not mend it
+    # in time) the grid hint, which passes both readings: the status says which.
+    assert isinstance(result, CpsatResult)
+    assert result.status.split(',')[0] in ('FEASIBLE', 'OPTIMAL'), result.status
     # Four days are too short for every SCI-4 target: those, and only those, may be missing,
     # and the planner says which (the same ones the heuristics report).
     impossible = set(HeuristicPlanner(small_scenario, tables=planner.tables).unobservable())

@@ -20,7 +20,6 @@ exception type escaping into a node's callback, and never a silently changed sta
 import copy
 
 import pytest
-import yaml
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from carruthers_interfaces.msg import Blackout as BlackoutMsg

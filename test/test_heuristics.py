@@ -51,16 +51,20 @@ def test_each_heuristic_plans_a_validator_clean_schedule(small_scenario, setup, 
 
 def test_same_seed_same_schedule(small_scenario, setup):
     tables, cost = setup
-    a = HeuristicPlanner(small_scenario, 'baseline', cost=cost, tables=tables, seed=3).plan_variant(1)
-    b = HeuristicPlanner(small_scenario, 'baseline', cost=cost, tables=tables, seed=3).plan_variant(1)
+    a = HeuristicPlanner(small_scenario, 'baseline', cost=cost, tables=tables,
+                         seed=3).plan_variant(1)
+    b = HeuristicPlanner(small_scenario, 'baseline', cost=cost, tables=tables,
+                         seed=3).plan_variant(1)
     assert a.placements == b.placements and a.cost == b.cost
 
 
 @pytest.mark.slow
 def test_only_do_no_harm_stars_before_the_final_required_observation(small_scenario, setup):
     tables, cost = setup
-    result = HeuristicPlanner(small_scenario, 'd_optimal', cost=cost, tables=tables).plan_variant(0)
-    sci4 = [s for b, s in result.placements if small_scenario.blocks[b].kind == 'calibration_target']
+    result = HeuristicPlanner(small_scenario, 'd_optimal', cost=cost,
+                              tables=tables).plan_variant(0)
+    sci4 = [s for b, s in result.placements
+            if small_scenario.blocks[b].kind == 'calibration_target']
     last = max(sci4)
     for b, start in result.placements:
         if small_scenario.blocks[b].kind == 'star' and start < last:

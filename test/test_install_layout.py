@@ -62,7 +62,8 @@ def test_every_declared_executable_is_where_ros2_run_looks():
 
 
 def test_executable_runs_from_its_ros2_run_path(ros_env):
-    exe = pathlib.Path(get_package_prefix('carruthers_ros')) / 'lib/carruthers_ros/schedule_listener'
+    exe = (pathlib.Path(get_package_prefix('carruthers_ros'))
+           / 'lib/carruthers_ros/schedule_listener')
     out = subprocess.run([str(exe), '--help'], env=ros_env, capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0, out.stderr

@@ -54,7 +54,8 @@ def recording(tmp_path_factory):
     bag = bag_recorder.BagDirectory(root / 'bag', info, fsync=False)
     rec = bag_recorder.CycleRecorder(bag, LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=2.0,
                               open_wait_s=0.2, clock=lambda: now[0], log=lambda _: None)
-    blocks = [ActivityBlock(id=f'star:hip{k}', kind='star', target=f'star:hip{k}') for k in range(6)]
+    blocks = [ActivityBlock(id=f'star:hip{k}', kind='star', target=f'star:hip{k}')
+              for k in range(6)]
     schedule = Schedule(planning_cycle_id=1, blackout_revision=1, blocks=blocks, method='fuzz')
     for topic, msg in [
             (CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64)),

@@ -372,7 +372,8 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     # A blackout update: the previous policy is trained further on the new revision.
     w = scenario.blackouts.windows[0]
     moved = scenario.with_blackouts(apply_change(
-        scenario.blackouts, BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
+        scenario.blackouts,
+        BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
         scenario.blackout_rules))
     third = plan_cycle(moved, PlannerSettings(last_policy=first.policy_path, rollouts=1,
                                               warm_start_steps=128, training_profile='smoke',

@@ -318,7 +318,8 @@ def test_power5_sliding_windows_not_only_fixed_days():
     # 30 h: Earth 0..8 h, star:B (regime 2) 8..16 h (7h50m of images + the hold: POWER-3's
     # 8 h exactly), star:A 16..24 h, Earth 24..30 h. star:A is in regime 1 for the first
     # 10 min of its first image (so POWER-2 sees a power-positive event between the two
-    # stretches) and in regime 3 after that. The window from t=0 is served by [0, 8 h]; the one from t=1 s is not.
+    # stretches) and in regime 3 after that. The window from t=0 is served by [0, 8 h]; the
+    # one from t=1 s is not.
     rules = make_rules(30 * HOUR, regime={'star:A': [(58200, DAY, 3)]})
     s = sched(both(0, 600) + run_on(28800, 28200, 'star:B')
               + run_on(57600, 28200, 'star:A') + both(DAY, 600))

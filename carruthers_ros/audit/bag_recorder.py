@@ -472,7 +472,8 @@ class CycleRecorder:
             if seg.close_at is not None and now >= seg.close_at:
                 self._close(seg, now)
         if self.pending and self.idle is None and now - self.pending[0].log_ns >= self.idle_wait:
-            self.idle = self.bag.open('idle', None, {'reason': 'messages outside a planning cycle'},
+            self.idle = self.bag.open('idle', None,
+                                      {'reason': 'messages outside a planning cycle'},
                                       now, self.topics)
             pending, self.pending = self.pending, []
             for p in pending:
@@ -490,7 +491,8 @@ class CycleRecorder:
             self._open_cycle(self.opening['cycle'], self.opening['route'],
                              self.opening['buffer'])
         if self.pending and self.idle is None:
-            self.idle = self.bag.open('idle', None, {'reason': 'messages outside a planning cycle'},
+            self.idle = self.bag.open('idle', None,
+                                      {'reason': 'messages outside a planning cycle'},
                                       now, self.topics)
             for p in self.pending:
                 self.bag.write(self.idle, p.topic, p.data, p.log_ns, p.publish_ns, p.sequence)

@@ -139,8 +139,8 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
                       '(--force republishes it anyway)', file=sys.stderr)
                 skipped.add(m.topic)
                 continue
-            publishers[m.topic] = node.create_publisher(cls, m.topic,
-                                                        qos_from_metadata(dict(m.channel.metadata)))
+            publishers[m.topic] = node.create_publisher(
+                cls, m.topic, qos_from_metadata(dict(m.channel.metadata)))
         records = [m for m in records if m.topic in publishers]
         when = plan([(m.log_time, m) for m in records], options.rate)
         print(f'replay: {len(records)} messages on {len(publishers)} topics over '

@@ -368,7 +368,8 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
     if not c.scan.intact:
         out.append(f'  WARNING: {c.scan.summary_line()}')
     meta = c.meta
-    out.append(f'  planning cycle {c.cycle_id}, scheduler run {meta.get("scheduler_run_id") or "?"}'
+    out.append(f'  planning cycle {c.cycle_id}, scheduler run '
+               f'{meta.get("scheduler_run_id") or "?"}'
                f'; recorded {meta.get("opened_utc", "?")} .. {c.end.get("closed_utc", "(open)")};'
                f' outcome: {c.outcome}'
                + (f': {c.end["reason"]}' if c.end.get('reason') else ''))
@@ -400,7 +401,8 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
                    f'rollouts {st.rollouts}, seed {st.seed}, '
                    f'warm-start steps {st.warm_start_steps})')
         if st.policy_path or st.policy_sha256:
-            out.append(f'  policy {st.policy_path or "(shipped)"} sha256 {st.policy_sha256 or "?"}')
+            out.append(f'  policy {st.policy_path or "(shipped)"} '
+                       f'sha256 {st.policy_sha256 or "?"}')
         if st.training_config_sha256:
             out.append(f'  training config sha256 {st.training_config_sha256}')
     else:
@@ -521,7 +523,8 @@ def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Pat
     e = html.escape
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>Planning cycle '
              f'{c.cycle_id} — audit review</title><style>{_CSS}</style></head><body>',
-             f'<h1>Planning cycle {c.cycle_id} (#{c.index}, {e(c.path.name)}): {e(c.outcome)}</h1>']
+             f'<h1>Planning cycle {c.cycle_id} (#{c.index}, {e(c.path.name)}): '
+             f'{e(c.outcome)}</h1>']
     if not c.scan.intact:
         parts.append(f'<p class="bad">File {e(c.scan.status)}: {e(c.scan.summary_line())}</p>')
     meta = c.meta

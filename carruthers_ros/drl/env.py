@@ -306,7 +306,8 @@ class ScheduleEnv(gym.Env):
         # A pool of cost noise seeds, one drawn per episode (the env's own cost only).
         self.cost_pool: Dict[int, Any] = {}
         if cost is None:
-            self.cost_pool = {int(s): shared_cost(scenario, int(s)) for s in self.cfg['cost_seeds']}
+            self.cost_pool = {int(s): shared_cost(scenario, int(s))
+                              for s in self.cfg['cost_seeds']}
             cost = shared_cost(scenario, cost_seed)
         self.cost = cost if cost is not False else None
         self.cost_seed = int(getattr(self.cost, 'seed', cost_seed))
@@ -437,7 +438,8 @@ class ScheduleEnv(gym.Env):
         self.cal_first = self.scenario.blocks[self.cal_block].first_image_offset
 
     def _guard(self, allowed: np.ndarray) -> Tuple[np.ndarray, bool]:
-        """The required-sequence guard (ours, beyond the paper's mask): SCI-3, -4, -5 by construction.
+        """The required-sequence guard (ours, beyond the paper's mask): SCI-3, -4, -5 by
+        construction.
 
         The paper leaves SCI-3/4/5 to rewards, so a stochastic rollout can still miss them
         (measured: 12 % of one-month rollouts, all two-month ones on cal:andromeda). The

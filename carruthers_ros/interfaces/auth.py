@@ -161,7 +161,8 @@ class UpdateVerifier:
             raise AuthError(f'stale update from {operator!r}: signed {now - sent:.0f} s ago '
                             f'(limit {self.max_age_s:.0f} s)')
         if sent - now > self.max_skew_s:
-            raise AuthError(f'update from {operator!r} is stamped {sent - now:.0f} s in the future')
+            raise AuthError(f'update from {operator!r} is stamped {sent - now:.0f} s '
+                            'in the future')
         sequence = int(fields.get('sequence', 0))
         with self.lock:
             last = self.last_sequence.get(operator, 0)

@@ -16,7 +16,7 @@
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, List, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from carruthers_interfaces.msg import ActivityBlock as ActivityBlockMsg
@@ -24,6 +24,9 @@ from carruthers_interfaces.msg import Image as ImageMsg
 from carruthers_interfaces.msg import Schedule as ScheduleMsg
 
 from carruthers_ros.interfaces.msg_json import message_to_dict
+
+if TYPE_CHECKING:  # only for annotations: blackout_set_to_msg imports it when run
+    from carruthers_interfaces.msg import BlackoutSet as BlackoutSetMsg
 
 
 def stamp(scenario, seconds: int) -> Time:
@@ -41,7 +44,8 @@ def schedule_to_msg(scenario, placements: Sequence[Tuple[int, int]], method: str
                     cost: float, feasible: bool, cycle: int = 0) -> ScheduleMsg:
     msg = ScheduleMsg(planning_cycle_id=int(cycle),
                       blackout_revision=int(scenario.blackouts.revision),
-                      horizon_start=stamp(scenario, 0), horizon_end=stamp(scenario, scenario.horizon),
+                      horizon_start=stamp(scenario, 0),
+                      horizon_end=stamp(scenario, scenario.horizon),
                       cost=float(cost), method=method,
                       feasibility=(ScheduleMsg.FEASIBILITY_FEASIBLE if feasible
                                    else ScheduleMsg.FEASIBILITY_INFEASIBLE))
@@ -85,7 +89,8 @@ def _whole_seconds(value: float, what: str) -> int:
 def blackout_set_from_msg(scenario, msg):
     from carruthers_ros.model.blackouts import BlackoutSet
     from carruthers_ros.model.schedule import Blackout
-    windows = tuple(Blackout(_whole_seconds(seconds_from(scenario, w.start), f'window {w.id} start'),
+    windows = tuple(Blackout(_whole_seconds(seconds_from(scenario, w.start),
+                                            f'window {w.id} start'),
                              int(w.duration_s), w.reason, w.id) for w in msg.windows)
     return BlackoutSet(int(msg.revision), windows, msg.reason)
 

@@ -107,7 +107,8 @@ class MaskTables:
         self._static(scenario)
 
     def _static(self, scenario: Scenario) -> None:
-        """Per (start cell, block): POWER-1, INST-2, INST-8, POWER-6, SCI-3 shape, POWER-2 flags."""
+        """Per (start cell, block): POWER-1, INST-2, INST-8, POWER-6, SCI-3 shape, POWER-2
+        flags."""
         n, step = self.n_cells, self.step
         total = n + self.pad + 1
         blackout = np.zeros(total - 1, dtype=bool)
@@ -156,7 +157,8 @@ class MaskTables:
             ok &= bad[e] == bad[a]
             if self.kind[b] == EARTH_KIND:
                 # SCI-3: the daily sequence must lie wholly inside one UTC day block.
-                ok &= (starts + self.first[b]) // self.day == (starts + self.end[b] - 1) // self.day
+                ok &= ((starts + self.first[b]) // self.day
+                       == (starts + self.end[b] - 1) // self.day)
             self.static_ok[:, b] = ok
             self.all_r1[:, b] = all_r1
             self.last_r1[:, b] = last_r1

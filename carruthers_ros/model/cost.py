@@ -699,7 +699,6 @@ class ScienceCost:
         rule = rule.upper()
         if rule not in ('A', 'D'):
             raise ValueError(f"rule must be 'A' or 'D', got {rule!r}")
-        n_c = len(self._combos)
         cand, combo, star, secs = [], [], [], []
         index = self._combo_index
         for i, (target, integration) in enumerate(candidates):

@@ -1137,7 +1137,8 @@ def _sci1(ctx: _Context) -> Iterator[Violation]:
             inside = [int(i) for i, x, y in zip(idx.tolist(), s.tolist(), e.tolist())
                       if x < b and y > a]
             j = max(inside, key=lambda i: (int(ctx.img_e[i]) == b, -int(ctx.img_s[i])))
-            yield Violation('SCI-1', f'{c}: {_hms(b - a)} from the start of {ctx.desc(int(idx[n]))} '
+            yield Violation('SCI-1', f'{c}: {_hms(b - a)} from the start of '
+                            f'{ctx.desc(int(idx[n]))} '
                             f'to the end of {ctx.desc(j)} with no >= {dmin} s dark image '
                             f'overlapping it (limit: below {_hms(limit)})',
                             images=tuple(inside), time=a + limit, amount=b - a - limit + 1)

@@ -38,7 +38,8 @@ class SchedulePublisher(Node):
     def __init__(self):
         super().__init__('schedule_publisher')
         path = self.declare_parameter(
-            'file', '', ParameterDescriptor(description='JSON file holding a Schedule message')).value
+            'file', '',
+            ParameterDescriptor(description='JSON file holding a Schedule message')).value
         topic = self.declare_parameter(
             'topic', APPROVED_SCHEDULE,
             ParameterDescriptor(description='topic to publish the schedule on')).value

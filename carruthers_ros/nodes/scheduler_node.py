@@ -58,7 +58,8 @@ class SchedulerNode(Node):
         self.policy_dir = self.declare_parameter('policy_dir', 'out/drl', ParameterDescriptor(
             description='drl: where warm-started policies are written, one folder per cycle '
                         '(relative to the working directory)')).value
-        self.last_policy = ''                         # the newest cycle's policy: warm starts go on from it
+        # the newest cycle's policy: warm starts go on from it
+        self.last_policy = ''
         self.approved: Optional[Schedule] = None
         self.settle_s = self.declare_parameter('settle_s', 1.0, ParameterDescriptor(
             description='wait this long after the newest revision before planning, so a burst '

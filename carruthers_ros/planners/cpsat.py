@@ -819,8 +819,8 @@ class CpsatPlanner:
                 bound = float('nan')
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
-        first_name = name
         rounds = 0
+        self.left_out.clear()
         while (placements and any(v.only_in == PAPER for v in report.violations)
                and rounds < self.config.paper_rounds):
             cuts = self._hold_cuts(placements, report)
@@ -829,28 +829,36 @@ class CpsatPlanner:
             rounds += 1
             self.progress(f'cpsat: the paper reading breaks {", ".join(report.constraints)}; '
                           f'{cuts} hold cut(s), round {rounds}')
+            # The cuts are assumptions of this solve, not constraints of the model: a later
+            # solve (another hint, another time limit) starts from the model as built.
+            self.model.ClearAssumptions()
+            self.model.AddAssumptions([self.x[i].Not() for i in sorted(self.left_out)])
             self.model.ClearHints()
             for i, v in enumerate(self.x):
                 self.model.AddHint(v, solver.BooleanValue(v) and i not in self.left_out)
-            p.max_time_in_seconds = float(self.config.paper_round_s)
+            p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s))
             p.repair_hint = True
             status = solver.Solve(self.model, callback)
-            name = solver.StatusName(status)
             if status not in (cp.OPTIMAL, cp.FEASIBLE):
-                notes.append(f'CP-SAT found no solution with the hold cuts ({name})')
+                notes.append(f'CP-SAT found no solution with the hold cuts '
+                             f'({solver.StatusName(status)}); the solution before them stays')
                 break
+            name = solver.StatusName(status)
             placements = self._placements(solver.BooleanValue)
             proxy = solver.ObjectiveValue() / self.scale
             bound = solver.BestObjectiveBound() / self.scale
             schedule = self.schedule(placements)
             report = validate_readings(schedule, self.scenario.rules)
+        self.model.ClearAssumptions()
         grid = self.grid_result
-        if (placements and any(v.only_in == PAPER for v in report.violations)
-                and grid is not None and grid.report.ok and self.hint_source == 'grid'):
+        own = [v for v in report.violations if v.only_in != PAPER]
+        if (placements and len(own) < len(report.violations) and grid is not None
+                and not any(v.only_in == PAPER for v in grid.report.violations)
+                and len(grid.report.violations) <= len(own)):
             notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
-                         'the grid hint, which passes both readings, is the result')
+                         'the grid hint, which does not, is the result')
             placements, schedule, report = list(grid.placements), grid.schedule, grid.report
-            name = f'{first_name}, grid hint returned'
+            name = f'{name}, grid hint returned'
         solve_s = time.perf_counter() - started
         if rounds:
             notes.append(f'CP-SAT: {rounds} round(s) of hold cuts for the paper reading; '
@@ -873,16 +881,17 @@ class CpsatPlanner:
         In the paper's reading a block's last target stays pointed until the next event, so a
         non-Earth block followed by idle holds its target longer than the model counts. Each
         such placed block involved in a violation of the paper's reading only (by its images,
-        or for POWER-5 by lying within two days after the violation) is left out.
+        or for POWER-5 by lying within two days after the violation) is left out: added to
+        ``left_out``, which the next solve assumes false. Returns the number of new cuts.
         """
-        t, G, m, x = self.tables, self.G, self.model, self.x
+        t = self.tables
         rules = self.scenario.rules
         step = t.step
         paper_only = [v for v in report.violations if v.only_in == PAPER]
         if not paper_only:
             return 0
-        placed = sorted(self.index[(b, start // self.config.slot_s)] for b, start in placements)
-        placed.sort(key=lambda i: int(self.ck[i]))
+        placed = sorted((self.index[(b, start // self.config.slot_s)] for b, start in placements),
+                        key=lambda i: int(self.ck[i]))
         owner: List[int] = []                     # schedule image index -> candidate
         for i in placed:
             owner += [i] * len(self.scenario.blocks[int(self.cb[i])].images)
@@ -902,12 +911,10 @@ class CpsatPlanner:
             if (k < len(bo_start) and bo_start[k] <= end) or end >= t.n_cells:
                 continue                           # a blackout or t_f ends the hold in time
             late = any(0 <= int(self.c_end[i]) - a <= 2 * t.day for a in times)
-            if i not in involved and not late:
+            if (i not in involved and not late) or i in self.left_out:
                 continue
-            # Leave the block out (forcing a follower instead makes CP-SAT's hint repair
-            # slow: measured, no solution in 30 s): the rest of the solution stays a hint
-            # that is feasible at once.
-            m.Add(x[i] == 0)
+            # Leave the block out: forcing a follower instead made CP-SAT's hint repair find
+            # no solution in 30 s (one month, measured).
             self.left_out.add(i)
             cuts += 1
         return cuts

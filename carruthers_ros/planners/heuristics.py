@@ -227,7 +227,8 @@ class HeuristicPlanner:
         for variant in range(max(1, variants)):
             result = self.plan_variant(variant)
             self.progress(f'{METHOD_NAMES[self.rule]} variant {variant}: '
-                          f'{"feasible" if result.feasible else "infeasible"}, J = {result.cost:.2f}')
+                          f'{"feasible" if result.feasible else "infeasible"}, '
+                          f'J = {result.cost:.2f}')
             if best is None or _better(result, best):
                 best = result
         # The method's cost is every variant it tried, not just the kept one.

@@ -45,7 +45,8 @@ def scenario_summary(scenario: Scenario) -> str:
     reasons: Dict[str, int] = {}
     for w in scenario.blackouts.windows:
         reasons[w.reason] = reasons.get(w.reason, 0) + 1
-    return (f'      scenario {scenario.name}: {scenario.t0:%Y-%m-%d} to {scenario.t_end:%Y-%m-%d} UTC, '
+    return (f'      scenario {scenario.name}: {scenario.t0:%Y-%m-%d} to '
+            f'{scenario.t_end:%Y-%m-%d} UTC, '
             f'{scenario.horizon // scenario.step} steps of {scenario.step} s\n'
             f'      {len(scenario.stars)} calibration stars visible, {len(scenario.blocks)} '
             f'activity blocks ({", ".join(f"{v} {k}" for k, v in kinds.items())})\n'
@@ -130,7 +131,8 @@ def write_results(scenario: Scenario, results: Sequence[PlanResult], out: Path) 
     rows = []
     for r in results:
         name = r.method
-        (out / f'{name}.schedule.json').write_text(json.dumps(schedule_json(scenario, r), indent=1))
+        (out / f'{name}.schedule.json').write_text(
+            json.dumps(schedule_json(scenario, r), indent=1))
         (out / f'{name}.report.txt').write_text(r.report.summary(limit=200) + '\n')
         try:
             from carruthers_ros.interfaces.convert import schedule_message_dict
