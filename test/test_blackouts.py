@@ -74,3 +74,19 @@ def test_cadence_places_dated_windows_first_and_skips_colliding_repeats():
     hoi = next(w for w in windows if w.window_id == 'hoi')
     assert all(w is hoi or w.end <= hoi.start or hoi.end <= w.start for w in windows)
     assert all(w.end <= 3 * 86400 for w in windows)
+
+
+def test_cadence_phase_before_t0_and_bad_durations():
+    t0 = parse_utc('2026-01-07T00:00:00Z')
+
+    def comm(**kw):
+        return cadence_windows(t0, 86400, [dict({'reason': 'communications',
+                                                 'duration_h': 4, 'every_h': 12}, **kw)])
+    # a phase far before t0 is the same cadence as its first occurrence inside the horizon
+    # (and is found at once: the fuzz test met first_h = -10^6 h, which walked 10^8 periods)
+    far = comm(first_h=-1e6 * 12 - 6)
+    assert [w.start for w in far] == [w.start for w in comm(first_h=6)] == [6 * 3600,
+                                                                           18 * 3600]
+    for bad in ({'duration_h': 0}, {'duration_h': -1}):
+        with pytest.raises(ValueError, match='duration_h must be positive'):
+            comm(**bad)

@@ -164,6 +164,8 @@ def cadence_windows(t0: datetime, horizon: int, cadence: Iterable[Mapping],
     for entry in (e for e in entries if 'start_utc' in e):
         duration = _grid(float(entry['duration_h']) * 3600, step)
         start = _grid((parse_utc(entry['start_utc']) - t0).total_seconds(), step)
+        if duration <= 0:
+            raise ValueError(f'blackout {entry["id"]}: duration_h must be positive')
         if 0 <= start and start + duration <= horizon and free(start, duration):
             out.append(Blackout(start, duration, str(entry['reason']), str(entry['id'])))
     for entry in (e for e in entries if 'start_utc' not in e):
@@ -172,7 +174,13 @@ def cadence_windows(t0: datetime, horizon: int, cadence: Iterable[Mapping],
         every = _grid(float(entry['every_h']) * 3600, step)
         if every <= 0:
             raise ValueError(f'blackout cadence {reason}: every_h must be positive')
+        if duration <= 0:
+            raise ValueError(f'blackout cadence {reason}: duration_h must be positive')
         start = _grid(float(entry.get('first_h', 0)) * 3600, step)
+        if start < 0:
+            # A phase before t0: step to the first occurrence inside the horizon at once
+            # (walking there one period at a time can take minutes for a far-off phase).
+            start += -(-(-start) // every) * every
         while start + duration <= horizon:
             if free(start, duration):
                 day = (t0 + timedelta(seconds=start)).strftime('%Y%m%dT%H%M')
