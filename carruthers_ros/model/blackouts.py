@@ -191,4 +191,6 @@ def cadence_windows(t0: datetime, horizon: int, cadence: Iterable[Mapping],
 
 
 def _grid(seconds: float, step: int) -> int:
+    if not math.isfinite(seconds):
+        raise ValueError(f'blackout times must be finite, got {seconds} s')
     return int(round(seconds / step)) * step

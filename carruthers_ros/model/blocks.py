@@ -197,7 +197,7 @@ def sequence_from_steps(name: str, target: str, steps: Mapping[str, Sequence],
     for channel, run in per_channel.items():
         try:
             pairs = [(str(f), int(s)) for f, s in run]
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ValueError(f'sequence {name}: steps must be [filter, seconds] pairs') from None
         for f, seconds in pairs:
             if seconds <= 0 or seconds > limits.max_image or seconds % limits.step:
