@@ -72,7 +72,12 @@ def test_incumbents_bound_and_gap(planner, solved):
     proxies = [i.proxy for i in result.incumbents]
     assert proxies and proxies == sorted(proxies)
     assert math.isfinite(result.incumbents[0].J)            # the first incumbent is scored
-    assert result.proxy == pytest.approx(proxies[-1])
+    if result.status.endswith('grid hint returned'):
+        # CP-SAT's solution broke the paper's reading and the hold cuts did not mend it in
+        # time: the result is the grid hint, scored by the same proxy.
+        assert sorted(result.placements) == sorted(planner.grid_result.placements)
+    else:
+        assert result.proxy == pytest.approx(proxies[-1])
     assert result.proxy == pytest.approx(planner.proxy_of(result.placements), rel=1e-9)
     assert result.bound >= result.proxy - 1e-12 and 0.0 <= result.gap < 1.0
     # The CP-SAT schedule is at least as good, by the proxy, as the hint it started from.

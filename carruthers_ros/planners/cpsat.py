@@ -820,6 +820,7 @@ class CpsatPlanner:
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
         rounds = 0
+        full_bound = bound                          # the bound of the model without cuts
         self.left_out.clear()
         while (placements and any(v.only_in == PAPER for v in report.violations)
                and rounds < self.config.paper_rounds):
@@ -838,12 +839,15 @@ class CpsatPlanner:
                 self.model.AddHint(v, solver.BooleanValue(v) and i not in self.left_out)
             p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s))
             p.repair_hint = True
-            status = solver.Solve(self.model, callback)
+            # The incumbents reported are those of the solve whose solution is the result.
+            round_callback = _Callback(self)
+            status = solver.Solve(self.model, round_callback)
             if status not in (cp.OPTIMAL, cp.FEASIBLE):
                 notes.append(f'CP-SAT found no solution with the hold cuts '
                              f'({solver.StatusName(status)}); the solution before them stays')
                 break
             name = solver.StatusName(status)
+            callback = round_callback
             placements = self._placements(solver.BooleanValue)
             proxy = solver.ObjectiveValue() / self.scale
             bound = solver.BestObjectiveBound() / self.scale
@@ -858,6 +862,7 @@ class CpsatPlanner:
             notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
                          'the grid hint, which does not, is the result')
             placements, schedule, report = list(grid.placements), grid.schedule, grid.report
+            proxy, bound = self.proxy_of(placements), full_bound
             name = f'{name}, grid hint returned'
         solve_s = time.perf_counter() - started
         if rounds:
