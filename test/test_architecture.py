@@ -132,3 +132,37 @@ def test_every_project_import_resolves():
              for n, found in IMPORTS.items() for line, m in found
              if m.split('.')[0] == 'carruthers_ros' and m not in names]
     assert not wrong, '\n'.join(wrong)
+
+
+def _imports_in_functions(path: pathlib.Path):
+    """(line number, source line) of every import of the project inside a function."""
+    lines = path.read_text().splitlines()
+
+    def visit(node, in_function):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.Import, ast.ImportFrom)) and in_function:
+                if isinstance(child, ast.ImportFrom):
+                    top = (child.module or '').split('.')[0]
+                    ours = child.level > 0 or top == 'carruthers_ros'
+                else:
+                    ours = any(a.name.split('.')[0] == 'carruthers_ros' for a in child.names)
+                if ours:
+                    yield child, lines
+            yield from visit(child, in_function
+                             or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)))
+
+    yield from visit(ast.parse('\n'.join(lines), str(path)), False)
+
+
+def test_a_lazy_project_import_says_why():
+    """A module of the project is imported at the top unless a comment says why not
+    (docs/architecture.md): on the line above the import or on the import itself."""
+    wrong = []
+    for name, path in MODULES.items():
+        for node, lines in _imports_in_functions(path):
+            above = lines[node.lineno - 2].strip() if node.lineno > 1 else ''
+            own = lines[node.lineno - 1:node.end_lineno]
+            if not above.startswith('#') and not any('#' in line for line in own):
+                wrong.append(f'{path.relative_to(ROOT)}:{node.lineno}: {own[0].strip()}')
+    assert not wrong, ('import these at the top, or say on the line above why not '
+                       '(e.g. "# lazy: loads torch"):\n' + '\n'.join(wrong))

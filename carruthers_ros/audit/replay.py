@@ -34,6 +34,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import yaml
 
 from carruthers_ros.audit import bag_format
+from carruthers_ros.audit.review import pick, read_cycle, recording_files
 
 
 def plan(messages: Sequence[Tuple[int, object]], rate: float) -> List[float]:
@@ -69,7 +70,6 @@ def message_class(type_name: str):
 
 
 def main(argv: Optional[Iterable[str]] = None) -> int:
-    from carruthers_ros.audit.review import pick, read_cycle, recording_files
     parser = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
     parser.add_argument('path', help='a recording (bag directory), one of its files, or out/audit')
     parser.add_argument('cycle', nargs='?', help='# of the file in `review PATH`, or "last"; '

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from carruthers_ros.audit import bag_format, bag_reader
+from carruthers_ros.audit.plots import schedule_timeline
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
@@ -481,9 +482,10 @@ def timeline(c: Cycle, path: Path, schedule=None) -> Path:
     """The cycle's schedule against time (plots.schedule_timeline), rebuilt from the
     constraint set and blackout revision recorded with it."""
     import yaml
+    # lazy: convert needs the ROS message packages, which reading a recording does not
     from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
+    # lazy: loads astropy, which listing and reading cycles does not need
     from carruthers_ros.model.scenario import load_scenario
-    from carruthers_ros.audit.plots import schedule_timeline
     cs, bs = c.constraint_set, c.blackout_set
     schedule = schedule if schedule is not None else c.candidate
     if cs is None or schedule is None:

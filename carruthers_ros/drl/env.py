@@ -126,6 +126,7 @@ from gymnasium import spaces
 
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder
+from carruthers_ros.model.cost import ScienceCost, observations_from_images
 from carruthers_ros.model.paths import find_data_file
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
@@ -215,7 +216,6 @@ def shared_cost(scenario: Scenario, seed: int = 0):
     """The mission's ScienceCost for ``scenario``, one per process and seed."""
     key = (id(scenario), int(seed))
     if key not in _COSTS:
-        from carruthers_ros.model.cost import ScienceCost
         _COSTS[key] = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
     return _COSTS[key]
 
@@ -233,7 +233,6 @@ def observations_of(cost, images, instrument) -> Any:
     """The cost's observations of a list of images (method if it has one, else the module's)."""
     if hasattr(cost, 'observations_from_images'):
         return cost.observations_from_images(images)
-    from carruthers_ros.model.cost import observations_from_images
     return observations_from_images(images, instrument)
 
 

@@ -55,6 +55,7 @@ from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, V
 from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_training_config,
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
+from carruthers_ros.model.paths import find_data_file
 
 # sb3-contrib pitfall: MaskableCategorical re-validates its arguments on every masking.
 torch.distributions.Distribution.set_default_validate_args(False)
@@ -484,7 +485,6 @@ def _resume_source(out: Path):
 
 def _sha256_of(relative: Union[str, Path]) -> str:
     import hashlib
-    from carruthers_ros.model.paths import find_data_file
     try:
         path = Path(relative) if Path(relative).is_absolute() else find_data_file(str(relative))
         return hashlib.sha256(path.read_bytes()).hexdigest()

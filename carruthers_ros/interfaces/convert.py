@@ -24,6 +24,8 @@ from carruthers_interfaces.msg import Image as ImageMsg
 from carruthers_interfaces.msg import Schedule as ScheduleMsg
 
 from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.model.blackouts import BlackoutChange, BlackoutSet
+from carruthers_ros.model.schedule import Blackout, Image
 
 if TYPE_CHECKING:  # only for annotations: blackout_set_to_msg imports it when run
     from carruthers_interfaces.msg import BlackoutSet as BlackoutSetMsg
@@ -87,8 +89,6 @@ def _whole_seconds(value: float, what: str) -> int:
 
 
 def blackout_set_from_msg(scenario, msg):
-    from carruthers_ros.model.blackouts import BlackoutSet
-    from carruthers_ros.model.schedule import Blackout
     windows = tuple(Blackout(_whole_seconds(seconds_from(scenario, w.start),
                                             f'window {w.id} start'),
                              int(w.duration_s), w.reason, w.id) for w in msg.windows)
@@ -97,8 +97,6 @@ def blackout_set_from_msg(scenario, msg):
 
 def blackout_change_from_msg(scenario, msg):
     """A BlackoutUpdate message as a model BlackoutChange; ValueError says what is malformed."""
-    from carruthers_ros.model.blackouts import BlackoutChange
-    from carruthers_ros.model.schedule import Blackout
     if len(msg.shift_ids) != len(msg.shift_by_s):
         raise ValueError(f'{len(msg.shift_ids)} shift ids but {len(msg.shift_by_s)} shift amounts')
     add = []
@@ -132,7 +130,6 @@ def placements_from_msg(scenario, msg) -> List[Tuple[int, int]]:
 
 def images_from_msg(scenario, msg):
     """Every image of a Schedule message as model Images (seconds from t0)."""
-    from carruthers_ros.model.schedule import Image
     images = []
     for k, block in enumerate(msg.blocks):
         for m in list(block.nfi_images) + list(block.wfi_images):

@@ -31,6 +31,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 import numpy as np
 import yaml
 
+from .paths import find_data_file
 from .schedule import CHANNELS
 
 WHEEL_POSITIONS = 6
@@ -292,7 +293,6 @@ def parse_instrument(cfg: Mapping[str, Any]) -> Instrument:
 def load_instrument(path: Optional[os.PathLike] = None) -> Instrument:
     """Read config/instrument.yaml (or `path`); ValueError names a broken key."""
     if path is None:
-        from .paths import find_data_file
         path = find_data_file('config/instrument.yaml')
     path = Path(path)
     with open(path) as fh:

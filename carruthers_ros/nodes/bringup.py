@@ -27,6 +27,9 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
 from carruthers_ros.model.paths import find_data_file
 from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes.audit_recorder_node import AuditRecorderNode
+from carruthers_ros.nodes.scheduler_node import SchedulerNode
+from carruthers_ros.nodes.validator_node import ValidatorNode
 
 
 def node_args(argv):
@@ -39,10 +42,8 @@ def node_args(argv):
 
 
 def main(args=None):
-    from carruthers_ros.nodes.audit_recorder_node import AuditRecorderNode
+    # lazy: loads astropy (through the scenario), which node_args() alone does not need
     from carruthers_ros.nodes.constraint_input_node import ConstraintInputNode
-    from carruthers_ros.nodes.scheduler_node import SchedulerNode
-    from carruthers_ros.nodes.validator_node import ValidatorNode
 
     rclpy.init(args=node_args(args if args is not None else sys.argv))
     nodes = []

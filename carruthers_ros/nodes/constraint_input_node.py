@@ -33,9 +33,11 @@ from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpda
 
 from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys
 from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
-from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
+from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
+from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change, check_windows
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.scenario import load_config, load_scenario
+from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (BLACKOUT_SET, BLACKOUT_UPDATE,
@@ -114,9 +116,6 @@ class ConstraintInputNode(Node):
     def restore_state(self):
         """Continue from the revision in force before a restart, if it is for this scenario."""
         import json
-        from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
-        from carruthers_ros.model.blackouts import check_windows
-        from carruthers_ros.model.schedule import Blackout as ModelBlackout
         try:
             with open(self.state_file, encoding='utf-8') as f:
                 state = json.load(f)

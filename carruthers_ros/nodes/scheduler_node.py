@@ -41,6 +41,7 @@ from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
                                               CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
+from carruthers_ros.model.paths import find_data_file
 
 
 def _iso(t) -> str:
@@ -307,7 +308,6 @@ def _sha256_file(path) -> str:
 
 
 def _training_config_text() -> str:
-    from carruthers_ros.model.paths import find_data_file
     try:
         return find_data_file('config/training.yaml').read_text()
     except (OSError, FileNotFoundError):

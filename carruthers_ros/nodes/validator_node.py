@@ -35,12 +35,15 @@ import yaml
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, ConstraintSet, Schedule,
                                        ValidationReport)
 
+from carruthers_ros.audit.bag_reader import latest_message
 from carruthers_ros.interfaces.convert import blackout_set_from_msg, images_from_msg, report_to_msg
 from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               VALIDATION_REPORT)
+from carruthers_ros.model.schedule import Schedule as ModelSchedule
+from carruthers_ros.model.validator import CHECK_IDS, READINGS, ScheduleError, validate
 
 
 def _iso(t) -> str:
@@ -73,7 +76,6 @@ class ValidatorNode(Node):
             description='approver: audit recording directory to restore the last approved '
                         'schedule from at start (a restart keeps the plan available)')).value
 
-        from carruthers_ros.model.validator import CHECK_IDS, READINGS
         unknown = sorted(set(self.checks or ()) - set(CHECK_IDS))
         if unknown:
             raise ValueError(f'unknown check ids {unknown}; known: {", ".join(CHECK_IDS)}')
@@ -108,7 +110,6 @@ class ValidatorNode(Node):
     def restore(self, directory: str):
         """Republish (latched) the last approved schedule the audit trail holds."""
         from rclpy.serialization import deserialize_message
-        from carruthers_ros.audit.bag_reader import latest_message
         data = latest_message(directory, APPROVED_SCHEDULE)
         if data is None:
             self.get_logger().info(f'no approved schedule recorded under {directory} yet')
@@ -136,6 +137,7 @@ class ValidatorNode(Node):
                 del self.blackout_sets[old]
 
     def scenario_for(self, revision: int):
+        # lazy: loads astropy; the node needs it only once it builds a scenario
         from carruthers_ros.model.scenario import load_scenario
         cs = self.constraint_set
         key = (cs.config_sha256, _iso(cs.horizon_start), _iso(cs.horizon_end))
@@ -148,8 +150,6 @@ class ValidatorNode(Node):
         return base.with_blackouts(blackouts)
 
     def on_candidate(self, msg: Schedule):
-        from carruthers_ros.model.schedule import Schedule as ModelSchedule
-        from carruthers_ros.model.validator import ScheduleError, validate
         key = (msg.planning_cycle_id, msg.blackout_revision)
         for _ in range(50):                        # the latched inputs may still be arriving
             with self.lock:

@@ -30,6 +30,7 @@ from carruthers_interfaces.msg import Blackout
 from builtin_interfaces.msg import Time
 
 from carruthers_ros.interfaces.auth import AuthError, load_keys
+from carruthers_ros.tools.operator_client import OperatorClient
 
 
 def _time(text: str) -> Time:
@@ -78,7 +79,6 @@ def main(argv=None) -> int:
         print(f'blackout_update: {exc}', file=sys.stderr)
         return 2
 
-    from carruthers_ros.tools.operator_client import OperatorClient
     rclpy.init()
     client = OperatorClient('blackout_update', operator_id=options.operator, key=key)
     try:

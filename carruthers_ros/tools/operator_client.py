@@ -33,6 +33,8 @@ from carruthers_interfaces.msg import (Blackout, BlackoutSet, BlackoutUpdate,
                                        BlackoutUpdateResult, PlanningStatus, Schedule,
                                        ValidationReport)
 
+from carruthers_ros.interfaces.auth import sign as hmac_sign
+from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, BLACKOUT_UPDATE,
                                               BLACKOUT_UPDATE_RESULT, PLANNING_STATUS,
@@ -143,8 +145,6 @@ class OperatorClient:
         # Microseconds since the epoch: strictly increasing across restarts of the tool.
         msg.sequence = time.time_ns() // 1000
         if sign and self.key is not None:
-            from carruthers_ros.interfaces.auth import sign as hmac_sign
-            from carruthers_ros.interfaces.msg_json import message_to_dict
             msg.signature = hmac_sign(message_to_dict(msg), self.key)
         return msg
 

@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence
 
+from carruthers_ros.audit.plots import schedule_timeline
 from carruthers_ros.model.blocks import STAR
 from carruthers_ros.model.builder import MaskTables
 from carruthers_ros.model.cost import ScienceCost
@@ -135,6 +136,7 @@ def write_results(scenario: Scenario, results: Sequence[PlanResult], out: Path) 
             json.dumps(schedule_json(scenario, r), indent=1))
         (out / f'{name}.report.txt').write_text(r.report.summary(limit=200) + '\n')
         try:
+            # lazy: needs the message package, which may not be built (ImportError below)
             from carruthers_ros.interfaces.convert import schedule_message_dict
             (out / f'{name}.schedule_msg.json').write_text(json.dumps(
                 schedule_message_dict(scenario, r.placements, r.method, r.cost, r.feasible),
@@ -147,7 +149,6 @@ def write_results(scenario: Scenario, results: Sequence[PlanResult], out: Path) 
     (out / 'table.json').write_text(json.dumps(rows, indent=1))
     feasible = [r for r in results if r.feasible]
     if feasible:
-        from carruthers_ros.audit.plots import schedule_timeline
         best = min(feasible, key=lambda r: r.cost)
         schedule_timeline(scenario, best.placements, out / 'timeline.png',
                           f'{scenario.name}: {best.method}, J = {best.cost:.2f}, '

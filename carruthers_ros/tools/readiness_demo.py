@@ -32,6 +32,12 @@ import sys
 import time
 from pathlib import Path
 
+from carruthers_ros.audit.plots import schedule_timeline
+from carruthers_ros.interfaces.auth import new_key, write_key_file
+from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
+from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.model.paths import find_data_file
+
 DAY = 86400
 
 
@@ -46,7 +52,7 @@ def main(argv=None) -> int:
 
     import rclpy
     from carruthers_interfaces.msg import Schedule
-    from carruthers_ros.interfaces.msg_json import message_to_dict
+    # lazy: loads rclpy, which this module does not load at import
     from carruthers_ros.tools.operator_client import OperatorClient, block_changes
 
     out = Path(options.out)
@@ -55,8 +61,6 @@ def main(argv=None) -> int:
     # The mission configuration authenticates blackout updates: this run's operator gets a
     # fresh key in a private file outside the repository.
     import tempfile
-    from carruthers_ros.interfaces.auth import new_key, write_key_file
-    from carruthers_ros.model.paths import find_data_file
     secrets_dir = Path(tempfile.mkdtemp(prefix='carruthers-keys-'))
     key = new_key()
     keys = write_key_file(secrets_dir / 'operator_keys.yaml', {'readiness-test': key})
@@ -158,9 +162,8 @@ def _write(path: Path, data) -> None:
 
 def _pictures(first, second, first_blackouts, second_blackouts, out: Path) -> None:
     """Timeline pictures of both approved plans, drawn from the messages."""
-    from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
+    # lazy: loads astropy, which only the pictures at the end need
     from carruthers_ros.model.scenario import load_scenario
-    from carruthers_ros.audit.plots import schedule_timeline
     from datetime import datetime, timezone
 
     def iso(t):
