@@ -100,3 +100,10 @@ def test_two_processes_exchange_a_nested_schedule(tmp_path, ros_env):
     assert 'blocks=4 images=24' in listener.stdout
     got = json.loads(received.read_text())
     assert dict(leaves(got)) == dict(leaves(sent))
+
+
+def test_message_times_as_iso_utc():
+    from builtin_interfaces.msg import Time
+    from carruthers_ros.interfaces.convert import iso_utc
+    assert iso_utc(Time(sec=1762732800, nanosec=0)) == '2025-11-10T00:00:00Z'
+    assert iso_utc(Time(sec=1762732800, nanosec=999_000_000)) == '2025-11-10T00:00:00Z'

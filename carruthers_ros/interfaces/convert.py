@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from datetime import datetime, timezone
 from typing import TYPE_CHECKING, Dict, List, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
@@ -29,6 +30,12 @@ from carruthers_ros.model.schedule import Blackout, Image
 
 if TYPE_CHECKING:  # only for annotations: blackout_set_to_msg imports it when run
     from carruthers_interfaces.msg import BlackoutSet as BlackoutSetMsg
+
+
+def iso_utc(t: Time) -> str:
+    """A message time as ISO 8601 UTC to the second, the form configs and parameters take."""
+    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc).strftime(
+        '%Y-%m-%dT%H:%M:%SZ')
 
 
 def stamp(scenario, seconds: int) -> Time:

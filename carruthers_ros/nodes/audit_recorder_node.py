@@ -42,6 +42,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
                                        PlanningStatus, Schedule, ValidationReport)
 
 from carruthers_ros.audit import bag_format, bag_recorder
+from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
@@ -71,11 +72,6 @@ def type_name(msg_class) -> str:
     return f'{module}/msg/{msg_class.__name__}'
 
 
-def _iso(t) -> str:
-    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc).strftime(
-        '%Y-%m-%dT%H:%M:%SZ')
-
-
 def route_of(topic: str, data: bytes) -> Dict[str, Any]:
     """What the recorder needs to know of a message to file it: its cycle and meaning."""
     if topic == PLANNING_CYCLE:
@@ -89,8 +85,8 @@ def route_of(topic: str, data: bytes) -> Dict[str, Any]:
                 'planning_cycle_id': m.planning_cycle_id, 'scheduler_run_id': m.scheduler_run_id,
                 'blackout_revision': m.blackout_revision, 'blackout_reason': m.blackout_reason,
                 'constraint_revision': m.constraint_revision, 'config_sha256': m.config_sha256,
-                'scenario_name': m.scenario_name, 'horizon_start_utc': _iso(m.horizon_start),
-                'horizon_end_utc': _iso(m.horizon_end), 'planner': m.planner,
+                'scenario_name': m.scenario_name, 'horizon_start_utc': iso_utc(m.horizon_start),
+                'horizon_end_utc': iso_utc(m.horizon_end), 'planner': m.planner,
                 'heuristic': m.heuristic, 'variants': m.variants, 'seed': m.seed,
                 'rollouts': m.rollouts, 'warm_start_steps': m.warm_start_steps,
                 'policy_path': m.policy_path, 'policy_sha256': m.policy_sha256,

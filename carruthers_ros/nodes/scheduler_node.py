@@ -34,6 +34,7 @@ import yaml
 from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintSet,
                                        PlanningCycle, PlanningStatus, Schedule)
 
+from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
@@ -42,12 +43,6 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
                                               CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
 from carruthers_ros.model.paths import find_data_file
-
-
-def _iso(t) -> str:
-    from datetime import datetime, timezone
-    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc).strftime(
-        '%Y-%m-%dT%H:%M:%SZ')
 
 
 class SchedulerNode(Node):
@@ -129,8 +124,8 @@ class SchedulerNode(Node):
         """The request of the next cycle: the inputs as the model reads them, and the settings."""
         t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
         return CycleRequest(
-            config=yaml.safe_load(cs.config_yaml), start_utc=_iso(cs.horizon_start),
-            end_utc=_iso(cs.horizon_end),
+            config=yaml.safe_load(cs.config_yaml), start_utc=iso_utc(cs.horizon_start),
+            end_utc=iso_utc(cs.horizon_end),
             blackouts=tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)),
                              int(w.duration_s), w.reason, w.id) for w in bs.windows),
             revision=bs.revision, cycle=self.cycle, scenario_name=cs.scenario_name,

@@ -36,7 +36,8 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, Constraint
                                        ValidationReport)
 
 from carruthers_ros.audit.bag_reader import latest_message
-from carruthers_ros.interfaces.convert import blackout_set_from_msg, images_from_msg, report_to_msg
+from carruthers_ros.interfaces.convert import (blackout_set_from_msg, images_from_msg, iso_utc,
+                                               report_to_msg)
 from carruthers_ros.nodes import shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
@@ -44,12 +45,6 @@ from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDU
                                               VALIDATION_REPORT)
 from carruthers_ros.model.schedule import Schedule as ModelSchedule
 from carruthers_ros.model.validator import CHECK_IDS, READINGS, ScheduleError, validate
-
-
-def _iso(t) -> str:
-    from datetime import datetime, timezone
-    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc).strftime(
-        '%Y-%m-%dT%H:%M:%SZ')
 
 
 class ValidatorNode(Node):
@@ -140,7 +135,7 @@ class ValidatorNode(Node):
         # lazy: loads astropy; the node needs it only once it builds a scenario
         from carruthers_ros.model.scenario import load_scenario
         cs = self.constraint_set
-        key = (cs.config_sha256, _iso(cs.horizon_start), _iso(cs.horizon_end))
+        key = (cs.config_sha256, iso_utc(cs.horizon_start), iso_utc(cs.horizon_end))
         if key not in self._scenarios:
             self._scenarios = {key: load_scenario(cs.scenario_name,
                                                   config=yaml.safe_load(cs.config_yaml),

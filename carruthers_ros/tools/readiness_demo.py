@@ -34,7 +34,7 @@ from pathlib import Path
 
 from carruthers_ros.audit.plots import schedule_timeline
 from carruthers_ros.interfaces.auth import new_key, write_key_file
-from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
+from carruthers_ros.interfaces.convert import blackout_set_from_msg, iso_utc, placements_from_msg
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.paths import find_data_file
 
@@ -164,11 +164,8 @@ def _pictures(first, second, first_blackouts, second_blackouts, out: Path) -> No
     """Timeline pictures of both approved plans, drawn from the messages."""
     # lazy: loads astropy, which only the pictures at the end need
     from carruthers_ros.model.scenario import load_scenario
-    from datetime import datetime, timezone
-
-    def iso(t):
-        return datetime.fromtimestamp(t.sec, timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
-    scenario = load_scenario(start_utc=iso(first.horizon_start), end_utc=iso(first.horizon_end))
+    scenario = load_scenario(start_utc=iso_utc(first.horizon_start),
+                             end_utc=iso_utc(first.horizon_end))
     for msg, windows in ((first, first_blackouts), (second, second_blackouts)):
         planned = scenario.with_blackouts(blackout_set_from_msg(scenario, windows))
         schedule_timeline(planned, placements_from_msg(planned, msg),
