@@ -92,7 +92,8 @@ def main(argv=None) -> int:
         print(f'| {label} | {J:.3f} | {cell[MISSION]} | {cell[PAPER]} | {sci1} |')
         name = label.split(' (')[0].replace(' ', '_')
         (options.out / f'{name}.schedule_msg.json').write_text(json.dumps(
-            schedule_message_dict(scenario, placements, label, J, not verdict[MISSION]),
+            schedule_message_dict(scenario, placements, label, J,
+                                  not (verdict[MISSION] or verdict[PAPER])),
             indent=1))
     (options.out / 'readings.json').write_text(json.dumps(rows, indent=1))
     print(f'{len(schedules) - failed} of {len(schedules)} pass both readings')
