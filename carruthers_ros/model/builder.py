@@ -32,6 +32,13 @@ a span with any non-Regime-1 cell counts as non-Regime-1 throughout (POWER-5);
 a block breaks a POWER-2 chain only if each of its images has Regime-1 time.
 Conservative means stricter than the validator, never looser.
 
+Replanning (KeptPlan): a builder can be given the approved blocks to keep. Each is
+executed at its approved start when the mask still allows it there (else it is dropped,
+with the reason); no new block may run into a kept one, and before the freeze (mission
+time + the uplink lead) no new block starts at all, except a required sequence when a
+frozen block had to go (safety first: a new blackout inside the frozen window). The
+planner fills only the time in between, from the state the kept blocks leave behind.
+
 Cell arithmetic: regime counts are per-target cumulative sums in uint16 taken
 modulo 2**16; a difference over a span shorter than 2**16 cells (546 h) is exact.
 """
@@ -54,6 +61,29 @@ TAIL = 600  # seconds a channel stays on its target after an image when idle
 def _diff(cum: np.ndarray, rows, a, b) -> np.ndarray:
     """cum[rows, b] - cum[rows, a] for uint16 modular cumulative counts."""
     return (cum[rows, b].astype(np.int32) - cum[rows, a].astype(np.int32)) & 0xFFFF
+
+
+@dataclass(frozen=True)
+class KeptPlan:
+    """The approved blocks a replan keeps, and the freeze.
+
+    :param pins: (block index, start s) of each approved block to keep at its start.
+    :param freeze_s: blocks starting before this (mission time + uplink lead, seconds from
+        t0) are frozen: already uplinked, never moved; no new block starts before it.
+    """
+
+    pins: Tuple[Tuple[int, int], ...]
+    freeze_s: int = 0
+
+
+@dataclass(frozen=True)
+class DroppedBlock:
+    """A kept block the builder could not execute at its approved start, and why."""
+
+    block: int
+    start: int
+    frozen: bool
+    reason: str
 
 
 @dataclass
@@ -93,6 +123,8 @@ class MaskTables:
         self.earth_block = next(n for n, k in enumerate(self.kind) if k == EARTH_KIND)
         self.cal_block = next(n for n, k in enumerate(self.kind) if k == CALIBRATION_SEQUENCE)
         self.is_earth_target = np.array([b.target == EARTH for b in blocks])
+        self.is_required = self.is_sci4.copy()
+        self.is_required[[self.earth_block, self.cal_block]] = True
 
         pad = int(self.end.max()) + self.tail + 2
         self.pad = pad
@@ -173,9 +205,11 @@ class MaskTables:
 class ScheduleBuilder:
     """The chronological planning state: clock, executed blocks, power bookkeeping."""
 
-    def __init__(self, scenario: Scenario, tables: Optional[MaskTables] = None):
+    def __init__(self, scenario: Scenario, tables: Optional[MaskTables] = None,
+                 kept: Optional[KeptPlan] = None):
         self.scenario = scenario
         self.tables = tables or MaskTables(scenario)
+        self.kept = kept
         limits = scenario.rules.limits
         step = scenario.step
         self.r2_max = limits.regime2_per_day // step
@@ -203,7 +237,98 @@ class ScheduleBuilder:
         self.earth_open: Dict[str, Optional[int]] = {c: None for c in CHANNELS}
         self.earth_days = set()
         self.cal_count = 0
+        self._pins_from(self.kept)
         self._process_blackouts()
+
+    def keep(self, kept: Optional[KeptPlan]) -> None:
+        """Start over with ``kept``'s blocks pinned at their approved starts (None: none)."""
+        self.kept = kept
+        self.reset()
+
+    def _pins_from(self, kept: Optional[KeptPlan]) -> None:
+        t = self.tables
+        pins = sorted(kept.pins if kept else (), key=lambda p: p[1])
+        for b, start in pins:
+            if start % t.step or not 0 <= b < t.n_blocks:
+                raise ValueError(f'kept block {b} at {start} s is not a block on the '
+                                 f'{t.step} s grid of this scenario')
+        self.pin_cells = np.array([s // t.step for _, s in pins], dtype=np.int64)
+        self.pin_blocks = np.array([b for b, _ in pins], dtype=np.int64)
+        self.next_pin = 0                       # index of the next pin not yet passed
+        self.freeze_cell = -(-int(kept.freeze_s) // t.step) if kept else 0
+        self.dropped: List[DroppedBlock] = []
+        self.frozen_dropped = False
+
+    # ------------------------------------------------------------ kept blocks
+    def _next_pin_cell(self) -> int:
+        return (int(self.pin_cells[self.next_pin]) if self.next_pin < len(self.pin_cells)
+                else self.tables.n_cells + self.tables.pad)
+
+    def pinned_ahead(self) -> List[Tuple[int, int]]:
+        """(block, cell) of every kept block not yet executed or dropped."""
+        return [(int(b), int(c)) for b, c in zip(self.pin_blocks[self.next_pin:],
+                                                  self.pin_cells[self.next_pin:])]
+
+    def due_pin(self) -> Optional[int]:
+        """The kept block to execute now, if one starts at this cell and may run.
+
+        Kept blocks the clock has passed, or that the mask forbids at their start, are
+        dropped (``self.dropped`` says why), so a planner calls this at every decision.
+        """
+        while self.next_pin < len(self.pin_cells):
+            cell, b = int(self.pin_cells[self.next_pin]), int(self.pin_blocks[self.next_pin])
+            if cell > self.cell:
+                return None
+            if cell == self.cell:
+                if self._base_mask()[b]:
+                    return b
+                reason = self._why_masked(b)
+            else:
+                reason = 'an earlier block now runs into its start'
+            self._drop(b, cell, reason)
+        return None
+
+    def yield_pins(self, until_cell: int, reason: str) -> bool:
+        """Drop the kept blocks starting before ``until_cell``, to make room for a required
+        sequence; refused (False, nothing dropped) when one of them is frozen or is itself a
+        required sequence."""
+        k = self.next_pin
+        while k < len(self.pin_cells) and self.pin_cells[k] < until_cell:
+            if (self.pin_cells[k] < self.freeze_cell
+                    or self.tables.is_required[self.pin_blocks[k]]):
+                return False
+            k += 1
+        while self.next_pin < k:
+            self.drop_pin(reason)
+        return True
+
+    def paper_mask(self) -> np.ndarray:
+        """The paper's dynamic mask now, without the kept blocks' restrictions."""
+        return self._base_mask()
+
+    def drop_pin(self, reason: str) -> None:
+        """Give up the kept block due now (a planner's own check refused it)."""
+        self._drop(int(self.pin_blocks[self.next_pin]), int(self.pin_cells[self.next_pin]),
+                   reason)
+
+    def _drop(self, b: int, cell: int, reason: str) -> None:
+        frozen = cell < self.freeze_cell
+        self.dropped.append(DroppedBlock(b, cell * self.tables.step, frozen, reason))
+        self.frozen_dropped |= frozen
+        self.next_pin += 1
+
+    def _why_masked(self, b: int) -> str:
+        t = self.tables
+        if not t.static_ok[self.cell, b]:
+            guard = self.scenario.rules.limits.blackout_guard
+            start = (self.cell + t.first[b]) * t.step - guard
+            end = (self.cell + t.end[b] + t.tail) * t.step + guard
+            if any(w.start < end and w.end > start for w in t.blackouts):
+                return 'a blackout (or its guard window) now overlaps it'
+            return 'no longer possible at its start (power regime or horizon)'
+        if t.is_sci4[b] and self.executed[b] > 0:
+            return 'its SCI-4 target is already done'
+        return 'the power budget left by the blocks before it no longer allows it'
 
     @property
     def time(self) -> int:
@@ -237,7 +362,23 @@ class ScheduleBuilder:
 
     # ------------------------------------------------------------------ mask
     def mask(self) -> np.ndarray:
-        """Blocks that may execute now (the do-nothing action is always allowed)."""
+        """Blocks a planner may start now (the do-nothing action is always allowed).
+
+        With kept blocks: nothing new may run into the next kept block's start, and before
+        the freeze only a required sequence replacing a dropped frozen block may start.
+        A kept block due now is executed through `due_pin`, not chosen from the mask.
+        """
+        ok = self._base_mask()
+        if self.kept is None:
+            return ok
+        t = self.tables
+        ok = ok & (self.cell + t.end <= self._next_pin_cell())
+        if self.cell < self.freeze_cell:
+            ok &= self.frozen_dropped & t.is_required
+        return ok
+
+    def _base_mask(self) -> np.ndarray:
+        """The paper's dynamic mask at the current cell."""
         t = self.tables
         c = self.cell
         if c >= t.n_cells:
@@ -280,10 +421,14 @@ class ScheduleBuilder:
     def execute(self, b: int) -> Placement:
         """Run block b now; the clock moves to the block's end."""
         t = self.tables
-        if not self.mask()[b]:
+        c = self.cell
+        pinned = (self.next_pin < len(self.pin_cells) and self.pin_cells[self.next_pin] == c
+                  and self.pin_blocks[self.next_pin] == b)
+        if not (self._base_mask()[b] if pinned else self.mask()[b]):
             raise ValueError(f'block {self.scenario.blocks[b].block_id} is masked at '
                              f't = {self.time} s')
-        c = self.cell
+        if pinned:
+            self.next_pin += 1
         block = self.scenario.blocks[b]
         row = t.target_index[b]
         span_s, span_e = c + t.first[b], c + t.end[b] + t.tail
@@ -331,8 +476,11 @@ class ScheduleBuilder:
         return placement
 
     def wait(self, cells: int = 1) -> None:
-        """The do-nothing action: hold for `cells` grid steps."""
-        self.cell = min(self.cell + max(1, cells), self.tables.n_cells)
+        """The do-nothing action: hold for `cells` grid steps (never past a kept block)."""
+        target = min(self.cell + max(1, cells), self.tables.n_cells)
+        if self.cell < self._next_pin_cell() < target:
+            target = self._next_pin_cell()
+        self.cell = target
         self._process_blackouts()
 
     def skip_to_opportunity(self) -> int:
@@ -341,6 +489,8 @@ class ScheduleBuilder:
         if self.cell >= t.n_cells:
             return 0
         target = int(t.next_opportunity[self.cell])
+        if self.cell <= self._next_pin_cell() < target:
+            target = self._next_pin_cell()
         skipped = target - self.cell
         if skipped:
             self.cell = target
@@ -355,4 +505,5 @@ class ScheduleBuilder:
         return [(self.scenario.blocks[p.block], p.start) for p in self.placements]
 
 
-__all__ = ['MaskTables', 'Placement', 'ScheduleBuilder', 'TAIL']
+__all__ = ['DroppedBlock', 'KeptPlan', 'MaskTables', 'Placement', 'ScheduleBuilder',
+           'TAIL']

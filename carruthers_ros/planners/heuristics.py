@@ -28,6 +28,14 @@ reservations (that block at its earliest feasible time in the missed window),
 which the next pass keeps free of other blocks. Perturbed variants shift the
 placement of the required observations at random; the best feasible instance of
 each heuristic is kept.
+
+Replanning (`HeuristicPlanner.repair`): the approved blocks to keep are pinned in the
+builder (model.builder.KeptPlan) and the heuristic fills only the time they leave free,
+from the state they leave behind. A day whose Earth sequence is kept gets no second one,
+a kept calibration is not anticipated while it still comes within SCI-5's 24 h, and a
+kept SCI-4 target is not done early. Where the result still breaks a constraint, the
+kept blocks (after the freeze) within a few hours of each violation are given up and
+the time around them planned again.
 """
 
 from __future__ import annotations
@@ -38,7 +46,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Type
 import numpy as np
 
 from carruthers_ros.model.blocks import CALIBRATION_TARGET, STAR
-from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.builder import (DroppedBlock, KeptPlan, MaskTables, ScheduleBuilder,
+                                         _diff)
 from carruthers_ros.model.cost import observations_from_images
 from carruthers_ros.model.rules import DAY, HOUR
 from carruthers_ros.model.scenario import Scenario
@@ -66,6 +75,7 @@ class StarSelector:
         self.state = cost.oed_state() if cost is not None and rule != 'baseline' else None
         self.oed_rule = {'a_optimal': 'A', 'd_optimal': 'D'}.get(rule)
         self._integration: Dict[int, Dict[Tuple[str, str], int]] = {}
+        self._pending: Dict[Tuple[str, str], List[Tuple[str, int]]] = {}
 
     def _candidate(self, block: int) -> Tuple[str, Dict[Tuple[str, str], int]]:
         if block not in self._integration:
@@ -75,15 +85,24 @@ class StarSelector:
     def choose(self, candidates: Sequence[int]) -> int:
         if self.state is None:
             return int(candidates[int(self.rng.integers(len(candidates)))])
+        self._flush()
         scores = self.cost.score_candidates(
             self.state, [self._candidate(int(b)) for b in candidates], self.oed_rule)
         return int(candidates[int(np.argmax(scores))])
 
     def observed(self, block: int) -> None:
         if self.state is not None:
+            # Folded into the state at the next choice: a repair executes hundreds of kept
+            # stars between two choices, and one update per (channel, filter) for all of
+            # them costs what one star's does (the information of seconds adds up).
             target, integration = self._candidate(block)
-            for (channel, filter_name), seconds in integration.items():
-                self.state.add(target, channel, filter_name, seconds)
+            for key, seconds in integration.items():
+                self._pending.setdefault(key, []).append((target, seconds))
+
+    def _flush(self) -> None:
+        if self._pending:
+            self.state.add_observations(self._pending)
+            self._pending = {}
 
 
 class HeuristicPlanner:
@@ -111,13 +130,14 @@ class HeuristicPlanner:
         self.earth = self.tables.earth_block
         self.cal = self.tables.cal_block
         self._reserved_blocks: set = set()
+        self.kept: Optional[KeptPlan] = None       # set by repair(): blocks a pass keeps
 
     # ------------------------------------------------------------ one pass
     def _pass(self, variant: int, reservations: Dict[int, int]) -> ScheduleBuilder:
         """Build one schedule; reservations: cell -> block that must start there."""
         rng = np.random.default_rng([self.seed, variant])
         t = self.tables
-        builder = self.builder_cls(self.scenario, t)
+        builder = self.builder_cls(self.scenario, t, kept=self.kept)
         selector = StarSelector(self.rule, self.scenario, self.cost, rng)
         # Perturbation: each day's Earth sequence waits until a random offset into the
         # day, and the SCI-4 targets are tried in a random order (variant 0: none).
@@ -131,9 +151,19 @@ class HeuristicPlanner:
             builder.skip_to_opportunity()
             if builder.done:
                 break
+            pin = builder.due_pin()
             c = builder.cell
-            mask = builder.mask()
             next_res = next((r for r in reserved if r >= c), None)
+            if pin is not None:
+                if pin == self.cal and min(builder.earth_imaging().values()) < cal_trigger:
+                    builder.drop_pin('SCI-5: it would now follow less than 21 h of Earth '
+                                     'imaging')
+                    continue
+                b = (None if t.is_required[pin] else self._make_room(
+                    builder, next_res, earth_delay, sci4_order, cal_trigger))
+                self._execute(builder, selector, pin if b is None else b)
+                continue
+            mask = builder.mask()
             if next_res == c:
                 b = reservations[c]
                 if mask[b]:
@@ -142,7 +172,12 @@ class HeuristicPlanner:
             # Nothing may run into a reservation, so a repaired observation keeps its slot.
             if next_res is not None:
                 mask = mask & (c + t.end <= next_res)
-            b = self._choose(builder, selector, mask, earth_delay, sci4_order, cal_trigger)
+            due = self._required(builder, mask, earth_delay, sci4_order, cal_trigger)
+            b = due[0] if due else None
+            if b is None and builder.kept is not None:
+                b = self._make_room(builder, next_res, earth_delay, sci4_order, cal_trigger)
+            if b is None:
+                b = self._star(builder, selector, mask)
             if b is None:
                 builder.wait()
             else:
@@ -154,24 +189,61 @@ class HeuristicPlanner:
         if self.scenario.blocks[b].kind == STAR:
             selector.observed(b)
 
-    def _choose(self, builder: ScheduleBuilder, selector: StarSelector, mask: np.ndarray,
-                earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
-                ) -> Optional[int]:
+    def _make_room(self, builder: ScheduleBuilder, next_res: Optional[int],
+                   earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
+                   ) -> Optional[int]:
+        """A required sequence due now that only kept blocks are in the way of: the kept stars
+        in its way go (never frozen blocks, never another required sequence) and it is
+        returned, to run now; None if there is none."""
         t = self.tables
         c = builder.cell
-        # SCI-5: as soon as every channel has 21 h of Earth imaging since the last one.
-        if mask[self.cal] and min(builder.earth_imaging().values()) >= cal_trigger:
-            return self.cal
-        # SCI-3: the day's Earth sequence as soon as it is available (after the variant's delay).
+        for r in self._required(builder, builder.paper_mask(), earth_delay, sci4_order,
+                                cal_trigger):
+            if ((next_res is None or c + t.end[r] <= next_res)
+                    and builder.yield_pins(c + int(t.end[r]), 'makes room for '
+                                           f'{self.scenario.blocks[r].block_id}')
+                    and builder.mask()[r]):
+                return r
+        return None
+
+    def _required(self, builder: ScheduleBuilder, mask: np.ndarray, earth_delay: np.ndarray,
+                  sci4_order: List[int], cal_trigger: int) -> List[int]:
+        """The required sequences (SCI-5, SCI-3, SCI-4) due now, the most urgent first."""
+        t = self.tables
+        c = builder.cell
+        ahead_cells = builder.pin_cells[builder.next_pin:]
+        ahead_blocks = builder.pin_blocks[builder.next_pin:]
+        due: List[int] = []
+        # SCI-5: as soon as every channel has 21 h of Earth imaging since the last one
+        # (unless a kept calibration still comes before the 24 h are up).
+        if mask[self.cal]:
+            imaging = builder.earth_imaging()
+            if min(imaging.values()) >= cal_trigger:
+                slack = (self.scenario.rules.limits.earth_cal_max - max(imaging.values())
+                         - self.scenario.blocks[self.cal].first_image_offset) // t.step
+                if not np.any((ahead_blocks == self.cal) & (ahead_cells <= c + slack)):
+                    due.append(self.cal)
+        # SCI-3: the day's Earth sequence as soon as it is available (after the variant's delay),
+        # unless the day keeps its approved one.
         day = c // t.day
         if (mask[self.earth] and day not in builder.earth_days
-                and c - day * t.day >= earth_delay[day]):
-            return self.earth
+                and c - day * t.day >= earth_delay[day]
+                and not np.any((ahead_blocks == self.earth)
+                               & ((ahead_cells + t.first[self.earth]) // t.day == day))):
+            due.append(self.earth)
         # SCI-4: each calibration target once, as soon as it can be done (a repaired one
-        # waits for its reservation).
+        # waits for its reservation, a kept one for its approved start).
         for b in sci4_order:
-            if mask[b] and builder.executed[b] == 0 and b not in self._reserved_blocks:
-                return b
+            if (mask[b] and builder.executed[b] == 0 and b not in self._reserved_blocks
+                    and not np.any(ahead_blocks == b)):
+                due.append(b)
+        return due
+
+    def _star(self, builder: ScheduleBuilder, selector: StarSelector, mask: np.ndarray
+              ) -> Optional[int]:
+        """The star block to fill the time with, if the mask allows one."""
+        t = self.tables
+        c = builder.cell
         stars = self.star_blocks[mask[self.star_blocks]]
         if len(stars) == 0:
             return None
@@ -191,11 +263,15 @@ class HeuristicPlanner:
         """Turn SCI-3/4/5 findings into reservations for the next pass; returns how many."""
         t = self.tables
         added = 0
+        # A repair keeps the approved blocks: a reservation goes after the freeze and
+        # around them.
+        kept = dict(self.kept_cells())
+        first = builder.freeze_cell
         missing_sci4 = [b for b in self.sci4_blocks if builder.executed[b] == 0]
         for b in missing_sci4:
-            cells = np.flatnonzero(t.static_ok[:, b])
+            cells = np.flatnonzero(t.static_ok[first:, b]) + first
             free = [int(x) for x in cells if x not in reservations
-                    and not _overlaps(x, b, reservations, t)]
+                    and not _overlaps(x, b, reservations, t) and not _overlaps(x, b, kept, t)]
             if free:
                 reservations[free[0]] = b
                 added += 1
@@ -204,15 +280,19 @@ class HeuristicPlanner:
                 day = v.time // DAY
                 cells = np.flatnonzero(t.static_ok[day * t.day:(day + 1) * t.day, self.earth])
                 for x in cells + day * t.day:
+                    if x < first or _overlaps(int(x), self.earth, kept, t):
+                        continue
                     if not _overlaps(int(x), self.earth, reservations, t):
                         reservations[int(x)] = self.earth
                         added += 1
                         break
             elif v.constraint == 'SCI-5':
                 # Calibrate earlier: a reservation at the first feasible cell after the gap start.
-                start = v.time // t.step + 1
+                start = max(v.time // t.step + 1, first)
                 cells = np.flatnonzero(t.static_ok[start:, self.cal]) + start
                 for x in cells:
+                    if _overlaps(int(x), self.cal, kept, t):
+                        continue
                     if not _overlaps(int(x), self.cal, reservations, t):
                         reservations[int(x)] = self.cal
                         added += 1
@@ -234,6 +314,40 @@ class HeuristicPlanner:
         # The method's cost is every variant it tried, not just the kept one.
         best.wall_s = time.perf_counter() - started
         return best
+
+    def kept_cells(self) -> List[Tuple[int, int]]:
+        """(cell, block) of each block the current repair keeps (none outside a repair)."""
+        if self.kept is None:
+            return []
+        return [(s // self.tables.step, b) for b, s in self.kept.pins]
+
+    def _unsafe_blocks(self, result: PlanResult) -> set:
+        """(block, start) of the placed blocks a POWER or INST violation names: safety first,
+        so a repair gives them up even when frozen."""
+        images = result.schedule.images
+        named = [(images[i].block_id, images[i].start) for v in result.report.violations
+                 if v.constraint.startswith(('POWER', 'INST')) for i in v.images]
+        return {(b, start) for b, start in result.placements
+                if any(nb == b and start <= ns < start + self.scenario.blocks[b].duration
+                       for nb, ns in named)}
+
+    def _release_spans(self, result: PlanResult, freeze_s: int, near_s: int
+                       ) -> List[Tuple[int, int]]:
+        """Where a failed repair gives up kept blocks: around each violation, and for a
+        missing SCI-4 target the span of its first possible start after the freeze."""
+        t = self.tables
+        spans = [(v.time - near_s, v.time + near_s) for v in result.report.violations
+                 if v.constraint != 'SCI-4']
+        done = {b for b, _ in result.placements}
+        first = -(-freeze_s // t.step)
+        for b in self.sci4_blocks:
+            if b in done:
+                continue
+            cells = np.flatnonzero(t.static_ok[first:, b])
+            if len(cells):
+                c = int(cells[0]) + first
+                spans.append((c * t.step, (c + int(t.end[b]) + t.tail) * t.step))
+        return spans
 
     def unobservable(self) -> List[str]:
         """SCI-4 targets with no feasible slot at all in this horizon (no planner can help)."""
@@ -268,7 +382,76 @@ class HeuristicPlanner:
                 if self.cost is not None else float('nan'))
         return PlanResult(METHOD_NAMES[self.rule], schedule,
                           [(p.block, p.start) for p in builder.placements], report, cost,
-                          time.perf_counter() - started, variant, repairs, notes)
+                          time.perf_counter() - started, variant, repairs, notes,
+                          list(builder.dropped))
+
+    def repair(self, kept: KeptPlan, variants: int = 1, rounds: int = 4,
+               near_s: int = 6 * HOUR) -> PlanResult:
+        """Replan around the approved blocks in ``kept``: fill only the time they leave free.
+
+        Each variant's pass keeps every block of ``kept`` the mask still allows at its start.
+        Where the result breaks a constraint, the kept blocks after the freeze that start
+        within ``near_s`` of a violation are given up and the pass runs again (at most
+        ``rounds`` times); frozen blocks are never given up. The best variant is returned,
+        its notes saying what was kept and dropped.
+        """
+        started = time.perf_counter()
+        t = self.tables
+        best: Optional[PlanResult] = None
+        for variant in range(max(1, variants)):
+            pins = list(kept.pins)
+            span_rounds = 0
+            released: Dict[Tuple[int, int], str] = {}
+            for _ in range(rounds + 16):
+                # The pass makes room for a due required sequence itself (yield_pins), so the
+                # reservations of a plan from scratch stay out of it: they would hold a
+                # missed SCI-4 target to a slot that kept blocks occupy.
+                self.kept, repairs = KeptPlan(tuple(pins), kept.freeze_s), self.max_repairs
+                self.max_repairs = 0
+                try:
+                    result = self.plan_variant(variant)
+                finally:
+                    self.kept, self.max_repairs = None, repairs
+                if result.feasible:
+                    break
+                self.progress('repair round: ' + '; '.join(
+                    f'{v.constraint} at {v.time} s: {v.message}'
+                    for v in result.report.violations[:6]))
+                # Safety first: kept blocks a POWER or INST finding names go, frozen or not
+                # (one at a time: in the paper's reading a dropped block's predecessor then
+                # holds its target longer). Then, at most `rounds` times, the kept blocks
+                # after the freeze around the other findings.
+                unsafe = self._unsafe_blocks(result) & set(pins)
+                if unsafe:
+                    keep = [p for p in pins if p not in unsafe]
+                    why = 'a POWER/INST finding of the validator names it'
+                else:
+                    span_rounds += 1
+                    if span_rounds > rounds:
+                        break
+                    spans = self._release_spans(result, kept.freeze_s, near_s)
+                    keep = [(b, s) for b, s in pins if s < kept.freeze_s or not any(
+                        s < e and a < s + int(t.end[b]) * t.step for a, e in spans)]
+                    why = 'given up to restore feasibility nearby'
+                if len(keep) == len(pins):
+                    break
+                released.update({p: why for p in pins if p not in keep})
+                pins = keep
+            final = set(result.placements)
+            gone = [DroppedBlock(b, s, s < kept.freeze_s, why)
+                    for (b, s), why in released.items() if (b, s) not in final]
+            result.dropped = [d for d in result.dropped if (d.block, d.start) not in final] + gone
+            result.notes.append(
+                f'repair: {len(kept.pins) - len(result.dropped)} of {len(kept.pins)} approved '
+                f'blocks kept; {len(gone)} given up to restore feasibility, '
+                f'{len(result.dropped) - len(gone)} no longer possible')
+            self.progress(f'{METHOD_NAMES[self.rule]} repair variant {variant}: '
+                          f'{"feasible" if result.feasible else "infeasible"}, '
+                          f'J = {result.cost:.2f}')
+            if best is None or _better(result, best):
+                best = result
+        best.wall_s = time.perf_counter() - started
+        return best
 
 
 def _overlaps(cell: int, block: int, reservations: Dict[int, int], t: MaskTables) -> bool:

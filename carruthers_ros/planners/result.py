@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import List, Tuple
 
+from carruthers_ros.model.builder import DroppedBlock
 from carruthers_ros.model.schedule import Schedule
 from carruthers_ros.model.validator import ValidationReport
 
@@ -39,6 +40,8 @@ class PlanResult:
     variant: int = 0
     repairs: int = 0
     notes: List[str] = field(default_factory=list)
+    # A repair: the kept blocks it had to drop, and why (empty for a plan from scratch).
+    dropped: List[DroppedBlock] = field(default_factory=list)
 
     @property
     def feasible(self) -> bool:

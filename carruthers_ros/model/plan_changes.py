@@ -1,0 +1,171 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""What a replan keeps of the approved plan, and what it changed, in operators' terms.
+
+An approved plan is a list of (block id, start s from t0). A replan starts from it:
+`kept_plan_of` turns it into the builder's `KeptPlan` (the blocks to keep and the
+freeze: mission time + the uplink lead), and `compare_plans` says what the new plan
+did to it: blocks kept at the same second, moved, added and removed, each split into
+*frozen* (approved to start before the freeze), *near a change* (within ±12 h of a
+blackout window that was added, removed or changed) and *elsewhere*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List, Sequence, Tuple
+
+from .builder import KeptPlan
+from .rules import HOUR
+from .schedule import Blackout
+
+NEAR_CHANGE_S = 12 * HOUR
+REGIONS = ('frozen', 'near_change', 'elsewhere')
+KINDS = ('kept', 'moved', 'added', 'removed')
+
+ApprovedBlock = Tuple[str, int]      # (block id, start s from t0)
+
+
+def kept_plan_of(scenario, approved: Sequence[ApprovedBlock], freeze_s: int
+                 ) -> Tuple[KeptPlan, List[str]]:
+    """The builder's KeptPlan of an approved plan; also the ids the scenario does not know.
+
+    An id missing from the scenario's block library (a library change) cannot be kept.
+    """
+    index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
+    pins, unknown = [], []
+    for block_id, start in approved:
+        if str(block_id) in index:
+            pins.append((index[str(block_id)], int(start)))
+        else:
+            unknown.append(str(block_id))
+    return KeptPlan(tuple(sorted(pins, key=lambda p: p[1])), int(freeze_s)), unknown
+
+
+def changed_windows(before: Sequence[Blackout], after: Sequence[Blackout]
+                    ) -> List[Tuple[int, int]]:
+    """(start, end) of every blackout window added, removed or changed between two sets.
+
+    Windows are matched by id (by extent when they have none); a moved window contributes
+    both its old and its new extent.
+    """
+    def key(w: Blackout):
+        return w.window_id or f'@{w.start}+{w.duration}'
+    old = {key(w): w for w in before}
+    new = {key(w): w for w in after}
+    out = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k), new.get(k)
+        if a is not None and b is not None and (a.start, a.duration) == (b.start, b.duration):
+            continue
+        out += [(w.start, w.end) for w in (a, b) if w is not None]
+    return sorted(out)
+
+
+@dataclass
+class PlanChanges:
+    """What a replan did to the approved plan.
+
+    :param counts: region -> kind -> number of blocks (regions: frozen, near_change,
+        elsewhere; kinds: kept, moved, added, removed). A moved block is counted where
+        it was approved; an added one where it now starts.
+    :param blocks: region -> kind -> 'block id @ start s' of each (moved: old -> new).
+    :param changed: (start, end) of the blackout windows that changed.
+    :param freeze_s: the freeze the replan honoured (seconds from t0).
+    :param cost_before: J of the approved plan; cost_after: J of the new one.
+    """
+
+    counts: Dict[str, Dict[str, int]]
+    blocks: Dict[str, Dict[str, List[str]]]
+    changed: List[Tuple[int, int]] = field(default_factory=list)
+    freeze_s: int = 0
+    cost_before: float = float('nan')
+    cost_after: float = float('nan')
+
+    def total(self, kind: str) -> int:
+        return sum(self.counts[r][kind] for r in REGIONS)
+
+    def kept_share(self, region: str) -> float:
+        """Share of the region's approved blocks kept at the same second (1.0 if none)."""
+        c = self.counts[region]
+        approved = c['kept'] + c['moved'] + c['removed']
+        return c['kept'] / approved if approved else 1.0
+
+    def summary(self) -> str:
+        parts = []
+        for region in REGIONS:
+            c = self.counts[region]
+            approved = c['kept'] + c['moved'] + c['removed']
+            parts.append(f'{region.replace("_", " ")}: {c["kept"]}/{approved} kept, '
+                         f'{c["moved"]} moved, {c["removed"]} removed, {c["added"]} added')
+        return (f'{"; ".join(parts)}; J {self.cost_before:.4f} -> {self.cost_after:.4f}')
+
+    def as_dict(self) -> Dict[str, object]:
+        return {'counts': self.counts, 'blocks': self.blocks,
+                'changed': [list(w) for w in self.changed], 'freeze_s': self.freeze_s,
+                'cost_before': self.cost_before, 'cost_after': self.cost_after}
+
+
+def compare_plans(scenario, approved: Sequence[ApprovedBlock],
+                  new: Sequence[ApprovedBlock], changed: Sequence[Tuple[int, int]],
+                  freeze_s: int, near_s: int = NEAR_CHANGE_S,
+                  cost_before: float = float('nan'), cost_after: float = float('nan')
+                  ) -> PlanChanges:
+    """Kept, moved, added and removed blocks of ``new`` against ``approved``, by region.
+
+    Per block id, starts present in both are kept; the rest are paired in time order as
+    moved, and what is left over is removed (approved only) or added (new only).
+    """
+    duration = {b.block_id: b.duration for b in scenario.blocks}
+
+    def region(block_id: str, start: int) -> str:
+        if start < freeze_s:
+            return 'frozen'
+        end = start + duration.get(block_id, 0)
+        if any(start < e + near_s and s - near_s < end for s, e in changed):
+            return 'near_change'
+        return 'elsewhere'
+
+    counts = {r: {k: 0 for k in KINDS} for r in REGIONS}
+    blocks: Dict[str, Dict[str, List[str]]] = {r: {k: [] for k in KINDS} for r in REGIONS}
+    old_by: Dict[str, List[int]] = {}
+    new_by: Dict[str, List[int]] = {}
+    for block_id, start in approved:
+        old_by.setdefault(str(block_id), []).append(int(start))
+    for block_id, start in new:
+        new_by.setdefault(str(block_id), []).append(int(start))
+
+    def note(r: str, kind: str, text: str) -> None:
+        counts[r][kind] += 1
+        blocks[r][kind].append(text)
+
+    for block_id in sorted(set(old_by) | set(new_by)):
+        old = sorted(old_by.get(block_id, ()))
+        fresh = sorted(new_by.get(block_id, ()))
+        same = sorted(set(old) & set(fresh))
+        for s in same:
+            old.remove(s)
+            fresh.remove(s)
+            note(region(block_id, s), 'kept', f'{block_id} @ {s}')
+        for a, b in zip(old, fresh):
+            note(region(block_id, a), 'moved', f'{block_id} @ {a} -> {b}')
+        for a in old[len(fresh):]:
+            note(region(block_id, a), 'removed', f'{block_id} @ {a}')
+        for b in fresh[len(old):]:
+            note(region(block_id, b), 'added', f'{block_id} @ {b}')
+    return PlanChanges(counts, blocks, list(changed), int(freeze_s), cost_before, cost_after)
+
+
+__all__ = ['ApprovedBlock', 'KINDS', 'NEAR_CHANGE_S', 'PlanChanges', 'REGIONS',
+           'changed_windows', 'compare_plans', 'kept_plan_of']
