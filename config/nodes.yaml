@@ -39,6 +39,14 @@ scheduler_node:
                                  # (a blackout update): train this many steps from it first
     policy_dir: out/drl          # warm-started policies, one folder per cycle
     fallback_heuristic: true     # no policy fits the scenario: plan with the heuristic, and say so
+    repair: true                 # a replan keeps every approved block still feasible and fills
+                                 # only the freed time (docs/replanning.md)
+    uplink_lead_s: 86400         # blocks starting before now + 24 h are frozen (uplinked). "now"
+                                 # is the ROS clock: wall time here; /clock with use_sim_time in
+                                 # the demo and the tests
+    reoptimise_gain: 0.0         # > 0: plan everything after the freeze anew too, and take it when
+                                 # its J is lower by more than this share (0: keep the plan)
+    # With repair off: plan from scratch and choose among the candidates.
     stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
                                  # 0.5 % of the best J (J of one schedule spreads by 1.8 % between
                                  # noise seeds of the cost: measured, 8 seeds, one month)

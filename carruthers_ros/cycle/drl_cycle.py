@@ -31,6 +31,7 @@ from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipp
                                          trained_env)
 from carruthers_ros.drl.rollout import EpisodeResult, rollout
 from carruthers_ros.drl.training import ProblemSpec, train
+from carruthers_ros.model.builder import KeptPlan
 from carruthers_ros.model.schedule import Schedule, schedule_of
 
 
@@ -52,7 +53,8 @@ class CyclePlan:
 
 
 def plan_cycle(scenario, settings: PlannerSettings,
-               progress: Callable[[str, float, str], None]) -> CyclePlan:
+               progress: Callable[[str, float, str], None],
+               kept: Optional[KeptPlan] = None) -> CyclePlan:
     """One planning cycle on a prepared scenario (its blackout revision applied).
 
     The policy is the first of: ``settings.policy_path`` (an operator's choice),
@@ -62,6 +64,9 @@ def plan_cycle(scenario, settings: PlannerSettings,
     differs) and ``warm_start_steps`` > 0, it is first trained that many steps on this one:
     the paper's on-demand retraining, started warm. Without any policy, ``scratch_steps``
     trains one from scratch (else ValueError: the node then falls back to its heuristic).
+    A replan (``kept``: the approved blocks to keep) rolls out from them with the policy as
+    is: it fills only the time they leave free, which a warm start on the new blackouts
+    would not change enough to pay for its minutes.
     progress(phase, fraction, message) gets 'training' and 'rollout' updates.
     """
     started = time.perf_counter()
@@ -92,7 +97,10 @@ def plan_cycle(scenario, settings: PlannerSettings,
                          "give it as the scheduler's policy_path parameter")
     fingerprint = scenario.fingerprint()
     trained_on = policy_fingerprint(policy) if policy else None
-    if policy and trained_on == fingerprint:
+    if kept is not None and policy:
+        notes.append(f'repair: rolling out policy {policy} from the {len(kept.pins)} approved '
+                     'blocks, no warm start')
+    elif policy and trained_on == fingerprint:
         notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): '
                      'no retraining')
     elif warm > 0:
@@ -127,7 +135,7 @@ def plan_cycle(scenario, settings: PlannerSettings,
                  f', J = {result.cost:.3f}')
 
     ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
-                 env_overrides=trained_env(policy), on_episode=tick)
+                 env_overrides=trained_env(policy), on_episode=tick, kept=kept)
     chosen = ro.chosen()
     notes.append(ro.summary())
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,

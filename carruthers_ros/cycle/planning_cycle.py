@@ -15,9 +15,13 @@
 
 `run_planning_cycle` runs in the child process a `worker.PlanningWorker` starts: it
 builds the scenario of the request (the constraint set's config, the horizon, the
-blackout windows of one revision), plans with the heuristic or the DRL planner,
-prefers the candidate that keeps most of the approved plan, and returns the
-Schedule message (as a dict) and what the audit trail records of the cycle.
+blackout windows of one revision), plans with the heuristic or the DRL planner, and
+returns the Schedule message (as a dict) and what the audit trail records of the cycle.
+
+A replan (the request carries the approved plan) repairs it: blocks that start before
+mission time + the uplink lead are frozen, every approved block still feasible is kept,
+and the planner fills only the freed time (`_replan`). What changed is reported by
+region (frozen, near a changed window, elsewhere; `model.plan_changes`).
 """
 
 from __future__ import annotations
@@ -28,8 +32,10 @@ from typing import Any, Callable, Dict, List, Optional
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.interfaces.convert import schedule_message_dict
 from carruthers_ros.model.blackouts import BlackoutSet
-from carruthers_ros.model.builder import MaskTables
+from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.cost import ScienceCost
+from carruthers_ros.model.plan_changes import (PlanChanges, changed_windows, compare_plans,
+                                               kept_plan_of)
 from carruthers_ros.model.scenario import load_scenario
 from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
@@ -49,8 +55,14 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
     scenario = scenario.with_blackouts(BlackoutSet(int(request.revision), windows,
                                                    request.reason))
     planner = settings.planner
+    if planner not in ('heuristic', 'drl'):
+        raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
     candidates: List[Dict[str, Any]] = []      # every candidate, for the audit trail
-    if planner == 'heuristic':
+    previous = request.previous_blocks
+    changes: Optional[PlanChanges] = None
+    if previous and settings.repair:
+        result, changes = _replan(scenario, request, progress, candidates)
+    elif planner == 'heuristic':
         result = _plan_heuristic(scenario, settings, progress, candidates)
     elif planner == 'drl':
         # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
@@ -66,11 +78,8 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
                      f'{settings.heuristic} heuristic instead')
             result = _plan_heuristic(scenario, settings, progress, candidates)
             result.notes.insert(0, f'drl planner unavailable: {exc}')
-    else:
-        raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
-    previous = request.previous_blocks
     tolerance = float(settings.stability_tolerance or 0.0)
-    if previous and tolerance > 0:
+    if previous and tolerance > 0 and changes is None:
         result = prefer_stable(scenario, result, previous, tolerance,
                                int(settings.stability_window_s or 0))
     progress('validating', 0.97, 'checking the best schedule with the validator')
@@ -85,7 +94,114 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
             'notes': list(result.notes), 'scenario_fingerprint': scenario.fingerprint(),
             'candidates': candidates or _candidates_of(result),
             'chosen_candidate': _chosen_index(result, candidates or _candidates_of(result)),
-            'policy_path': str(getattr(result, 'policy_path', '') or '')}
+            'policy_path': str(getattr(result, 'policy_path', '') or ''),
+            'changes': changes.as_dict() if changes is not None else None,
+            'changes_summary': changes.summary() if changes is not None else ''}
+
+
+def freeze_of(scenario, request: CycleRequest) -> int:
+    """Seconds from t0 before which approved blocks are frozen: mission time + uplink lead.
+
+    ValueError when mission time is past the horizon's end: nothing is left to replan.
+    """
+    if request.now_s is None:
+        return 0
+    now = int(request.now_s)
+    if now >= scenario.horizon:
+        raise ValueError(
+            f'mission time is {now - scenario.horizon} s after the horizon end '
+            f'({request.end_utc}): nothing is left to replan (the scheduler takes now from '
+            'its ROS clock; a demo or test sets use_sim_time and publishes /clock)')
+    return max(0, now + int(request.settings.uplink_lead_s))
+
+
+def _replan(scenario, request: CycleRequest, progress: Progress,
+            candidates: List[Dict[str, Any]]):
+    """Repair the approved plan; if that is infeasible (or, with ``reoptimise_gain``, worse by
+    more than that), plan everything after the freeze anew. Returns (result, changes)."""
+    settings = request.settings
+    freeze_s = freeze_of(scenario, request)
+    kept, unknown = kept_plan_of(scenario, request.previous_blocks, freeze_s)
+    frozen_only = KeptPlan(tuple(p for p in kept.pins if p[1] < freeze_s), freeze_s)
+    progress('training', 0.05, f'repairing the approved plan: {len(kept.pins)} blocks, '
+             f'{len(frozen_only.pins)} frozen (before {freeze_s} s)')
+    result = _plan_kept(scenario, settings, progress, candidates, kept)
+    notes = [f'repair of the approved plan: freeze at {freeze_s} s from t0 (mission time '
+             f'{request.now_s} s + uplink lead {settings.uplink_lead_s} s), '
+             f'{len(frozen_only.pins)} frozen blocks']
+    if unknown:
+        notes.append(f'{len(unknown)} approved blocks are not in this scenario\'s library: '
+                     + ', '.join(unknown[:5]))
+    gain = float(settings.reoptimise_gain or 0.0)
+    if not result.feasible or gain > 0:
+        progress('rollout', 0.6, 'planning everything after the freeze anew'
+                 + ('' if result.feasible else ': the repair is infeasible'))
+        fresh = _plan_kept(scenario, settings, progress, candidates, frozen_only)
+        if not result.feasible and (fresh.feasible or _violations(scenario, fresh)
+                                    < _violations(scenario, result)):
+            notes.append(f'the repair was infeasible ({_violations(scenario, result)} '
+                         'violations): planned everything after the freeze anew')
+            result = fresh
+        elif result.feasible and fresh.feasible and fresh.cost < result.cost * (1 - gain):
+            notes.append(f'reoptimised: J {fresh.cost:.4f} after the freeze anew beats the '
+                         f'repair\'s {result.cost:.4f} by more than {100 * gain:g} %')
+            result = fresh
+    if not result.feasible:
+        notes.append(f'no feasible continuation after the freeze at {freeze_s} s: '
+                     'the last approved plan stays in force')
+    for d in getattr(result, 'dropped', ()):
+        if d.frozen:
+            notes.append(f'frozen block {scenario.blocks[d.block].block_id} at {d.start} s '
+                         f'dropped: {d.reason}')
+    before = [(str(b), int(s)) for b, s in request.previous_blocks]
+    after = [(scenario.blocks[b].block_id, int(s)) for b, s in result.placements]
+    changed = changed_windows(tuple(Blackout(*w) for w in request.previous_blackouts),
+                              scenario.blackouts.windows)
+    changes = compare_plans(scenario, before, after, changed, freeze_s,
+                            cost_before=float(request.previous_cost), cost_after=result.cost)
+    result.notes[:0] = notes
+    result.notes.append('what changed: ' + changes.summary())
+    return result, changes
+
+
+def _violations(scenario, result) -> int:
+    return len(validate_readings(result.schedule, scenario.rules).violations)
+
+
+def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
+               candidates: List[Dict[str, Any]], kept: KeptPlan):
+    """One planner's plan from the kept blocks (DRL: rollouts, falling back to the heuristic
+    repair when no policy fits or no rollout is feasible)."""
+    if settings.planner == 'drl':
+        # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
+        from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
+        try:
+            result = drl_plan_cycle(scenario, settings, progress, kept=kept)
+        except ValueError as exc:
+            if not settings.fallback_heuristic:
+                raise
+            note = f'drl planner unavailable: {exc}'
+        else:
+            if result.feasible or not settings.fallback_heuristic:
+                return result
+            note = f'no feasible DRL rollout from the kept blocks ({result.notes[-1]})'
+        progress('rollout', 0.5, f'{note}; repairing with the {settings.heuristic} heuristic')
+        heuristic = _repair_heuristic(scenario, settings, progress, candidates, kept)
+        heuristic.notes.insert(0, note)
+        return heuristic
+    return _repair_heuristic(scenario, settings, progress, candidates, kept)
+
+
+def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
+                      candidates: List[Dict[str, Any]], kept: KeptPlan):
+    tables = MaskTables(scenario)
+    cost = ScienceCost(scenario.instrument, scenario.stars, seed=int(settings.seed))
+    planner = HeuristicPlanner(scenario, settings.heuristic, cost=cost, tables=tables,
+                               seed=int(settings.seed),
+                               progress=lambda m: progress('rollout', 0.5, m))
+    result = planner.repair(kept, variants=int(settings.variants))
+    candidates.append(candidate_record(len(candidates), result, int(settings.seed)))
+    return result
 
 
 def kept_blocks(scenario, placements, previous, window_s: int = 0) -> int:

@@ -56,6 +56,13 @@ class PlannerSettings:
         thousand steps from nothing plan worse than the heuristic the node falls back to;
         offline callers and the tests use it.
     :param training_profile: the config/training.yaml profile of training in a cycle.
+    :param repair: replanning with an approved plan keeps its blocks that are still
+        feasible and fills only the freed time (False: plan from scratch, then plan
+        stability's choice among the candidates).
+    :param uplink_lead_s: approved blocks starting before mission time + this are frozen:
+        already uplinked, never moved.
+    :param reoptimise_gain: also plan everything after the freeze from scratch, and take that
+        plan instead of the repair when its J is lower by more than this share (0: never).
     """
 
     planner: str = 'heuristic'
@@ -72,6 +79,9 @@ class PlannerSettings:
     stability_window_s: int = 0
     scratch_steps: int = 0
     training_profile: str = 'small'
+    repair: bool = True
+    uplink_lead_s: int = 86400
+    reoptimise_gain: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -86,8 +96,13 @@ class CycleRequest:
     :param cycle: the node's planning cycle id (stamped on the Schedule message).
     :param scenario_name: the constraint set's scenario name (None: the config's).
     :param reason: the blackout revision's reason.
-    :param previous_blocks: the approved plan, which plan stability disturbs least.
+    :param previous_blocks: the approved plan, which a replan repairs.
     :param settings: the planner settings.
+    :param now_s: mission time, seconds from the horizon start (the scheduler's ROS clock);
+        None: unknown, nothing frozen.
+    :param previous_blackouts: the windows the approved plan was planned against (for the
+        change report: which blocks lie near a changed window).
+    :param previous_cost: J of the approved plan.
     """
 
     config: Optional[Dict[str, Any]]
@@ -100,6 +115,9 @@ class CycleRequest:
     reason: str = ''
     previous_blocks: Tuple[PlacedBlock, ...] = ()
     settings: PlannerSettings = field(default_factory=PlannerSettings)
+    now_s: Optional[int] = None
+    previous_blackouts: Tuple[Window, ...] = ()
+    previous_cost: float = float('nan')
 
 
 __all__ = ['CycleRequest', 'PlacedBlock', 'PlannerSettings', 'Window']

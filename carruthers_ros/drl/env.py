@@ -93,6 +93,12 @@ t0 of the scenario, nothing executed. The ground truth g used by J' is drawn fro
 (``options={'cost_seed': s}`` fixes it): J' on one noise draw rewards a schedule fitted to
 that draw. The pool applies only when the env builds its own cost (``cost`` None).
 
+A replan (ours) resets from the approved plan: ``options={'kept_plan': KeptPlan}`` (see
+`carruthers_ros.model.builder.KeptPlan`) pins its blocks, and each is executed at its
+approved start when the mask still allows it (passed over without a decision, with its
+rewards); the agent decides only in the time the kept blocks leave free, and before the
+freeze not at all.
+
 ## Episode End
 
 Terminated when the clock reaches the horizon end; never truncated. With
@@ -561,7 +567,7 @@ class ScheduleEnv(gym.Env):
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
         super().reset(seed=seed)
-        self.builder.reset()
+        self.builder.keep((options or {}).get('kept_plan'))
         self._star_counts = np.zeros(len(self.combos))
         # Star seconds per (channel, filter) and target: the cost sums repeats anyway, and
         # one row per star keeps its parsing short.
@@ -685,7 +691,13 @@ class ScheduleEnv(gym.Env):
     def _advance(self) -> float:
         """Pass the cells that hold no decision, then settle what the clock has crossed."""
         b = self.builder
+        reward = 0.0
         while not b.done:
+            if b.kept is not None:
+                pin = b.due_pin()
+                if pin is not None:
+                    reward += self._execute(pin, check=True)
+                    continue
             if self.skip_idle:
                 b.skip_to_opportunity()
                 if b.done:
@@ -693,7 +705,6 @@ class ScheduleEnv(gym.Env):
             if not self.auto_wait or b.mask().any():
                 break
             b.wait(1)
-        reward = 0.0
         # SCI-5's upper bound: charged when a gap passes 24 h of Earth imaging, and again
         # at every further 24 h without a calibration (each a calibration missed), so never
         # calibrating is not cheaper than calibrating on time.

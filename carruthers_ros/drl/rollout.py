@@ -34,6 +34,7 @@ import torch
 
 from carruthers_ros.drl.env import observations_of, shared_cost
 from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
+from carruthers_ros.model.builder import KeptPlan
 from carruthers_ros.model.schedule import schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.result import PlanResult
@@ -129,11 +130,13 @@ class EpisodeRunner:
         self.masking = masking
         self.model = (MaskablePPO if masking else PPO).load(model_path, device='cpu')
 
-    def run(self, episode: int, seed: int, deterministic: bool = False) -> EpisodeResult:
+    def run(self, episode: int, seed: int, deterministic: bool = False,
+            kept: Optional[KeptPlan] = None) -> EpisodeResult:
+        """One episode (from ``kept``'s approved blocks when it is a replan)."""
         started = time.perf_counter()
         env, model = self.env, self.model
         torch.manual_seed(seed)
-        obs, _ = env.reset(seed=seed)
+        obs, _ = env.reset(seed=seed, options={'kept_plan': kept} if kept else None)
         total, info = 0.0, {}
         while True:
             if self.masking:
@@ -166,7 +169,7 @@ def _init_worker(args) -> None:
     _RUNNER = EpisodeRunner(*args)
 
 
-def _run_one(job: Tuple[int, int, bool]) -> EpisodeResult:
+def _run_one(job: Tuple[int, int, bool, Optional[KeptPlan]]) -> EpisodeResult:
     return _RUNNER.run(*job)
 
 
@@ -175,8 +178,8 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
             env_overrides: Optional[Mapping[str, Any]] = None, cost: Any = None,
             cost_seed: int = 0, masking: bool = True, progress: bool = True,
             start_method: Optional[str] = None,
-            on_episode: Optional[Callable[[EpisodeResult, int, int], None]] = None
-            ) -> RolloutResult:
+            on_episode: Optional[Callable[[EpisodeResult, int, int], None]] = None,
+            kept: Optional[KeptPlan] = None) -> RolloutResult:
     """Run ``episodes`` episodes of the policy and keep the best feasible schedule.
 
     :param workers: processes ('auto': one per core; 1: in this process).
@@ -186,6 +189,8 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     :param start_method: multiprocessing start method (default 'fork' where available: the
         workers share the scenario tables built here).
     :param on_episode: called as each episode finishes: (result, done so far, total).
+    :param kept: a replan: every episode starts from these approved blocks (the policy fills
+        only the time they leave free).
     :return: every episode and the best feasible one (None if none is feasible).
     """
     started = time.perf_counter()
@@ -196,7 +201,7 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     scenario, _ = spec.problem()                    # built before forking: shared pages
     if cost is None:
         shared_cost(scenario, cost_seed)
-    jobs = [(k, seed + k, deterministic) for k in range(n)]
+    jobs = [(k, seed + k, deterministic, kept) for k in range(n)]
     args = (spec, str(model_path), env_overrides, cost, cost_seed, masking)
     tick = _progress(n, progress)
 

@@ -20,6 +20,7 @@ cancels the cycle in flight. The candidate schedule is published for the
 validators; it is never marked feasible when the scheduler's own check rejects it.
 """
 
+import json
 import os
 import time
 from dataclasses import replace
@@ -71,6 +72,8 @@ class SchedulerNode(Node):
 
         self.constraint_set: Optional[ConstraintSet] = None
         self.blackout_set: Optional[BlackoutSet] = None
+        self.revisions: dict = {}                   # blackout revision -> its windows
+        self.mission_time = self.get_clock().now().to_msg()
         self.cycle = 0
         self.worker = PlanningWorker()
         self.running: Optional[tuple] = None        # (cycle, revision) in flight
@@ -118,20 +121,45 @@ class SchedulerNode(Node):
             stability_window_s=int(declare(
                 'stability_window_s', 3600,
                 'plan stability: an approved block counts as kept when the same block starts '
-                'within this many seconds of its approved start (0: exactly)')))
+                'within this many seconds of its approved start (0: exactly)')),
+            repair=bool(declare(
+                'repair', True,
+                'a replan keeps every approved block still feasible and fills only the freed '
+                'time (false: plan from scratch, then plan stability)')),
+            uplink_lead_s=int(declare(
+                'uplink_lead_s', 86400,
+                'approved blocks starting before now (the ROS clock: wall time, or /clock with '
+                'use_sim_time) + this many seconds are frozen: uplinked, never moved')),
+            reoptimise_gain=float(declare(
+                'reoptimise_gain', 0.0,
+                'also plan everything after the freeze anew and take it when its J is lower '
+                'than the repair\'s by more than this share (0: never, the plan is kept)')))
 
     def cycle_request(self, cs: ConstraintSet, bs: BlackoutSet) -> CycleRequest:
         """The request of the next cycle: the inputs as the model reads them, and the settings."""
         t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
+        stamp = self.get_clock().now()           # mission time: wall, or /clock (use_sim_time)
+        self.mission_time = stamp.to_msg()
+        now = stamp.nanoseconds * 1e-9
+        previous = tuple(self.previous_blocks(cs))
         return CycleRequest(
             config=yaml.safe_load(cs.config_yaml), start_utc=iso_utc(cs.horizon_start),
             end_utc=iso_utc(cs.horizon_end),
             blackouts=tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)),
                              int(w.duration_s), w.reason, w.id) for w in bs.windows),
             revision=bs.revision, cycle=self.cycle, scenario_name=cs.scenario_name,
-            reason=bs.reason, previous_blocks=tuple(self.previous_blocks(cs)),
+            reason=bs.reason, previous_blocks=previous,
             settings=replace(self.settings, last_policy=self.last_policy, run_dir=os.path.join(
-                self.policy_dir, f'{self.run_id}-cycle{self.cycle}')))
+                self.policy_dir, f'{self.run_id}-cycle{self.cycle}')),
+            now_s=int(now - t0) if previous else None,
+            previous_blackouts=self.approved_windows(t0) if previous else (),
+            previous_cost=float(self.approved.cost) if previous else float('nan'))
+
+    def approved_windows(self, t0: float):
+        """The blackout windows the approved plan was planned against (if this node saw them)."""
+        windows = self.revisions.get(int(self.approved.blackout_revision), ())
+        return tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)), int(w.duration_s),
+                      w.reason, w.id) for w in windows)
 
     def on_constraints(self, msg: ConstraintSet):
         self.constraint_set = msg
@@ -152,6 +180,7 @@ class SchedulerNode(Node):
         if self.blackout_set is not None and msg.revision <= self.blackout_set.revision:
             return  # a re-delivered or older revision
         self.blackout_set = msg
+        self.revisions[int(msg.revision)] = list(msg.windows)   # for the change report
         self.request_cycle()
 
     def request_cycle(self):
@@ -270,6 +299,11 @@ class SchedulerNode(Node):
             msg.notes = [str(n) for n in result.get('notes', [])]
             msg.scenario_fingerprint = str(result.get('scenario_fingerprint', ''))
             msg.message = '; '.join(result.get('violations', [])[:5])
+            if result.get('changes'):
+                msg.plan_changes = str(result.get('changes_summary', ''))
+                msg.plan_changes_json = json.dumps(result['changes'])
+                msg.uplink_lead_s = int(self.settings.uplink_lead_s)
+                msg.mission_time = self.mission_time
         msg.header.stamp = self.get_clock().now().to_msg()
         self.cycle_publisher.publish(msg)
 

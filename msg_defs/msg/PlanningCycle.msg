@@ -56,3 +56,12 @@ string message
 string[] notes
 # Fingerprint of the scenario the cycle built (names the scenario model and inputs).
 string scenario_fingerprint
+
+# A replan (empty on a plan from scratch): the mission time the scheduler's clock gave, the
+# uplink lead (approved blocks starting before mission time + lead are frozen), and what
+# changed against the approved plan.
+builtin_interfaces/Time mission_time
+uint32 uplink_lead_s
+string plan_changes          # one line: kept / moved / removed / added by frozen, near a
+                             # changed window (+-12 h) and elsewhere, with J before and after
+string plan_changes_json     # the same block by block (model.plan_changes.PlanChanges.as_dict)

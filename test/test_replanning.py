@@ -1,0 +1,175 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""Replanning by repair: the frozen near term stays, the rest of the plan is kept where it can be.
+
+Each change of the issue's four kinds is made here, on the one-month horizon: a new long
+window, a moved short window, two added short windows, and a change inside the frozen
+window. In each: every frozen block is identical or named as dropped with its reason; at
+least 95 % of the approved blocks away from the change (±12 h) keep their second; the
+result passes the validator in both readings; J is at most 0.5 % above a plan from scratch.
+"""
+
+import pytest
+
+from carruthers_ros.cycle.planning_cycle import freeze_of
+from carruthers_ros.cycle.request import CycleRequest
+from carruthers_ros.model.blackouts import BlackoutSet
+from carruthers_ros.model.builder import KeptPlan, MaskTables, ScheduleBuilder
+from carruthers_ros.model.cost import ScienceCost
+from carruthers_ros.model.plan_changes import changed_windows, compare_plans, kept_plan_of
+from carruthers_ros.model.scenario import load_scenario
+from carruthers_ros.model.schedule import Blackout
+from carruthers_ros.model.validator import validate_readings
+from carruthers_ros.planners.heuristics import HeuristicPlanner
+
+H, D = 3600, 86400
+START, END = '2025-11-10T00:00:00Z', '2025-12-10T00:00:00Z'
+NOW = 12 * H                      # mission time: noon on day 0
+LEAD = 24 * H                     # the default uplink lead
+
+
+@pytest.fixture(scope='module')
+def approved():
+    """The one-month default scenario and its approved D-optimal plan (a shorter horizon has
+    so few stars that one star's choice moves J by more than the 0.5 % under test)."""
+    scenario = load_scenario(start_utc=START, end_utc=END)
+    cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
+    plan = HeuristicPlanner(scenario, 'd_optimal', cost=cost).plan(1)
+    assert plan.feasible
+    return scenario, cost, plan
+
+
+def _changed(scenario, kind):
+    w = list(scenario.blackouts.windows)
+    if kind == 'new_long_window':
+        return w + [Blackout(9 * D + 2 * H, 12 * H, 'safe mode', 'safe-1')]
+    if kind == 'moved_short_window':
+        first = next(x for x in w if x.start > NOW + LEAD + 12 * H)
+        return [Blackout(first.start + D, first.duration, first.reason, first.window_id)
+                if x is first else x for x in w]
+    if kind == 'added_short_windows':
+        return w + [Blackout(10 * D + 5 * H, 3 * H, 'pass', 'pass-1'),
+                    Blackout(16 * D + 2 * H, 3 * H, 'pass', 'pass-2')]
+    if kind == 'inside_frozen_window':
+        return w + [Blackout(20 * H, 3 * H, 'safe mode', 'safe-frozen')]
+    raise ValueError(kind)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('kind', ['new_long_window', 'moved_short_window',
+                                  'added_short_windows', 'inside_frozen_window'])
+def test_a_repair_keeps_the_plan_and_honours_the_change(approved, kind):
+    scenario, cost, plan = approved
+    windows = sorted(_changed(scenario, kind), key=lambda x: x.start)
+    changed = scenario.with_blackouts(BlackoutSet(2, tuple(windows), kind))
+    before = [(scenario.blocks[b].block_id, s) for b, s in plan.placements]
+    freeze = NOW + LEAD
+    kept, unknown = kept_plan_of(changed, before, freeze)
+    assert not unknown
+    tables = MaskTables(changed)
+    repaired = HeuristicPlanner(changed, 'd_optimal', cost=cost, tables=tables).repair(kept)
+    assert repaired.feasible, repaired.report.violations[:5]
+    assert validate_readings(repaired.schedule, changed.rules).ok
+    after = [(changed.blocks[b].block_id, s) for b, s in repaired.placements]
+    report = compare_plans(changed, before, after,
+                           changed_windows(scenario.blackouts.windows, windows), freeze)
+    # Frozen: identical, or dropped by the change with its reason (safety first).
+    dropped = {(d.block, d.start) for d in repaired.dropped if d.frozen}
+    placed = set(repaired.placements)
+    for b, s in kept.pins:
+        if s < freeze:
+            assert (b, s) in placed or (b, s) in dropped, changed.blocks[b].block_id
+    assert all(d.reason for d in repaired.dropped)
+    if kind != 'inside_frozen_window':
+        assert report.kept_share('frozen') == 1.0
+    assert report.kept_share('elsewhere') >= 0.95, report.summary()
+    scratch = HeuristicPlanner(changed, 'd_optimal', cost=cost, tables=tables).plan(1)
+    assert repaired.cost <= scratch.cost * 1.005, (repaired.cost, scratch.cost)
+
+
+def test_an_unchanged_plan_is_kept_block_for_block(small_scenario):
+    tables = MaskTables(small_scenario)
+    plan = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)
+    kept = KeptPlan(tuple(plan.placements), freeze_s=D)
+    again = HeuristicPlanner(small_scenario, 'd_optimal', tables=tables,
+                             cost=ScienceCost(small_scenario.instrument, small_scenario.stars))
+    result = again.repair(kept)
+    # every approved block at its second: the heuristic (another rule) adds only in free time
+    assert set(plan.placements) <= set(result.placements)
+    assert not result.dropped
+
+
+def test_the_builder_drops_a_kept_block_a_new_blackout_covers_and_starts_nothing_new_before_the_freeze(
+        small_scenario):
+    tables = MaskTables(small_scenario)
+    plan = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)
+    b, start = next((b, s) for b, s in plan.placements if s > 2 * D)
+    duration = small_scenario.blocks[b].duration
+    w = sorted(list(small_scenario.blackouts.windows)
+               + [Blackout(start, duration, 'safe mode', 'covering')], key=lambda x: x.start)
+    try:
+        changed = small_scenario.with_blackouts(BlackoutSet(2, tuple(w), 'test'))
+    except ValueError:
+        pytest.skip('the covering window overlaps a configured one')
+    builder = ScheduleBuilder(changed, kept=KeptPlan(tuple(plan.placements), freeze_s=D))
+    while not builder.done:
+        pin = builder.due_pin()
+        if pin is not None:
+            builder.execute(pin)
+            continue
+        if builder.cell * tables.step < D:
+            assert not builder.mask().any()        # nothing new inside the frozen window
+        builder.wait(1)
+    gone = [d for d in builder.dropped if (d.block, d.start) == (b, start)]
+    assert gone and 'blackout' in gone[0].reason
+
+
+def test_yield_pins_never_drops_a_frozen_or_required_block(small_scenario):
+    tables = MaskTables(small_scenario)
+    plan = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)
+    builder = ScheduleBuilder(small_scenario, tables,
+                              kept=KeptPlan(tuple(plan.placements), freeze_s=10 * D))
+    assert not builder.yield_pins(tables.n_cells, 'test')          # all frozen
+    assert not builder.dropped
+
+
+def test_compare_plans_splits_by_frozen_near_a_change_and_elsewhere(small_scenario):
+    first = small_scenario.blocks[0].block_id
+    before = [(first, 1000), (first, 2 * D), (first, 3 * D)]
+    after = [(first, 1000), (first, 2 * D + 600), ('earth', 3 * D + 100)]
+    report = compare_plans(small_scenario, before, after, [(2 * D + 5 * H, 2 * D + 6 * H)],
+                           freeze_s=D)
+    assert report.counts['frozen']['kept'] == 1
+    assert report.counts['near_change']['moved'] == 1
+    assert report.counts['elsewhere']['removed'] == 1
+    assert report.counts['elsewhere']['added'] == 1
+    assert report.kept_share('elsewhere') == 0.0 and report.kept_share('frozen') == 1.0
+
+
+def test_changed_windows_names_added_removed_and_moved_windows():
+    a = [Blackout(0, 10, 'comm', 'a'), Blackout(100, 10, 'comm', 'b'),
+         Blackout(500, 10, 'comm', 'c')]
+    b = [Blackout(0, 10, 'comm', 'a'), Blackout(200, 10, 'comm', 'b'),
+         Blackout(900, 5, 'pass', 'd')]
+    assert changed_windows(a, b) == [(100, 110), (200, 210), (500, 510), (900, 905)]
+
+
+def test_mission_time_after_the_horizon_end_is_refused(small_scenario):
+    request = CycleRequest(config=None, start_utc=START, end_utc=END, blackouts=(), revision=1,
+                           now_s=small_scenario.horizon + 1)
+    with pytest.raises(ValueError, match='after the horizon end'):
+        freeze_of(small_scenario, request)
+    early = CycleRequest(config=None, start_utc=START, end_utc=END, blackouts=(), revision=1,
+                         now_s=-10 * D)
+    assert freeze_of(small_scenario, early) == 0
