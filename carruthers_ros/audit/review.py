@@ -364,6 +364,30 @@ def list_lines(cycles: Sequence[Cycle]) -> List[str]:
     return lines
 
 
+def _plan_changes_lines(fin) -> List[str]:
+    """The replan's change report: per region, blocks kept, moved, removed and added."""
+    try:
+        changes = json.loads(fin.plan_changes_json)
+        counts = changes['counts']
+    except (ValueError, KeyError, TypeError) as exc:
+        return [f'replan: unreadable change report ({exc})']
+    out = [f'replan: mission time {_iso(fin.mission_time)} UTC, uplink lead '
+           f'{fin.uplink_lead_s / 3600:g} h (blocks before {changes.get("freeze_s", 0)} s '
+           f'from t0 frozen); J {changes.get("cost_before", float("nan")):.4f} -> '
+           f'{changes.get("cost_after", float("nan")):.4f}']
+    for region in ('frozen', 'near_change', 'elsewhere'):
+        c = counts.get(region, {})
+        approved = c.get('kept', 0) + c.get('moved', 0) + c.get('removed', 0)
+        out.append(f'  {region.replace("_", " "):<12} {c.get("kept", 0):4d} of {approved:4d} '
+                   f'approved blocks kept, {c.get("moved", 0)} moved, '
+                   f'{c.get("removed", 0)} removed, {c.get("added", 0)} added')
+        for kind in ('moved', 'removed', 'added'):
+            listed = changes.get('blocks', {}).get(region, {}).get(kind, [])
+            if listed and region != 'elsewhere' or listed and len(listed) <= 12:
+                out.append(f'    {kind}: ' + ', '.join(listed))
+    return out
+
+
 def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
     out = [f'#{c.index} {c.path}  ({c.kind}; file {"ok" if c.scan.intact else c.scan.status})']
     if not c.scan.intact:
@@ -415,6 +439,8 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
             out.append(f'  {_iso(s.header.stamp)}  {s.phase:<10} {100 * s.progress:3.0f}%  '
                        f'{s.message}')
     fin = c.finished
+    if fin is not None and fin.plan_changes_json:
+        out += _plan_changes_lines(fin)
     if fin is not None and list(fin.notes):
         out.append('planner notes:')               # warm start, fallback, plan stability
         out += [f'  {n}' for n in fin.notes]

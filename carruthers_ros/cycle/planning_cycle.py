@@ -158,7 +158,9 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
     changed = changed_windows(tuple(Blackout(*w) for w in request.previous_blackouts),
                               scenario.blackouts.windows)
     changes = compare_plans(scenario, before, after, changed, freeze_s,
-                            cost_before=float(request.previous_cost), cost_after=result.cost)
+                            cost_before=(float('nan') if request.previous_cost is None
+                                         else float(request.previous_cost)),
+                            cost_after=result.cost)
     result.notes[:0] = notes
     result.notes.append('what changed: ' + changes.summary())
     return result, changes

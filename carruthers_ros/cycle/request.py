@@ -102,7 +102,7 @@ class CycleRequest:
         None: unknown, nothing frozen.
     :param previous_blackouts: the windows the approved plan was planned against (for the
         change report: which blocks lie near a changed window).
-    :param previous_cost: J of the approved plan.
+    :param previous_cost: J of the approved plan (None: unknown).
     """
 
     config: Optional[Dict[str, Any]]
@@ -117,7 +117,7 @@ class CycleRequest:
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     now_s: Optional[int] = None
     previous_blackouts: Tuple[Window, ...] = ()
-    previous_cost: float = float('nan')
+    previous_cost: Optional[float] = None
 
 
 __all__ = ['CycleRequest', 'PlacedBlock', 'PlannerSettings', 'Window']

@@ -268,6 +268,10 @@ class _Builder(ScheduleBuilder):
         self._cached = None
         super().wait(cells)
 
+    def _drop(self, b: int, cell: int, reason: str) -> None:
+        self._cached = None                  # a dropped kept block frees time
+        super()._drop(b, cell, reason)
+
     def skip_to_opportunity(self) -> int:
         skipped = super().skip_to_opportunity()
         if skipped:
@@ -694,12 +698,19 @@ class ScheduleEnv(gym.Env):
         reward = 0.0
         while not b.done:
             if b.kept is not None:
+                # A replan: kept blocks run at their approved start, and a required sequence
+                # they leave no room for runs first (the kept stars in its way go), as the
+                # heuristics' repair does; neither is the agent's decision.
                 pin = b.due_pin()
+                if pin is None or not self.tables.is_required[pin]:
+                    room = b.make_room(b.required_due(b.paper_mask()))
+                    pin = room if room is not None else pin
                 if pin is not None:
                     reward += self._execute(pin, check=True)
                     continue
             if self.skip_idle:
-                b.skip_to_opportunity()
+                if b.skip_to_opportunity() and b.kept is not None:
+                    continue                 # landed on a kept block's start, perhaps
                 if b.done:
                     break
             if not self.auto_wait or b.mask().any():

@@ -46,7 +46,7 @@ modulo 2**16; a difference over a span shorter than 2**16 cells (546 h) is exact
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -280,9 +280,14 @@ class ScheduleBuilder:
             if cell > self.cell:
                 return None
             if cell == self.cell:
-                if self._base_mask()[b]:
+                if not self._base_mask()[b]:
+                    reason = self._why_masked(b)
+                elif (b == self.tables.cal_block and min(self.earth_imaging(
+                        self.time + self.scenario.blocks[b].first_image_offset).values())
+                      < self.scenario.rules.limits.earth_cal_min):
+                    reason = 'SCI-5: it would now follow less than 21 h of Earth imaging'
+                else:
                     return b
-                reason = self._why_masked(b)
             else:
                 reason = 'an earlier block now runs into its start'
             self._drop(b, cell, reason)
@@ -301,6 +306,49 @@ class ScheduleBuilder:
         while self.next_pin < k:
             self.drop_pin(reason)
         return True
+
+    def required_due(self, mask: np.ndarray) -> List[int]:
+        """Required sequences due now that ``mask`` allows and no kept block will serve: the
+        calibration (SCI-5: 21 h of Earth imaging, no kept one before 24 h), the day's Earth
+        sequence (SCI-3: none done or kept today), a SCI-4 target not done nor kept."""
+        t = self.tables
+        c = self.cell
+        limits = self.scenario.rules.limits
+        ahead_cells = self.pin_cells[self.next_pin:]
+        ahead_blocks = self.pin_blocks[self.next_pin:]
+        due: List[int] = []
+        if mask[t.cal_block]:
+            imaging = self.earth_imaging()
+            if min(imaging.values()) >= limits.earth_cal_min:
+                slack = (limits.earth_cal_max - max(imaging.values())
+                         - self.scenario.blocks[t.cal_block].first_image_offset) // t.step
+                if not np.any((ahead_blocks == t.cal_block) & (ahead_cells <= c + slack)):
+                    due.append(t.cal_block)
+        e = t.earth_block
+        day = c // t.day
+        if (mask[e] and day not in self.earth_days
+                and not np.any((ahead_blocks == e) & ((ahead_cells + t.first[e]) // t.day
+                                                      == day))):
+            due.append(e)
+        for b in np.flatnonzero(t.is_sci4 & mask):
+            if self.executed[b] == 0 and not np.any(ahead_blocks == b):
+                due.append(int(b))
+        return due
+
+    def make_room(self, candidates: Sequence[int], before_cell: Optional[int] = None
+                  ) -> Optional[int]:
+        """The first of ``candidates`` (required sequences due now) that only kept stars are in
+        the way of: those stars are dropped and the sequence returned, to run now. Never drops
+        a frozen block or another required sequence; None when none can run."""
+        t = self.tables
+        for r in candidates:
+            end = self.cell + int(t.end[r])
+            if before_cell is not None and end > before_cell:
+                continue
+            if (self.yield_pins(end, f'makes room for {self.scenario.blocks[r].block_id}')
+                    and self.mask()[r]):
+                return int(r)
+        return None
 
     def paper_mask(self) -> np.ndarray:
         """The paper's dynamic mask now, without the kept blocks' restrictions."""
@@ -354,9 +402,11 @@ class ScheduleBuilder:
             self.earth_closed[channel] += max(0, at - self.earth_open[channel])
             self.earth_open[channel] = None
 
-    def earth_imaging(self) -> Dict[str, int]:
-        """Seconds of Earth imaging per channel since the last SCI-5 sequence, up to now."""
-        return {c: self.earth_closed[c] + (max(0, self.time - self.earth_open[c])
+    def earth_imaging(self, at: Optional[int] = None) -> Dict[str, int]:
+        """Seconds of Earth imaging per channel since the last SCI-5 sequence, up to now (or
+        up to ``at`` s, with nothing executed in between)."""
+        at = self.time if at is None else at
+        return {c: self.earth_closed[c] + (max(0, at - self.earth_open[c])
                                            if self.earth_open[c] is not None else 0)
                 for c in CHANNELS}
 

@@ -153,7 +153,7 @@ class SchedulerNode(Node):
                 self.policy_dir, f'{self.run_id}-cycle{self.cycle}')),
             now_s=int(now - t0) if previous else None,
             previous_blackouts=self.approved_windows(t0) if previous else (),
-            previous_cost=float(self.approved.cost) if previous else float('nan'))
+            previous_cost=float(self.approved.cost) if previous else None)
 
     def approved_windows(self, t0: float):
         """The blackout windows the approved plan was planned against (if this node saw them)."""

@@ -155,10 +155,6 @@ class HeuristicPlanner:
             c = builder.cell
             next_res = next((r for r in reserved if r >= c), None)
             if pin is not None:
-                if pin == self.cal and min(builder.earth_imaging().values()) < cal_trigger:
-                    builder.drop_pin('SCI-5: it would now follow less than 21 h of Earth '
-                                     'imaging')
-                    continue
                 b = (None if t.is_required[pin] else self._make_room(
                     builder, next_res, earth_delay, sci4_order, cal_trigger))
                 self._execute(builder, selector, pin if b is None else b)
@@ -192,19 +188,9 @@ class HeuristicPlanner:
     def _make_room(self, builder: ScheduleBuilder, next_res: Optional[int],
                    earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
                    ) -> Optional[int]:
-        """A required sequence due now that only kept blocks are in the way of: the kept stars
-        in its way go (never frozen blocks, never another required sequence) and it is
-        returned, to run now; None if there is none."""
-        t = self.tables
-        c = builder.cell
-        for r in self._required(builder, builder.paper_mask(), earth_delay, sci4_order,
-                                cal_trigger):
-            if ((next_res is None or c + t.end[r] <= next_res)
-                    and builder.yield_pins(c + int(t.end[r]), 'makes room for '
-                                           f'{self.scenario.blocks[r].block_id}')
-                    and builder.mask()[r]):
-                return r
-        return None
+        """A required sequence due now that only kept stars are in the way of (they go)."""
+        return builder.make_room(self._required(builder, builder.paper_mask(), earth_delay,
+                                                sci4_order, cal_trigger), next_res)
 
     def _required(self, builder: ScheduleBuilder, mask: np.ndarray, earth_delay: np.ndarray,
                   sci4_order: List[int], cal_trigger: int) -> List[int]:

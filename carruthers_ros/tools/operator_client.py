@@ -71,6 +71,21 @@ class OperatorClient:
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
+    def mission_clock(self, start_s: float, rate: float = 1.0) -> None:
+        """Publish /clock from ``start_s`` (seconds since the epoch), advancing at ``rate``:
+        mission time for nodes run with use_sim_time (the demo and the tests)."""
+        from rosgraph_msgs.msg import Clock    # lazy: only a simulated mission needs it
+        publisher = self.node.create_publisher(Clock, '/clock', 10)
+        began = time.monotonic()
+
+        def tick():
+            now = start_s + rate * (time.monotonic() - began)
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = int(now), int((now % 1) * 1e9)
+            publisher.publish(msg)
+        tick()
+        self.node.create_timer(0.1, tick)
+
     def _spin(self):
         try:
             self.executor.spin()

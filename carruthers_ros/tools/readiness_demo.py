@@ -73,7 +73,9 @@ def main(argv=None) -> int:
                # The run's audit trail goes under the output directory (docs/audit.md).
                '-p', f'audit_recorder_node:directory:={out / "audit"}',
                # Warm-started policies (drl planner) too.
-               '-p', f'scheduler_node:policy_dir:={out / "drl"}']
+               '-p', f'scheduler_node:policy_dir:={out / "drl"}',
+               # Mission time from the demo's /clock: a date inside the horizon.
+               '-p', 'scheduler_node:use_sim_time:=true']
     log = open(out / 'nodes.log', 'w')
     print(f'[1/4] starting the node set (log: {out / "nodes.log"})', flush=True)
     nodes = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
@@ -91,6 +93,15 @@ def main(argv=None) -> int:
                               key=bytes.fromhex(key))
     try:
         blackouts = operator.current_blackouts(timeout=120)
+        # lazy: loads astropy, which the node set loads anyway
+        from carruthers_ros.model.scenario import load_config
+        cfg = load_config()
+        horizon = cfg['horizons'][cfg['default']]
+        t0 = _epoch(horizon['start_utc'])
+        now = t0 + MISSION_DAY * DAY
+        operator.mission_clock(now)
+        print(f'      mission time (/clock): {iso(now)}, day {MISSION_DAY} of the horizon; '
+              f'blocks before it + 24 h are frozen in a replan', flush=True)
         print(f'[2/4] first planning cycle against blackout revision {blackouts.revision} '
               f'({len(blackouts.windows)} windows)', flush=True)
         first = operator.approved_for(blackouts.revision, options.timeout)
@@ -125,12 +136,15 @@ def main(argv=None) -> int:
                 shown = ', '.join(changes[kind][:8])
                 more = f' (+{len(changes[kind]) - 8} more)' if len(changes[kind]) > 8 else ''
                 print(f'      {kind}: {shown}{more}')
+        split = _split(first, second, blackouts, operator.current_blackouts(),
+                       int(now - t0) + 86400)
         _pictures(first, second, blackouts, operator.current_blackouts(), out)
         print(f'done in {time.perf_counter() - started:.0f} s (replanning took {replan:.0f} s); '
               f'results in {out}/', flush=True)
         print(f'      audit trail: {out / "audit"}/ (ros2 run carruthers_ros review '
               f'{out / "audit"})', flush=True)
-        return 0 if second.feasibility == Schedule.FEASIBILITY_FEASIBLE else 1
+        feasible = second.feasibility == Schedule.FEASIBILITY_FEASIBLE
+        return 0 if feasible and split else 1
     except TimeoutError as exc:
         print(f'main: {exc}; see {out / "nodes.log"}', file=sys.stderr)
         return 1
@@ -146,6 +160,46 @@ def main(argv=None) -> int:
         log.close()
         import shutil
         shutil.rmtree(secrets_dir, ignore_errors=True)
+
+
+MISSION_DAY = 5          # the demo's mission time: five days into the horizon
+
+
+def _epoch(utc: str) -> float:
+    from datetime import datetime
+    return datetime.fromisoformat(utc.replace('Z', '+00:00')).timestamp()
+
+
+def iso(seconds: float) -> str:
+    from datetime import datetime, timezone
+    return datetime.fromtimestamp(seconds, timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
+
+
+def _split(first, second, first_blackouts, second_blackouts, freeze_s: int) -> bool:
+    """Print what the replan kept, by frozen / near the change / elsewhere; True when it
+    meets the replanning targets (frozen identical, >= 95 % kept elsewhere)."""
+    # lazy: loads astropy, which only this summary at the end needs
+    from carruthers_ros.model.plan_changes import changed_windows, compare_plans
+    from carruthers_ros.model.scenario import load_scenario
+    scenario = load_scenario(start_utc=iso_utc(first.horizon_start),
+                             end_utc=iso_utc(first.horizon_end))
+    t0 = first.horizon_start.sec
+    before = [(b.id, b.start.sec - t0) for b in first.blocks]
+    after = [(b.id, b.start.sec - t0) for b in second.blocks]
+    old = blackout_set_from_msg(scenario, first_blackouts).windows
+    new = blackout_set_from_msg(scenario, second_blackouts).windows
+    report = compare_plans(scenario, before, after, changed_windows(old, new), freeze_s,
+                           cost_before=first.cost, cost_after=second.cost)
+    for region in ('frozen', 'near_change', 'elsewhere'):
+        c = report.counts[region]
+        approved = c['kept'] + c['moved'] + c['removed']
+        print(f'      {region.replace("_", " "):>12}: {c["kept"]:3d} of {approved:3d} approved '
+              f'blocks kept at the same second, {c["moved"]} moved, {c["removed"]} removed, '
+              f'{c["added"]} added', flush=True)
+    ok = report.kept_share('frozen') == 1.0 and report.kept_share('elsewhere') >= 0.95
+    print(f'      targets (frozen identical, >= 95 % kept elsewhere): '
+          f'{"met" if ok else "NOT met"}', flush=True)
+    return ok
 
 
 def _report(schedule, seconds, label='approved'):
