@@ -57,7 +57,7 @@ def changes(windows):
                                for s, d, r, i in w],
         'two added 3 h passes': w + [(10 * D + 5 * H, 3 * H, 'pass', 'pass-1'),
                                      (16 * D + 2 * H, 3 * H, 'pass', 'pass-2')],
-        'inside the frozen window': w + [(NOW + 20 * H, 3 * H, 'safe mode', 'safe-frozen')],
+        'inside the frozen window': w + [(NOW + 14 * H, 3 * H, 'safe mode', 'safe-frozen')],
     }
 
 

@@ -252,12 +252,24 @@ class ScheduleBuilder:
             if start % t.step or not 0 <= b < t.n_blocks:
                 raise ValueError(f'kept block {b} at {start} s is not a block on the '
                                  f'{t.step} s grid of this scenario')
-        self.pin_cells = np.array([s // t.step for _, s in pins], dtype=np.int64)
-        self.pin_blocks = np.array([b for b, _ in pins], dtype=np.int64)
-        self.next_pin = 0                       # index of the next pin not yet passed
         self.freeze_cell = -(-int(kept.freeze_s) // t.step) if kept else 0
         self.dropped: List[DroppedBlock] = []
         self.frozen_dropped = False
+        # Kept blocks the new blackouts rule out wherever the clock gets to are dropped now,
+        # not when it reaches them: a day whose kept Earth sequence is gone must know it
+        # from its start (required_due), while there is still room for another.
+        possible = []
+        for b, start in pins:
+            cell = start // t.step
+            if cell < t.n_cells and t.static_ok[cell, b]:
+                possible.append((b, start))
+                continue
+            frozen = cell < self.freeze_cell
+            self.dropped.append(DroppedBlock(b, start, frozen, self._why_static(b, cell)))
+            self.frozen_dropped |= frozen
+        self.pin_cells = np.array([s // t.step for _, s in possible], dtype=np.int64)
+        self.pin_blocks = np.array([b for b, _ in possible], dtype=np.int64)
+        self.next_pin = 0                       # index of the next pin not yet passed
 
     # ------------------------------------------------------------ kept blocks
     def _next_pin_cell(self) -> int:
@@ -365,15 +377,22 @@ class ScheduleBuilder:
         self.frozen_dropped |= frozen
         self.next_pin += 1
 
+    def _why_static(self, b: int, cell: int) -> str:
+        """Why the static tables rule block b out at ``cell``."""
+        t = self.tables
+        if cell >= t.n_cells:
+            return 'outside the horizon'
+        guard = self.scenario.rules.limits.blackout_guard
+        start = (cell + t.first[b]) * t.step - guard
+        end = (cell + t.end[b] + t.tail) * t.step + guard
+        if any(w.start < end and w.end > start for w in t.blackouts):
+            return 'a blackout (or its guard window) now overlaps it'
+        return 'no longer possible at its start (power regime or horizon)'
+
     def _why_masked(self, b: int) -> str:
         t = self.tables
         if not t.static_ok[self.cell, b]:
-            guard = self.scenario.rules.limits.blackout_guard
-            start = (self.cell + t.first[b]) * t.step - guard
-            end = (self.cell + t.end[b] + t.tail) * t.step + guard
-            if any(w.start < end and w.end > start for w in t.blackouts):
-                return 'a blackout (or its guard window) now overlaps it'
-            return 'no longer possible at its start (power regime or horizon)'
+            return self._why_static(b, self.cell)
         if t.is_sci4[b] and self.executed[b] > 0:
             return 'its SCI-4 target is already done'
         return 'the power budget left by the blocks before it no longer allows it'
