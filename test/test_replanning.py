@@ -110,7 +110,7 @@ def test_an_unchanged_plan_is_kept_block_for_block(small_scenario):
     assert not result.dropped
 
 
-def test_the_builder_drops_a_kept_block_a_new_blackout_covers_and_starts_nothing_new_before_the_freeze(
+def test_the_builder_drops_a_kept_block_a_blackout_covers_and_adds_nothing_before_the_freeze(
         small_scenario):
     tables = MaskTables(small_scenario)
     plan = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)

@@ -31,6 +31,7 @@ from .rules import HOUR
 from .schedule import Blackout
 
 NEAR_CHANGE_S = 12 * HOUR
+MOVE_MAX_S = 12 * HOUR         # farther than this, a block is removed and another added
 REGIONS = ('frozen', 'near_change', 'elsewhere')
 KINDS = ('kept', 'moved', 'added', 'removed')
 
@@ -125,7 +126,8 @@ def compare_plans(scenario, approved: Sequence[ApprovedBlock],
     """Kept, moved, added and removed blocks of ``new`` against ``approved``, by region.
 
     Per block id, starts present in both are kept; the rest are paired in time order as
-    moved, and what is left over is removed (approved only) or added (new only).
+    moved when within ``MOVE_MAX_S`` of each other, and what is left over is removed
+    (approved only) or added (new only).
     """
     duration = {b.block_id: b.duration for b in scenario.blocks}
 
@@ -158,11 +160,22 @@ def compare_plans(scenario, approved: Sequence[ApprovedBlock],
             old.remove(s)
             fresh.remove(s)
             note(region(block_id, s), 'kept', f'{block_id} @ {s}')
-        for a, b in zip(old, fresh):
-            note(region(block_id, a), 'moved', f'{block_id} @ {a} -> {b}')
-        for a in old[len(fresh):]:
+        # A block that starts again within MOVE_MAX_S is the same block moved; farther away,
+        # (the daily Earth sequence of another day, a star observed again a week later) it
+        # is one removed and another added. Pairs are taken in time order.
+        i = j = 0
+        while i < len(old) and j < len(fresh):
+            if abs(old[i] - fresh[j]) <= MOVE_MAX_S:
+                note(region(block_id, old[i]), 'moved', f'{block_id} @ {old[i]} -> {fresh[j]}')
+                old.pop(i)
+                fresh.pop(j)
+            elif old[i] < fresh[j]:
+                i += 1
+            else:
+                j += 1
+        for a in old:
             note(region(block_id, a), 'removed', f'{block_id} @ {a}')
-        for b in fresh[len(old):]:
+        for b in fresh:
             note(region(block_id, b), 'added', f'{block_id} @ {b}')
     return PlanChanges(counts, blocks, list(changed), int(freeze_s), cost_before, cost_after)
 

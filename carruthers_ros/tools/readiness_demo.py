@@ -178,8 +178,9 @@ def iso(seconds: float) -> str:
 def _split(first, second, first_blackouts, second_blackouts, freeze_s: int) -> bool:
     """Print what the replan kept, by frozen / near the change / elsewhere; True when it
     meets the replanning targets (frozen identical, >= 95 % kept elsewhere)."""
-    # lazy: loads astropy, which only this summary at the end needs
+    # lazy: model.scenario loads astropy, which only this summary at the end needs
     from carruthers_ros.model.plan_changes import changed_windows, compare_plans
+    # lazy: as above
     from carruthers_ros.model.scenario import load_scenario
     scenario = load_scenario(start_utc=iso_utc(first.horizon_start),
                              end_utc=iso_utc(first.horizon_end))
