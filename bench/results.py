@@ -295,6 +295,42 @@ class Bench:
                                           seed=1, shifted=True)
         return results
 
+    def agility_repair(self, base: Dict[str, Any]) -> Dict[str, Any]:
+        """The readiness test replanned as the scheduler node does now: a repair of the DRL
+        plan (mission time day 5, 24 h uplink lead), by the heuristic and by the policy."""
+        def run():
+            from carruthers_ros.cycle.planning_cycle import run_planning_cycle
+            from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
+            from carruthers_ros.model.rules import DAY
+            (scenario, _), _, _ = self.shifted('one_month')
+            original, _ = self.problem('one_month')
+            model = pathlib.Path(base['run_dir']) / 'model.zip'
+            policy = str(model) if model.exists() else ''
+
+            def windows(sc):
+                return tuple((w.start, w.duration, w.reason, w.window_id)
+                             for w in sc.blackouts.windows)
+            approved = tuple((original.blocks[b].block_id, int(start))
+                             for b, start in base['placements'])
+            start, end = (f'{t:%Y-%m-%dT%H:%M:%SZ}' for t in (original.t0, original.t_end))
+            out: Dict[str, Any] = {'policy': policy or 'shipped', 'now_s': 5 * DAY,
+                                   'approved_blocks': len(approved)}
+            for planner in ('heuristic', 'drl'):
+                settings = PlannerSettings(planner=planner, heuristic='d_optimal', variants=1,
+                                           rollouts=self.p['episodes'], policy_path=policy)
+                request = CycleRequest(
+                    config=None, start_utc=start, end_utc=end, blackouts=windows(scenario),
+                    revision=2, previous_blocks=approved, settings=settings, now_s=5 * DAY,
+                    previous_blackouts=windows(original), previous_cost=base['best_J'])
+                began = time.perf_counter()
+                result = run_planning_cycle(request, lambda *args: None)
+                out[planner] = {'wall_s': time.perf_counter() - began,
+                                'feasible': result['feasible'], 'cost': result['cost'],
+                                'method': result['method'],
+                                'counts': result['changes']['counts']}
+            return out
+        return self.cached('agility_repair', run)
+
     def _shifted_heuristic(self):
         from carruthers_ros.tools.plan_cli import run_heuristics, table_row
         (scenario, _), _, _ = self.shifted('one_month')
@@ -719,6 +755,32 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         if ag['heuristic']:
             lines.append(f'| D-optimal heuristic | {ag["heuristic"]["wall_s"]:.0f} | 1/1 | '
                          f'{ag["heuristic"]["row"]["cost"]:.3f} | |')
+        repair = bench.load('agility_repair')
+        if repair:
+            lines += ['', 'As the scheduler replans now (docs/replanning.md): a **repair** of the '
+                      f'DRL plan above ({repair["approved_blocks"]} blocks), mission time day '
+                      f'{repair["now_s"] // 86400}, blocks of the next 24 h frozen; every '
+                      'approved block still feasible kept at its second, the planner filling '
+                      'only the freed time. Policy: ' + (
+                          'the run above' if repair['policy'] != 'shipped'
+                          else 'the shipped one-month policy (this run\'s model is not on disk)')
+                      + '.', '',
+                      '| repair by | wall time (s) | feasible | J | kept frozen | kept near the '
+                      'change (±12 h) | kept elsewhere | moved / removed / added |',
+                      '|---|---|---|---|---|---|---|---|']
+            for planner, label in (('heuristic', 'D-optimal heuristic'),
+                                   ('drl', 'DRL policy, 50 rollouts')):
+                r = repair[planner]
+                c = r['counts']
+
+                def kept(region):
+                    k = c[region]
+                    return f'{k["kept"]} of {k["kept"] + k["moved"] + k["removed"]}'
+                changed = [sum(c[g][k] for g in c) for k in ('moved', 'removed', 'added')]
+                lines.append(f'| {label} ({r["method"]}) | {r["wall_s"]:.0f} | '
+                             f'{"yes" if r["feasible"] else "NO"} | {r["cost"]:.3f} | '
+                             f'{kept("frozen")} | {kept("near_change")} | {kept("elsewhere")} | '
+                             + ' / '.join(map(str, changed)) + ' |')
         lines += ['', 'Blocks kept: of the one-month DRL plan before the shift, how many the '
                   'replanned best schedule still has (the same block at the same second, or '
                   'within an hour: `planning_cycle.kept_blocks`, what the scheduler\'s plan '
@@ -800,6 +862,7 @@ def main(argv=None) -> int:
             if horizon == 'one_month':
                 base = bench.drl('drl_one_month_s0', horizon, p['drl_steps'][horizon])
                 bench.agility(base, retrain=False)
+                bench.agility_repair(base)
                 bench.throughput()
         for horizon in p['horizons']:
             if horizon != 'one_month':

@@ -132,8 +132,9 @@ def run(tmp_path_factory):
         procs['constraint_input_node'] = start(
             'constraint_input_node', f'scenario_config:={root / "scenario.yaml"}',
             f'start_utc:={START}', f'end_utc:={END}', 'authentication:=false', env=env)
+        # Mission time from /clock (none: time 0, before the horizon, nothing frozen).
         procs['scheduler_node'] = start('scheduler_node', 'variants:=2', 'heuristic:=baseline',
-                                        env=env)
+                                        'use_sim_time:=true', env=env)
         procs['validator'] = start('validator_node', 'validator_name:=mission_ops',
                                    'approver:=true', 'required_validators:=[mission_ops]',
                                    env=env)

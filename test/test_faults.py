@@ -62,7 +62,9 @@ class NodeSet:
             'constraint_input_node': ['constraint_input_node', f'scenario_config:={self.config}',
                                       f'start_utc:={START}', f'end_utc:={END}',
                                       f'operator_keys:={self.keys}', f'state_file:={self.state}'],
-            'scheduler_node': ['scheduler_node', 'variants:=1', 'heuristic:=baseline'],
+            # Mission time from /clock (none: time 0, before the horizon, nothing frozen).
+            'scheduler_node': ['scheduler_node', 'variants:=1', 'heuristic:=baseline',
+                               'use_sim_time:=true'],
             'mission_ops': ['validator_node', 'validator_name:=mission_ops', f'checks:={HARD}',
                             'approver:=true', 'required_validators:=[mission_ops,science_ops]',
                             f'restore_from:={self.audit}'],

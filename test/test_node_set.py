@@ -71,7 +71,9 @@ def node_set(tmp_path_factory, ros_env_module):
         'constraint_input_node': node('constraint_input_node', f'scenario_config:={path}',
                                       f'start_utc:={START}', f'end_utc:={END}',
                                       'authentication:=true', f'operator_keys:={keys}', env=env),
-        'scheduler_node': node('scheduler_node', 'variants:=1', 'heuristic:=baseline', env=env),
+        # Mission time from /clock (none yet: time 0, before the horizon, nothing frozen).
+        'scheduler_node': node('scheduler_node', 'variants:=1', 'heuristic:=baseline',
+                               'use_sim_time:=true', env=env),
         'mission_ops': node('validator_node', 'validator_name:=mission_ops',
                             'checks:=[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'
                             'POWER-1,POWER-2,POWER-3,POWER-4,POWER-5,POWER-6]',
@@ -233,6 +235,20 @@ def test_a_burst_of_100_updates_is_applied_in_order(node_set):
     grown = rss_kib(procs['constraint_input_node'].pid) - rss_before
     assert grown < 50 * 1024, f'constraint node grew by {grown} KiB over the burst'
     print(f'burst: 100 updates in {burst_s:.2f} s, constraint node RSS +{grown} KiB')
+
+
+def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays(node_set):
+    client, _ = node_set
+    approved_before = len(client.approved)
+    client.mission_clock(1763078400 + 86400)               # a day after END, by /clock
+    base = client.current_blackouts()
+    result = client.send_update(shift=[(base.windows[0].id, 1800)], reason='too late')
+    assert result.accepted, result.reason
+    failed = client.wait(lambda: next((s for s in client.statuses if s.phase == 'failed'
+                                       and s.blackout_revision == result.revision), None),
+                         CYCLE, 'the failed replan')
+    assert 'after the horizon end' in failed.message, failed.message
+    assert len(client.approved) == approved_before          # the last approved plan stays
 
 
 def test_sigint_shuts_every_node_down_cleanly(node_set):

@@ -27,6 +27,7 @@ from dataclasses import replace
 from typing import Optional
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
@@ -86,7 +87,10 @@ class SchedulerNode(Node):
         self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints, LATCHED)
         self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
         self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
-        self.timer = self.create_timer(0.2, self.poll)
+        # Polling runs on the steady clock: with use_sim_time the node's own clock is mission
+        # time, which stands still until /clock says otherwise.
+        self.timer = self.create_timer(0.2, self.poll,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def declare_planner_settings(self) -> PlannerSettings:
         """Declare the planner parameters and read them into the settings every cycle gets."""
