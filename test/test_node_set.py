@@ -249,6 +249,11 @@ def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays
                          CYCLE, 'the failed replan')
     assert 'after the horizon end' in failed.message, failed.message
     assert len(client.approved) == approved_before          # the last approved plan stays
+    # Back to a mission time before the horizon, and a plan for the current revision again.
+    client.mission_clock(1762732800 - 86400)
+    again = client.send_update(shift=[(base.windows[0].id, -1800)], reason='in time again')
+    assert again.accepted, again.reason
+    client.approved_for(again.revision, CYCLE)
 
 
 def test_sigint_shuts_every_node_down_cleanly(node_set):

@@ -60,8 +60,9 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
     candidates: List[Dict[str, Any]] = []      # every candidate, for the audit trail
     previous = request.previous_blocks
     changes: Optional[PlanChanges] = None
+    chosen: Optional[int] = None
     if previous and settings.repair:
-        result, changes = _replan(scenario, request, progress, candidates)
+        result, changes, chosen = _replan(scenario, request, progress, candidates)
     elif planner == 'heuristic':
         result = _plan_heuristic(scenario, settings, progress, candidates)
     elif planner == 'drl':
@@ -93,7 +94,8 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
             'n_violations': len(report.violations), 'wall_s': time.perf_counter() - started,
             'notes': list(result.notes), 'scenario_fingerprint': scenario.fingerprint(),
             'candidates': candidates or _candidates_of(result),
-            'chosen_candidate': _chosen_index(result, candidates or _candidates_of(result)),
+            'chosen_candidate': (chosen if chosen is not None else
+                                 _chosen_index(result, candidates or _candidates_of(result))),
             'policy_path': str(getattr(result, 'policy_path', '') or ''),
             'changes': changes.as_dict() if changes is not None else None,
             'changes_summary': changes.summary() if changes is not None else ''}
@@ -118,14 +120,16 @@ def freeze_of(scenario, request: CycleRequest) -> int:
 def _replan(scenario, request: CycleRequest, progress: Progress,
             candidates: List[Dict[str, Any]]):
     """Repair the approved plan; if that is infeasible (or, with ``reoptimise_gain``, worse by
-    more than that), plan everything after the freeze anew. Returns (result, changes)."""
+    more than that), plan everything after the freeze anew. Returns (result, changes, the
+    index of the chosen one among the heuristic candidates, or None)."""
     settings = request.settings
+    chosen: List[int] = []
     freeze_s = freeze_of(scenario, request)
     kept, unknown = kept_plan_of(scenario, request.previous_blocks, freeze_s)
     frozen_only = KeptPlan(tuple(p for p in kept.pins if p[1] < freeze_s), freeze_s)
     progress('training', 0.05, f'repairing the approved plan: {len(kept.pins)} blocks, '
              f'{len(frozen_only.pins)} frozen (before {freeze_s} s)')
-    result = _plan_kept(scenario, settings, progress, candidates, kept)
+    result = _plan_kept(scenario, settings, progress, candidates, kept, chosen)
     notes = [f'repair of the approved plan: freeze at {freeze_s} s from t0 (mission time '
              f'{request.now_s} s + uplink lead {settings.uplink_lead_s} s), '
              f'{len(frozen_only.pins)} frozen blocks']
@@ -136,16 +140,20 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
     if not result.feasible or gain > 0:
         progress('rollout', 0.6, 'planning everything after the freeze anew'
                  + ('' if result.feasible else ': the repair is infeasible'))
-        fresh = _plan_kept(scenario, settings, progress, candidates, frozen_only)
+        repaired = list(chosen)
+        fresh = _plan_kept(scenario, settings, progress, candidates, frozen_only, chosen)
         if not result.feasible and (fresh.feasible or _violations(scenario, fresh)
                                     < _violations(scenario, result)):
             notes.append(f'the repair was infeasible ({_violations(scenario, result)} '
                          'violations): planned everything after the freeze anew')
             result = fresh
+            repaired = list(chosen)
         elif result.feasible and fresh.feasible and fresh.cost < result.cost * (1 - gain):
             notes.append(f'reoptimised: J {fresh.cost:.4f} after the freeze anew beats the '
                          f'repair\'s {result.cost:.4f} by more than {100 * gain:g} %')
             result = fresh
+            repaired = list(chosen)
+        chosen[:] = repaired
     if not result.feasible:
         notes.append(f'no feasible continuation after the freeze at {freeze_s} s: '
                      'the last approved plan stays in force')
@@ -163,7 +171,7 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
                             cost_after=result.cost)
     result.notes[:0] = notes
     result.notes.append('what changed: ' + changes.summary())
-    return result, changes
+    return result, changes, (chosen[-1] if chosen else None)
 
 
 def _violations(scenario, result) -> int:
@@ -171,7 +179,7 @@ def _violations(scenario, result) -> int:
 
 
 def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
-               candidates: List[Dict[str, Any]], kept: KeptPlan):
+               candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
     """One planner's plan from the kept blocks (DRL: rollouts, falling back to the heuristic
     repair when no policy fits or no rollout is feasible)."""
     if settings.planner == 'drl':
@@ -188,21 +196,26 @@ def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
                 return result
             note = f'no feasible DRL rollout from the kept blocks ({result.notes[-1]})'
         progress('rollout', 0.5, f'{note}; repairing with the {settings.heuristic} heuristic')
-        heuristic = _repair_heuristic(scenario, settings, progress, candidates, kept)
+        heuristic = _repair_heuristic(scenario, settings, progress, candidates, kept, chosen)
         heuristic.notes.insert(0, note)
         return heuristic
-    return _repair_heuristic(scenario, settings, progress, candidates, kept)
+    return _repair_heuristic(scenario, settings, progress, candidates, kept, chosen)
 
 
 def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
-                      candidates: List[Dict[str, Any]], kept: KeptPlan):
+                      candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
+    """The heuristic repair; every variant it tried goes to ``candidates``, the index of the one
+    it returns to ``chosen``."""
     tables = MaskTables(scenario)
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=int(settings.seed))
     planner = HeuristicPlanner(scenario, settings.heuristic, cost=cost, tables=tables,
                                seed=int(settings.seed),
                                progress=lambda m: progress('rollout', 0.5, m))
     result = planner.repair(kept, variants=int(settings.variants))
-    candidates.append(candidate_record(len(candidates), result, int(settings.seed)))
+    for tried in planner.repairs_tried:
+        if tried is result:
+            chosen.append(len(candidates))
+        candidates.append(candidate_record(len(candidates), tried, int(settings.seed)))
     return result
 
 

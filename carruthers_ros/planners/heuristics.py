@@ -384,6 +384,7 @@ class HeuristicPlanner:
         started = time.perf_counter()
         t = self.tables
         best: Optional[PlanResult] = None
+        self.repairs_tried: List[PlanResult] = []        # every variant's, for the audit trail
         for variant in range(max(1, variants)):
             pins = list(kept.pins)
             span_rounds = 0
@@ -434,6 +435,7 @@ class HeuristicPlanner:
             self.progress(f'{METHOD_NAMES[self.rule]} repair variant {variant}: '
                           f'{"feasible" if result.feasible else "infeasible"}, '
                           f'J = {result.cost:.2f}')
+            self.repairs_tried.append(result)
             if best is None or _better(result, best):
                 best = result
         best.wall_s = time.perf_counter() - started

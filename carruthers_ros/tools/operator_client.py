@@ -73,18 +73,22 @@ class OperatorClient:
 
     def mission_clock(self, start_s: float, rate: float = 1.0) -> None:
         """Publish /clock from ``start_s`` (seconds since the epoch), advancing at ``rate``:
-        mission time for nodes run with use_sim_time (the demo and the tests)."""
-        from rosgraph_msgs.msg import Clock    # lazy: only a simulated mission needs it
-        publisher = self.node.create_publisher(Clock, '/clock', 10)
-        began = time.monotonic()
+        mission time for nodes run with use_sim_time (the demo and the tests). Called again,
+        it sets the clock anew."""
+        self._clock_base = (float(start_s), float(rate), time.monotonic())
+        if getattr(self, '_clock_publisher', None) is None:
+            from rosgraph_msgs.msg import Clock    # lazy: only a simulated mission needs it
+            self._clock_publisher = self.node.create_publisher(Clock, '/clock', 10)
+            self._clock_msg = Clock
+            self.node.create_timer(0.1, self._tick_clock)
+        self._tick_clock()
 
-        def tick():
-            now = start_s + rate * (time.monotonic() - began)
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = int(now), int((now % 1) * 1e9)
-            publisher.publish(msg)
-        tick()
-        self.node.create_timer(0.1, tick)
+    def _tick_clock(self) -> None:
+        start, rate, began = self._clock_base
+        now = start + rate * (time.monotonic() - began)
+        msg = self._clock_msg()
+        msg.clock.sec, msg.clock.nanosec = int(now), int((now % 1) * 1e9)
+        self._clock_publisher.publish(msg)
 
     def _spin(self):
         try:
