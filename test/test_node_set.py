@@ -237,6 +237,34 @@ def test_a_burst_of_100_updates_is_applied_in_order(node_set):
     print(f'burst: 100 updates in {burst_s:.2f} s, constraint node RSS +{grown} KiB')
 
 
+def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next_cycle(
+        node_set):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    client, _ = node_set
+
+    def set_on(node_name, name, value):
+        params = AsyncParameterClient(client.node, node_name)
+        assert params.wait_for_services(timeout_sec=30)
+        future = params.set_parameters([Parameter(name, value=value)])
+        result = client.wait(lambda: future.done() and future.result(), 30, f'set {name}')
+        return result.results[0]
+
+    bogus = set_on('scheduler_node', 'planner', 'bogus_planner')
+    assert not bogus.successful and 'bogus_planner' in bogus.reason
+    negative = set_on('scheduler_node', 'rollouts', 0)
+    assert not negative.successful and 'rollouts' in negative.reason
+    locked = set_on('constraint_input_node', 'authentication', False)
+    assert not locked.successful and 'read-only' in locked.reason.lower(), locked.reason
+    applied = set_on('scheduler_node', 'heuristic', 'a_optimal')
+    assert applied.successful, applied.reason
+    base = client.current_blackouts()
+    result = client.send_update(shift=[(base.windows[0].id, 1800)], reason='new heuristic')
+    assert result.accepted, result.reason
+    approved = client.approved_for(result.revision, CYCLE)
+    assert approved.method == 'heuristic-a-optimal'
+
+
 def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays(node_set):
     client, _ = node_set
     approved_before = len(client.approved)
@@ -278,5 +306,14 @@ def _children_of(pid):
                                            ('checks:=[INST-9]', 'unknown check ids')])
 def test_validator_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
     proc = node('validator_node', 'validator_name:=mission_ops', param, env=ros_env_module)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and reason in out, out
+
+
+@pytest.mark.parametrize('param, reason', [('planner:=bogus_planner', 'bogus_planner'),
+                                           ('rollouts:=0', 'rollouts must be >= 1'),
+                                           ('policy_path:=/no/such.zip', 'is not a file')])
+def test_scheduler_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
+    proc = node('scheduler_node', param, env=ros_env_module)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and reason in out, out

@@ -21,12 +21,16 @@ classes hold plain, picklable values only.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
+
+from carruthers_ros.planners.heuristics import RULES as HEURISTICS
 
 # A blackout window relative to the horizon start: (start s, duration s, reason, window id).
 Window = Tuple[int, int, str, str]
 # A block of the approved plan: (block id, start s from the horizon start).
 PlacedBlock = Tuple[str, int]
+PLANNERS = ('heuristic', 'drl')
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,28 @@ class PlannerSettings:
     uplink_lead_s: int = 86400
     reoptimise_gain: float = 0.0
 
+    def check(self) -> 'PlannerSettings':
+        """These settings, or ValueError naming every value a planning cycle cannot use."""
+        bad = []
+        if self.planner not in PLANNERS:
+            bad.append(f'planner {self.planner!r} is not one of {", ".join(PLANNERS)}')
+        if self.heuristic not in HEURISTICS:
+            bad.append(f'heuristic {self.heuristic!r} is not one of {", ".join(HEURISTICS)}')
+        for name, low in (('variants', 1), ('rollouts', 1), ('seed', 0),
+                          ('warm_start_steps', 0), ('stability_window_s', 0),
+                          ('uplink_lead_s', 0), ('scratch_steps', 0)):
+            if int(getattr(self, name)) < low:
+                bad.append(f'{name} must be >= {low}, got {getattr(self, name)}')
+        for name in ('stability_tolerance', 'reoptimise_gain'):
+            value = float(getattr(self, name))
+            if not 0.0 <= value < 1.0:
+                bad.append(f'{name} must be a share in [0, 1), got {value}')
+        if self.policy_path and not Path(self.policy_path).expanduser().is_file():
+            bad.append(f'policy_path {self.policy_path!r} is not a file')
+        if bad:
+            raise ValueError('; '.join(bad))
+        return self
+
 
 @dataclass(frozen=True)
 class CycleRequest:
@@ -120,4 +146,4 @@ class CycleRequest:
     previous_cost: Optional[float] = None
 
 
-__all__ = ['CycleRequest', 'PlacedBlock', 'PlannerSettings', 'Window']
+__all__ = ['CycleRequest', 'HEURISTICS', 'PLANNERS', 'PlacedBlock', 'PlannerSettings', 'Window']

@@ -16,6 +16,13 @@
 import sys
 
 
+def read_only(description: str = ''):
+    """The descriptor of a parameter fixed at start: `ros2 param set` is refused with a
+    reason, rather than reported as set and never applied."""
+    from rcl_interfaces.msg import ParameterDescriptor     # lazy: the package imports no ROS
+    return ParameterDescriptor(description=description, read_only=True)
+
+
 def shutdown_or_raise(name: str, exc: BaseException) -> None:
     """In a node's main(): an exception after SIGINT shut the context down is the shutdown.
 

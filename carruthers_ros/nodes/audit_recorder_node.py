@@ -35,7 +35,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
-from rcl_interfaces.msg import ParameterDescriptor
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUpdate,
                                        BlackoutUpdateResult, ConstraintSet, PlanningCycle,
@@ -43,7 +42,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
 
 from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.interfaces.convert import iso_utc
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import read_only, shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
@@ -141,7 +140,7 @@ class AuditRecorderNode(Node):
         super().__init__('audit_recorder_node', **kwargs)
 
         def param(name, default, description):
-            return self.declare_parameter(name, default, ParameterDescriptor(
+            return self.declare_parameter(name, default, read_only(
                 description=description)).value
         directory = param('directory', 'out/audit', 'where recordings go: one bag directory '
                           'per recorder run under it')

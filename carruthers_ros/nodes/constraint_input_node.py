@@ -25,7 +25,6 @@ import hashlib
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
@@ -38,7 +37,7 @@ from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change, ch
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import read_only, shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (BLACKOUT_SET, BLACKOUT_UPDATE,
                                               BLACKOUT_UPDATE_RESULT, CONSTRAINT_SET)
@@ -49,23 +48,23 @@ class ConstraintInputNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('constraint_input_node', **kwargs)
-        config_path = self.declare_parameter('scenario_config', '', ParameterDescriptor(
+        config_path = self.declare_parameter('scenario_config', '', read_only(
             description='scenario YAML (config/scenario.yaml form); empty: the embedded default'
         )).value
-        horizon = self.declare_parameter('horizon', '', ParameterDescriptor(
+        horizon = self.declare_parameter('horizon', '', read_only(
             description='named horizon of the scenario config; empty: its default')).value
-        start = self.declare_parameter('start_utc', '', ParameterDescriptor(
+        start = self.declare_parameter('start_utc', '', read_only(
             description='custom horizon start (ISO-8601 UTC); needs end_utc')).value
-        end = self.declare_parameter('end_utc', '', ParameterDescriptor(
+        end = self.declare_parameter('end_utc', '', read_only(
             description='custom horizon end (ISO-8601 UTC)')).value
-        self.authentication = self.declare_parameter('authentication', True, ParameterDescriptor(
+        self.authentication = self.declare_parameter('authentication', True, read_only(
             description='require HMAC-signed blackout updates (off only in demo configs)')).value
-        keys_path = self.declare_parameter('operator_keys', '', ParameterDescriptor(
+        keys_path = self.declare_parameter('operator_keys', '', read_only(
             description='YAML key file (mode 0600) of operator id: hex key, outside the repo'
         )).value
-        max_age = self.declare_parameter('max_update_age_s', 600.0, ParameterDescriptor(
+        max_age = self.declare_parameter('max_update_age_s', 600.0, read_only(
             description='reject signed updates older than this (replay window)')).value
-        state_path = self.declare_parameter('replay_state', '', ParameterDescriptor(
+        state_path = self.declare_parameter('replay_state', '', read_only(
             description='file keeping each operator\'s last sequence number across restarts'
         )).value
         self.verifier = None
@@ -83,7 +82,7 @@ class ConstraintInputNode(Node):
         self.scenario = load_scenario(horizon or None, config=self.config,
                                       start_utc=start or None, end_utc=end or None)
         self.blackouts = self.scenario.blackouts
-        self.state_file = self.declare_parameter('state_file', '', ParameterDescriptor(
+        self.state_file = self.declare_parameter('state_file', '', read_only(
             description='JSON file keeping the current blackout revision across restarts')).value
         if self.state_file:
             self.restore_state()

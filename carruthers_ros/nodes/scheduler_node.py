@@ -23,14 +23,14 @@ validators; it is never marked feasible when the scheduler's own check rejects i
 import json
 import os
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import Optional
 
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintSet,
@@ -52,7 +52,7 @@ class SchedulerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('scheduler_node', **kwargs)
-        self.settings = self.declare_planner_settings()
+        self.settings = self.declare_planner_settings().check()   # ValueError: a bad value
         self.policy_dir = self.declare_parameter('policy_dir', 'out/drl', ParameterDescriptor(
             description='drl: where warm-started policies are written, one folder per cycle '
                         '(relative to the working directory)')).value
@@ -63,11 +63,17 @@ class SchedulerNode(Node):
             description='wait this long after the newest revision before planning, so a burst '
                         'of updates costs one planning cycle, not one per update')).value
         self.pending_since: Optional[float] = None
-        self.discovery_s = self.declare_parameter('discovery_settle_s', 2.0, ParameterDescriptor(
-            description='before the first cycle, wait until the subscribers of the cycle '
-                        'record have not changed for this long (at most 5x), so the audit '
-                        'recorder gets the first record too: a volatile message sent before '
-                        'DDS discovery matched a reader never reaches it')).value
+        self.discovery_settle_s = self.declare_parameter(
+            'discovery_settle_s', 2.0, ParameterDescriptor(
+                description='before the first cycle, wait until the subscribers of the cycle '
+                            'record have not changed for this long (at most 5x), so the audit '
+                            'recorder gets the first record too: a volatile message sent before '
+                            'DDS discovery matched a reader never reaches it',
+                read_only=True)).value
+        if self.settle_s < 0 or self.discovery_settle_s < 0:
+            raise ValueError('settle_s and discovery_settle_s must be >= 0')
+        # Every other parameter applies from the next planning cycle, once checked.
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         self._started = time.monotonic()
         self._subscribers = (-1, self._started)
 
@@ -139,6 +145,25 @@ class SchedulerNode(Node):
                 'also plan everything after the freeze anew and take it when its J is lower '
                 'than the repair\'s by more than this share (0: never, the plan is kept)')))
 
+    def on_set_parameters(self, params) -> SetParametersResult:
+        """Check a `ros2 param set`; apply it from the next planning cycle, or refuse it."""
+        names = {f.name for f in fields(PlannerSettings)}
+        changes = {p.name: p.value for p in params if p.name in names}
+        try:
+            settings = replace(self.settings, **changes).check()
+            settle = next((float(p.value) for p in params if p.name == 'settle_s'),
+                          self.settle_s)
+            if settle < 0:
+                raise ValueError(f'settle_s must be >= 0, got {settle}')
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.settings, self.settle_s = settings, settle
+        self.policy_dir = next((str(p.value) for p in params if p.name == 'policy_dir'),
+                               self.policy_dir)
+        self.get_logger().info('parameters set, applied from the next planning cycle: '
+                               + ', '.join(f'{p.name}={p.value!r}' for p in params))
+        return SetParametersResult(successful=True)
+
     def cycle_request(self, cs: ConstraintSet, bs: BlackoutSet) -> CycleRequest:
         """The request of the next cycle: the inputs as the model reads them, and the settings."""
         t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
@@ -204,8 +229,8 @@ class SchedulerNode(Node):
         count = self.cycle_publisher.get_subscription_count()
         if count != self._subscribers[0]:
             self._subscribers = (count, now)
-        return (now - self._subscribers[1] >= self.discovery_s
-                or now - self._started >= 5 * self.discovery_s)
+        return (now - self._subscribers[1] >= self.discovery_settle_s
+                or now - self._started >= 5 * self.discovery_settle_s)
 
     def plan(self):
         if self.constraint_set is None or self.blackout_set is None:
@@ -355,6 +380,9 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:           # a bad parameter at start
+        print(f'scheduler_node: {exc}', flush=True)
+        raise SystemExit(2)
     except Exception as exc:            # e.g. the status timer cut off by SIGINT mid-cycle
         shutdown_or_raise('scheduler_node', exc)
     finally:

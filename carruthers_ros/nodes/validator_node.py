@@ -29,7 +29,6 @@ import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 import yaml
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, ConstraintSet, Schedule,
@@ -38,7 +37,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, Constraint
 from carruthers_ros.audit.bag_reader import latest_message
 from carruthers_ros.interfaces.convert import (blackout_set_from_msg, images_from_msg, iso_utc,
                                                report_to_msg)
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import read_only, shutdown_or_raise
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
@@ -53,21 +52,21 @@ class ValidatorNode(Node):
     def __init__(self, name: str = 'validator_node', **kwargs):
         super().__init__(name, **kwargs)
         self.validator_name = self.declare_parameter('validator_name', 'mission_ops',
-                                                     ParameterDescriptor(
+                                                     read_only(
             description='name on the reports (e.g. mission_ops, science_ops)')).value
-        checks = self.declare_parameter('checks', [''], ParameterDescriptor(
+        checks = self.declare_parameter('checks', [''], read_only(
             description='paper constraint ids to check; empty: all 19')).value
         self.checks = [c for c in checks if c] or None
-        self.readings = self.declare_parameter('readings', 'mission', ParameterDescriptor(
+        self.readings = self.declare_parameter('readings', 'mission', read_only(
             description="which reading of the paper's text to judge by: mission (the "
                         "documented mission-planner reading) or paper (the text wherever the "
-                        "two differ; docs/validator.md)", read_only=True)).value
-        self.approver = self.declare_parameter('approver', False, ParameterDescriptor(
+                        "two differ; docs/validator.md)")).value
+        self.approver = self.declare_parameter('approver', False, read_only(
             description='collect the required reports and publish the approved schedule')).value
-        required = self.declare_parameter('required_validators', [''], ParameterDescriptor(
+        required = self.declare_parameter('required_validators', [''], read_only(
             description='validators whose clean reports approval needs (approver only)')).value
         self.required = {r for r in required if r} or {self.validator_name}
-        restore_from = self.declare_parameter('restore_from', '', ParameterDescriptor(
+        restore_from = self.declare_parameter('restore_from', '', read_only(
             description='approver: audit recording directory to restore the last approved '
                         'schedule from at start (a restart keeps the plan available)')).value
 
