@@ -755,6 +755,10 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         if ag['heuristic']:
             lines.append(f'| D-optimal heuristic | {ag["heuristic"]["wall_s"]:.0f} | 1/1 | '
                          f'{ag["heuristic"]["row"]["cost"]:.3f} | |')
+        lines += ['', 'Blocks kept: of the one-month DRL plan before the shift, how many the '
+                  'replanned best schedule still has (the same block at the same second, or '
+                  'within an hour: `planning_cycle.kept_blocks`, what the scheduler\'s plan '
+                  'stability counts). The bench picks the best J, not the most stable candidate.']
         repair = bench.load('agility_repair')
         if repair:
             lines += ['', 'As the scheduler replans now (docs/replanning.md): a **repair** of the '
@@ -769,7 +773,7 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                       'change (±12 h) | kept elsewhere | moved / removed / added |',
                       '|---|---|---|---|---|---|---|---|']
             for planner, label in (('heuristic', 'D-optimal heuristic'),
-                                   ('drl', 'DRL policy, 50 rollouts')):
+                                   ('drl', f'DRL policy, {bench.p["episodes"]} rollouts')):
                 r = repair[planner]
                 c = r['counts']
 
@@ -781,10 +785,6 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                              f'{"yes" if r["feasible"] else "NO"} | {r["cost"]:.3f} | '
                              f'{kept("frozen")} | {kept("near_change")} | {kept("elsewhere")} | '
                              + ' / '.join(map(str, changed)) + ' |')
-        lines += ['', 'Blocks kept: of the one-month DRL plan before the shift, how many the '
-                  'replanned best schedule still has (the same block at the same second, or '
-                  'within an hour: `planning_cycle.kept_blocks`, what the scheduler\'s plan '
-                  'stability counts). The bench picks the best J, not the most stable candidate.']
         lines.append('')
     else:
         lines += ['not run', '']

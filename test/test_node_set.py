@@ -82,6 +82,7 @@ def node_set(tmp_path_factory, ros_env_module):
         'science_ops': node('validator_node', 'validator_name:=science_ops',
                             'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]', env=env),
     }
+    client.keys_path = str(keys)             # for the operator command's runs
     yield client, procs
     client.close()
     rclpy.try_shutdown()
@@ -263,6 +264,24 @@ def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next
     assert result.accepted, result.reason
     approved = client.approved_for(result.revision, CYCLE)
     assert approved.method == 'heuristic-a-optimal'
+
+
+def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ros_env_module):
+    client, _ = node_set
+    window = client.current_blackouts().windows[0].id
+    codes = []
+    for run in range(20):
+        # Even runs: an unknown window (rejected, 1); odd runs: a real shift (accepted, 0).
+        change = (['--remove', 'no-such-window'] if run % 2 == 0 else
+                  ['--shift', window, str(60 if run % 4 == 1 else -60)])
+        proc = subprocess.run(
+            [sys.executable, '-m', 'carruthers_ros.tools.blackout_update_cli', '--keys',
+             client.keys_path, '--operator', 'test-operator', '--reason', f'run {run}',
+             *change], env=ros_env_module, capture_output=True, text=True, timeout=120)
+        assert 'terminate called' not in proc.stderr, proc.stderr
+        codes.append(proc.returncode)
+    assert codes == [1, 0] * 10, codes
+    client.approved_for(client.current_blackouts().revision, CYCLE)
 
 
 def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays(node_set):

@@ -184,7 +184,11 @@ class OperatorClient:
                          f'the result of update {msg.update_id}')
 
     def close(self):
+        # The spinning thread must be out of rclpy before the process exits: a daemon thread
+        # still inside the executor's wait at exit aborted the process ("terminate called
+        # without an active exception", exit 134) in 6 of 10 runs of blackout_update.
         self.executor.shutdown(timeout_sec=2)
+        self.thread.join(timeout=5)
         self.node.destroy_node()
 
 
