@@ -57,6 +57,7 @@ setup(
             'review = carruthers_ros.audit.review:main',
             'replay = carruthers_ros.audit.replay:main',
             'drl = carruthers_ros.tools.drl_cli:main',
+            'keygen = carruthers_ros.tools.operator_keygen:main',
         ],
     },
 )

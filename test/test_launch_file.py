@@ -47,3 +47,13 @@ def test_bringup_hosts_the_same_nodes():
     for _, name in launch_nodes():
         if name.endswith('_validator'):
             assert f"ValidatorNode('{name}')" in source
+
+
+def test_launch_file_layers_an_overrides_file_on_the_installed_defaults():
+    source = (ROOT / 'launch' / 'carruthers_launch.py').read_text()
+    assert "DeclareLaunchArgument('overrides_file'" in source
+    assert 'parameters=[params, overrides]' in source          # later files win
+    demo = yaml.safe_load((ROOT / 'config' / 'demo_nodes.yaml').read_text())
+    params = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
+    for node, values in demo.items():                          # an overlay, not a full set
+        assert set(values['ros__parameters']) <= set(params[node]['ros__parameters'])

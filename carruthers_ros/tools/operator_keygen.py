@@ -1,0 +1,83 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""Add an operator's signing key to the operator key file (created with mode 0600).
+
+    ros2 run carruthers_ros keygen --operator alice [--keys FILE]
+
+The file holds every operator's HMAC key (docs/hardening.md). An operator that already has a
+key keeps it unless `--replace` is given and confirmed (at a terminal: typed "yes"; in a script:
+`--yes`). Prints what to set on the constraint node and on the operator's command.
+Exit codes: 0 written, 1 refused (a key exists and was not replaced), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from carruthers_ros.interfaces.auth import AuthError, load_keys, new_key, write_key_file
+
+DEFAULT_KEYS = '~/.config/carruthers_ros/operator_keys.yaml'
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--operator', required=True, help='operator id (names the key)')
+    parser.add_argument('--keys', default=DEFAULT_KEYS, help=f'key file (default {DEFAULT_KEYS})')
+    parser.add_argument('--replace', action='store_true',
+                        help="replace the operator's existing key (asks first)")
+    parser.add_argument('--yes', action='store_true', help='do not ask (scripts)')
+    options = parser.parse_args(argv)
+    operator = options.operator.strip()
+    if not operator or any(c.isspace() for c in operator):
+        print(f'keygen: operator id {options.operator!r} must be one word', file=sys.stderr)
+        return 2
+    path = Path(options.keys).expanduser()
+    keys = {}
+    if path.exists():
+        try:
+            keys = {k: v.hex() for k, v in load_keys(path).items()}
+        except AuthError as exc:
+            print(f'keygen: {exc}', file=sys.stderr)
+            return 2
+    if operator in keys:
+        if not options.replace:
+            print(f'keygen: {operator!r} already has a key in {path}; kept (give --replace to '
+                  'rotate it)', file=sys.stderr)
+            return 1
+        if not options.yes and not _confirm(f"replace {operator!r}'s key in {path}? "
+                                            'Updates signed with the old key will be refused. '
+                                            'Type yes: '):
+            print('keygen: not replaced', file=sys.stderr)
+            return 1
+    keys[operator] = new_key()
+    write_key_file(path, keys)
+    print(f'wrote a key for {operator!r} to {path} (mode 0600, {len(keys)} operator(s))')
+    print('on the constraint node:  -p constraint_input_node:operator_keys:=' + str(path))
+    print(f'on the operator command: blackout_update --keys {path} --operator {operator} ...')
+    print('copy the file to the operator over a private channel; never commit it')
+    return 0
+
+
+def _confirm(question: str) -> bool:
+    if not sys.stdin.isatty():
+        print('keygen: not at a terminal: give --yes to replace without asking',
+              file=sys.stderr)
+        return False
+    return input(question).strip().lower() == 'yes'
+
+
+if __name__ == '__main__':
+    sys.exit(main())
