@@ -50,6 +50,14 @@ env:
   reward:
     do_nothing: -0.005         # paper: "a small baseline penalty whenever do-nothing is selected"
     invalid_action: -0.1       # a masked block chosen (only reachable with invalid_action: wait)
+    star_second: 0.0           # ours (issue #17): cost per second of star time (a star block's
+                               # first image to its last image end); 0: off
+    oed_potential:             # ours (issue #17): shaping gamma Phi(s') - Phi(s), Phi = -scale x
+      scale: 0.0               # criterion of the noise-free OED state (prior + Fisher of the
+      gamma: 0.99              # stars so far); 0: off. gamma = ppo.gamma keeps the optimal policy;
+      criterion: log_a         # 1 makes the criterion's drop an objective. log_a | a (A-criterion)
+      a_cap: 0.0               # A is capped at this (0: not): the prior's A (1,930, one month)
+                               # drops to ~0.4 at the first star, then to ~0.12 over 300 blocks
     sci3_done: 1.0             # paper: positive reward for the mandatory sequences (first SCI-3 of a day)
     sci4_done: 20.0            # paper: ... and each SCI-4 calibration target. A one-off
                                # action needs a strong signal or its logit withers: with 1 or 5

@@ -275,3 +275,17 @@ def test_fast_scores_match_the_general_gains(cost, required, targets):
     for cf, t in integ.items():
         state.add(s, *cf, t)
     assert before - state.d_value() == pytest.approx(d, rel=1e-9)
+
+
+def test_rank_one_update_matches_the_reinversion(cost, required, targets):
+    """OEDState.add_rank_one (Sherman-Morrison) agrees with add (re-inverted), repeats too."""
+    exact, fast = cost.oed_state(), cost.oed_state()
+    for s in targets[:6] + targets[:2]:
+        for cf in cost.combinations:
+            t = required[(s,) + cf]
+            exact.add(s, *cf, t)
+            fast.add_rank_one(s, *cf, t)
+    for cf in cost.combinations:
+        assert np.allclose(fast.covariance(*cf), exact.covariance(*cf), rtol=1e-8, atol=1e-12)
+    assert fast.a_value() == pytest.approx(exact.a_value(), rel=1e-9)
+    assert fast.a_value() < cost.oed_state().a_value()

@@ -433,3 +433,76 @@ def test_cost_seed_pool_draws_one_noise_seed_per_episode(problem):
     with pytest.raises(ValueError, match='cost_seeds'):
         se.ScheduleEnv(scenario=scenario, tables=tables, cost=FakeCost(),
                        config={'cost_seeds': [-1]})
+
+
+def _episode_with_actions(env, seed):
+    """A required_first episode; returns its actions, per-step rewards and final info."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    actions, rewards, term, info = [], [], False, {}
+    while not term:
+        a = required_first(env, rng)
+        _, r, term, _, info = env.step(a)
+        actions.append(a)
+        rewards.append(r)
+    return actions, np.array(rewards), info
+
+
+def test_star_second_charges_each_star_block_its_star_time(problem):
+    """Issue #17: reward.star_second costs exactly c x (first image to last image end)."""
+    c = 1e-4
+    base = _episode_with_actions(make(problem), 2)
+    env = make(problem, reward={'star_second': c})
+    costed = _episode_with_actions(env, 2)
+    assert base[0] == costed[0], 'the policy does not see rewards: same actions'
+    spans = np.array([env.star_span_s[a] if a < env.n_blocks else 0.0 for a in base[0]])
+    assert (spans > 0).sum() > 5
+    assert np.allclose(costed[1] - base[1], -c * spans)
+    blk = env.scenario.blocks[int(np.flatnonzero(env.is_star)[0])]
+    assert env.star_span_s[int(np.flatnonzero(env.is_star)[0])] == (
+        blk.duration - blk.first_image_offset)
+
+
+@pytest.mark.parametrize('cap', [0.0, 1.0])
+def test_oed_potential_with_gamma_one_sums_to_the_criterions_drop(problem, cap):
+    """gamma 1: the shaping telescopes to -scale (log A_T - log A_0), A capped at a_cap."""
+    scale = 3.0
+    base = _episode_with_actions(make(problem), 5)
+    env = make(problem, reward={'oed_potential': {'scale': scale, 'gamma': 1.0,
+                                                  'a_cap': cap}})
+    shaped = _episode_with_actions(env, 5)
+    assert base[0] == shaped[0]
+    # The criterion re-computed from scratch (re-inverted, not rank-one updated).
+    fresh = env._oed_cost.oed_state(env.star_observations())
+    a0, a_t = env._oed_cost.oed_state().a_value(), fresh.a_value()
+    if cap:
+        a0, a_t = min(a0, cap), min(a_t, cap)
+    assert a_t < a0
+    assert float(np.sum(shaped[1] - base[1])) == pytest.approx(
+        -scale * (math.log(a_t) - math.log(a0)), rel=1e-6)
+
+
+def test_oed_potential_with_gamma_below_one_is_gamma_phi_next_minus_phi(problem):
+    env = make(problem, reward={'oed_potential': {'scale': 2.0, 'gamma': 0.9}})
+    base = _episode_with_actions(make(problem), 1)
+    shaped = _episode_with_actions(env, 1)
+    d = shaped[1] - base[1]
+    # Phi after each step, recomputed from the same actions on a fresh env.
+    env2 = make(problem, reward={'oed_potential': {'scale': 2.0, 'gamma': 0.9}})
+    env2.reset(seed=1)
+    phis = [env2._phi]
+    for a in base[0]:
+        env2.step(a)
+        phis.append(env2._phi)
+    phis = np.array(phis)
+    assert np.allclose(d, 0.9 * phis[1:] - phis[:-1], rtol=1e-9, atol=1e-9)
+    assert (d[np.array(base[0]) == env.noop] != 0).any(), 'a wait is charged (gamma-1) Phi'
+
+
+def test_star_cost_and_oed_potential_are_off_by_default(problem):
+    env = make(problem)
+    assert env.star_second == 0.0 and env._oed_cost is None
+    with pytest.raises(ValueError, match='oed_potential.criterion'):
+        make(problem, reward={'oed_potential': {'scale': 1.0, 'criterion': 'e'}})
+    with pytest.raises(ValueError, match='star_second'):
+        make(problem, reward={'star_second': -1.0})

@@ -61,6 +61,14 @@ Every constant is in config/training.yaml, section ``env.reward``:
   ``sci5_done`` per calibration inside its 21-24 h window (ours; the paper rewards
   SCI-3/4 only);
 * ``do_nothing`` each time the agent chooses do-nothing (forced waits are not charged);
+* ``star_second`` (ours, 0 by default) per second of star time a star block takes (first
+  image to last image end, as the results table counts time on stars), a cost on time;
+* ``oed_potential`` (ours, ``scale`` 0 by default): potential-based shaping
+  ``gamma * Phi(s') - Phi(s)`` on every step with ``Phi = -scale * criterion`` of the OED
+  state (prior plus the Fisher information of the stars executed so far, no noise draw):
+  ``log_a``, the log of the A-criterion (ScienceCost.oed_state().a_value()), or ``a``.
+  With ``gamma`` the PPO discount it leaves the optimal policy as it is (Ng et al. 1999);
+  with ``gamma: 1`` its sum over an episode is the criterion's drop, a noise-free objective;
 * partial validation every ``partial.every_days`` simulated days: the first gives
   ``-first_scale * scale * J'``, each later one ``scale * alpha(theta) * (J'_prev - J')``
   with ``alpha = (alpha_max - alpha_min) (1 - cos(pi theta^2)) / 2 + alpha_min``,
@@ -381,6 +389,19 @@ class ScheduleEnv(gym.Env):
                     if where is not None:
                         row.append((where[0], where[1], seconds))
                 self._dense_items.append(row)
+        # Ours: a cost per second of star time, and the OED potential (both off by default).
+        self.star_span_s = np.array([b.duration - b.first_image_offset if b.kind == STAR
+                                     else 0 for b in blocks], dtype=np.float64)
+        self.star_second = float(rw.get('star_second', 0.0))
+        pot = dict(rw.get('oed_potential') or {})
+        self.pot_scale = float(pot.get('scale', 0.0))
+        self.pot_gamma = float(pot.get('gamma', 0.99))
+        self.pot_criterion = str(pot.get('criterion', 'log_a'))
+        self.pot_cap = float(pot.get('a_cap', 0.0))
+        self._oed_cost = None
+        if self.pot_scale:
+            self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
+                              else shared_cost(scenario, cost_seed))
         self.builder = _Builder(scenario, tables)
         self._j_empty: Dict[int, float] = {}
         self._started = False
@@ -404,6 +425,13 @@ class ScheduleEnv(gym.Env):
         if p['before_first_star'] not in ('unobserved', 'skip'):
             bad.append(f"reward.partial.before_first_star={p['before_first_star']!r} "
                        '(unobserved | skip)')
+        pot = rw.get('oed_potential') or {}
+        if pot.get('criterion', 'log_a') not in ('log_a', 'a'):
+            bad.append(f"reward.oed_potential.criterion={pot.get('criterion')!r} (log_a | a)")
+        if not 0 < float(pot.get('gamma', 0.99)) <= 1:
+            bad.append(f"reward.oed_potential.gamma={pot.get('gamma')!r} (0 < gamma <= 1)")
+        if float(rw.get('star_second', 0.0)) < 0 or float(pot.get('scale', 0.0)) < 0:
+            bad.append('reward.star_second and reward.oed_potential.scale must be >= 0')
         if not float(p['every_days']) > 0:
             bad.append(f"reward.partial.every_days={p['every_days']!r} (must be > 0)")
         seeds = cfg.get('cost_seeds')
@@ -579,6 +607,9 @@ class ScheduleEnv(gym.Env):
         self._sci4_charged = np.zeros(len(self.sci4_blocks), dtype=bool)
         self._returns = 0.0
         self._decisions = 0
+        if self._oed_cost is not None:
+            self._oed = self._oed_cost.oed_state()
+            self._phi = self._potential()
         chosen = (options or {}).get('cost_seed')
         if chosen is not None or self.cost_pool:
             pool = sorted(self.cost_pool)
@@ -628,6 +659,8 @@ class ScheduleEnv(gym.Env):
         terminated = b.done
         if terminated:
             reward += self._finish(info)
+        if self._oed_cost is not None:
+            reward += self._shaping()
         self._refresh_mask()
         self._returns += reward
         return self._observe(), float(reward), terminated, False, info
@@ -650,6 +683,10 @@ class ScheduleEnv(gym.Env):
                 for ci, k, seconds in self._dense_items[a]:
                     self._dense[ci, k] += seconds
             self._n_star_blocks += 1
+            reward -= self.star_second * self.star_span_s[a]
+            if self._oed_cost is not None:
+                for (ch, flt), target, seconds in self.star_items[a]:
+                    self._oed.add_rank_one(target, ch, flt, seconds)
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
                 reward += self.rw['sci3_done']
@@ -709,6 +746,20 @@ class ScheduleEnv(gym.Env):
         if b.cell >= self._next_eval and not b.done:
             reward += self._evaluate()
             self._next_eval = (b.cell // self.eval_cells + 1) * self.eval_cells
+        return reward
+
+    def _potential(self) -> float:
+        """Phi = -scale * (log) A-criterion of the OED state (noise-free), A capped at a_cap."""
+        a = self._oed.a_value()
+        if self.pot_cap > 0:                 # the prior's huge variance: constant until below
+            a = min(a, self.pot_cap)
+        return -self.pot_scale * (math.log(a) if self.pot_criterion == 'log_a' else a)
+
+    def _shaping(self) -> float:
+        """gamma Phi(s') - Phi(s) for the step just taken (Phi of the state after it)."""
+        phi = self._potential()
+        reward = self.pot_gamma * phi - self._phi
+        self._phi = phi
         return reward
 
     def _charge_days(self, upto: int) -> float:

@@ -775,6 +775,25 @@ class OEDState:
         ci = self._cost._combo(channel, filter).index
         self._add_rows(ci, np.array([self._cost._star(star_target)]), np.array([float(seconds)]))
 
+    def add_rank_one(self, star_target: str, channel: str, filter: str, seconds: float) -> None:
+        """`add`, with the covariance updated by Sherman-Morrison instead of re-inverted.
+
+        O(n^2) instead of O(n^3) per block: what the DRL environment's OED potential uses
+        on every star block (the re-inversion made a random episode 4x slower). Agrees with
+        `add` to rounding (test_cost.py).
+        """
+        if (channel, filter) in self._cost._blocked or seconds <= 0:
+            return
+        c = self._cost._combo(channel, filter)
+        k = np.array([self._cost._star(star_target)])
+        a = float(self._fisher_increase(c, k, np.array([float(seconds)]))[0])
+        f = c.rate[k[0]]
+        self._info[c.index] = self._info[c.index] + a * np.multiply.outer(f, f)
+        self._seconds[c.index, k[0]] += float(seconds)
+        cov = self._cov[c.index]
+        y = cov @ f
+        self._cov[c.index] = cov - (a / (1.0 + a * float(f @ y))) * np.multiply.outer(y, y)
+
     def add_observations(self, observations: Observations) -> None:
         for ci, (idx, secs) in self._cost._rows(observations).items():
             self._add_rows(ci, idx, secs)

@@ -34,6 +34,8 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+import yaml
+
 from carruthers_ros.drl.env import load_training_config
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, train
@@ -66,6 +68,9 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument('--cost-seeds', type=_seed_list, default=None, metavar='SEEDS',
                    help="J' on a noise seed drawn per episode from these (e.g. 10-17 or "
                         "10,12,14; config env.cost_seeds)")
+    p.add_argument('--env-config', default=None, metavar='YAML',
+                   help='overrides of config/training.yaml env section from a YAML file '
+                        '(e.g. config/drl_levers/oed_objective.yaml); --cost-seeds wins')
 
 
 def _seed_list(text: str) -> List[int]:
@@ -98,11 +103,19 @@ def _do_train(options, spec: ProblemSpec):
         over['n_envs'] = options.n_envs
     if options.workers is not None:
         over['n_workers'] = options.workers if options.workers == 'auto' else int(options.workers)
+    env_over: Dict[str, Any] = {}
+    if options.env_config:
+        with open(options.env_config, encoding='utf-8') as f:
+            loaded = yaml.safe_load(f) or {}
+        if not isinstance(loaded, dict):
+            raise ValueError(f'{options.env_config}: expected a mapping of env overrides')
+        env_over.update(loaded)
+    if options.cost_seeds:
+        env_over['cost_seeds'] = options.cost_seeds
     result = train(spec, profile=options.profile, out=options.out,
                    total_timesteps=options.timesteps, seed=options.seed, resume=options.resume,
                    masking=not options.no_mask, profile_overrides=over,
-                   env_overrides=({'cost_seeds': options.cost_seeds}
-                                  if options.cost_seeds else None),
+                   env_overrides=env_over or None,
                    progress_bar=not options.no_progress)
     print(f'trained {result.new_timesteps} steps ({result.timesteps} in all) in '
           f'{result.wall_s:.0f} s: {result.steps_per_s:.0f} steps/s; model {result.model_path}',
