@@ -103,3 +103,60 @@ def test_one_month_heuristic_schedules_pass_both_readings():
         assert result.report.passed == ('mission', 'paper'), (result.method,
                                                               result.report.summary())
         assert validate(result.schedule, scenario.rules, readings=PAPER).ok
+
+
+def _star_time(scenario, placements):
+    from carruthers_ros.planners.star_budget import star_seconds
+    return sum(star_seconds(scenario.blocks[b]) for b, _ in placements)
+
+
+def test_star_budget_one_and_a_budget_that_never_binds_keep_todays_schedule(small_scenario,
+                                                                            setup):
+    """Issue #17: budget 1.0 (config/planners.yaml) and a loose active one change nothing."""
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    today = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                             star_budget=StarBudget(1.0)).plan_variant(0)
+    default = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost,
+                               tables=tables).plan_variant(0)
+    assert default.placements == today.placements
+    share = _star_time(small_scenario, today.placements) / small_scenario.horizon
+    assert 0.3 < share < 0.95
+    loose = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                             star_budget=StarBudget(0.999, 'none')).plan_variant(0)
+    assert loose.placements == today.placements
+
+
+@pytest.mark.parametrize('pacing', ['none', 'linear'])
+def test_star_budget_is_respected_and_the_schedule_stays_feasible(small_scenario, setup,
+                                                                  pacing):
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    full = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                            star_budget=StarBudget(1.0)).plan_variant(0)
+    budget = StarBudget(0.3, pacing, 0.02)
+    r = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                         star_budget=budget).plan_variant(0)
+    H = small_scenario.horizon
+    assert _star_time(small_scenario, r.placements) <= 0.3 * H
+    assert _star_time(small_scenario, r.placements) < _star_time(small_scenario, full.placements)
+    if pacing == 'linear':
+        used = 0
+        for b, start in sorted(r.placements, key=lambda p: p[1]):
+            used += _star_time(small_scenario, [(b, start)])
+            assert used <= budget.allowed_s(start + small_scenario.blocks[b].duration, H) + 1e-6
+    # The idle the budget leaves does not hold a star's pointing into a power break: the
+    # same constraints fail as without a budget (the SCI-4 targets four days cannot hold).
+    assert set(r.report.constraints) <= set(full.report.constraints), r.report.summary()
+
+
+def test_star_budget_config_is_read_and_checked(tmp_path):
+    from carruthers_ros.planners.star_budget import StarBudget
+    assert StarBudget.from_config() == StarBudget(1.0, 'linear', 0.05)
+    p = tmp_path / 'planners.yaml'
+    p.write_text('star_budget: {fraction: 0.6, pacing: none}\n')
+    assert StarBudget.from_config(p) == StarBudget(0.6, 'none', 0.05)
+    with pytest.raises(ValueError, match='pacing'):
+        StarBudget(0.6, 'weekly')
+    with pytest.raises(ValueError, match='unknown keys'):
+        StarBudget.from_mapping({'fractoin': 0.6})

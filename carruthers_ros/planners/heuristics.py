@@ -28,6 +28,9 @@ reservations (that block at its earliest feasible time in the missed window),
 which the next pass keeps free of other blocks. Perturbed variants shift the
 placement of the required observations at random; the best feasible instance of
 each heuristic is kept.
+
+Time on stars is a second objective (issue #17): with a `StarBudget` (config/planners.yaml)
+a star block is a candidate only while it keeps the star time within the budget.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from carruthers_ros.model.rules import DAY, HOUR
 from carruthers_ros.model.scenario import Scenario
 from carruthers_ros.model.validator import ValidationReport, validate_readings
 from carruthers_ros.planners.result import PlanResult
+from carruthers_ros.planners.star_budget import StarBudget, star_seconds
 
 RULES = ('baseline', 'a_optimal', 'd_optimal')
 METHOD_NAMES = {'baseline': 'heuristic-baseline', 'a_optimal': 'heuristic-a-optimal',
@@ -91,13 +95,18 @@ class HeuristicPlanner:
 
     :param builder_cls: the ScheduleBuilder (sub)class each pass walks the clock with; CP-SAT's
         grid hint passes one that decides only on slot boundaries.
+    :param star_budget: the most time on stars (None: config/planners.yaml's).
     """
 
     def __init__(self, scenario: Scenario, rule: str = 'baseline', cost=None,
                  tables: Optional[MaskTables] = None, seed: int = 0,
                  max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None,
-                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder):
+                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder,
+                 star_budget: Optional[StarBudget] = None):
         self.scenario = scenario
+        self.star_budget = star_budget if star_budget is not None else StarBudget.from_config()
+        self.star_s = np.array([star_seconds(b) for b in scenario.blocks], dtype=np.int64)
+        self._star_used = 0
         self.builder_cls = builder_cls
         self.rule = rule
         self.cost = cost
@@ -127,6 +136,7 @@ class HeuristicPlanner:
         cal_trigger = self.scenario.rules.limits.earth_cal_min
         reserved = sorted(reservations)
         self._reserved_blocks = set(reservations.values())
+        self._star_used = 0
         while True:
             builder.skip_to_opportunity()
             if builder.done:
@@ -153,6 +163,7 @@ class HeuristicPlanner:
         builder.execute(b)
         if self.scenario.blocks[b].kind == STAR:
             selector.observed(b)
+            self._star_used += int(self.star_s[b])
 
     def _choose(self, builder: ScheduleBuilder, selector: StarSelector, mask: np.ndarray,
                 earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
@@ -173,6 +184,16 @@ class HeuristicPlanner:
             if mask[b] and builder.executed[b] == 0 and b not in self._reserved_blocks:
                 return b
         stars = self.star_blocks[mask[self.star_blocks]]
+        if len(stars) and self.star_budget.active:
+            # Time on stars: only the blocks that keep it within the (paced) budget.
+            ends = (c + t.end[stars]) * t.step
+            allowed = self.star_budget.allowed_s(ends, self.scenario.horizon)
+            stars = stars[self._star_used + self.star_s[stars] <= allowed]
+            if (len(stars) == 0 and mask[self.earth] and builder.placements
+                    and self.star_s[builder.placements[-1].block] > 0):
+                # Idle after a star holds its pointing in the paper's reading (and so its
+                # regime-2/3 time): an Earth sequence (Regime 1) ends the hold instead.
+                return self.earth
         if len(stars) == 0:
             return None
         if any(builder.executed[b] == 0 for b in self.sci4_blocks):

@@ -1,0 +1,26 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+#
+# Planners that need no training (carruthers_ros/planners/): what they share.
+# Read by carruthers_ros/planners/star_budget.py.
+
+# Time on stars as a second objective (issue #17): the most of the horizon the heuristics
+# and CP-SAT may spend on stars, counted as the results table counts "% time on stars"
+# (each star block from its first image to its last image end).
+star_budget:
+  fraction: 1.0                # share of the horizon; 1.0: no budget (the schedules as before)
+  pacing: linear               # none: a star is placed while the total stays within budget |
+                               # linear: also at most fraction x (elapsed share) + slack by the
+                               # block's end, so the budget is not spent in the first weeks
+  slack: 0.05                  # share of the horizon the linear pace may run ahead
