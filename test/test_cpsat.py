@@ -152,3 +152,20 @@ def test_hold_cuts_leave_out_a_block_the_paper_reading_rejects(small_scenario):
     # the mission reading's own violations are no reason for a cut
     mission = Violation('POWER-3', 'over budget', images=(0,), time=0, amount=1)
     assert planner._hold_cuts(place, ValidationReport([mission])) == 0
+
+
+def test_star_budget_is_a_constraint_on_time_on_stars(small_scenario, planner, solved):
+    """Issue #17: CpsatConfig.star_budget bounds the stars' spans, hint included."""
+    from carruthers_ros.planners.star_budget import star_seconds
+
+    def star_time(placements):
+        return sum(star_seconds(small_scenario.blocks[b]) for b, _ in placements)
+
+    assert planner.star_budget.fraction == 1.0          # config/planners.yaml: none
+    tight = CpsatPlanner(small_scenario, planner.cost, tables=planner.tables,
+                         config=CpsatConfig(star_per_slot=3.0, j_every_s=0.0, star_budget=0.3))
+    assert star_time(tight.hint_placements) <= 0.3 * small_scenario.horizon
+    result = tight.solve(SOLVE_S, workers=2)
+    assert result.status.split(',')[0] in ('FEASIBLE', 'OPTIMAL'), result.status
+    assert star_time(result.placements) <= 0.3 * small_scenario.horizon
+    assert star_time(result.placements) < star_time(solved.placements)

@@ -76,6 +76,7 @@ from carruthers_ros.model.schedule import Schedule, schedule_of
 from carruthers_ros.model.validator import PAPER, validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
+from carruthers_ros.planners.star_budget import StarBudget, star_seconds
 
 METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
@@ -103,6 +104,9 @@ class CpsatConfig:
     paper_rounds: int = 4
     paper_round_s: float = 30.0
     seed: int = 0
+    # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
+    # (its pacing applies to the grid hint only), 1: no constraint.
+    star_budget: Optional[float] = None
     # CP-SAT parameters (docs/cpsat.md: probing and symmetry detection cost more than they
     # give on these models within a few minutes).
     parameters: Dict[str, object] = field(default_factory=lambda: {
@@ -259,6 +263,10 @@ class CpsatPlanner:
         self.scenario = scenario
         self.cost = cost
         self.config = config or CpsatConfig()
+        budget = StarBudget.from_config()
+        if self.config.star_budget is not None:
+            budget = StarBudget(float(self.config.star_budget), budget.pacing, budget.slack)
+        self.star_budget = budget
         self.tables = tables or MaskTables(scenario)
         self.progress = progress or (lambda message: None)
         started = time.perf_counter()
@@ -283,7 +291,8 @@ class CpsatPlanner:
         started = time.perf_counter()
         rule = 'a_optimal' if self.cost is not None else 'baseline'
         result = grid_heuristic(self.scenario, self.cost, rule, tables=self.tables,
-                                slot_s=self.config.slot_s, seed=self.config.seed)
+                                slot_s=self.config.slot_s, seed=self.config.seed,
+                                star_budget=self.star_budget)
         verdict = ('validator clean' if result.feasible else
                    'breaks ' + ', '.join(result.report.constraints))
         self.progress(f'cpsat grid hint ({result.method}): {verdict}, J = {result.cost:.3f}, '
@@ -468,6 +477,11 @@ class CpsatPlanner:
             self.notes.append('SCI-4 cannot be met in this horizon: no feasible slot for '
                               + ', '.join(self.unobservable))
 
+        if self.star_budget.active:
+            span = {int(b): star_seconds(self.scenario.blocks[int(b)])
+                    for b in set(self.cb[self._star_cand].tolist())}
+            m.Add(sum(span[int(self.cb[i])] * x[i] for i in self._star_cand)
+                  <= int(self.star_budget.fraction * self.scenario.horizon))
         self._power_budgets()
         self._power5()
         self._power2()
@@ -1039,7 +1053,7 @@ class _GridBuilder(ScheduleBuilder):
 
 def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
                    tables: Optional[MaskTables] = None, slot_s: int = 600, variants: int = 1,
-                   seed: int = 0) -> PlanResult:
+                   seed: int = 0, star_budget: Optional[StarBudget] = None) -> PlanResult:
     """A heuristic schedule whose blocks all start on the slot grid: a hint CP-SAT can keep.
 
     The heuristic planner runs unchanged, with its schedule builder swapped for one that
@@ -1054,7 +1068,8 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
         tables = MaskTables(scenario, tail=tail)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed,
-                               builder_cls=builder)
+                               builder_cls=builder, star_budget=star_budget,
+                               earth_ends_hold=False)
     result = planner.plan(variants)
     result.method = f'{result.method}-grid'
     return result

@@ -96,14 +96,19 @@ class HeuristicPlanner:
     :param builder_cls: the ScheduleBuilder (sub)class each pass walks the clock with; CP-SAT's
         grid hint passes one that decides only on slot boundaries.
     :param star_budget: the most time on stars (None: config/planners.yaml's).
+    :param earth_ends_hold: where the budget leaves idle after a star, run an Earth sequence
+        (Regime 1) first, so the paper's reading does not hold the star's pointing (and its
+        regime-2/3 time) through the idle. CP-SAT's hint turns it off: its model has one
+        Earth sequence a day.
     """
 
     def __init__(self, scenario: Scenario, rule: str = 'baseline', cost=None,
                  tables: Optional[MaskTables] = None, seed: int = 0,
                  max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None,
                  builder_cls: Type[ScheduleBuilder] = ScheduleBuilder,
-                 star_budget: Optional[StarBudget] = None):
+                 star_budget: Optional[StarBudget] = None, earth_ends_hold: bool = True):
         self.scenario = scenario
+        self.earth_ends_hold = earth_ends_hold
         self.star_budget = star_budget if star_budget is not None else StarBudget.from_config()
         self.star_s = np.array([star_seconds(b) for b in scenario.blocks], dtype=np.int64)
         self._star_used = 0
@@ -189,7 +194,8 @@ class HeuristicPlanner:
             ends = (c + t.end[stars]) * t.step
             allowed = self.star_budget.allowed_s(ends, self.scenario.horizon)
             stars = stars[self._star_used + self.star_s[stars] <= allowed]
-            if (len(stars) == 0 and mask[self.earth] and builder.placements
+            if (len(stars) == 0 and self.earth_ends_hold and mask[self.earth]
+                    and builder.placements
                     and self.star_s[builder.placements[-1].block] > 0):
                 # Idle after a star holds its pointing in the paper's reading (and so its
                 # regime-2/3 time): an Earth sequence (Regime 1) ends the hold instead.
