@@ -1,0 +1,333 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+r"""Held-out J against time on stars, one curve per planner (issue #17).
+
+    .venv/bin/python bench/star_tradeoff.py heuristics --budgets 1,0.9,0.8,0.7,0.6,0.5,0.4
+    .venv/bin/python bench/star_tradeoff.py cpsat --budgets 1,0.8,0.6 --cpsat-s 60
+    .venv/bin/python bench/star_tradeoff.py drl --model runs/exp17/NAME/model.zip --label NAME
+    .venv/bin/python bench/star_tradeoff.py floor
+    .venv/bin/python bench/star_tradeoff.py render     # bench/star_tradeoff.md and .png
+
+Each point is one schedule, written as runs/bench/tradeoff/<key>.json with its placements,
+its J on every reporting noise seed (default 1-40: no planner selects on them), its star
+count, its % time on stars (each star block from its first image to its last image end, as
+bench/paired_j.py and the results table count it) and whether it passes both validator
+readings (``validate_readings(...).ok``).
+
+* ``heuristics``: each rule with each star budget (config/planners.yaml's ``star_budget``,
+  its fraction swept, pacing ``linear`` and ``none``); the best of ``--variants`` variants on
+  seed 0 (default 1: the unperturbed placement, which a 2-core machine shared with a
+  training run can afford for every budget).
+* ``cpsat``: the CP-SAT planner with ``CpsatConfig.star_budget``, one solve per budget.
+* ``drl``: a rollout of ``--episodes`` episodes of a policy; the episode with the lowest mean
+  J over the selection seeds (default 100-109) among the feasible ones is the DRL's schedule
+  (selection seeds, training seed 0 and reporting seeds are disjoint).
+* ``floor``: every candidate star at 10x its SCI-2 time (no schedule; the line under all).
+
+``render`` reads every point and writes the table (mean held-out J, paired difference to
+A-optimal without a budget with its 95 % interval, % time on stars) and the picture.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import time
+from typing import Dict, List, Sequence
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.paired_j import interval, parse_seeds  # noqa: E402
+
+OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
+REFERENCE = 'a_optimal_b1.00_none'
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, text=True,
+                              capture_output=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+
+
+class Scorer:
+    """J on the reporting seeds, star time and feasibility of placements."""
+
+    def __init__(self, horizon: str, seeds: Sequence[int]):
+        from carruthers_ros.drl.env import shared_problem
+        from carruthers_ros.model.cost import ScienceCost
+        self.horizon = horizon
+        self.scenario, self.tables = shared_problem(horizon)
+        self.seeds = list(seeds)
+        self.costs = [ScienceCost(self.scenario.instrument, self.scenario.stars, seed=s)
+                      for s in self.seeds]
+
+    def point(self, key: str, planner: str, label: str, placements, extra: Dict) -> Dict:
+        from carruthers_ros.model.schedule import schedule_of
+        from carruthers_ros.model.validator import validate_readings
+        from carruthers_ros.planners.star_budget import star_seconds
+        sc = self.scenario
+        placements = [(int(b), int(s)) for b, s in placements]
+        schedule = schedule_of(sc, placements)
+        report = validate_readings(schedule, sc.rules)
+        stars = {sc.blocks[b].target for b, _ in placements if sc.blocks[b].kind == 'star'}
+        star_s = sum(star_seconds(sc.blocks[b]) for b, _ in placements)
+        J = [c.J(c.observations_from_images(schedule.images)) for c in self.costs]
+        row = {'key': key, 'planner': planner, 'label': label, 'horizon': self.horizon,
+               'seeds': self.seeds, 'J': J, 'J_mean': float(np.mean(J)),
+               'stars': len(stars), 'star_blocks': sum(sc.blocks[b].kind == 'star'
+                                                       for b, _ in placements),
+               'pct_time_on_stars': 100.0 * star_s / sc.horizon, 'feasible': report.ok,
+               'passes': list(report.passed), 'violations': list(report.constraints),
+               'placements': placements, 'commit': _commit(),
+               'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
+        row.update(extra)
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / f'{key}.json').write_text(json.dumps(row, indent=1))
+        print(f'{key}: J {row["J_mean"]:.3f} held out, {row["pct_time_on_stars"]:.1f} % on '
+              f'stars, {row["stars"]} stars, feasible {row["feasible"]}', flush=True)
+        return row
+
+
+def do_heuristics(opt, scorer: Scorer) -> None:
+    from carruthers_ros.drl.env import shared_cost
+    from carruthers_ros.planners.heuristics import HeuristicPlanner
+    from carruthers_ros.planners.star_budget import StarBudget
+    cost0 = shared_cost(scorer.scenario, 0)
+    base = StarBudget.from_config()
+    for rule in opt.rules.split(','):
+        for pacing in opt.pacing.split(','):
+            for f in [float(x) for x in opt.budgets.split(',')]:
+                if f >= 1.0 and pacing != 'none':
+                    continue                    # budget 1 is no budget: one point
+                key = f'{rule}_b{f:.2f}_{pacing}'
+                if opt.skip_done and (OUT / f'{key}.json').exists():
+                    continue
+                budget = StarBudget(f, pacing, base.slack)
+                started = time.perf_counter()
+                r = HeuristicPlanner(scorer.scenario, rule, cost=cost0, tables=scorer.tables,
+                                     star_budget=budget).plan(opt.variants)
+                scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing})', r.placements,
+                             {'budget': f, 'pacing': pacing, 'slack': budget.slack,
+                              'variants': opt.variants,
+                              'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
+
+
+def do_cpsat(opt, scorer: Scorer) -> None:
+    from carruthers_ros.drl.env import shared_cost
+    from carruthers_ros.planners.cpsat import CpsatConfig, plan_cpsat
+    cost0 = shared_cost(scorer.scenario, 0)
+    for f in [float(x) for x in opt.budgets.split(',')]:
+        key = f'cpsat_b{f:.2f}'
+        if opt.skip_done and (OUT / f'{key}.json').exists():
+            continue
+        r = plan_cpsat(scorer.scenario, cost0, time_limit_s=opt.cpsat_s, workers=opt.workers,
+                       tables=scorer.tables, config=CpsatConfig(star_budget=f))
+        scorer.point(key, 'cpsat', f'CP-SAT budget {f:.2f} ({opt.cpsat_s:.0f} s)',
+                     r.placements, {'budget': f, 'status': r.status, 'J_seed0': r.cost,
+                                    'plan_s': r.wall_s})
+
+
+def do_drl(opt, scorer: Scorer) -> None:
+    from carruthers_ros.drl.rollout import rollout
+    from carruthers_ros.drl.training import ProblemSpec
+    from carruthers_ros.model.cost import ScienceCost
+    from carruthers_ros.model.schedule import schedule_of
+    model = pathlib.Path(opt.model)
+    meta_path = model.parent / 'training.json'
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    started = time.perf_counter()
+    res = rollout(ProblemSpec(scorer.horizon), str(model), episodes=opt.episodes,
+                  workers=opt.workers, seed=opt.rollout_seed,
+                  env_overrides=dict(meta.get('env_overrides') or {}), progress=False)
+    rollout_s = time.perf_counter() - started
+    sc = scorer.scenario
+    select = [ScienceCost(sc.instrument, sc.stars, seed=s) for s in parse_seeds(opt.select)]
+    sel_j = []
+    for e in res.episodes:
+        images = schedule_of(sc, e.placements).images
+        sel_j.append(float(np.mean([c.J(c.observations_from_images(images)) for c in select]))
+                     if e.feasible else float('inf'))
+    if not any(e.feasible for e in res.episodes):
+        print(f'drl {opt.label}: no feasible episode of {len(res.episodes)}', file=sys.stderr)
+        return
+    k = int(np.argmin(sel_j))
+    chosen = res.episodes[k]
+    trained = meta.get('result') or {}
+    scorer.point(f'drl_{opt.label}', 'drl', f'DRL {opt.label}', chosen.placements, {
+        'model': str(model), 'episodes': len(res.episodes),
+        'feasible_episodes': sum(e.feasible for e in res.episodes),
+        'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],
+        'select_J_all': [j if np.isfinite(j) else None for j in sel_j],
+        'chosen_episode': chosen.episode, 'J_seed0': chosen.cost,
+        'rollout_s': rollout_s, 'training_timesteps': trained.get('timesteps'),
+        'training_wall_s': trained.get('wall_s'), 'training_steps_per_s':
+        trained.get('steps_per_s'), 'env_overrides': meta.get('env_overrides')})
+
+
+def do_floor(opt, scorer: Scorer) -> None:
+    from carruthers_ros.model.stars import required_integration
+    sc = scorer.scenario
+    req = required_integration(sc.stars, sc.instrument)
+    combos = set(scorer.costs[0].combinations)
+    obs: Dict = {}
+    for (target, ch, flt), s in req.items():
+        if (ch, flt) in combos and s > 0:
+            obs.setdefault((ch, flt), []).append((target, 10 * int(s)))
+    J = [c.J(obs) for c in scorer.costs]
+    row = {'key': 'floor', 'planner': 'floor', 'label': 'every candidate star at 10x SCI-2',
+           'horizon': scorer.horizon, 'seeds': scorer.seeds, 'J': J,
+           'J_mean': float(np.mean(J)), 'stars': len({t for t, _, _ in req}),
+           'commit': _commit(), 'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / 'floor.json').write_text(json.dumps(row, indent=1))
+    print(f'floor: J {row["J_mean"]:.3f} held out ({row["stars"]} stars)')
+
+
+def load_points(horizon: str) -> List[Dict]:
+    rows = [json.loads(p.read_text()) for p in sorted(OUT.glob('*.json'))]
+    return [r for r in rows if r.get('horizon') == horizon]
+
+
+def do_render(opt) -> None:
+    rows = load_points(opt.horizon)
+    by = {r['key']: r for r in rows}
+    ref = by.get(REFERENCE)
+    floor = by.get('floor')
+    pts = [r for r in rows if r['key'] != 'floor']
+    order = {'a_optimal': 0, 'd_optimal': 1, 'baseline': 2, 'cpsat': 3, 'drl': 4}
+    pts.sort(key=lambda r: (order.get(r['planner'], 9), r.get('pacing', ''),
+                            -r.get('budget', 0), r['key']))
+    lines = [f'# Held-out J against time on stars ({opt.horizon})', '',
+             'Generated by `bench/star_tradeoff.py render` from runs/bench/tradeoff/*.json; '
+             'each row\'s own command is in its JSON. J: mean over noise seeds '
+             f'{_seeds_text(ref or (pts[0] if pts else {}))} (no planner selects on them); '
+             'paired difference to A-optimal without a budget, with its 95 % interval '
+             '(Student t). % time on stars: each star block from its first image to its '
+             'last image end, as docs/RESULTS.md counts it. Feasible: both validator readings.',
+             '']
+    if floor:
+        lines += [f'Floor (every candidate star at 10x its SCI-2 time, {floor["stars"]} stars): '
+                  f'J {floor["J_mean"]:.3f}.', '']
+    lines += ['| schedule | budget | pacing | held-out J | J - A-optimal | 95 % interval | '
+              '% time on stars | # stars | feasible | J seed 0 |',
+              '|---|---|---|---|---|---|---|---|---|---|']
+    for r in pts:
+        if ref is not None and r is not ref and r['seeds'] == ref['seeds']:
+            d = np.asarray(r['J']) - np.asarray(ref['J'])
+            diff, ci = f'{d.mean():+.3f}', f'±{interval(d):.3f}'
+        else:
+            diff, ci = '-', '-'
+        feas = (f'{r["feasible_episodes"]}/{r["episodes"]} episodes; chosen '
+                f'{"yes" if r["feasible"] else "NO"}' if r['planner'] == 'drl'
+                else ('yes' if r['feasible'] else 'NO ' + ','.join(r['violations'])))
+        lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
+                     f'{r["J_mean"]:.3f} | {diff} | {ci} | {r["pct_time_on_stars"]:.1f} | '
+                     f'{r["stars"]} | {feas} | {r.get("J_seed0", float("nan")):.3f} |')
+    md = ROOT / 'bench' / f'star_tradeoff{"" if opt.horizon == "one_month" else "_two_month"}.md'
+    png = md.with_suffix('.png')
+    lines += ['', f'![held-out J against time on stars]({png.name})', '']
+    md.write_text('\n'.join(lines))
+    _plot(pts, floor, png, opt.horizon)
+    print(f'wrote {md.relative_to(ROOT)} and {png.relative_to(ROOT)} ({len(pts)} points)')
+
+
+def _seeds_text(r: Dict) -> str:
+    s = r.get('seeds') or []
+    return f'{s[0]}-{s[-1]} ({len(s)})' if s and s == list(range(s[0], s[-1] + 1)) else str(s)
+
+
+def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
+    styles = {'a_optimal': ('tab:blue', 'A-optimal'), 'd_optimal': ('tab:orange', 'D-optimal'),
+              'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
+    for planner, (color, name) in styles.items():
+        for pacing, ls in (('linear', '-'), ('none', '--'), (None, '-')):
+            sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing]
+            full = [r for r in pts if r['planner'] == planner and r.get('budget') == 1.0]
+            if not sel:
+                continue
+            if pacing == 'linear':
+                sel = sel + full                 # the curve starts at the unbudgeted point
+            sel = sorted(sel, key=lambda r: r['pct_time_on_stars'])
+            x = [r['pct_time_on_stars'] for r in sel]
+            y = [r['J_mean'] for r in sel]
+            ax.plot(x, y, ls, marker='o', color=color, ms=4,
+                    label=f'{name}' + (f' ({pacing} pacing)' if pacing else ''))
+    drl = [r for r in pts if r['planner'] == 'drl']
+    for r in drl:
+        ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
+                linestyle='none')
+        ax.annotate(r['label'].replace('DRL ', ''), (r['pct_time_on_stars'], r['J_mean']),
+                    textcoords='offset points', xytext=(5, 4), fontsize=7, color='tab:red')
+    if drl:
+        ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
+                label='DRL (best of 50 on selection seeds)')
+    if floor:
+        ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
+                   label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
+    ax.set_xlabel('% of the horizon on stars (first image to last image end per block)')
+    ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
+    ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc='upper right')
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render'))
+    parser.add_argument('--horizon', default='one_month')
+    parser.add_argument('--seeds', default='1-40', help='reporting noise seeds')
+    parser.add_argument('--rules', default='a_optimal,d_optimal,baseline')
+    parser.add_argument('--budgets', default='1,0.9,0.8,0.7,0.6,0.5,0.4')
+    parser.add_argument('--pacing', default='linear,none')
+    parser.add_argument('--variants', type=int, default=1)
+    parser.add_argument('--cpsat-s', type=float, default=60.0)
+    parser.add_argument('--workers', type=int, default=1)
+    parser.add_argument('--model', default=None, help='drl: model.zip')
+    parser.add_argument('--label', default=None, help='drl: the point\'s name')
+    parser.add_argument('--episodes', type=int, default=50)
+    parser.add_argument('--rollout-seed', type=int, default=1000)
+    parser.add_argument('--select', default='100-109', help='drl: selection noise seeds')
+    parser.add_argument('--skip-done', action='store_true', help='keep points already written')
+    opt = parser.parse_args(argv)
+    if opt.what == 'render':
+        do_render(opt)
+        return 0
+    if opt.what == 'drl' and not (opt.model and opt.label):
+        parser.error('drl needs --model and --label')
+    overlap = set(parse_seeds(opt.select)) & set(parse_seeds(opt.seeds))
+    if overlap:
+        parser.error(f'selection and reporting seeds overlap: {sorted(overlap)}')
+    scorer = Scorer(opt.horizon, parse_seeds(opt.seeds))
+    {'heuristics': do_heuristics, 'cpsat': do_cpsat, 'drl': do_drl,
+     'floor': do_floor}[opt.what](opt, scorer)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
