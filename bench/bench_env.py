@@ -22,6 +22,7 @@
 
     .venv/bin/python bench/bench_env.py [--horizon one_month] [--episodes 10]
         [--train-profile small] [--train-steps 20480] [--skip-train]
+        [--env-config config/drl_levers/oed_objective.yaml ...]
 
 Figures go to stdout.
 """
@@ -42,9 +43,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from carruthers_ros.drl import env as se  # noqa: E402
 
 
-def env_speed(horizon: str, episodes: int, with_cost: bool) -> dict:
+def env_speed(horizon: str, episodes: int, with_cost: bool, config=None) -> dict:
     scenario, tables = se.shared_problem(horizon)
-    env = se.ScheduleEnv(scenario=scenario, tables=tables, cost=None if with_cost else False)
+    env = se.ScheduleEnv(scenario=scenario, tables=tables, cost=None if with_cost else False,
+                         config=config)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     steps, t0 = 0, time.perf_counter()
@@ -78,6 +80,8 @@ def main(argv=None) -> int:
                    help='profile(s) to time (default: small)')
     p.add_argument('--train-steps', type=int, default=20480)
     p.add_argument('--skip-train', action='store_true')
+    p.add_argument('--env-config', action='append', default=[], metavar='YAML',
+                   help='also time the env with these overrides (e.g. config/drl_levers/*.yaml)')
     o = p.parse_args(argv)
     t = time.perf_counter()
     scenario, _ = se.shared_problem(o.horizon)
@@ -89,6 +93,13 @@ def main(argv=None) -> int:
         print(f"env, random masked policy, J' {'on ' if with_cost else 'off'}: "
               f"{r['steps_per_s']:,.0f} steps/s ({r['steps']} steps, "
               f"{r['steps_per_episode']:.0f} per episode, {r['wall_s']:.1f} s)", flush=True)
+    for path in o.env_config:
+        import yaml
+        with open(path, encoding='utf-8') as f:
+            over = yaml.safe_load(f) or {}
+        r = env_speed(o.horizon, o.episodes, True, over)
+        print(f"env, random masked policy, {path}: {r['steps_per_s']:,.0f} steps/s "
+              f"({r['steps']} steps, {r['wall_s']:.1f} s)", flush=True)
     if not o.skip_train:
         for profile in o.train_profile or ['small']:
             r = train_speed(o.horizon, profile, o.train_steps)
