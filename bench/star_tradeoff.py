@@ -274,7 +274,11 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
             x = [r['pct_time_on_stars'] for r in sel]
             y = [r['J_mean'] for r in sel]
             ax.plot(x, y, ls, marker='o', color=color, ms=4,
-                    label=f'{name}' + (f' ({pacing} pacing)' if pacing else ''))
+                    label=f'{name}' + ({'linear': ' (linear pacing)', 'none': ' (no pacing)'}
+                                       .get(pacing, '')))
+            bad = [r for r in sel if not r['feasible']]
+            ax.plot([r['pct_time_on_stars'] for r in bad], [r['J_mean'] for r in bad], 'x',
+                    color='black', ms=8, linestyle='none')
     drl = [r for r in pts if r['planner'] == 'drl']
     for r in drl:
         ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
@@ -284,6 +288,8 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     if drl:
         ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
                 label='DRL (best of 50 on selection seeds)')
+    if any(not r['feasible'] for r in pts):
+        ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
