@@ -152,8 +152,9 @@ def do_drl(opt, scorer: Scorer) -> None:
     from carruthers_ros.model.cost import ScienceCost
     from carruthers_ros.model.schedule import schedule_of
     model = pathlib.Path(opt.model)
-    meta_path = model.parent / 'training.json'
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    # training.json beside the model, or one folder up for a checkpoint.
+    metas = [d / 'training.json' for d in (model.parent, model.parent.parent)]
+    meta = next((json.loads(p.read_text()) for p in metas if p.exists()), {})
     started = time.perf_counter()
     res = rollout(ProblemSpec(scorer.horizon), str(model), episodes=opt.episodes,
                   workers=opt.workers, seed=opt.rollout_seed,
@@ -178,7 +179,8 @@ def do_drl(opt, scorer: Scorer) -> None:
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],
         'select_J_all': [j if np.isfinite(j) else None for j in sel_j],
         'chosen_episode': chosen.episode, 'J_seed0': chosen.cost,
-        'rollout_s': rollout_s, 'training_timesteps': trained.get('timesteps'),
+        'rollout_s': rollout_s, 'training_timesteps': (
+            trained.get('timesteps') if model.name == 'model.zip' else model.stem),
         'training_wall_s': trained.get('wall_s'), 'training_steps_per_s':
         trained.get('steps_per_s'), 'env_overrides': meta.get('env_overrides')})
 
