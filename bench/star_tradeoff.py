@@ -58,6 +58,7 @@ from bench.paired_j import interval, parse_seeds  # noqa: E402
 
 OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
 REFERENCE = 'a_optimal_b1.00_none'
+DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, policies/one_month
 
 
 def _commit() -> str:
@@ -181,8 +182,9 @@ def do_drl(opt, scorer: Scorer) -> None:
         'chosen_episode': chosen.episode, 'J_seed0': chosen.cost,
         'rollout_s': rollout_s, 'training_timesteps': (
             trained.get('timesteps') if model.name == 'model.zip' else model.stem),
-        'training_wall_s': trained.get('wall_s'), 'training_steps_per_s':
-        trained.get('steps_per_s'), 'env_overrides': meta.get('env_overrides')})
+        'training_wall_s': trained.get('wall_s') if model.name == 'model.zip' else None,
+        'training_steps_per_s': trained.get('steps_per_s'),
+        'env_overrides': meta.get('env_overrides')})
 
 
 def do_floor(opt, scorer: Scorer) -> None:
@@ -244,6 +246,19 @@ def do_render(opt) -> None:
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
                      f'{r["J_mean"]:.3f} | {diff} | {ci} | {r["pct_time_on_stars"]:.1f} | '
                      f'{r["stars"]} | {feas} | {r.get("J_seed0", float("nan")):.3f} |')
+    ablation = by.get(DRL_ABLATION)
+    drl = [r for r in pts if r['planner'] == 'drl' and r is not ablation]
+    if ablation is not None and drl:
+        lines += ['', f'DRL rows against the paper\'s J\' reward ({ablation["label"]}), '
+                  'paired over the same seeds:', '',
+                  '| schedule | J - J\' policy | 95 % interval | % time on stars | '
+                  'training steps | training wall s |', '|---|---|---|---|---|---|']
+        for r in drl:
+            d = np.asarray(r['J']) - np.asarray(ablation['J'])
+            wall = r.get('training_wall_s')
+            lines.append(f'| {r["label"]} | {d.mean():+.3f} | ±{interval(d):.3f} | '
+                         f'{r["pct_time_on_stars"]:.1f} | {r.get("training_timesteps")} | '
+                         f'{"-" if wall is None else f"{wall:.0f}"} |')
     md = ROOT / 'bench' / f'star_tradeoff{"" if opt.horizon == "one_month" else "_two_month"}.md'
     png = md.with_suffix('.png')
     lines += ['', f'![held-out J against time on stars]({png.name})', '']
