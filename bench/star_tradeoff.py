@@ -119,15 +119,19 @@ def do_heuristics(opt, scorer: Scorer) -> None:
             for f in [float(x) for x in opt.budgets.split(',')]:
                 if f >= 1.0 and pacing != 'none':
                     continue                    # budget 1 is no budget: one point
-                key = f'{rule}_b{f:.2f}_{pacing}'
+                key = f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
+                                                     f'_{opt.rank}')
                 if opt.skip_done and (OUT / f'{key}.json').exists():
                     continue
-                budget = StarBudget(f, pacing, base.slack)
+                budget = StarBudget(f, pacing, base.slack, opt.rank)
                 started = time.perf_counter()
                 r = HeuristicPlanner(scorer.scenario, rule, cost=cost0, tables=scorer.tables,
                                      star_budget=budget).plan(opt.variants)
-                scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing})', r.placements,
+                scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing}'
+                             + ('' if opt.rank == 'gain' else f', {opt.rank}') + ')',
+                             r.placements,
                              {'budget': f, 'pacing': pacing, 'slack': budget.slack,
+                              'rank': opt.rank,
                               'variants': opt.variants,
                               'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
 
@@ -328,6 +332,7 @@ def main(argv=None) -> int:
     parser.add_argument('--rules', default='a_optimal,d_optimal,baseline')
     parser.add_argument('--budgets', default='1,0.9,0.8,0.7,0.6,0.5,0.4')
     parser.add_argument('--pacing', default='linear,none')
+    parser.add_argument('--rank', default='gain', help="heuristics: gain | gain_per_s")
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--cpsat-s', type=float, default=60.0)
     parser.add_argument('--workers', type=int, default=1)

@@ -24,3 +24,5 @@ star_budget:
                                # linear: also at most fraction x (elapsed share) + slack by the
                                # block's end, so the budget is not spent in the first weeks
   slack: 0.05                  # share of the horizon the linear pace may run ahead
+  rank: gain                   # while a budget binds, the OED rules rank stars by: gain (their
+                               # own score) | gain_per_s (score per second of star time)

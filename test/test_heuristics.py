@@ -152,7 +152,7 @@ def test_star_budget_is_respected_and_the_schedule_stays_feasible(small_scenario
 
 def test_star_budget_config_is_read_and_checked(tmp_path):
     from carruthers_ros.planners.star_budget import StarBudget
-    assert StarBudget.from_config() == StarBudget(1.0, 'linear', 0.05)
+    assert StarBudget.from_config() == StarBudget(1.0, 'linear', 0.05, 'gain')
     p = tmp_path / 'planners.yaml'
     p.write_text('star_budget: {fraction: 0.6, pacing: none}\n')
     assert StarBudget.from_config(p) == StarBudget(0.6, 'none', 0.05)
@@ -160,3 +160,16 @@ def test_star_budget_config_is_read_and_checked(tmp_path):
         StarBudget(0.6, 'weekly')
     with pytest.raises(ValueError, match='unknown keys'):
         StarBudget.from_mapping({'fractoin': 0.6})
+
+
+def test_gain_per_second_ranking_changes_the_choice_only_under_a_budget(small_scenario, setup):
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    plans = {(f, rank): HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                                         star_budget=StarBudget(f, 'linear', 0.02, rank)
+                                         ).plan_variant(0).placements
+             for f in (1.0, 0.3) for rank in ('gain', 'gain_per_s')}
+    assert plans[(1.0, 'gain')] == plans[(1.0, 'gain_per_s')]
+    assert plans[(0.3, 'gain')] != plans[(0.3, 'gain_per_s')]
+    with pytest.raises(ValueError, match='rank'):
+        StarBudget(0.5, 'linear', 0.05, 'value')

@@ -76,11 +76,14 @@ class StarSelector:
             self._integration[block] = self.scenario.blocks[block].integration()
         return self.scenario.blocks[block].target, self._integration[block]
 
-    def choose(self, candidates: Sequence[int]) -> int:
+    def choose(self, candidates: Sequence[int], per_s: Optional[np.ndarray] = None) -> int:
+        """The rule's choice; with ``per_s`` (star seconds per candidate) score per second."""
         if self.state is None:
             return int(candidates[int(self.rng.integers(len(candidates)))])
         scores = self.cost.score_candidates(
             self.state, [self._candidate(int(b)) for b in candidates], self.oed_rule)
+        if per_s is not None:
+            scores = scores / np.maximum(per_s, 1)
         return int(candidates[int(np.argmax(scores))])
 
     def observed(self, block: int) -> None:
@@ -210,6 +213,8 @@ class HeuristicPlanner:
             stars = stars[_diff(t.cum[1], rows, s, e) == e - s]
             if len(stars) == 0:
                 return None
+        if self.star_budget.active and self.star_budget.rank == 'gain_per_s':
+            return selector.choose(stars, self.star_s[stars])
         return selector.choose(stars)
 
     # ------------------------------------------------------------- repair

@@ -34,6 +34,7 @@ from carruthers_ros.model.blocks import ActivityBlock, STAR
 from carruthers_ros.model.paths import find_data_file
 
 PACINGS = ('none', 'linear')
+RANKS = ('gain', 'gain_per_s')
 
 
 @dataclass(frozen=True)
@@ -43,17 +44,22 @@ class StarBudget:
     :param fraction: share of the horizon (0..1]; 1 or more: no budget.
     :param pacing: 'none' or 'linear' (at most ``fraction x elapsed + slack`` at any time).
     :param slack: share of the horizon the linear pace may run ahead.
+    :param rank: how the OED heuristics rank stars while the budget is active: 'gain' (the
+        rule's own score) or 'gain_per_s' (score per second of star time).
     """
 
     fraction: float = 1.0
     pacing: str = 'none'
     slack: float = 0.05
+    rank: str = 'gain'
 
     def __post_init__(self):
         if not self.fraction > 0:
             raise ValueError(f'star_budget.fraction must be > 0, got {self.fraction!r}')
         if self.pacing not in PACINGS:
             raise ValueError(f'star_budget.pacing must be one of {PACINGS}, got {self.pacing!r}')
+        if self.rank not in RANKS:
+            raise ValueError(f'star_budget.rank must be one of {RANKS}, got {self.rank!r}')
         if self.slack < 0:
             raise ValueError(f'star_budget.slack must be >= 0, got {self.slack!r}')
 
@@ -73,12 +79,12 @@ class StarBudget:
     @classmethod
     def from_mapping(cls, cfg: Optional[Mapping[str, Any]]) -> 'StarBudget':
         cfg = dict(cfg or {})
-        unknown = set(cfg) - {'fraction', 'pacing', 'slack'}
+        unknown = set(cfg) - {'fraction', 'pacing', 'slack', 'rank'}
         if unknown:
             raise ValueError(f'star_budget: unknown keys {sorted(unknown)} '
-                             '(fraction, pacing, slack)')
+                             '(fraction, pacing, slack, rank)')
         return cls(float(cfg.get('fraction', 1.0)), str(cfg.get('pacing', 'none')),
-                   float(cfg.get('slack', 0.05)))
+                   float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')))
 
     @classmethod
     def from_config(cls, path: Union[str, Path, None] = None) -> 'StarBudget':
@@ -94,4 +100,4 @@ def star_seconds(block: ActivityBlock) -> int:
     return block.duration - block.first_image_offset if block.kind == STAR else 0
 
 
-__all__ = ['PACINGS', 'StarBudget', 'star_seconds']
+__all__ = ['PACINGS', 'RANKS', 'StarBudget', 'star_seconds']
