@@ -285,7 +285,8 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
               'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
     for planner, (color, name) in styles.items():
         for pacing, ls in (('linear', '-'), ('none', '--'), (None, '-')):
-            sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing]
+            sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing
+                   and r.get('rank', 'gain') == 'gain']
             full = [r for r in pts if r['planner'] == planner and r.get('budget') == 1.0]
             if not sel:
                 continue
@@ -300,6 +301,11 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
             bad = [r for r in sel if not r['feasible']]
             ax.plot([r['pct_time_on_stars'] for r in bad], [r['J_mean'] for r in bad], 'x',
                     color='black', ms=8, linestyle='none')
+    per_s = [r for r in pts if r.get('rank') == 'gain_per_s']
+    if per_s:
+        ax.plot([r['pct_time_on_stars'] for r in per_s], [r['J_mean'] for r in per_s], 's',
+                mfc='none', color='tab:blue', ms=7, linestyle='none',
+                label='A-optimal (linear pacing, gain per second)')
     drl = [r for r in pts if r['planner'] == 'drl']
     for r in drl:
         ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
