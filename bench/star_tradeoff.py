@@ -307,11 +307,12 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                 mfc='none', color='tab:blue', ms=7, linestyle='none',
                 label='A-optimal (linear pacing, gain per second)')
     drl = [r for r in pts if r['planner'] == 'drl']
-    for r in drl:
+    for n, r in enumerate(sorted(drl, key=lambda r: r['J_mean'])):
         ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
                 linestyle='none')
         ax.annotate(r['label'].replace('DRL ', ''), (r['pct_time_on_stars'], r['J_mean']),
-                    textcoords='offset points', xytext=(5, 4), fontsize=7, color='tab:red')
+                    textcoords='offset points', xytext=(6, 6 if n % 2 else -9), fontsize=7,
+                    color='tab:red')
     if drl:
         ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
                 label='DRL (best of 50 on selection seeds)')
@@ -324,7 +325,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
     ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc='upper right')
+    ax.legend(fontsize=7, loc='lower left')
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)
