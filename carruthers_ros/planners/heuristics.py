@@ -36,6 +36,9 @@ a kept calibration is not anticipated while it still comes within SCI-5's 24 h, 
 kept SCI-4 target is not done early. Where the result still breaks a constraint, the
 kept blocks (after the freeze) within a few hours of each violation are given up and
 the time around them planned again.
+
+Time on stars is a second objective (issue #17): with a `StarBudget` (config/planners.yaml)
+a star block is a candidate only while it keeps the star time within the budget.
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ from carruthers_ros.model.rules import DAY, HOUR
 from carruthers_ros.model.scenario import Scenario
 from carruthers_ros.model.validator import ValidationReport, validate_readings
 from carruthers_ros.planners.result import PlanResult
+from carruthers_ros.planners.star_budget import StarBudget, star_seconds
 
 RULES = ('baseline', 'a_optimal', 'd_optimal')
 METHOD_NAMES = {'baseline': 'heuristic-baseline', 'a_optimal': 'heuristic-a-optimal',
@@ -82,12 +86,15 @@ class StarSelector:
             self._integration[block] = self.scenario.blocks[block].integration()
         return self.scenario.blocks[block].target, self._integration[block]
 
-    def choose(self, candidates: Sequence[int]) -> int:
+    def choose(self, candidates: Sequence[int], per_s: Optional[np.ndarray] = None) -> int:
+        """The rule's choice; with ``per_s`` (star seconds per candidate) score per second."""
         if self.state is None:
             return int(candidates[int(self.rng.integers(len(candidates)))])
         self._flush()
         scores = self.cost.score_candidates(
             self.state, [self._candidate(int(b)) for b in candidates], self.oed_rule)
+        if per_s is not None:
+            scores = scores / np.maximum(per_s, 1)
         return int(candidates[int(np.argmax(scores))])
 
     def observed(self, block: int) -> None:
@@ -110,13 +117,23 @@ class HeuristicPlanner:
 
     :param builder_cls: the ScheduleBuilder (sub)class each pass walks the clock with; CP-SAT's
         grid hint passes one that decides only on slot boundaries.
+    :param star_budget: the most time on stars (None: config/planners.yaml's).
+    :param earth_ends_hold: where the budget leaves idle after a star, run an Earth sequence
+        (Regime 1) first, so the paper's reading does not hold the star's pointing (and its
+        regime-2/3 time) through the idle. CP-SAT's hint turns it off: its model has one
+        Earth sequence a day.
     """
 
     def __init__(self, scenario: Scenario, rule: str = 'baseline', cost=None,
                  tables: Optional[MaskTables] = None, seed: int = 0,
                  max_repairs: int = 4, progress: Optional[Callable[[str], None]] = None,
-                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder):
+                 builder_cls: Type[ScheduleBuilder] = ScheduleBuilder,
+                 star_budget: Optional[StarBudget] = None, earth_ends_hold: bool = True):
         self.scenario = scenario
+        self.earth_ends_hold = earth_ends_hold
+        self.star_budget = star_budget if star_budget is not None else StarBudget.from_config()
+        self.star_s = np.array([star_seconds(b) for b in scenario.blocks], dtype=np.int64)
+        self._star_used = 0
         self.builder_cls = builder_cls
         self.rule = rule
         self.cost = cost
@@ -147,6 +164,7 @@ class HeuristicPlanner:
         cal_trigger = self.scenario.rules.limits.earth_cal_min
         reserved = sorted(reservations)
         self._reserved_blocks = set(reservations.values())
+        self._star_used = 0
         while True:
             builder.skip_to_opportunity()
             if builder.done:
@@ -184,6 +202,7 @@ class HeuristicPlanner:
         builder.execute(b)
         if self.scenario.blocks[b].kind == STAR:
             selector.observed(b)
+            self._star_used += int(self.star_s[b])
 
     def _make_room(self, builder: ScheduleBuilder, next_res: Optional[int],
                    earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
@@ -231,6 +250,17 @@ class HeuristicPlanner:
         t = self.tables
         c = builder.cell
         stars = self.star_blocks[mask[self.star_blocks]]
+        if len(stars) and self.star_budget.active:
+            # Time on stars: only the blocks that keep it within the (paced) budget.
+            ends = (c + t.end[stars]) * t.step
+            allowed = self.star_budget.allowed_s(ends, self.scenario.horizon)
+            stars = stars[self._star_used + self.star_s[stars] <= allowed]
+            if (len(stars) == 0 and self.earth_ends_hold and mask[self.earth]
+                    and builder.placements
+                    and self.star_s[builder.placements[-1].block] > 0):
+                # Idle after a star holds its pointing in the paper's reading (and so its
+                # regime-2/3 time): an Earth sequence (Regime 1) ends the hold instead.
+                return self.earth
         if len(stars) == 0:
             return None
         if any(builder.executed[b] == 0 for b in self.sci4_blocks):
@@ -241,6 +271,8 @@ class HeuristicPlanner:
             stars = stars[_diff(t.cum[1], rows, s, e) == e - s]
             if len(stars) == 0:
                 return None
+        if self.star_budget.active and self.star_budget.rank == 'gain_per_s':
+            return selector.choose(stars, self.star_s[stars])
         return selector.choose(stars)
 
     # ------------------------------------------------------------- repair
