@@ -769,7 +769,9 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
                           'the run above' if repair['policy'] != 'shipped'
                           else 'the shipped one-month policy (this run\'s model is not on disk)')
                       + '.', '',
-                      '| repair by | wall time (s) | feasible | J | kept frozen | kept near the '
+                      '| repair by | wall time (s) | feasible | '
+                      'J (seed 0, the scheduler\'s own score) | '
+                      'kept frozen | kept near the '
                       'change (±12 h) | kept elsewhere | moved / removed / added |',
                       '|---|---|---|---|---|---|---|---|']
             for planner, label in (('heuristic', 'D-optimal heuristic'),

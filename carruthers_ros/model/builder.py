@@ -276,11 +276,6 @@ class ScheduleBuilder:
         return (int(self.pin_cells[self.next_pin]) if self.next_pin < len(self.pin_cells)
                 else self.tables.n_cells + self.tables.pad)
 
-    def pinned_ahead(self) -> List[Tuple[int, int]]:
-        """(block, cell) of every kept block not yet executed or dropped."""
-        return [(int(b), int(c)) for b, c in zip(self.pin_blocks[self.next_pin:],
-                                                  self.pin_cells[self.next_pin:])]
-
     def due_pin(self) -> Optional[int]:
         """The kept block to execute now, if one starts at this cell and may run.
 

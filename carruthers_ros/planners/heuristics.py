@@ -281,15 +281,11 @@ class HeuristicPlanner:
         """Turn SCI-3/4/5 findings into reservations for the next pass; returns how many."""
         t = self.tables
         added = 0
-        # A repair keeps the approved blocks: a reservation goes after the freeze and
-        # around them.
-        kept = dict(self.kept_cells())
-        first = builder.freeze_cell
         missing_sci4 = [b for b in self.sci4_blocks if builder.executed[b] == 0]
         for b in missing_sci4:
-            cells = np.flatnonzero(t.static_ok[first:, b]) + first
+            cells = np.flatnonzero(t.static_ok[:, b])
             free = [int(x) for x in cells if x not in reservations
-                    and not _overlaps(x, b, reservations, t) and not _overlaps(x, b, kept, t)]
+                    and not _overlaps(x, b, reservations, t)]
             if free:
                 reservations[free[0]] = b
                 added += 1
@@ -298,19 +294,15 @@ class HeuristicPlanner:
                 day = v.time // DAY
                 cells = np.flatnonzero(t.static_ok[day * t.day:(day + 1) * t.day, self.earth])
                 for x in cells + day * t.day:
-                    if x < first or _overlaps(int(x), self.earth, kept, t):
-                        continue
                     if not _overlaps(int(x), self.earth, reservations, t):
                         reservations[int(x)] = self.earth
                         added += 1
                         break
             elif v.constraint == 'SCI-5':
                 # Calibrate earlier: a reservation at the first feasible cell after the gap start.
-                start = max(v.time // t.step + 1, first)
+                start = v.time // t.step + 1
                 cells = np.flatnonzero(t.static_ok[start:, self.cal]) + start
                 for x in cells:
-                    if _overlaps(int(x), self.cal, kept, t):
-                        continue
                     if not _overlaps(int(x), self.cal, reservations, t):
                         reservations[int(x)] = self.cal
                         added += 1
@@ -332,12 +324,6 @@ class HeuristicPlanner:
         # The method's cost is every variant it tried, not just the kept one.
         best.wall_s = time.perf_counter() - started
         return best
-
-    def kept_cells(self) -> List[Tuple[int, int]]:
-        """(cell, block) of each block the current repair keeps (none outside a repair)."""
-        if self.kept is None:
-            return []
-        return [(s // self.tables.step, b) for b, s in self.kept.pins]
 
     def _unsafe_blocks(self, result: PlanResult) -> set:
         """(block, start) of the placed blocks a POWER or INST violation names: safety first,
