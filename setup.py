@@ -58,6 +58,8 @@ setup(
             'replay = carruthers_ros.audit.replay:main',
             'drl = carruthers_ros.tools.drl_cli:main',
             'keygen = carruthers_ros.tools.operator_keygen:main',
+            'release_node = carruthers_ros.nodes.release_node:main',
+            'signoff = carruthers_ros.tools.signoff_cli:main',
         ],
     },
 )

@@ -19,3 +19,9 @@
 constraint_input_node:
   ros__parameters:
     authentication: false
+
+# No key file: the release node refuses every sign-off (it says why on its status topic), so a
+# demo schedule is approved but never released for uplink.
+release_node:
+  ros__parameters:
+    operator_keys: ''

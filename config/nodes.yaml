@@ -54,6 +54,7 @@ scheduler_node:
                                  # kept (same target and images). Measured on the shifted-maneuver
                                  # warm start: 17 of 320 blocks kept exactly, 53 within an hour
     settle_s: 1.0                # a burst of updates costs one planning cycle
+    decision_timeout_s: 600.0    # replan action: abort a goal whose candidate gets no decision
 
 # The paper's two validation teams: mission operations judges spacecraft safety, science
 # operations the science constraints; approval needs both clean.
@@ -82,3 +83,12 @@ audit_recorder_node:
     directory: out/audit         # one bag directory per run under it; relative to the cwd
     linger_s: 2.0                # a cycle's file closes this long after the approval decision
     flush_s: 1.0                 # chunks reach the disk this often: the most a crash loses
+
+release_node:
+  ros__parameters:
+    # The operators' keys and their teams (keygen --team); the same file as the constraint node's.
+    operator_keys: '~/.config/carruthers_ros/operator_keys.yaml'
+    required_teams: [mission_ops, science_ops]   # one sign-off of each releases a schedule
+    max_signoff_age_s: 600.0
+    replay_state: ''             # e.g. ~/.local/state/carruthers_ros/signoffs.json
+    uplink_dir: out/uplink       # the uplink products: <cycle>_<revision>_<hash>.json and .cdr

@@ -40,6 +40,7 @@ NODES = (
     ('validator_node', 'mission_ops_validator'),
     ('validator_node', 'science_ops_validator'),
     ('audit_recorder_node', 'audit_recorder_node'),
+    ('release_node', 'release_node'),
 )
 
 

@@ -7,6 +7,8 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
+# The Replan action (goal, result, feedback) builds on action_msgs' goal status types.
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Image.msg"
@@ -23,7 +25,14 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CandidateResult.msg"
   "msg/PlanningCycle.msg"
   "msg/ApprovalDecision.msg"
-  DEPENDENCIES builtin_interfaces std_msgs
+  "msg/SignOff.msg"
+  "msg/SignOffDecision.msg"
+  "msg/ReleaseStatus.msg"
+  "msg/ReleasedSchedule.msg"
+  "srv/ApplyBlackoutUpdate.srv"
+  "srv/SignSchedule.srv"
+  "action/Replan.action"
+  DEPENDENCIES builtin_interfaces std_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

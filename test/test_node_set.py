@@ -240,16 +240,10 @@ def test_a_burst_of_100_updates_is_applied_in_order(node_set):
 
 def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next_cycle(
         node_set):
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
     client, _ = node_set
 
     def set_on(node_name, name, value):
-        params = AsyncParameterClient(client.node, node_name)
-        assert params.wait_for_services(timeout_sec=30)
-        future = params.set_parameters([Parameter(name, value=value)])
-        result = client.wait(lambda: future.done() and future.result(), 30, f'set {name}')
-        return result.results[0]
+        return _set_parameter(client, node_name, name, value)
 
     bogus = set_on('scheduler_node', 'planner', 'bogus_planner')
     assert not bogus.successful and 'bogus_planner' in bogus.reason
@@ -271,7 +265,8 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
     window = client.current_blackouts().windows[0].id
     codes = []
     for run in range(20):
-        # Even runs: an unknown window (rejected, 1); odd runs: a real shift (accepted, 0).
+        # Even runs: an unknown window (rejected, 1); odd runs: a real shift, replanned and
+        # approved (0).
         change = (['--remove', 'no-such-window'] if run % 2 == 0 else
                   ['--shift', window, str(60 if run % 4 == 1 else -60)])
         proc = subprocess.run(
@@ -282,6 +277,136 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
         codes.append(proc.returncode)
     assert codes == [1, 0] * 10, codes
     client.approved_for(client.current_blackouts().revision, CYCLE)
+
+
+def test_the_replan_action_sends_feedback_and_ends_with_the_approval(node_set):
+    client, _ = node_set
+    base = client.current_blackouts()
+    feedback = []
+    update = client.make_update(shift=[(base.windows[0].id, 1800)], reason='replan action')
+    handle = client.send_replan(update, on_feedback=feedback.append)
+    end, result = client.replan_result(handle, CYCLE)
+    assert end == 'succeeded' and result.accepted and result.approved, result.outcome
+    assert result.revision == base.revision + 1
+    approved = client.approved_for(result.revision, 30)
+    assert result.schedule_id == f'{approved.planning_cycle_id}/{approved.blackout_revision}'
+    assert result.planning_cycle_id == approved.planning_cycle_id
+    assert result.cost == pytest.approx(approved.cost) and result.n_blocks == len(approved.blocks)
+    # Feedback is the status of the cycle that planned the revision, to its end.
+    assert feedback and {f.planning_cycle_id for f in feedback} == {result.planning_cycle_id}
+    assert feedback[-1].phase == 'done' and feedback[-1].best_cost == pytest.approx(result.cost)
+
+
+def test_the_replan_action_aborts_on_a_rejected_update_with_its_reason(node_set):
+    client, _ = node_set
+    before = client.current_blackouts()
+    handle = client.send_replan(client.make_update(remove=['no-such-window']))
+    end, result = client.replan_result(handle, 60)
+    assert end == 'aborted' and not result.accepted and not result.approved
+    assert 'unknown window' in result.reason and result.revision == before.revision
+    assert result.planning_cycle_id == 0
+
+
+def test_cancelling_a_replan_goal_cancels_its_cycle_and_the_plan_stays(node_set):
+    client, _ = node_set
+    slow = _set_parameter(client, 'scheduler_node', 'variants', 12)   # a cycle worth cancelling
+    assert slow.successful, slow.reason
+    try:
+        base = client.current_blackouts()
+        approved_before = client.approved[-1]
+        feedback = []
+        handle = client.send_replan(client.make_update(shift=[(base.windows[0].id, -1800)],
+                                                       reason='to be cancelled'),
+                                    on_feedback=feedback.append)
+        client.wait(lambda: any(f.phase == 'rollout' for f in feedback), CYCLE,
+                    'the cycle to be under way')
+        assert client.cancel_replan(handle)
+        end, result = client.replan_result(handle, 60)
+        assert end == 'canceled' and result.accepted and not result.approved, result.outcome
+        assert 'cancelled by the operator' in result.outcome
+        cancelled = client.wait(lambda: next((s for s in client.statuses
+                                              if s.phase == 'cancelled' and s.planning_cycle_id
+                                              == result.planning_cycle_id), None), 30,
+                                'the cancelled status')
+        assert 'cancelled by the operator' in cancelled.message
+        # The update stays applied, its revision unplanned; the last approved plan stays.
+        assert client.current_blackouts().revision == result.revision == base.revision + 1
+        assert client.approved[-1] is approved_before
+    finally:
+        assert _set_parameter(client, 'scheduler_node', 'variants', 1).successful
+    # The next update plans again (and holds the cancelled one's change too).
+    again = client.send_update(shift=[(base.windows[0].id, 1800)], reason='after the cancel')
+    assert again.accepted, again.reason
+    client.approved_for(again.revision, CYCLE)
+
+
+def test_the_apply_service_judges_an_update_at_once(node_set):
+    client, _ = node_set
+    base = client.current_blackouts()
+    good = client.apply_update(client.make_update(shift=[(base.windows[0].id, 60)],
+                                                  reason='service'))
+    assert good.accepted and good.revision == base.revision + 1, good.reason
+    bad = client.apply_update(client.make_update(remove=['no-such-window']))
+    assert not bad.accepted and 'unknown window' in bad.reason and bad.revision == good.revision
+    client.approved_for(good.revision, CYCLE)
+
+
+def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
+    from carruthers_interfaces.msg import PlanningStatus, ValidationReport
+    from carruthers_ros.interfaces.qos import STATE
+    from carruthers_ros.interfaces.topics import PLANNING_STATUS, VALIDATION_REPORT
+    client, _ = node_set
+    # Planned and approved: the node set is idle, and 'done' was its last status.
+    approved = client.approved_for(client.current_blackouts().revision, CYCLE)
+    seen = {'status': [], 'report': []}
+    late = rclpy.create_node('late_display')
+    late.create_subscription(PlanningStatus, PLANNING_STATUS, seen['status'].append, STATE)
+    late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append, STATE)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (seen['status'] and len(seen['report']) >= 2):
+            rclpy.spin_once(late, timeout_sec=0.2)
+    finally:
+        late.destroy_node()
+    assert [s.phase for s in seen['status']] == ['done']
+    assert seen['status'][0].planning_cycle_id == approved.planning_cycle_id
+    assert {r.validator for r in seen['report']} == {'mission_ops', 'science_ops'}
+    assert {r.planning_cycle_id for r in seen['report']} == {approved.planning_cycle_id}
+
+
+def test_a_signed_update_printed_as_yaml_is_accepted_as_published(node_set, ros_env_module):
+    from carruthers_interfaces.msg import BlackoutUpdate
+    from carruthers_ros.interfaces.msg_json import dict_to_message
+    client, _ = node_set
+    base = client.current_blackouts()
+    printed = {}
+    for form in ('topic', 'service'):
+        proc = subprocess.run(
+            [sys.executable, '-m', 'carruthers_ros.tools.blackout_update_cli', '--keys',
+             client.keys_path, '--operator', 'test-operator', '--sign-only', '--for', form,
+             '--base-revision', str(base.revision), '--update-id', f'yaml-{form}',
+             '--shift', base.windows[0].id, '-60', '--reason', 'typed by hand'],
+            env=ros_env_module, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        printed[form] = yaml.safe_load(proc.stdout)
+    # What `ros2 topic pub` would publish from the YAML: the message, as printed.
+    msg = dict_to_message(printed['topic'], BlackoutUpdate)
+    assert msg.signature and msg.base_revision == base.revision
+    result = client.publish_raw(msg)
+    assert result.accepted, result.reason
+    # The service form wraps the same kind of message; this one is stale now (revision moved).
+    stale = client.apply_update(dict_to_message(printed['service']['update'], BlackoutUpdate))
+    assert not stale.accepted and 'stale' in stale.reason
+    client.approved_for(result.revision, CYCLE)
+
+
+def _set_parameter(client, node_name, name, value):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    params = AsyncParameterClient(client.node, node_name)
+    assert params.wait_for_services(timeout_sec=30)
+    future = params.set_parameters([Parameter(name, value=value)])
+    return client.wait(lambda: future.done() and future.result(), 30, f'set {name}').results[0]
 
 
 def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays(node_set):

@@ -26,21 +26,32 @@ import pytest
 SCRIPT = textwrap.dedent('''
     import sys
     import rclpy
+    import rclpy.executors
     from carruthers_ros.nodes import scheduler_node as sn
 
     class Node:
         def destroy_node(self):
             print('destroyed', flush=True)
 
-    def cut_off_by_shutdown(node):
-        rclpy.shutdown()                 # what rclpy's SIGINT handler does
-        raise RuntimeError('Unable to convert call argument 0 to Python object')
+    class Executor:
+        # The shared main() spins whatever executor it makes: this one fails in spin().
+        def __init__(self, *args, **kwargs):
+            pass
 
-    def real_failure(node):
-        raise RuntimeError('a real bug')
+        def add_node(self, node):
+            pass
+
+        def spin(self):
+            if sys.argv[1] == 'shutdown':
+                rclpy.shutdown()                 # what rclpy's SIGINT handler does
+                raise RuntimeError('Unable to convert call argument 0 to Python object')
+            raise RuntimeError('a real bug')
+
+        def shutdown(self):
+            pass
 
     sn.SchedulerNode = Node
-    rclpy.spin = cut_off_by_shutdown if sys.argv[1] == 'shutdown' else real_failure
+    rclpy.executors.MultiThreadedExecutor = Executor
     sn.main([])
 ''')
 

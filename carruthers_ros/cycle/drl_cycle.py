@@ -129,10 +129,14 @@ def plan_cycle(scenario, settings: PlannerSettings,
     episodes = int(settings.rollouts or 50)
     progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
 
+    best = [float('nan')]
+
     def tick(result: EpisodeResult, done: int, total: int) -> None:
+        if result.feasible and not result.cost >= best[0]:     # NaN compares false
+            best[0] = float(result.cost)
         progress('rollout', 0.5 + 0.45 * done / total,
                  f'episode {done}/{total}: {"feasible" if result.feasible else "infeasible"}'
-                 f', J = {result.cost:.3f}')
+                 f', J = {result.cost:.3f}', best[0])
 
     ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
                  env_overrides=trained_env(policy), on_episode=tick, kept=kept)

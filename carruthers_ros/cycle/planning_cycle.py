@@ -41,11 +41,12 @@ from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 
-Progress = Callable[[str, float, str], None]
+# progress(phase, fraction 0..1, message[, best feasible J so far])
+Progress = Callable[..., None]
 
 
 def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, Any]:
-    """Plan one cycle; progress(phase, fraction 0..1, message). No ROS import but messages."""
+    """Plan one cycle, reporting to progress (see Progress). No ROS import but messages."""
     started = time.perf_counter()
     settings = request.settings
     progress('training', 0.02, 'building the scenario')
@@ -83,7 +84,8 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
     if previous and tolerance > 0 and changes is None:
         result = prefer_stable(scenario, result, previous, tolerance,
                                int(settings.stability_window_s or 0))
-    progress('validating', 0.97, 'checking the best schedule with the validator')
+    progress('validating', 0.97, 'checking the best schedule with the validator',
+             result.cost if result.feasible else float('nan'))
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     report = validate_readings(result.schedule, scenario.rules)
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
@@ -352,11 +354,12 @@ def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
         result = planner.plan_variant(v)
         if candidates is not None:
             candidates.append(candidate_record(v, result, seed))
-        progress('rollout', 0.1 + 0.85 * (v + 1) / variants,
-                 f'{result.method} variant {v + 1}/{variants}: J = {result.cost:.3f}, '
-                 f'{"feasible" if result.feasible else "infeasible"}')
         if best is None or (result.feasible, -result.cost) > (best.feasible, -best.cost):
             best = result
+        progress('rollout', 0.1 + 0.85 * (v + 1) / variants,
+                 f'{result.method} variant {v + 1}/{variants}: J = {result.cost:.3f}, '
+                 f'{"feasible" if result.feasible else "infeasible"}',
+                 best.cost if best.feasible else float('nan'))
         results.append(result)
     best.variants = results          # for plan stability's choice among them
     return best

@@ -40,8 +40,9 @@ def _child(request: CycleRequest, out: 'mp.Queue') -> None:
         pass
     mp.current_process().daemon = False
 
-    def progress(phase: str, fraction: float, message: str) -> None:
-        out.put(('progress', phase, float(fraction), message))
+    def progress(phase: str, fraction: float, message: str,
+                 best_cost: float = float('nan')) -> None:
+        out.put(('progress', phase, float(fraction), message, float(best_cost)))
     try:
         # Imported here, in the child only: the cycle loads the mission model (astropy) and
         # maybe torch, which the node's own process never needs.

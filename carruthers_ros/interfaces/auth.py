@@ -37,7 +37,7 @@ import secrets
 import stat
 import threading
 from pathlib import Path
-from typing import Any, Dict, Mapping, Optional
+from typing import Any, Dict, Mapping, Optional, Sequence, Set, Tuple
 
 import yaml
 
@@ -85,12 +85,30 @@ def check_private(path: Path) -> None:
 
 def load_keys(path) -> Dict[str, bytes]:
     """operator id -> key bytes, after the permission check."""
+    return load_key_file(path)[0]
+
+
+def load_key_file(path) -> Tuple[Dict[str, bytes], Dict[str, Set[str]]]:
+    """(operator id -> key bytes, team -> operator ids), after the permission check.
+
+    The file: ``operators: {id: hex key}`` and, for the release sign-off, ``teams: {team:
+    [operator id, ...]}`` (mission_ops, science_ops; `keygen --team`). No teams: an empty map.
+    """
     path = Path(path).expanduser()
     check_private(path)
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as exc:
         raise AuthError(f'operator key file {path}: cannot read it: {exc}') from None
+    keys = _operator_keys(path, data)
+    teams = data.get('teams') or {}
+    if not isinstance(teams, dict) or not all(isinstance(v, list) for v in teams.values()):
+        raise AuthError(f'operator key file {path}: "teams" must map a team to a list of '
+                        'operator ids')
+    return keys, {str(t): {str(o) for o in ops} for t, ops in teams.items()}
+
+
+def _operator_keys(path: Path, data: Any) -> Dict[str, bytes]:
     operators = data.get('operators') if isinstance(data, dict) else None
     if not isinstance(operators, dict) or not operators:
         raise AuthError(f'operator key file {path}: needs an "operators" mapping of id: hex key')
@@ -107,13 +125,17 @@ def load_keys(path) -> Dict[str, bytes]:
     return keys
 
 
-def write_key_file(path, operators: Mapping[str, str]) -> Path:
+def write_key_file(path, operators: Mapping[str, str],
+                   teams: Optional[Mapping[str, Sequence[str]]] = None) -> Path:
     """A new key file readable by its owner only (for tests, demos and key rotation)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    content: Dict[str, Any] = {'operators': dict(operators)}
+    if teams:
+        content['teams'] = {str(t): sorted(str(o) for o in ops) for t, ops in teams.items()}
     with os.fdopen(fd, 'w') as f:
-        yaml.safe_dump({'operators': dict(operators)}, f)
+        yaml.safe_dump(content, f)
     os.chmod(path, 0o600)
     return path
 
@@ -126,7 +148,9 @@ class UpdateVerifier:
     """
 
     def __init__(self, keys: Mapping[str, bytes], max_age_s: float = 600.0,
-                 max_skew_s: float = 60.0, state_path: Optional[os.PathLike] = None):
+                 max_skew_s: float = 60.0, state_path: Optional[os.PathLike] = None,
+                 what: str = 'update'):
+        self.what = what                # 'update' or 'sign-off': the reasons name it
         self.keys = dict(keys)
         self.max_age_s = float(max_age_s)
         self.max_skew_s = float(max_skew_s)
@@ -145,29 +169,29 @@ class UpdateVerifier:
         operator = str(fields.get('operator_id', ''))
         signature = str(fields.get('signature', ''))
         if not operator:
-            raise AuthError('unsigned update: no operator id')
+            raise AuthError(f'unsigned {self.what}: no operator id')
         if not signature:
-            raise AuthError(f'unsigned update from {operator!r}: no signature')
+            raise AuthError(f'unsigned {self.what} from {operator!r}: no signature')
         key = self.keys.get(operator)
         if key is None:
             raise AuthError(f'unknown operator {operator!r}: no key for it')
         expected = sign(fields, key)
         if not hmac.compare_digest(expected, signature.lower()):
-            raise AuthError(f'forged or corrupted update from {operator!r}: the signature '
+            raise AuthError(f'forged or corrupted {self.what} from {operator!r}: the signature '
                             'does not match its content')
         stamp = fields.get('header', {}).get('stamp', {})
         sent = float(stamp.get('sec', 0)) + float(stamp.get('nanosec', 0)) * 1e-9
         if not math.isfinite(sent) or now - sent > self.max_age_s:
-            raise AuthError(f'stale update from {operator!r}: signed {now - sent:.0f} s ago '
+            raise AuthError(f'stale {self.what} from {operator!r}: signed {now - sent:.0f} s ago '
                             f'(limit {self.max_age_s:.0f} s)')
         if sent - now > self.max_skew_s:
-            raise AuthError(f'update from {operator!r} is stamped {sent - now:.0f} s '
+            raise AuthError(f'{self.what} from {operator!r} is stamped {sent - now:.0f} s '
                             'in the future')
         sequence = int(fields.get('sequence', 0))
         with self.lock:
             last = self.last_sequence.get(operator, 0)
             if sequence <= last:
-                raise AuthError(f'replayed update from {operator!r}: sequence {sequence}, '
+                raise AuthError(f'replayed {self.what} from {operator!r}: sequence {sequence}, '
                                 f'last accepted {last}')
             self.last_sequence[operator] = sequence
             self._save()

@@ -33,3 +33,10 @@ EVENTS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+# The current state of a stream (planning status, each validator's last report): the newest
+# sample only, kept for late joiners, so a display or `ros2 topic echo --once` that starts
+# while the scheduler is idle gets where things stand. Not a log: the audit trail's record of
+# every cycle is the PlanningCycle topic (EVENTS); a reader too slow for a burst of statuses
+# gets the newest one.
+STATE = LATCHED    # the same profile as a latched input: newest sample, kept for late joiners

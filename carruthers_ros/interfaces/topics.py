@@ -28,3 +28,17 @@ VALIDATION_REPORT = '/carruthers/validation_report'
 # The audit trail's own records: the scheduler's per-cycle record and the approver's decision.
 PLANNING_CYCLE = '/carruthers/planning_cycle'
 APPROVAL_DECISION = '/carruthers/approval_decision'
+
+# Requests with an answer: the replan action (goal: a signed update; feedback: the planning
+# status; result: the approval decision) on the scheduler, and the service that only applies
+# an update, on the constraint input node.
+REPLAN_ACTION = '/carruthers/replan'
+APPLY_BLACKOUT_UPDATE = '/carruthers/blackouts/apply'
+
+# Release for uplink (release node): sign-offs are judged through the service, each verdict is
+# recorded on SIGNOFF, the state is latched on RELEASE_STATUS, and a schedule signed by every
+# required team is latched on RELEASED_SCHEDULE.
+SIGN_SCHEDULE = '/carruthers/release/sign'
+SIGNOFF = '/carruthers/signoff'
+RELEASE_STATUS = '/carruthers/release/status'
+RELEASED_SCHEDULE = '/carruthers/schedule/released'

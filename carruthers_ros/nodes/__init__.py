@@ -11,9 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The node set's executables, one node per module."""
+"""The node set's executables, one node per module, and the main() they share."""
 
 import sys
+from typing import Callable, Iterable, Optional, Tuple, Type
 
 
 def read_only(description: str = ''):
@@ -34,3 +35,41 @@ def shutdown_or_raise(name: str, exc: BaseException) -> None:
     if rclpy.ok():
         raise exc
     print(f'{name}: shut down while a callback ran ({exc})', file=sys.stderr, flush=True)
+
+
+def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads: int = 1,
+               bad_input: Tuple[Type[BaseException], ...] = (ValueError,),
+               bad_input_exit: int = 2, context_args: Optional[list] = None) -> None:
+    """The body of every node executable's main(): init, make the nodes, spin, shut down.
+
+    `make_nodes` yields the nodes (one for most executables, the whole set for bringup); each
+    is added to the executor as it comes, so a failure half-way still destroys the ones made.
+    A bad parameter or input (`bad_input`, raised while making them) exits `bad_input_exit`
+    with the reason on stderr; SIGINT's shutdown is a clean exit; anything else is re-raised.
+    `threads` > 1 spins a MultiThreadedExecutor (actions and validation beside the inputs).
+    """
+    import rclpy                                # lazy: the package imports no ROS
+    from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                                 SingleThreadedExecutor)
+    rclpy.init(args=context_args if context_args is not None else args)
+    nodes = []
+    executor = (MultiThreadedExecutor(num_threads=threads) if threads > 1
+                else SingleThreadedExecutor())
+    try:
+        try:
+            for node in make_nodes():
+                nodes.append(node)
+                executor.add_node(node)
+        except bad_input as exc:        # only while making them: a callback's error is a bug
+            print(f'{name}: {exc}', file=sys.stderr, flush=True)
+            raise SystemExit(bad_input_exit)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:
+        shutdown_or_raise(name, exc)
+    finally:
+        executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()

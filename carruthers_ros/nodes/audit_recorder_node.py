@@ -30,8 +30,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Dict, Optional
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
@@ -42,7 +40,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
 
 from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.interfaces.convert import iso_utc
-from carruthers_ros.nodes import read_only, shutdown_or_raise
+from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
@@ -216,19 +214,7 @@ class AuditRecorderNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AuditRecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as exc:
-        shutdown_or_raise('audit_recorder_node', exc)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes('audit_recorder_node', lambda: [AuditRecorderNode()], args)
 
 
 if __name__ == '__main__':

@@ -11,8 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The whole node set in one process: constraint inputs, scheduler, two validators, and
-the audit recorder (every planning cycle to MCAP under out/audit/, docs/audit.md).
+"""The whole node set in one process: constraint inputs, scheduler, two validators, the
+release authority (two-team sign-off) and the audit recorder (every planning cycle to MCAP
+under out/audit/, docs/audit.md).
 
     ros2 run carruthers_ros bringup [--ros-args --params-file my_nodes.yaml]
 
@@ -22,12 +23,10 @@ ROS 2 install, launch/carruthers_launch.py starts the same nodes as processes.
 
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-
 from carruthers_ros.model.paths import find_data_file
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import spin_nodes
 from carruthers_ros.nodes.audit_recorder_node import AuditRecorderNode
+from carruthers_ros.nodes.release_node import ReleaseNode
 from carruthers_ros.nodes.scheduler_node import SchedulerNode
 from carruthers_ros.nodes.validator_node import ValidatorNode
 
@@ -45,31 +44,17 @@ def main(args=None):
     # lazy: loads astropy (through the scenario), which node_args() alone does not need
     from carruthers_ros.nodes.constraint_input_node import ConstraintInputNode
 
-    rclpy.init(args=node_args(args if args is not None else sys.argv))
-    nodes = []
-    executor = MultiThreadedExecutor(num_threads=4)
-    try:
+    def node_set():
         # The recorder first, so it hears the node set from its first message.
-        nodes.append(AuditRecorderNode())
-        nodes.append(ConstraintInputNode())
-        nodes.append(SchedulerNode())
-        nodes.append(ValidatorNode('mission_ops_validator'))
-        nodes.append(ValidatorNode('science_ops_validator'))
-        for node in nodes:
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'bringup: {exc}', file=sys.stderr, flush=True)
-        raise SystemExit(2)
-    except Exception as exc:
-        shutdown_or_raise('bringup', exc)
-    finally:
-        executor.shutdown()
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
+        yield AuditRecorderNode()
+        yield ConstraintInputNode()
+        yield SchedulerNode()
+        yield ValidatorNode('mission_ops_validator')
+        yield ValidatorNode('science_ops_validator')
+        yield ReleaseNode()
+
+    spin_nodes('bringup', node_set, threads=4,
+               context_args=node_args(args if args is not None else sys.argv))
 
 
 if __name__ == '__main__':

@@ -13,7 +13,8 @@
 # limitations under the License.
 """Constraint inputs: the scenario configuration and the blackout set, latched.
 
-Accepts BlackoutUpdate messages, authenticates each (HMAC-SHA256 per operator, see
+Accepts BlackoutUpdate messages (on the update topic, or through the ApplyBlackoutUpdate
+service, which answers at once), authenticates each (HMAC-SHA256 per operator, see
 carruthers_ros/interfaces/auth.py), checks it against the current revision and the configured
 rules, and answers every update with a BlackoutUpdateResult; an
 accepted update publishes the next BlackoutSet revision, a rejected one leaves the
@@ -22,13 +23,12 @@ current revision exactly as it was.
 
 import hashlib
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
                                        ConstraintSet)
+from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
 from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys
 from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
@@ -37,10 +37,11 @@ from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change, ch
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
-from carruthers_ros.nodes import read_only, shutdown_or_raise
+from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-from carruthers_ros.interfaces.topics import (BLACKOUT_SET, BLACKOUT_UPDATE,
-                                              BLACKOUT_UPDATE_RESULT, CONSTRAINT_SET)
+from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, BLACKOUT_SET,
+                                              BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
+                                              CONSTRAINT_SET)
 
 
 class ConstraintInputNode(Node):
@@ -100,6 +101,10 @@ class ConstraintInputNode(Node):
             BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, EVENTS)
         self.update_subscription = self.create_subscription(
             BlackoutUpdate, BLACKOUT_UPDATE, self.on_update, EVENTS)
+        # The same judgement as a service: a hand-typed `ros2 service call` cannot be lost to
+        # late discovery the way a `ros2 topic pub --once` can, and it gets its answer.
+        self.apply_service = self.create_service(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE,
+                                                 self.on_apply)
         self.constraint_publisher.publish(self.constraint_set)
         self.publish_blackouts()
         self.get_logger().info(
@@ -159,6 +164,16 @@ class ConstraintInputNode(Node):
         self.blackout_publisher.publish(msg)
 
     def on_update(self, msg: BlackoutUpdate):
+        self.judge(msg)
+
+    def on_apply(self, request, response):
+        """The ApplyBlackoutUpdate service: judge the update and answer at once."""
+        response.result = self.judge(request.update)
+        return response
+
+    def judge(self, msg: BlackoutUpdate) -> BlackoutUpdateResult:
+        """Authenticate, check and apply one update; the result goes on the result topic (the
+        audit trail's record) whichever way the update came."""
         result = BlackoutUpdateResult(update_id=msg.update_id)
         result.header.stamp = self.get_clock().now().to_msg()
         try:
@@ -181,25 +196,11 @@ class ConstraintInputNode(Node):
             self.get_logger().info(f'accepted update {msg.update_id!r} from {msg.operator_id!r}: '
                                    f'blackout revision {self.blackouts.revision}')
         self.result_publisher.publish(result)
+        return result
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ConstraintInputNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'constraint_input_node: {exc}', flush=True)
-        raise SystemExit(2)
-    except Exception as exc:
-        shutdown_or_raise('constraint_input_node', exc)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes('constraint_input_node', lambda: [ConstraintInputNode()], args)
 
 
 if __name__ == '__main__':

@@ -22,13 +22,12 @@ import json
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from carruthers_interfaces.msg import Schedule
 
 from carruthers_ros.interfaces.msg_json import message_to_dict
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import spin_nodes
 from carruthers_ros.interfaces.qos import LATCHED
 from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE
 
@@ -63,19 +62,8 @@ def main(args=None):
     parser.add_argument('--count', type=int, default=0, help='exit after N schedules (0: never)')
     parser.add_argument('--json', default='', help='write the latest schedule to this file')
     options = parser.parse_args(argv)
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ScheduleListener(options.topic, options.count, options.json)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as exc:
-        shutdown_or_raise('schedule_listener', exc)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes('schedule_listener',
+               lambda: [ScheduleListener(options.topic, options.count, options.json)], args)
 
 
 if __name__ == '__main__':

@@ -19,15 +19,13 @@ The operator's way to inject or re-announce a schedule without the `ros2` CLI:
 
 import json
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from carruthers_interfaces.msg import Schedule
 
 from carruthers_ros.interfaces.msg_json import dict_to_message
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import spin_nodes
 from carruthers_ros.interfaces.qos import LATCHED
 from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE
 
@@ -55,22 +53,8 @@ class SchedulePublisher(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SchedulePublisher()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (OSError, ValueError) as exc:
-        print(f'schedule_publisher: {exc}', flush=True)
-        raise SystemExit(1)
-    except Exception as exc:
-        shutdown_or_raise('schedule_publisher', exc)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes('schedule_publisher', lambda: [SchedulePublisher()], args,
+               bad_input=(OSError, ValueError), bad_input_exit=1)
 
 
 if __name__ == '__main__':

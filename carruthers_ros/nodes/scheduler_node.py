@@ -15,9 +15,11 @@
 
 A cycle (training or loading a policy, Monte Carlo rollout, or the heuristic
 planners; then the validator's check) runs in a child process, so the node keeps
-answering; PlanningStatus reports its phase and progress. A newer revision
-cancels the cycle in flight. The candidate schedule is published for the
-validators; it is never marked feasible when the scheduler's own check rejects it.
+answering; PlanningStatus (latched) reports its phase and progress. A newer revision
+cancels the cycle in flight. The Replan action (`replan_action`) takes a signed update,
+follows the cycle that plans it, and answers with the approval decision. The candidate
+schedule is published for the validators; it is never marked feasible when the scheduler's
+own check rejects it.
 """
 
 import json
@@ -26,24 +28,24 @@ import time
 from dataclasses import fields, replace
 from typing import Optional
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import yaml
 
-from carruthers_interfaces.msg import (BlackoutSet, CandidateResult, ConstraintSet,
-                                       PlanningCycle, PlanningStatus, Schedule)
+from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, CandidateResult,
+                                       ConstraintSet, PlanningCycle, PlanningStatus, Schedule)
 
 from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.interfaces.msg_json import dict_to_message
-from carruthers_ros.nodes import shutdown_or_raise
+from carruthers_ros.nodes import read_only, spin_nodes
+from carruthers_ros.nodes.replan_action import CycleLedger, ReplanServer
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
-from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CANDIDATE_SCHEDULE,
-                                              CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
+from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              PLANNING_CYCLE, PLANNING_STATUS)
 from carruthers_ros.model.paths import find_data_file
 
 
@@ -72,6 +74,11 @@ class SchedulerNode(Node):
                 read_only=True)).value
         if self.settle_s < 0 or self.discovery_settle_s < 0:
             raise ValueError('settle_s and discovery_settle_s must be >= 0')
+        self.decision_timeout_s = self.declare_parameter('decision_timeout_s', 600.0, read_only(
+            'replan action: abort a goal whose candidate gets no approval decision within '
+            'this many seconds')).value
+        if self.decision_timeout_s <= 0:
+            raise ValueError(f'decision_timeout_s must be > 0, got {self.decision_timeout_s}')
         # Every other parameter applies from the next planning cycle, once checked.
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._started = time.monotonic()
@@ -89,7 +96,14 @@ class SchedulerNode(Node):
         self.running_inputs: Optional[tuple] = None  # (constraint set, blackout set) in flight
         self.cycle_publisher = self.create_publisher(PlanningCycle, PLANNING_CYCLE, EVENTS)
         self.candidate_publisher = self.create_publisher(Schedule, CANDIDATE_SCHEDULE, LATCHED)
-        self.status_publisher = self.create_publisher(PlanningStatus, PLANNING_STATUS, EVENTS)
+        # Latched: a display (or `ros2 topic echo --once`) that joins while idle gets the state.
+        self.status_publisher = self.create_publisher(PlanningStatus, PLANNING_STATUS, STATE)
+        # What the replan action's goals follow: cycles, their ends, and the approver's word.
+        self.ledger = CycleLedger()
+        self.held_revision = 0                      # a cancelled goal's revision stays unplanned
+        self.create_subscription(ApprovalDecision, APPROVAL_DECISION, self.ledger.decided,
+                                 EVENTS)
+        self.replan_server = ReplanServer(self, self.ledger, self.decision_timeout_s)
         self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints, LATCHED)
         self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
         self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
@@ -97,6 +111,7 @@ class SchedulerNode(Node):
         # time, which stands still until /clock says otherwise.
         self.timer = self.create_timer(0.2, self.poll,
                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.status('idle', 0.0, 'waiting for the constraint set and the blackout set', 0, 0)
 
     def declare_planner_settings(self) -> PlannerSettings:
         """Declare the planner parameters and read them into the settings every cycle gets."""
@@ -232,6 +247,23 @@ class SchedulerNode(Node):
         return (now - self._subscribers[1] >= self.discovery_settle_s
                 or now - self._started >= 5 * self.discovery_settle_s)
 
+    def hold(self, revision: int) -> None:
+        """Leave blackout revision `revision` (and older) unplanned: a cancelled replan goal.
+        Called from the action's thread; poll() acts on it. A newer revision plans again."""
+        self.held_revision = max(self.held_revision, int(revision))
+
+    def release_held(self) -> None:
+        """Cancel the cycle in flight or pending for a held revision (in poll's thread)."""
+        held = self.held_revision
+        if self.running and self.running[1] <= held and self.worker.cancel():
+            why = f'cancelled by the operator (replan goal for blackout revision {held})'
+            self.status('cancelled', 0.0, why, *self.running)
+            self.record(PlanningCycle.EVENT_CANCELLED, self.running[0], message=why)
+            self.running = None
+        if (self.pending_since is not None and self.blackout_set is not None
+                and self.blackout_set.revision <= held):
+            self.pending_since = None
+
     def plan(self):
         if self.constraint_set is None or self.blackout_set is None:
             return
@@ -249,6 +281,8 @@ class SchedulerNode(Node):
                     f'{bs.revision} ({self.settings.planner})', *self.running)
 
     def poll(self):
+        if self.held_revision:
+            self.release_held()
         if (self.pending_since is not None
                 and time.monotonic() - self.pending_since >= self.settle_s):
             self.plan()
@@ -257,7 +291,7 @@ class SchedulerNode(Node):
         cycle, revision = self.running
         for item in self.worker.poll():
             if item[0] == 'progress':
-                self.status(item[1], item[2], item[3], cycle, revision)
+                self.status(item[1], item[2], item[3], cycle, revision, item[4])
             elif item[0] == 'error':
                 self.running = None
                 self.get_logger().error(f'planning cycle {cycle} failed: {item[1]}')
@@ -283,13 +317,15 @@ class SchedulerNode(Node):
             + '; '.join(result['violations'][:3]) + ')')
         self.status('done', 1.0, f'cycle {cycle}: {result["method"]} J = {result["cost"]:.3f}, '
                     f'{len(msg.blocks)} blocks, {verdict}, {result["wall_s"]:.1f} s',
-                    cycle, revision)
+                    cycle, revision, result['cost'] if result['feasible'] else float('nan'))
 
-    def status(self, phase, progress, message, cycle, revision):
+    def status(self, phase, progress, message, cycle, revision, best_cost=float('nan')):
         msg = PlanningStatus(planning_cycle_id=int(cycle), blackout_revision=int(revision),
-                             phase=phase, progress=float(progress), message=message)
+                             phase=phase, progress=float(progress), message=message,
+                             best_cost=float(best_cost))
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_publisher.publish(msg)
+        self.ledger.status(msg)
         self.get_logger().info(f'[cycle {cycle}] {phase} {100 * progress:.0f}%: {message}')
 
     def record(self, event, cycle, result=None, message=''):
@@ -297,6 +333,11 @@ class SchedulerNode(Node):
         if self.running_inputs is None:
             return
         cs, bs = self.running_inputs
+        if event == PlanningCycle.EVENT_STARTED:
+            self.ledger.started(int(cycle), int(bs.revision))
+        else:
+            self.ledger.ended(int(cycle), event, message or '; '.join(
+                (result or {}).get('violations', [])[:3]))
         msg = PlanningCycle(
             scheduler_run_id=self.run_id, planning_cycle_id=int(cycle), event=event,
             constraint_revision=int(cs.revision), config_sha256=cs.config_sha256,
@@ -339,6 +380,7 @@ class SchedulerNode(Node):
     def destroy_node(self):
         # No orphaned planning process after shutdown.
         self.worker.cancel()
+        self.replan_server.destroy()
         return super().destroy_node()
 
 
@@ -373,22 +415,8 @@ def _training_config_text() -> str:
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SchedulerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:           # a bad parameter at start
-        print(f'scheduler_node: {exc}', flush=True)
-        raise SystemExit(2)
-    except Exception as exc:            # e.g. the status timer cut off by SIGINT mid-cycle
-        shutdown_or_raise('scheduler_node', exc)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    # Threads for the replan action's goals, which wait on the cycle beside the planning.
+    spin_nodes('scheduler_node', lambda: [SchedulerNode()], args, threads=4)
 
 
 if __name__ == '__main__':

@@ -25,9 +25,7 @@ import threading
 import time
 from typing import Dict, Optional, Tuple
 
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 import yaml
 
@@ -37,8 +35,8 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, Constraint
 from carruthers_ros.audit.bag_reader import latest_message
 from carruthers_ros.interfaces.convert import (blackout_set_from_msg, images_from_msg, iso_utc,
                                                report_to_msg)
-from carruthers_ros.nodes import read_only, shutdown_or_raise
-from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.nodes import read_only, spin_nodes
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               VALIDATION_REPORT)
@@ -85,7 +83,8 @@ class ValidatorNode(Node):
         self.lock = threading.Lock()
         # Validation builds a scenario (seconds): its own callback group, off the latched inputs'.
         work = MutuallyExclusiveCallbackGroup()
-        self.report_publisher = self.create_publisher(ValidationReport, VALIDATION_REPORT, EVENTS)
+        # Latched (newest only, per validator): a late display gets each one's last verdict.
+        self.report_publisher = self.create_publisher(ValidationReport, VALIDATION_REPORT, STATE)
         self.approved_publisher = (self.create_publisher(Schedule, APPROVED_SCHEDULE, LATCHED)
                                    if self.approver else None)
         # The audit trail's record of every decision, approved or not (approver only).
@@ -242,25 +241,8 @@ def _malformed(reason: str):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    executor = MultiThreadedExecutor(num_threads=2)
-    try:
-        node = ValidatorNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'validator_node: {exc}', flush=True)
-        raise SystemExit(2)
-    except Exception as exc:
-        shutdown_or_raise('validator_node', exc)
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    # Two threads: validation (seconds) beside the latched inputs and the reports.
+    spin_nodes('validator_node', lambda: [ValidatorNode()], args, threads=2)
 
 
 if __name__ == '__main__':

@@ -11,26 +11,40 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Sign and publish a blackout update, and print the constraint node's answer.
+"""Sign a blackout update, submit it as a replan, and follow it to the approval decision.
 
     ros2 run carruthers_ros blackout_update --keys ~/.config/carruthers_ros/operator_keys.yaml \
         --operator flight-director --shift sk-20251126T1600 259200 --reason "maneuver moved"
 
 The operator never writes a signature by hand: the tool signs the update with the
-operator's key (the key file must be private, mode 0600), stamps it, and numbers it.
+operator's key (the key file must be private, mode 0600), stamps it, and numbers it. By
+default it sends the update as a goal of the scheduler's Replan action and prints the
+planning status as it comes; Ctrl-C cancels the goal (and the cycle; the update stays
+applied). `--apply-only` uses the ApplyBlackoutUpdate service instead and returns once
+the update is judged. `--sign-only` prints the signed update as YAML, for `ros2 topic pub`,
+`ros2 service call` or `ros2 action send_goal` (`--for`), and touches no DDS when
+`--base-revision` is given.
+
+Exit status: 0 approved (with --apply-only: accepted; --sign-only: printed); 1 the update was
+rejected; 3 accepted, but its replan was not approved (rejected, failed or cancelled);
+4 no answer in time (an accepted update stays applied, its replan goes on); 2 bad usage or keys.
 """
 
 import argparse
+import math
 import sys
+import time
 from datetime import datetime, timezone
 
 import rclpy
+import yaml
 
 from carruthers_interfaces.msg import Blackout
 from builtin_interfaces.msg import Time
 
 from carruthers_ros.interfaces.auth import AuthError, load_keys
-from carruthers_ros.tools.operator_client import OperatorClient
+from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.tools.operator_client import OperatorClient, make_update
 
 
 def _time(text: str) -> Time:
@@ -55,7 +69,17 @@ def main(argv=None) -> int:
                         help='revision the update is made against (default: the current one)')
     parser.add_argument('--unsigned', action='store_true',
                         help='send without a signature (only a demo configuration accepts it)')
-    parser.add_argument('--timeout', type=float, default=30.0)
+    parser.add_argument('--apply-only', action='store_true',
+                        help='only apply the update (the ApplyBlackoutUpdate service); do not '
+                             'wait for the replan')
+    parser.add_argument('--sign-only', action='store_true',
+                        help='print the signed update as YAML and exit (see --for)')
+    parser.add_argument('--for', dest='form', choices=('topic', 'service', 'action'),
+                        default='topic', help="--sign-only: YAML for `ros2 topic pub` (the "
+                        "message), `ros2 service call` or `ros2 action send_goal` ({update: ...})")
+    parser.add_argument('--update-id', default=None, help='update id (default: generated)')
+    parser.add_argument('--timeout', type=float, default=600.0,
+                        help='seconds to wait for the approval decision (default 600)')
     options = parser.parse_args(argv)
     key = None
     if not options.unsigned:
@@ -65,11 +89,11 @@ def main(argv=None) -> int:
             keys = load_keys(options.keys)
         except AuthError as exc:
             print(f'blackout_update: {exc}', file=sys.stderr)
-            return 2
+            return EXIT_USAGE
         if options.operator not in keys:
             print(f'blackout_update: no key for operator {options.operator!r} in {options.keys}',
                   file=sys.stderr)
-            return 2
+            return EXIT_USAGE
         key = keys[options.operator]
     try:
         shift = [(w, int(s)) for w, s in options.shift]
@@ -77,25 +101,78 @@ def main(argv=None) -> int:
                for w, start, d, r in options.add]
     except ValueError as exc:
         print(f'blackout_update: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    change = dict(base_revision=options.base_revision, add=add, remove=options.remove,
+                  shift=shift, reason=options.reason, update_id=options.update_id)
 
+    if options.sign_only and options.base_revision is not None:
+        # No node, no DDS: an update signed on one machine, published from another.
+        update = make_update(operator_id=options.operator, key=key, **dict(
+            change, update_id=options.update_id or f'{options.operator}-{time.time_ns()}'))
+        print(signed_yaml(update, options.form), end='')
+        return EXIT_OK
     rclpy.init()
-    client = OperatorClient('blackout_update', operator_id=options.operator, key=key)
+    client = None
     try:
-        result = client.send_update(base_revision=options.base_revision, add=add,
-                                    remove=options.remove, shift=shift, reason=options.reason,
-                                    wait=options.timeout)
+        client = OperatorClient('blackout_update', operator_id=options.operator, key=key)
+        update = client.make_update(**change)
+        if options.sign_only:
+            print(signed_yaml(update, options.form), end='')
+            return EXIT_OK
+        if options.apply_only:
+            return _judged(client.apply_update(update))
+        return _replan(client, update, options.timeout)
     except TimeoutError as exc:
         print(f'blackout_update: {exc}', file=sys.stderr)
-        return 1
+        return EXIT_NO_ANSWER
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         rclpy.try_shutdown()
+
+
+EXIT_OK, EXIT_REJECTED, EXIT_USAGE, EXIT_NOT_APPROVED, EXIT_NO_ANSWER = 0, 1, 2, 3, 4
+
+
+def signed_yaml(update, form: str) -> str:
+    """The update as YAML: the message itself (topic) or a request/goal holding it."""
+    fields = message_to_dict(update)
+    return yaml.safe_dump(fields if form == 'topic' else {'update': fields}, sort_keys=False)
+
+
+def _judged(result) -> int:
     if result.accepted:
         print(f'accepted {result.update_id}: blackout revision {result.revision}')
-        return 0
+        return EXIT_OK
     print(f'REJECTED {result.update_id}: {result.reason} (revision stays {result.revision})')
-    return 1
+    return EXIT_REJECTED
+
+
+def _replan(client: OperatorClient, update, timeout: float) -> int:
+    """Follow the Replan goal to its end; Ctrl-C cancels it."""
+    def feedback(status):
+        best = '' if math.isnan(status.best_cost) else f', best J {status.best_cost:.3f}'
+        print(f'  cycle {status.planning_cycle_id} {status.phase} {100 * status.progress:.0f}%'
+              f'{best}: {status.message}', flush=True)
+
+    handle = client.send_replan(update, on_feedback=feedback)
+    try:
+        end, result = client.replan_result(handle, timeout)
+    except KeyboardInterrupt:
+        agreed = client.cancel_replan(handle)
+        end, result = client.replan_result(handle, 60.0)
+        print('cancel ' + ('accepted' if agreed else 'refused'), file=sys.stderr)
+    if not result.accepted:
+        print(f'REJECTED {update.update_id}: {result.reason} (revision stays '
+              f'{result.revision})')
+        return EXIT_REJECTED
+    if end == 'succeeded' and result.approved:
+        print(f'approved {update.update_id}: blackout revision {result.revision}, schedule '
+              f'{result.schedule_id}, J = {result.cost:.3f}, {result.n_blocks} blocks')
+        return EXIT_OK
+    print(f'NOT APPROVED {update.update_id} ({end}): blackout revision {result.revision} is in '
+          f'force; {result.outcome}')
+    return EXIT_NOT_APPROVED
 
 
 if __name__ == '__main__':

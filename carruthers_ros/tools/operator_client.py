@@ -26,19 +26,30 @@ import threading
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
+from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from action_msgs.msg import GoalStatus
+from carruthers_interfaces.action import Replan
+from carruthers_interfaces.srv import ApplyBlackoutUpdate
+
 from carruthers_interfaces.msg import (Blackout, BlackoutSet, BlackoutUpdate,
-                                       BlackoutUpdateResult, PlanningStatus, Schedule,
-                                       ValidationReport)
+                                       BlackoutUpdateResult, PlanningStatus, ReleasedSchedule,
+                                       Schedule, ValidationReport)
 
 from carruthers_ros.interfaces.auth import sign as hmac_sign
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, BLACKOUT_UPDATE,
+from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, APPROVED_SCHEDULE,
+                                              BLACKOUT_SET, BLACKOUT_UPDATE,
                                               BLACKOUT_UPDATE_RESULT, PLANNING_STATUS,
+                                              RELEASED_SCHEDULE, REPLAN_ACTION,
                                               VALIDATION_REPORT)
+
+# How a replan goal ended, by its GoalStatus.
+GOAL_ENDS = {GoalStatus.STATUS_SUCCEEDED: 'succeeded', GoalStatus.STATUS_ABORTED: 'aborted',
+             GoalStatus.STATUS_CANCELED: 'canceled'}
 
 _ids = itertools.count(1)
 
@@ -58,14 +69,19 @@ class OperatorClient:
         self.results: Dict[str, BlackoutUpdateResult] = {}
         self.statuses: List[PlanningStatus] = []
         self.reports: List[ValidationReport] = []
+        self.released: List[ReleasedSchedule] = []
         n = self.node
         self.update_publisher = n.create_publisher(BlackoutUpdate, BLACKOUT_UPDATE, EVENTS)
         n.create_subscription(Schedule, APPROVED_SCHEDULE, self._on_approved, LATCHED)
         n.create_subscription(BlackoutSet, BLACKOUT_SET, self._on_blackouts, LATCHED)
+        n.create_subscription(ReleasedSchedule, RELEASED_SCHEDULE,
+                              lambda m: self._store(lambda: self.released.append(m)), LATCHED)
         n.create_subscription(BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, self._on_result,
                               EVENTS)
         n.create_subscription(PlanningStatus, PLANNING_STATUS, self._on_status, EVENTS)
         n.create_subscription(ValidationReport, VALIDATION_REPORT, self._on_report, EVENTS)
+        self.apply_client = n.create_client(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE)
+        self.replan_client = ActionClient(n, Replan, REPLAN_ACTION)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(n)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -146,26 +162,24 @@ class OperatorClient:
                                        if s.blackout_revision == revision), None),
                          timeout, f'an approved schedule for blackout revision {revision}')
 
+    def released_for(self, schedule_id: str, timeout: float) -> ReleasedSchedule:
+        """The released schedule of this id ("<cycle>/<revision>"), once both teams signed."""
+        return self.wait(lambda: next((r for r in reversed(self.released)
+                                       if r.schedule_id == schedule_id), None),
+                         timeout, f'the release of schedule {schedule_id}')
+
     def make_update(self, *, base_revision: Optional[int] = None,
-                    add: Sequence[Blackout] = (), remove: Sequence[str] = (),
-                    shift: Sequence[Tuple[str, int]] = (), reason: str = '',
-                    operator_id: Optional[str] = None, update_id: Optional[str] = None,
-                    sign: bool = True) -> BlackoutUpdate:
+                    operator_id: Optional[str] = None,
+                    update_id: Optional[str] = None, sign: bool = True, **change
+                    ) -> BlackoutUpdate:
         """A BlackoutUpdate against the current revision (unless given), signed with the
-        client's key if it has one."""
+        client's key if it has one (see `make_update`)."""
         if base_revision is None:
             base_revision = self.current_blackouts().revision
-        msg = BlackoutUpdate(update_id=update_id or f'{self.node.get_name()}-{next(_ids)}',
-                             base_revision=int(base_revision), add=list(add),
-                             remove=list(remove), shift_ids=[s[0] for s in shift],
-                             shift_by_s=[int(s[1]) for s in shift],
-                             operator_id=operator_id or self.operator_id, reason=reason)
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        # Microseconds since the epoch: strictly increasing across restarts of the tool.
-        msg.sequence = time.time_ns() // 1000
-        if sign and self.key is not None:
-            msg.signature = hmac_sign(message_to_dict(msg), self.key)
-        return msg
+        return make_update(operator_id=operator_id or self.operator_id,
+                           key=self.key if sign else None, base_revision=base_revision,
+                           update_id=update_id or f'{self.node.get_name()}-{next(_ids)}',
+                           **change)
 
     def send_update(self, wait: float = 30.0, **kwargs) -> Optional[BlackoutUpdateResult]:
         """Make, sign and publish an update (see make_update); return its result."""
@@ -183,13 +197,70 @@ class OperatorClient:
         return self.wait(lambda: self.results.get(msg.update_id), wait,
                          f'the result of update {msg.update_id}')
 
+    def _done(self, future, timeout: float, what: str):
+        """The future's result, once the spinning thread completes it."""
+        self.wait(future.done, timeout, what)
+        if future.exception() is not None:
+            raise future.exception()
+        return future.result()
+
+    def apply_update(self, msg: BlackoutUpdate, timeout: float = 30.0) -> BlackoutUpdateResult:
+        """The ApplyBlackoutUpdate service: the update's judgement, at once (no replan wait)."""
+        if not self.apply_client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f'no constraint input node answers {APPLY_BLACKOUT_UPDATE}')
+        future = self.apply_client.call_async(ApplyBlackoutUpdate.Request(update=msg))
+        return self._done(future, timeout, f'the answer to update {msg.update_id}').result
+
+    def send_replan(self, msg: BlackoutUpdate, on_feedback: Optional[Callable] = None,
+                    timeout: float = 30.0):
+        """Send a Replan goal; return its (accepted) goal handle. on_feedback(PlanningStatus)."""
+        if not self.replan_client.wait_for_server(timeout_sec=timeout):
+            raise TimeoutError(f'no scheduler serves the {REPLAN_ACTION} action')
+        feedback = (None if on_feedback is None else
+                    (lambda fb: on_feedback(fb.feedback.status)))
+        future = self.replan_client.send_goal_async(Replan.Goal(update=msg),
+                                                    feedback_callback=feedback)
+        handle = self._done(future, timeout, f'the scheduler to take goal {msg.update_id}')
+        if not handle.accepted:
+            raise RuntimeError(f'the scheduler refused replan goal {msg.update_id}')
+        return handle
+
+    def replan_result(self, handle, timeout: float) -> Tuple[str, 'Replan.Result']:
+        """Wait for a goal to end: ('succeeded' | 'aborted' | 'canceled', its result)."""
+        future = handle.get_result_async()
+        done = self._done(future, timeout, 'the replan goal to end')
+        return GOAL_ENDS.get(done.status, f'status {done.status}'), done.result
+
+    def cancel_replan(self, handle, timeout: float = 30.0) -> bool:
+        """Ask the scheduler to cancel a goal (and its cycle); True when it agreed."""
+        response = self._done(handle.cancel_goal_async(), timeout, 'the cancel answer')
+        return bool(response.goals_canceling)
+
     def close(self):
         # The spinning thread must be out of rclpy before the process exits: a daemon thread
         # still inside the executor's wait at exit aborted the process ("terminate called
         # without an active exception", exit 134) in 6 of 10 runs of blackout_update.
         self.executor.shutdown(timeout_sec=2)
         self.thread.join(timeout=5)
+        self.replan_client.destroy()
         self.node.destroy_node()
+
+
+def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, update_id: str,
+                add: Sequence[Blackout] = (), remove: Sequence[str] = (),
+                shift: Sequence[Tuple[str, int]] = (), reason: str = '') -> BlackoutUpdate:
+    """A BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None)."""
+    msg = BlackoutUpdate(update_id=update_id, base_revision=int(base_revision), add=list(add),
+                         remove=list(remove), shift_ids=[s[0] for s in shift],
+                         shift_by_s=[int(s[1]) for s in shift], operator_id=operator_id,
+                         reason=reason)
+    now = time.time_ns()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
+    # Microseconds since the epoch: strictly increasing across restarts of the tool.
+    msg.sequence = now // 1000
+    if key is not None:
+        msg.signature = hmac_sign(message_to_dict(msg), key)
+    return msg
 
 
 def block_changes(before: Schedule, after: Schedule) -> Dict[str, List[str]]:

@@ -13,11 +13,13 @@
 # limitations under the License.
 """Add an operator's signing key to the operator key file (created with mode 0600).
 
-    ros2 run carruthers_ros keygen --operator alice [--keys FILE]
+    ros2 run carruthers_ros keygen --operator alice [--team mission_ops] [--keys FILE]
 
 The file holds every operator's HMAC key (docs/hardening.md). An operator that already has a
 key keeps it unless `--replace` is given and confirmed (at a terminal: typed "yes"; in a script:
-`--yes`). Prints what to set on the constraint node and on the operator's command.
+`--yes`). `--team` also enters the operator in a sign-off team (mission_ops or science_ops:
+a release for uplink needs one sign-off of each). Prints what to set on the nodes and on the
+operator's commands.
 Exit codes: 0 written, 1 refused (a key exists and was not replaced), 2 bad input.
 """
 
@@ -27,7 +29,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from carruthers_ros.interfaces.auth import AuthError, load_keys, new_key, write_key_file
+from carruthers_ros.interfaces.auth import AuthError, load_key_file, new_key, write_key_file
+from carruthers_ros.interfaces.release import REQUIRED_TEAMS
 
 DEFAULT_KEYS = '~/.config/carruthers_ros/operator_keys.yaml'
 
@@ -38,6 +41,8 @@ def main(argv=None) -> int:
     parser.add_argument('--keys', default=DEFAULT_KEYS, help=f'key file (default {DEFAULT_KEYS})')
     parser.add_argument('--replace', action='store_true',
                         help="replace the operator's existing key (asks first)")
+    parser.add_argument('--team', choices=REQUIRED_TEAMS, default=None,
+                        help='enter the operator in this sign-off team')
     parser.add_argument('--yes', action='store_true', help='do not ask (scripts)')
     options = parser.parse_args(argv)
     operator = options.operator.strip()
@@ -45,13 +50,20 @@ def main(argv=None) -> int:
         print(f'keygen: operator id {options.operator!r} must be one word', file=sys.stderr)
         return 2
     path = Path(options.keys).expanduser()
-    keys = {}
+    keys, teams = {}, {}
     if path.exists():
         try:
-            keys = {k: v.hex() for k, v in load_keys(path).items()}
+            found, teams = load_key_file(path)
+            keys = {k: v.hex() for k, v in found.items()}
         except AuthError as exc:
             print(f'keygen: {exc}', file=sys.stderr)
             return 2
+    if operator in keys and options.team and not options.replace:
+        # A team for an operator that has a key: the key stays, the team is added.
+        teams.setdefault(options.team, set()).add(operator)
+        write_key_file(path, keys, teams)
+        print(f'{operator!r} keeps its key in {path} and signs for {options.team}')
+        return 0
     if operator in keys:
         if not options.replace:
             print(f'keygen: {operator!r} already has a key in {path}; kept (give --replace to '
@@ -63,10 +75,16 @@ def main(argv=None) -> int:
             print('keygen: not replaced', file=sys.stderr)
             return 1
     keys[operator] = new_key()
-    write_key_file(path, keys)
+    if options.team:
+        teams.setdefault(options.team, set()).add(operator)
+    write_key_file(path, keys, teams)
     print(f'wrote a key for {operator!r} to {path} (mode 0600, {len(keys)} operator(s))')
     print('on the constraint node:  -p constraint_input_node:operator_keys:=' + str(path))
     print(f'on the operator command: blackout_update --keys {path} --operator {operator} ...')
+    if options.team:
+        print(f'signs releases for {options.team}: on the release node -p '
+              f'release_node:operator_keys:={path}; the sign command: signoff --keys {path} '
+              f'--operator {operator} --team {options.team}')
     print('copy the file to the operator over a private channel; never commit it')
     return 0
 

@@ -34,6 +34,7 @@ from pathlib import Path
 
 from carruthers_ros.audit.plots import schedule_timeline
 from carruthers_ros.interfaces.auth import new_key, write_key_file
+from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.convert import blackout_set_from_msg, iso_utc, placements_from_msg
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.paths import find_data_file
@@ -63,10 +64,16 @@ def main(argv=None) -> int:
     import tempfile
     secrets_dir = Path(tempfile.mkdtemp(prefix='carruthers-keys-'))
     key = new_key()
-    keys = write_key_file(secrets_dir / 'operator_keys.yaml', {'readiness-test': key})
+    # Two demo operators sign the replanned schedule for release, one of each team.
+    keys = write_key_file(secrets_dir / 'operator_keys.yaml',
+                          {'readiness-test': key, **{o: new_key() for o, _ in SIGNERS}},
+                          {team: [o] for o, team in SIGNERS})
     override = secrets_dir / 'nodes.yaml'
     override.write_text(f"constraint_input_node:\n  ros__parameters:\n"
-                        f"    operator_keys: '{keys}'\n")
+                        f"    operator_keys: '{keys}'\n"
+                        f"release_node:\n  ros__parameters:\n"
+                        f"    operator_keys: '{keys}'\n"
+                        f"    uplink_dir: '{out / 'uplink'}'\n")
     command = [sys.executable, '-m', 'carruthers_ros.nodes.bringup', '--ros-args',
                '--params-file', options.params_file or str(find_data_file('config/nodes.yaml')),
                '--params-file', str(override),
@@ -77,7 +84,7 @@ def main(argv=None) -> int:
                # Mission time from the demo's /clock: a date inside the horizon.
                '-p', 'scheduler_node:use_sim_time:=true']
     log = open(out / 'nodes.log', 'w')
-    print(f'[1/4] starting the node set (log: {out / "nodes.log"})', flush=True)
+    print(f'[1/5] starting the node set (log: {out / "nodes.log"})', flush=True)
     nodes = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
     rclpy.init()
     last = {}
@@ -102,7 +109,7 @@ def main(argv=None) -> int:
         operator.mission_clock(now)
         print(f'      mission time (/clock): {iso(now)}, day {MISSION_DAY} of the horizon; '
               f'blocks before it + 24 h are frozen in a replan', flush=True)
-        print(f'[2/4] first planning cycle against blackout revision {blackouts.revision} '
+        print(f'[2/5] first planning cycle against blackout revision {blackouts.revision} '
               f'({len(blackouts.windows)} windows)', flush=True)
         first = operator.approved_for(blackouts.revision, options.timeout)
         _report(first, time.perf_counter() - started)
@@ -114,21 +121,27 @@ def main(argv=None) -> int:
             return 1
         end = first.horizon_end.sec
         shift = 3 * DAY if maneuver.start.sec + maneuver.duration_s + 3 * DAY <= end else -3 * DAY
-        print(f'[3/4] readiness test: shift maneuver blackout {maneuver.id} by '
+        print(f'[3/5] readiness test: shift maneuver blackout {maneuver.id} by '
               f'{shift // DAY:+d} days', flush=True)
         t_update = time.perf_counter()
-        result = operator.send_update(shift=[(maneuver.id, shift)], operator_id='readiness-test',
+        # As an operator would: a Replan goal, followed to its approval decision.
+        update = operator.make_update(shift=[(maneuver.id, shift)],
                                       reason=f'maneuver moved by {shift // DAY:+d} days')
+        end, result = operator.replan_result(operator.send_replan(update), options.timeout)
         if not result.accepted:
             print(f'update rejected: {result.reason}', file=sys.stderr)
             return 1
-        print(f'      update accepted: blackout revision {result.revision}', flush=True)
-        second = operator.approved_for(result.revision, options.timeout)
+        print(f'      replan goal {end}: blackout revision {result.revision}, '
+              f'{result.outcome}', flush=True)
+        if not result.approved:
+            print(f'the replan was not approved: {result.outcome}', file=sys.stderr)
+            return 1
+        second = operator.approved_for(result.revision, 60)
         replan = time.perf_counter() - t_update
         _report(second, replan, label='replanned')
         _write(out / f'approved-rev{result.revision}.json', message_to_dict(second))
         changes = block_changes(first, second)
-        print(f'[4/4] what changed: {len(changes["added"])} blocks added, '
+        print(f'[4/5] what changed: {len(changes["added"])} blocks added, '
               f'{len(changes["removed"])} removed, {len(changes["moved"])} moved; '
               f'J {first.cost:.3f} -> {second.cost:.3f}', flush=True)
         for kind in ('added', 'removed', 'moved'):
@@ -138,13 +151,14 @@ def main(argv=None) -> int:
                 print(f'      {kind}: {shown}{more}')
         split = _split(first, second, blackouts, operator.current_blackouts(),
                        int(now - t0) + 86400)
+        released = _release(operator, second, keys, out)
         _pictures(first, second, blackouts, operator.current_blackouts(), out)
         print(f'done in {time.perf_counter() - started:.0f} s (replanning took {replan:.0f} s); '
               f'results in {out}/', flush=True)
         print(f'      audit trail: {out / "audit"}/ (ros2 run carruthers_ros review '
               f'{out / "audit"})', flush=True)
         feasible = second.feasibility == Schedule.FEASIBILITY_FEASIBLE
-        return 0 if feasible and split else 1
+        return 0 if feasible and split and released else 1
     except TimeoutError as exc:
         print(f'main: {exc}; see {out / "nodes.log"}', file=sys.stderr)
         return 1
@@ -163,6 +177,8 @@ def main(argv=None) -> int:
 
 
 MISSION_DAY = 5          # the demo's mission time: five days into the horizon
+# The demo's release signers (operator id, team): keys made by the demo, thrown away after it.
+SIGNERS = (('demo-flight-director', 'mission_ops'), ('demo-science-lead', 'science_ops'))
 
 
 def _epoch(utc: str) -> float:
@@ -209,6 +225,35 @@ def _report(schedule, seconds, label='approved'):
           f'{schedule.blackout_revision}, {schedule.method}, J = {schedule.cost:.3f}, '
           f'{len(schedule.blocks)} activity blocks, {images} images ({seconds:.0f} s)',
           flush=True)
+
+
+def _release(operator, schedule, keys: Path, out: Path) -> bool:
+    """Both demo operators sign the replanned schedule with the `signoff` command; True when
+    it is released and its uplink product holds the hash they signed."""
+    digest = schedule_content_hash(schedule)
+    schedule_id = f'{schedule.planning_cycle_id}/{schedule.blackout_revision}'
+    print(f'[5/5] release for uplink: schedule {schedule_id}, content {digest[:16]}..., '
+          f'one sign-off of each team', flush=True)
+    for operator_id, team in SIGNERS:
+        # The plan reviewed here, by id and hash: a newer approval would refuse the sign-off.
+        signed = subprocess.run(
+            [sys.executable, '-m', 'carruthers_ros.tools.signoff_cli', '--keys', str(keys),
+             '--operator', operator_id, '--team', team, '--yes', '--schedule-id', schedule_id,
+             '--content-sha256', digest], capture_output=True, text=True, timeout=120)
+        for line in (signed.stdout + signed.stderr).splitlines():
+            print(f'      {line}', flush=True)
+        if signed.returncode != 0:
+            print(f'sign-off by {operator_id} failed (exit {signed.returncode})',
+                  file=sys.stderr)
+            return False
+    released = operator.released_for(schedule_id, 60)
+    product = out / 'uplink' / f'{schedule_id.replace("/", "_")}_{digest[:12]}.json'
+    ok = released.content_sha256 == digest and product.is_file() and json.loads(
+        product.read_text())['content_sha256'] == digest
+    print(f'      released {schedule_id}: signed by '
+          + ', '.join(f'{s.operator_id} ({s.team})' for s in released.signoffs)
+          + f'; uplink product {product}' + ('' if ok else ' -- HASH MISMATCH'), flush=True)
+    return ok
 
 
 def _write(path: Path, data) -> None:

@@ -21,3 +21,6 @@ string phase
 float32 progress
 # Readable detail, e.g. an error message when phase is failed.
 string message
+# The lowest science cost J among the feasible candidates this cycle has found so far (NaN until
+# one is known, and in statuses that are not about a running cycle).
+float64 best_cost
