@@ -98,30 +98,34 @@ def test_a_cycle_file_holds_its_cycle_and_closes_after_the_decision(tmp_path):
     assert f.files() == []                      # still open: the decision lingers 1 s
     f.send(BLACKOUT_UPDATE, BlackoutUpdate(update_id='u'), dt=0.3)   # the next cycle's
     f.wait(1.0)
-    assert f.files() == ['0001_cycle1.mcap']
-    assert f.topics_in('0001_cycle1.mcap') == [
+    assert f.files() == ['bag_0.mcap']
+    assert f.topics_in('bag_0.mcap') == [
         CONSTRAINT_SET, BLACKOUT_SET, PLANNING_STATUS, PLANNING_CYCLE, CANDIDATE_SCHEDULE,
         APPROVAL_DECISION, APPROVED_SCHEDULE]
-    found = bag_reader.scan(tmp_path / 'bag' / '0001_cycle1.mcap')
+    found = bag_reader.scan(tmp_path / 'bag' / 'bag_0.mcap')
     meta = found.meta(bag_format.CYCLE_METADATA)
     assert meta['opened_by'] == 'planning_cycle' and meta['seed'] == '7'
     assert found.meta(bag_format.END_METADATA)['outcome'] == 'approved'
-    # The update waits for the next cycle, which starts from the latched state restated.
+    # The update waits for the next cycle, which starts from the latched state, carried.
     f.send(BLACKOUT_SET, BlackoutSet(revision=2))
     f.send(PLANNING_CYCLE, started(2, revision=2))
     f.send(APPROVAL_DECISION, decided(2, approved=False, revision=2))
     f.wait(1.5)
-    assert f.files() == ['0001_cycle1.mcap', '0002_cycle2.mcap']
-    assert f.topics_in('0002_cycle2.mcap') == [
-        CONSTRAINT_SET, APPROVED_SCHEDULE, BLACKOUT_UPDATE, BLACKOUT_SET, PLANNING_CYCLE,
-        APPROVAL_DECISION]
-    second = bag_reader.scan(tmp_path / 'bag' / '0002_cycle2.mcap')
-    restated = json.loads(second.meta(bag_format.CYCLE_METADATA)['restated'])
-    assert [r['topic'] for r in restated] == [CONSTRAINT_SET, APPROVED_SCHEDULE]
+    assert f.files() == ['bag_0.mcap', 'bag_1.mcap']
+    carried = bag_format.carried_topic
+    assert f.topics_in('bag_1.mcap') == [
+        carried(CONSTRAINT_SET), carried(APPROVED_SCHEDULE), BLACKOUT_UPDATE, BLACKOUT_SET,
+        PLANNING_CYCLE, APPROVAL_DECISION]
+    second = bag_reader.scan(tmp_path / 'bag' / 'bag_1.mcap')
+    listed = json.loads(second.meta(bag_format.CYCLE_METADATA)['carried'])
+    assert [r['topic'] for r in listed] == [CONSTRAINT_SET, APPROVED_SCHEDULE]
+    assert [r['carried_topic'] for r in listed] == [carried(CONSTRAINT_SET),
+                                                    carried(APPROVED_SCHEDULE)]
     assert second.meta(bag_format.END_METADATA)['outcome'] == 'not approved'
     from carruthers_ros.audit.review import read_cycle
-    cycle = read_cycle(tmp_path / 'bag' / '0002_cycle2.mcap', 2)
-    assert [m.restated for m in cycle.messages][:3] == [True, True, False]
+    cycle = read_cycle(tmp_path / 'bag' / 'bag_1.mcap', 2)
+    assert [m.carried for m in cycle.messages][:3] == [True, True, False]
+    assert [m.topic for m in cycle.messages][:2] == [CONSTRAINT_SET, APPROVED_SCHEDULE]
     assert cycle.plan_in_force.planning_cycle_id == 1 and cycle.approved is None
 
 
@@ -132,7 +136,7 @@ def test_cancelled_superseded_idle_and_shutdown(tmp_path):
     f.send(PLANNING_CYCLE, started(2, revision=2))
     f.send(PLANNING_CYCLE, started(3, revision=3))       # supersedes 2 (no end seen)
     f.wait(1.5)
-    assert f.files() == ['0001_cycle1.mcap', '0002_cycle2.mcap']
+    assert f.files() == ['bag_0.mcap', 'bag_1.mcap']
     ends = [bag_reader.scan(tmp_path / 'bag' / n).meta(bag_format.END_METADATA)['outcome']
             for n in f.files()]
     assert ends == ['cancelled', 'superseded']
@@ -141,17 +145,17 @@ def test_cancelled_superseded_idle_and_shutdown(tmp_path):
     # A rejected update and nothing else: it goes to an idle file after 3 s.
     f.send(BLACKOUT_UPDATE, BlackoutUpdate(update_id='rejected'))
     f.wait(3.5)
-    assert f.bag.in_progress == '0004_idle.mcap'
+    assert f.bag.in_progress == 'bag_3.mcap'
     # A recorder that joins mid-cycle sees only a status: the file opens after 0.5 s.
     f.send(PLANNING_STATUS, status(9, 'rollout'))
     f.wait(1.0)
-    assert f.files()[-1] == '0004_idle.mcap' and f.bag.in_progress == '0005_cycle9.mcap'
+    assert f.files()[-1] == 'bag_3.mcap' and f.bag.in_progress == 'bag_4.mcap'
     f.rec.close()
-    last = bag_reader.scan(tmp_path / 'bag' / '0005_cycle9.mcap')
+    last = bag_reader.scan(tmp_path / 'bag' / 'bag_4.mcap')
     assert last.status == 'ok'
     assert last.meta(bag_format.CYCLE_METADATA)['opened_by'].startswith('planning_status')
     assert last.meta(bag_format.END_METADATA)['outcome'] == 'incomplete'
-    assert f.bag.in_progress is None and f.files()[-1] == '0005_cycle9.mcap'
+    assert f.bag.in_progress is None and f.files()[-1] == 'bag_4.mcap'
 
 
 def test_an_update_after_the_schedule_is_out_leads_to_the_next_cycle(tmp_path):
@@ -164,12 +168,12 @@ def test_an_update_after_the_schedule_is_out_leads_to_the_next_cycle(tmp_path):
     f.send(PLANNING_CYCLE, started(2, revision=2))
     f.send(APPROVAL_DECISION, decided(1, approved=False))        # late, in cycle 1's file
     f.wait(1.5)
-    assert f.topics_in('0001_cycle1.mcap') == [PLANNING_CYCLE, CANDIDATE_SCHEDULE,
-                                               PLANNING_STATUS, APPROVAL_DECISION]
-    first = bag_reader.scan(tmp_path / 'bag' / '0001_cycle1.mcap').meta(bag_format.END_METADATA)
+    assert f.topics_in('bag_0.mcap') == [PLANNING_CYCLE, CANDIDATE_SCHEDULE,
+                                         PLANNING_STATUS, APPROVAL_DECISION]
+    first = bag_reader.scan(tmp_path / 'bag' / 'bag_0.mcap').meta(bag_format.END_METADATA)
     assert first['outcome'] == 'not approved'
     f.rec.close()
-    assert f.topics_in('0002_cycle2.mcap') == [BLACKOUT_UPDATE, BLACKOUT_SET, PLANNING_CYCLE]
+    assert f.topics_in('bag_1.mcap') == [BLACKOUT_UPDATE, BLACKOUT_SET, PLANNING_CYCLE]
 
 
 def test_replay_keeps_the_recorded_spacing_divided_by_the_rate():

@@ -80,7 +80,7 @@ def recording(tmp_path_factory):
 
 def _check_readers(path, directory):
     found = bag_reader.scan(path)
-    assert found.status in ('ok', 'truncated', 'corrupt')
+    assert found.status in ('ok', 'truncated', 'corrupt', 'foreign')
     assert found.status == 'ok' or found.problems           # a damaged file says what is wrong
     cycle = review.read_cycle(path)
     review.list_lines([cycle])
@@ -156,14 +156,14 @@ def test_damaged_cycle_metadata_is_reported_not_raised(recording, tmp_path):
     """Found by atheris (bench/fuzz_atheris.py mcap): a metadata record lies outside the
     CRC'd chunks, so one changed byte in its JSON reached json.loads in the review tool."""
     data, _ = recording
-    key = b'restated\x02\x00\x00\x00[]'           # MCAP map entry: key, then u32 length + value
+    key = b'carried\x02\x00\x00\x00[]'            # MCAP map entry: key, then u32 length + value
     at = data.find(key)
-    assert at > 0, 'the cycle metadata lists the restated topics'
+    assert at > 0, 'the cycle metadata lists the carried topics'
     path = tmp_path / 'cycle.mcap'
     path.write_bytes(data.replace(key, key[:-1] + b'x', 1))
     found = bag_reader.scan(path)
     assert found.status == 'corrupt'                   # the data-section CRC says so
     cycle = review.read_cycle(path)
-    assert any('restated' in e for e in cycle.decode_errors), cycle.decode_errors
+    assert any('carried' in e for e in cycle.decode_errors), cycle.decode_errors
     assert len(cycle.messages) == len(found.messages)  # every message still decodes
     review.show_lines([cycle], cycle)

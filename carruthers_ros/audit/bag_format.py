@@ -18,7 +18,9 @@ header profile ``ros2``; message encoding ``cdr``; schema encoding ``ros2msg`` w
 is the root .msg text followed by each dependency once, after a line of 80 ``=`` and
 ``MSG: pkg/Type``; channel metadata ``offered_qos_profiles`` (rosbag2 metadata version 9
 YAML) and ``topic_type_hash`` (RIHS01); a Statistics record in the summary; and
-metadata.yaml (rosbag2 version 9) listing the closed files.
+metadata.yaml (rosbag2 version 9) listing the closed files; storage files named as
+rosbag2's writer names them, ``<bag directory name>_<index>.mcap`` from index 0 (what
+``ros2 bag reindex`` looks for).
 """
 
 from __future__ import annotations
@@ -41,6 +43,12 @@ METADATA_VERSION = 9                       # rosbag2 metadata.yaml version of RO
 CYCLE_METADATA = 'carruthers_ros/planning_cycle'   # written first, at the start of each file
 END_METADATA = 'carruthers_ros/segment_end'       # written last, when the file is closed
 RECOVERY_METADATA = 'carruthers_ros/recovery'
+# A latched value a file restates from before it opened (the constraint set, blackout
+# revision and approved schedule a cycle starts from) goes on a topic of its own, so that
+# `ros2 bag play` of the directory does not republish old state as new; its channel names
+# the topic it was received on.
+CARRIED_PREFIX = '/carruthers/audit/carried'
+CARRIED_FROM = 'carruthers_ros.carried_from'     # channel metadata key: the source topic
 LIBRARY = 'carruthers_ros audit_recorder'
 
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
@@ -54,6 +62,31 @@ def utc(ns: int) -> str:
         return ''
     text = datetime.fromtimestamp(ns / 1e9, timezone.utc).strftime('%Y-%m-%dT%H:%M:%S.%f')
     return text[:-3] + 'Z'
+
+
+def storage_file_name(bag_name: str, index: int) -> str:
+    """A storage file's name as rosbag2 names split files: `<bag>_<index>.mcap`."""
+    return f'{bag_name}_{int(index)}.mcap'
+
+
+# What rosbag2's reindexer matches (Reindexer::regex_bag_pattern_, rosbag2_cpp).
+ROSBAG2_FILE_PATTERN = re.compile(r'.+_(\d+)\.([a-zA-Z0-9])+')
+
+
+def carried_topic(topic: str) -> str:
+    """The topic a latched value carried into a later file is recorded on."""
+    return CARRIED_PREFIX + topic
+
+
+def source_topic(channel_topic: str, channel_metadata=None) -> str:
+    """The topic a recorded channel's messages were received on (a carried channel names
+    it in its metadata; any other channel is its own)."""
+    meta = dict(channel_metadata or {})
+    if meta.get(CARRIED_FROM):
+        return meta[CARRIED_FROM]
+    if channel_topic.startswith(CARRIED_PREFIX + '/'):
+        return channel_topic[len(CARRIED_PREFIX):]
+    return channel_topic
 
 
 # ------------------------------------------------------------------ message definitions

@@ -18,6 +18,7 @@ to a new file; `latest_message` finds a topic's newest message in a directory of
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import struct
@@ -39,7 +40,9 @@ class Scan:
     """Everything intact in one MCAP file, and what is wrong with the rest."""
 
     path: Path
-    status: str = 'ok'                 # 'ok', 'truncated' or 'corrupt'
+    # 'ok'; 'truncated' (ends early: the writer stopped); 'corrupt' (bytes changed);
+    # 'foreign' (not an MCAP file at all: no MCAP magic at its start).
+    status: str = 'ok'
     problems: List[str] = field(default_factory=list)
     header: Any = None
     schemas: Dict[int, Any] = field(default_factory=dict)
@@ -49,8 +52,21 @@ class Scan:
     statistics: Any = None
     chunks: int = 0
     chunks_lost: int = 0
+    # What could not be read: one entry per lost chunk or unreadable byte range
+    # ({'what', 'byte', 'bytes', 'why', and the chunk's message time range if its
+    # header survived}).
+    lost: List[Dict[str, Any]] = field(default_factory=list)
     bytes_read: int = 0
     size: int = 0
+    sha256: str = ''                   # of the file's bytes as read
+
+    @property
+    def messages_lost(self) -> Optional[int]:
+        """Messages the file held but are not readable, when its Statistics record survived
+        to say how many it held (None: unknown, e.g. a truncated file)."""
+        if self.statistics is None:
+            return None
+        return max(0, int(self.statistics.message_count) - len(self.messages))
 
     @property
     def intact(self) -> bool:
@@ -63,6 +79,8 @@ class Scan:
     def summary_line(self) -> str:
         if self.status == 'ok':
             return 'ok'
+        if self.status == 'foreign':
+            return 'foreign: ' + '; '.join(self.problems)
         return (f'{self.status}: ' + '; '.join(self.problems)
                 + f' — recovered {len(self.messages)} messages from {self.chunks} intact chunks'
                 + (f', {self.chunks_lost} chunks lost' if self.chunks_lost else ''))
@@ -88,10 +106,19 @@ def scan(path) -> Scan:
         out.problems.append(f'cannot read the file: {exc}')
         return out
     out.size = len(data)
-    if len(data) < len(MAGIC) or data[:len(MAGIC)] != MAGIC:
-        out.status = 'corrupt'
-        out.problems.append('not an MCAP file (no MCAP magic at its start)'
-                            if data else 'the file is empty')
+    out.sha256 = hashlib.sha256(data).hexdigest()
+    if not data:
+        out.status = 'truncated'
+        out.problems.append('the file is empty: nothing was written to it')
+        return out
+    if data[:min(len(data), len(MAGIC))] != MAGIC[:min(len(data), len(MAGIC))]:
+        out.status = 'foreign'
+        out.problems.append('not an MCAP file (no MCAP magic at its start: '
+                            f'{_first_bytes(data)})')
+        return out
+    if len(data) < len(MAGIC):
+        out.status = 'truncated'
+        out.problems.append(f'ends at byte {len(data)}, inside the MCAP magic')
         return out
 
     def parse(cls, body: bytes, length: int):
@@ -108,6 +135,10 @@ def scan(path) -> Scan:
     while pos < len(data):
         if pos + 9 > len(data):
             out.problems.append(f'cut off at byte {pos} of {len(data)} inside a record header')
+            if data[pos] == Opcode.CHUNK:
+                out.chunks_lost += 1
+                out.lost.append({'what': 'chunk', 'byte': pos, 'bytes': len(data) - pos,
+                                 'why': 'cut off inside its record header'})
             break
         opcode = data[pos]
         (length,) = struct.unpack_from('<Q', data, pos + 1)
@@ -115,12 +146,23 @@ def scan(path) -> Scan:
             out.problems.append(f'unreadable record header at byte {pos} (opcode {opcode:#x}): '
                                 'nothing after it can be located')
             out.status = 'corrupt'
+            out.lost.append({'what': 'bytes', 'byte': pos, 'bytes': len(data) - pos,
+                             'why': 'after an unreadable record header'})
             break
         end = pos + 9 + length
         if end > len(data):
             name = Opcode(opcode).name.lower() if opcode in known else f'{opcode:#x}'
             out.problems.append(f'cut off at byte {len(data)}: a {name} record at byte {pos} '
                                 f'needs {length} bytes, {len(data) - pos - 9} are there')
+            if opcode == Opcode.CHUNK:
+                out.chunks_lost += 1
+                out.lost.append(dict({'what': 'chunk', 'byte': pos, 'bytes': len(data) - pos,
+                                      'why': 'cut off'}, **_chunk_times(data, pos)))
+            elif data_end is None and opcode in (Opcode.SCHEMA, Opcode.CHANNEL,
+                                                 Opcode.MESSAGE, Opcode.METADATA):
+                # In the data section; after DataEnd only the summary (a repetition) is cut.
+                out.lost.append({'what': name, 'byte': pos, 'bytes': len(data) - pos,
+                                 'why': 'cut off'})
             break
         body = data[pos + 9:end]
         cls = readers.get(opcode)
@@ -130,6 +172,10 @@ def scan(path) -> Scan:
         except Exception as exc:  # a damaged record: keep going with the next one
             out.status = 'corrupt'
             out.problems.append(f'damaged {cls.__name__} record at byte {pos}: {exc}')
+            if opcode == Opcode.CHUNK:
+                out.chunks_lost += 1
+                out.lost.append(dict({'what': 'chunk', 'byte': pos, 'bytes': end - pos,
+                                      'why': f'unreadable ({exc})'}, **_chunk_times(data, pos)))
         if isinstance(record, Chunk):
             try:
                 records = breakup_chunk(record, validate_crc=True)
@@ -139,6 +185,10 @@ def scan(path) -> Scan:
                 out.problems.append(f'chunk at byte {pos} is damaged ({exc}); its messages '
                                     f'{utc(record.message_start_time)}..'
                                     f'{utc(record.message_end_time)} are lost')
+                out.lost.append({'what': 'chunk', 'byte': pos, 'bytes': end - pos,
+                                 'why': f'damaged ({exc})',
+                                 'message_start_ns': int(record.message_start_time),
+                                 'message_end_ns': int(record.message_end_time)})
             else:
                 out.chunks += 1
                 for r in records:
@@ -169,6 +219,9 @@ def scan(path) -> Scan:
             break
         pos = end
     out.bytes_read = pos
+    if out.statistics is not None and out.statistics.chunk_count > out.chunks + out.chunks_lost:
+        # The summary counted more chunks than were found (e.g. after an unreadable header).
+        out.chunks_lost = int(out.statistics.chunk_count) - out.chunks
     if footer is None:
         if out.status == 'ok':
             out.status = 'truncated'
@@ -180,6 +233,23 @@ def scan(path) -> Scan:
         out.status = 'corrupt' if out.status == 'ok' else out.status
         out.problems.append('no MCAP magic after the footer')
     return out
+
+
+def _first_bytes(data: bytes) -> str:
+    head = data[:8]
+    text = head.decode('ascii', 'replace')
+    if all(32 <= b < 127 for b in head):
+        return f'it starts with {text!r}'
+    return f'it starts with bytes {head.hex(" ")}'
+
+
+def _chunk_times(data: bytes, pos: int) -> Dict[str, int]:
+    """A chunk record's message time range, if its first 16 bytes survived."""
+    body = pos + 9
+    if body + 16 > len(data):
+        return {}
+    start, end = struct.unpack_from('<QQ', data, body)
+    return {'message_start_ns': int(start), 'message_end_ns': int(end)}
 
 
 def _keep(out: Scan, record) -> None:
@@ -207,9 +277,20 @@ def recover(path, output=None) -> Tuple[Path, Scan]:
                      library=(header.library if header else '') + ' (recovered by carruthers_ros)')
         for m in found.metadata:
             writer.add_metadata(m.name, dict(m.metadata))
+        lost = found.messages_lost
+        # What the source was (its hash names exactly the damaged bytes recovered from) and
+        # what of it was lost.
         writer.add_metadata(RECOVERY_METADATA, {
-            'source': str(path), 'status': found.status, 'problems': json.dumps(found.problems),
-            'messages_recovered': str(len(usable)), 'chunks_lost': str(found.chunks_lost)})
+            'source': str(path), 'source_sha256': found.sha256,
+            'source_size': str(found.size), 'status': found.status,
+            'problems': json.dumps(found.problems),
+            'messages_recovered': str(len(usable)),
+            'messages_without_channel': str(len(found.messages) - len(usable)),
+            'messages_lost': str(lost) if lost is not None else
+            'unknown (no Statistics record survived)',
+            'chunks_recovered': str(found.chunks), 'chunks_lost': str(found.chunks_lost),
+            'bytes_unread': str(sum(int(x.get('bytes', 0)) for x in found.lost)),
+            'lost': json.dumps(found.lost)})
         schema_ids = {}
         for sid, s in sorted(found.schemas.items()):
             schema_ids[sid] = writer.register_schema(s.name, s.encoding, s.data)

@@ -17,8 +17,8 @@ No ROS import: the recorder node hands this module the serialized bytes it recei
 and a small routing summary of each message (its planning cycle id, what it means for
 the cycle); this module decides which file each message belongs to, writes it
 unchanged with the mcap library, rotates files as cycles end and keeps the bag
-directory's metadata.yaml current. The file format is in `schema`, the reading side
-in `reader`.
+directory's metadata.yaml current. The file format is in `bag_format`, the reading
+side in `bag_reader`.
 """
 
 from __future__ import annotations
@@ -32,9 +32,11 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import yaml
 
-from carruthers_ros.audit.bag_format import (CYCLE_METADATA, END_METADATA, LIBRARY,
-                                             MESSAGE_ENCODING, METADATA_VERSION, PROFILE,
-                                             SCHEMA_ENCODING, message_definition, qos_yaml, utc)
+from carruthers_ros.audit.bag_format import (CARRIED_FROM, CYCLE_METADATA, END_METADATA,
+                                             LIBRARY, MESSAGE_ENCODING, METADATA_VERSION,
+                                             PROFILE, SCHEMA_ENCODING, carried_topic,
+                                             message_definition, qos_yaml, storage_file_name,
+                                             utc)
 
 
 # ------------------------------------------------------------------ writing
@@ -72,6 +74,9 @@ class Segment:
     reason: str = ''
     stream: Any = None
     schema_ids: Dict[str, int] = field(default_factory=dict)
+    # What the cycle's own end record adds to its metadata (the policy a DRL cycle chose is
+    # known only when it finishes): written in the segment_end record.
+    end_meta: Dict[str, str] = field(default_factory=dict)
 
 
 class BagDirectory:
@@ -88,16 +93,23 @@ class BagDirectory:
         self.topics: Dict[str, Topic] = {}
         self.topic_counts: Dict[str, int] = {}
         self.sequence = 0
-        self.in_progress: Optional[str] = None
+        self.open_files: List[str] = []                 # being written, in opening order
+        self.last_opened: Optional[Segment] = None
+        self.last_cycle: Optional[Segment] = None
         self.cycles: List[Dict[str, Any]] = []          # file -> cycle summary, custom_data
         self._schemas: Dict[str, bytes] = {}
+
+    @property
+    def in_progress(self) -> Optional[str]:
+        """The newest file being written (None: all closed)."""
+        return self.open_files[-1] if self.open_files else None
 
     def open(self, kind: str, cycle_id: Optional[int], meta: Dict[str, Any],
              now_ns: int, topics: Sequence[str] = ()) -> Segment:
         from mcap.writer import CompressionType, Writer
         self.sequence += 1
-        name = (f'{self.sequence:04d}_cycle{cycle_id}.mcap' if kind == 'cycle'
-                else f'{self.sequence:04d}_idle.mcap')
+        # rosbag2's split-file name (index from 0); the kind and cycle are in the metadata.
+        name = storage_file_name(self.path.name, self.sequence - 1)
         seg = Segment(self.path / name, kind, self.sequence, cycle_id, {}, opened_ns=now_ns)
         seg.stream = open(seg.path, 'xb')
         seg.writer = Writer(seg.stream, chunk_size=self.chunk_size,
@@ -107,25 +119,47 @@ class BagDirectory:
         seg.meta = {k: _text(v) for k, v in dict(meta, kind=kind, sequence=self.sequence,
                                                  file=name, opened_utc=utc(now_ns),
                                                  opened_ns=now_ns).items()}
-        if self.files:
-            seg.meta.setdefault('previous_file', self.files[-1]['path'])
+        # The file opened just before this one (it may still be open: a cycle's file
+        # lingers after its end while the next cycle starts), and for a cycle the previous
+        # cycle's file.
+        if self.last_opened is not None:
+            seg.meta.setdefault('previous_file', self.last_opened.path.name)
+        if kind == 'cycle' and self.last_cycle is not None:
+            seg.meta.setdefault('previous_cycle_file', self.last_cycle.path.name)
+            seg.meta.setdefault('previous_cycle_id', _text(self.last_cycle.cycle_id))
+        self.last_opened = seg
+        if kind == 'cycle':
+            self.last_cycle = seg
         # The cycle's identifying metadata comes first in its file, right after the header.
         seg.writer.add_metadata(CYCLE_METADATA, seg.meta)
         for topic in topics:
             self.channel(seg, topic)
         self._sync(seg)
-        self.in_progress = name
+        self.open_files.append(name)
         self.write_metadata()
         return seg
 
-    def channel(self, seg: Segment, topic: str) -> int:
-        if topic in seg.channels:
-            return seg.channels[topic]
-        # One QoS and hash per topic for the whole recording: readers (rosbags) match a
-        # file's channels against metadata.yaml's topics by them.
+    def _info(self, topic: str) -> Topic:
         info = self.topics.get(topic)
         if info is None:
             info = self.topics[topic] = self.topic_info(topic)
+        return info
+
+    def channel(self, seg: Segment, topic: str, carried: bool = False) -> int:
+        """The file's channel for a topic; `carried`: for values restated from before
+        the file opened, on the carried topic (bag_format.carried_topic)."""
+        name = carried_topic(topic) if carried else topic
+        if name in seg.channels:
+            return seg.channels[name]
+        # One QoS and hash per topic for the whole recording: readers (rosbags) match a
+        # file's channels against metadata.yaml's topics by them. A carried topic keeps
+        # its source's type, offered QoS (replay restores it with them) and hash.
+        info = self._info(topic)
+        if carried:
+            source = info
+            info = self.topics.get(name)
+            if info is None:
+                info = self.topics[name] = Topic(name, source.type, source.qos, source.hash)
         schema = self._schemas.get(info.type)
         if schema is None:
             schema = self._schemas[info.type] = message_definition(info.type).encode()
@@ -135,17 +169,20 @@ class BagDirectory:
         metadata = {'offered_qos_profiles': qos_yaml(info.qos)}
         if info.hash:
             metadata['topic_type_hash'] = info.hash
-        seg.channels[topic] = seg.writer.register_channel(topic, MESSAGE_ENCODING, ids[info.type],
-                                                          metadata)
-        return seg.channels[topic]
+        if carried:
+            metadata[CARRIED_FROM] = topic
+        seg.channels[name] = seg.writer.register_channel(name, MESSAGE_ENCODING, ids[info.type],
+                                                         metadata)
+        return seg.channels[name]
 
     def write(self, seg: Segment, topic: str, data: bytes, log_ns: int, publish_ns: int,
-              sequence: int = 0) -> None:
-        channel = self.channel(seg, topic)
+              sequence: int = 0, carried: bool = False) -> None:
+        channel = self.channel(seg, topic, carried)
         seg.writer.add_message(channel, log_time=int(log_ns), data=bytes(data),
                                publish_time=int(publish_ns), sequence=int(sequence) & 0xFFFFFFFF)
         seg.count += 1
-        seg.topic_counts[topic] = seg.topic_counts.get(topic, 0) + 1
+        name = carried_topic(topic) if carried else topic
+        seg.topic_counts[name] = seg.topic_counts.get(name, 0) + 1
         seg.first_ns = log_ns if seg.first_ns is None else min(seg.first_ns, log_ns)
         seg.last_ns = log_ns if seg.last_ns is None else max(seg.last_ns, log_ns)
         seg.dirty = True
@@ -162,9 +199,10 @@ class BagDirectory:
             os.fsync(seg.stream.fileno())
 
     def close(self, seg: Segment, outcome: str, reason: str, now_ns: int) -> Dict[str, Any]:
-        end = {'outcome': outcome, 'reason': reason, 'closed_utc': utc(now_ns),
-               'message_count': seg.count,
-               'topic_counts': json.dumps(seg.topic_counts, sort_keys=True)}
+        end = dict(seg.end_meta)
+        end.update({'outcome': outcome, 'reason': reason, 'closed_utc': utc(now_ns),
+                    'message_count': seg.count,
+                    'topic_counts': json.dumps(seg.topic_counts, sort_keys=True)})
         seg.writer.add_metadata(END_METADATA, {k: _text(v) for k, v in end.items()})
         info = {'path': seg.path.name,
                 'starting_time': {'nanoseconds_since_epoch': int(seg.first_ns or seg.opened_ns)},
@@ -181,13 +219,16 @@ class BagDirectory:
         seg.stream.close()
         seg.outcome, seg.reason = outcome, reason
         self.files.append(info)
+        # metadata.yaml lists the files in rosbag2's order, by index (a file that lingered
+        # can close after the next one opened).
+        self.files.sort(key=lambda f: _file_index(f['path']))
         for topic, n in seg.topic_counts.items():
             self.topic_counts[topic] = self.topic_counts.get(topic, 0) + n
         self.cycles.append({'file': seg.path.name, 'kind': seg.kind, 'cycle': seg.cycle_id,
                             'blackout_revision': seg.meta.get('blackout_revision', ''),
                             'outcome': outcome})
-        if self.in_progress == seg.path.name:
-            self.in_progress = None
+        if seg.path.name in self.open_files:
+            self.open_files.remove(seg.path.name)
         self.write_metadata()
         return info
 
@@ -227,7 +268,7 @@ class BagDirectory:
         info['custom_data'] = {
             'carruthers_ros.recorder': LIBRARY,
             'carruthers_ros.segments': json.dumps(self.cycles),
-            'carruthers_ros.in_progress': self.in_progress or ''}
+            'carruthers_ros.in_progress': ','.join(self.open_files)}
         text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
         tmp = self.path / 'metadata.yaml.tmp'
         with open(tmp, 'w') as f:
@@ -236,6 +277,12 @@ class BagDirectory:
             if self.fsync:
                 os.fsync(f.fileno())
         os.replace(tmp, self.path / 'metadata.yaml')
+
+
+def _file_index(name: str) -> int:
+    stem = name.rsplit('.', 1)[0]
+    tail = stem.rsplit('_', 1)[-1]
+    return int(tail) if tail.isdigit() else 0
 
 
 def _text(value: Any) -> str:
@@ -268,10 +315,11 @@ class CycleRecorder:
 
     A cycle's file opens when the scheduler announces the cycle (PlanningCycle
     'started'; or, for a recorder that joins mid-cycle, its first PlanningStatus),
-    starts with the cycle's metadata and a restatement of the latched state it planned
-    against (constraint set, its blackout revision, the approved schedule in force),
-    then holds every message of the cycle. It closes `linger_s` after the cycle ends:
-    the approver's decision, or the cycle failing or being cancelled (or, with no
+    starts with the cycle's metadata and the latched state it planned against
+    (constraint set, its blackout revision, the approved schedule in force) carried from
+    before it opened, on carried topics (bag_format.carried_topic), then holds every
+    message of the cycle. It closes `linger_s` after the cycle ends: the approver's
+    decision, or the cycle failing or being cancelled (or, with no
     decision, `no_decision_s` after the schedule came out; or a newer cycle starting).
     Messages of no cycle (blackout updates and revisions) arriving while a cycle plans
     go to its file; after its schedule is out (or between cycles) they wait up to
@@ -372,6 +420,10 @@ class CycleRecorder:
             outcome = 'approved' if route.get('approved') else 'not approved'
             self._end(seg, outcome, route.get('reason', ''), now)
         elif kind == 'cycle_ended' and route.get('cycle') == seg.cycle_id:
+            # What only the end record knows (the policy a DRL cycle used) completes the
+            # file's metadata when it closes.
+            seg.end_meta.update({k: _text(v) for k, v in (route.get('meta') or {}).items()
+                                 if v not in (None, '')})
             event = route.get('event', '')
             if event in ('failed', 'cancelled'):
                 self._end(seg, event, route.get('message', ''), now)
@@ -419,11 +471,15 @@ class CycleRecorder:
         restate = [p for p in self._restatement(route.get('revision'))
                    if not any(p is q for q in live)]   # no second copy of what is recorded live
         first = min([p.log_ns for p in pending + buffer] + [now])
-        meta['restated'] = [{'topic': p.topic, 'log_time_ns': p.log_ns} for p in restate]
-        meta['restated_log_time_ns'] = first
+        # Carried on topics of their own (bag_format.carried_topic), stamped with the file's
+        # first time (so the file's time range stays its own); when each was received is
+        # listed here, its publish time is the original one.
+        meta['carried'] = [{'topic': p.topic, 'carried_topic': carried_topic(p.topic),
+                            'received_ns': p.log_ns} for p in restate]
+        meta['carried_log_time_ns'] = first
         seg = self.bag.open('cycle', cycle, meta, now, self.topics)
         for p in restate:
-            self.bag.write(seg, p.topic, p.data, first, p.publish_ns, p.sequence)
+            self.bag.write(seg, p.topic, p.data, first, p.publish_ns, p.sequence, carried=True)
         self.segments[cycle] = seg
         self.current = seg
         self.log(f'planning cycle {cycle}: recording to {seg.path}')

@@ -15,7 +15,8 @@
 
     ros2 run carruthers_ros review PATH                  # list the cycles
     ros2 run carruthers_ros review PATH 3                # cycle #3 of the list ('last' works)
-    ros2 run carruthers_ros review PATH 3 --png t.png --html report.html
+    ros2 run carruthers_ros review PATH 3 --png t.png --html report.html --diff diff.json
+    ros2 run carruthers_ros review PATH 3 --full         # every change, not the first 12
     ros2 run carruthers_ros review --recover FILE [-o OUT]
 
 PATH is a recording (a bag directory the audit recorder wrote), one of its MCAP
@@ -23,6 +24,10 @@ files, or the directory above recordings (out/audit: the newest one is used).
 Messages are decoded with the definitions stored in the recording itself, so an old
 recording reads even after the message definitions changed. Truncated or damaged
 files are reported as such and what is intact of them is used.
+
+Exit status: 0 every file read is intact; 1 a file is truncated or corrupt (what is
+intact is still shown; stderr says what is wrong); 2 a file is not an MCAP file at
+all, or PATH is no recording.
 """
 
 from __future__ import annotations
@@ -33,17 +38,28 @@ import html
 import json
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from carruthers_ros.audit import bag_format, bag_reader
-from carruthers_ros.audit.plots import schedule_timeline
+from carruthers_ros.audit.plots import (PlotBlock, PlotMove, PlotWindow, plan_overlay,
+                                        schedule_timeline)
+from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
                                               PLANNING_STATUS, VALIDATION_REPORT)
+
+# Operators' sign-offs of a plan's content hash (the release half of issue 20 publishes
+# them; read here by name, so a recording without them reads as "not signed").
+SIGNOFF_TOPIC = '/carruthers/signoff'
+NEAR_TERM_DEFAULT_H = 48.0     # the near term when the cycle recorded no freeze
+LISTED = 12                    # changes listed per kind without --full
+# Record keys that only a cycle's end record knows (the policy a DRL cycle chose).
+_RESULT_KEYS = ('policy_path', 'policy_sha256', 'training_config_sha256', 'method',
+                'scenario_fingerprint')
 
 
 def _t(stamp) -> float:
@@ -57,14 +73,15 @@ def _iso(stamp_or_s) -> str:
 
 @dataclass
 class Recorded:
-    """One message of a file: topic, times, decoded value, and whether it is a
-    restatement of the latched state at the cycle's start."""
+    """One message of a file: its topic (the one it was received on), times, decoded
+    value, and whether it was carried from before the file opened (a latched value the
+    cycle started from, on a carried topic) rather than received live into it."""
 
     topic: str
     log_time: int
     publish_time: int
     msg: Any
-    restated: bool = False
+    carried: bool = False
     data: bytes = b''
     channel: Any = None
     schema: Any = None
@@ -79,7 +96,8 @@ class Cycle:
     scan: bag_reader.Scan
     messages: List[Recorded] = field(default_factory=list)
     decode_errors: List[str] = field(default_factory=list)
-    in_progress: bool = False      # metadata.yaml names it as the file being written
+    in_progress: bool = False      # metadata.yaml names it as a file being written
+    carried: List[Dict[str, Any]] = field(default_factory=list)   # the metadata's list
 
     @property
     def meta(self) -> Dict[str, str]:
@@ -90,8 +108,28 @@ class Cycle:
         return self.scan.meta(bag_format.END_METADATA)
 
     @property
+    def record(self) -> Dict[str, str]:
+        """The cycle's metadata as the review shows it: the record written when the file
+        opened, completed by what only the end of the cycle knows (the policy a DRL cycle
+        used: from the file's end record, else from the recorded 'finished' message)."""
+        out = dict(self.meta)
+        end, fin = self.end, self.finished
+        for key in _RESULT_KEYS:
+            if out.get(key):
+                continue
+            value = end.get(key) or (str(getattr(fin, key, '') or '') if fin is not None else '')
+            if value:
+                out[key] = value
+        return out
+
+    @property
     def kind(self) -> str:
-        return self.meta.get('kind') or ('cycle' if 'cycle' in self.path.name else 'idle')
+        """'cycle', 'idle', 'foreign' (not an MCAP file) or 'unknown' (no metadata left)."""
+        if self.meta.get('kind'):
+            return self.meta['kind']
+        if self.scan.status == 'foreign':
+            return 'foreign'
+        return 'cycle' if self.on(PLANNING_CYCLE, PLANNING_STATUS) else 'unknown'
 
     @property
     def cycle_id(self) -> Optional[int]:
@@ -103,7 +141,7 @@ class Cycle:
 
     def on(self, *topics: str, live: Optional[bool] = None) -> List[Recorded]:
         return [m for m in self.messages if m.topic in topics
-                and (live is None or live != m.restated)]
+                and (live is None or live != m.carried)]
 
     def mine(self, *topics: str) -> List[Recorded]:
         """Messages of this cycle (by planning_cycle_id) on these topics."""
@@ -139,11 +177,18 @@ class Cycle:
         return found[-1].msg if found else None
 
     @property
+    def new_plan(self):
+        """The cycle's plan: the approved schedule if it was approved, else its candidate
+        (None: the cycle produced none in this file)."""
+        return self.approved if self.approved is not None else self.candidate
+
+    @property
     def plan_in_force(self):
-        """The approved schedule in force when the cycle started (restated at its start)."""
+        """The approved schedule in force when the cycle started, if this file holds it
+        (carried at its start, or another cycle's approval received into it)."""
         found = [m for m in self.on(APPROVED_SCHEDULE)
-                 if m.restated or getattr(m.msg, 'planning_cycle_id', None) != self.cycle_id]
-        return found[0].msg if found else None
+                 if m.carried or getattr(m.msg, 'planning_cycle_id', None) != self.cycle_id]
+        return found[-1].msg if found else None
 
     @property
     def reports(self) -> Dict[str, Any]:
@@ -162,12 +207,15 @@ class Cycle:
         found = self.on(CONSTRAINT_SET)
         return found[-1].msg if found else None
 
+    def blackouts_of(self, revision: Optional[int]):
+        found = [m.msg for m in self.on(BLACKOUT_SET)]
+        match = [b for b in found if b.revision == revision]
+        return match[-1] if match else None
+
     @property
     def blackout_set(self):
         found = [m.msg for m in self.on(BLACKOUT_SET)]
-        rev = self.revision
-        match = [b for b in found if b.revision == rev]
-        return (match or found or [None])[-1]
+        return self.blackouts_of(self.revision) or (found or [None])[-1]
 
     @property
     def statuses(self):
@@ -182,17 +230,25 @@ class Cycle:
             return 'approved' if decision.approved else 'not approved'
         return 'unfinished'
 
+    @property
+    def unfinished(self) -> bool:
+        """A planning cycle whose file holds no plan of it: it did not finish (still
+        running when the file ended, failed, cancelled, superseded)."""
+        return self.kind == 'cycle' and self.candidate is None
+
 
 # ------------------------------------------------------------------ reading
 
 def recording_files(path: Path) -> List[Path]:
-    """The MCAP files of a recording path (file, bag directory, or directory of bags)."""
+    """The MCAP files of a recording path (file, bag directory, or directory of bags), in
+    the recording's order (rosbag2's file index; other names after, by name)."""
     path = Path(path)
     if path.is_file():
         return [path]
     if not path.is_dir():
         raise FileNotFoundError(f'{path}: no such file or directory')
-    files = sorted(p for p in path.glob('*.mcap') if not p.name.endswith('.recovered.mcap'))
+    files = sorted((p for p in path.glob('*.mcap') if not p.name.endswith('.recovered.mcap')),
+                   key=_file_order)
     if files:
         return files
     bags = sorted(p for p in path.iterdir() if p.is_dir() and any(p.glob('*.mcap')))
@@ -203,6 +259,11 @@ def recording_files(path: Path) -> List[Path]:
     raise FileNotFoundError(f'{path}: no MCAP files (is it an audit recording?)')
 
 
+def _file_order(path: Path):
+    match = bag_format.ROSBAG2_FILE_PATTERN.fullmatch(path.name)
+    return (0, int(match.group(1)), path.name) if match else (1, 0, path.name)
+
+
 def read_cycle(path: Path, index: int = 1) -> Cycle:
     """Scan one file (recovering what is intact) and decode its messages with the message
     definitions stored in it."""
@@ -210,13 +271,16 @@ def read_cycle(path: Path, index: int = 1) -> Cycle:
     found = bag_reader.scan(path)
     cycle = Cycle(index, Path(path), found)
     factory = DecoderFactory()
+    meta = found.meta(bag_format.CYCLE_METADATA)
     try:
-        restated = json.loads(found.meta(bag_format.CYCLE_METADATA).get('restated') or '[]')
-        restated_topics = [str(r['topic']) for r in restated]
+        cycle.carried = [dict(r) for r in json.loads(meta.get('carried') or '[]')]
+        # Recordings from before carried topics restated the latched state on its own
+        # topics, first in the file, and listed it in 'restated'.
+        restated_topics = [str(r['topic']) for r in json.loads(meta.get('restated') or '[]')]
     except (ValueError, TypeError, KeyError) as exc:
         # A damaged metadata record (outside the CRC'd chunks): the messages still decode.
-        cycle.decode_errors.append(f'cycle metadata: unreadable list of restated topics ({exc})')
-        restated_topics = []
+        cycle.decode_errors.append(f'cycle metadata: unreadable list of carried topics ({exc})')
+        cycle.carried, restated_topics = [], []
     for k, record in enumerate(found.messages):
         channel = found.channels.get(record.channel_id)
         if channel is None:
@@ -231,95 +295,386 @@ def read_cycle(path: Path, index: int = 1) -> Cycle:
             cycle.decode_errors.append(
                 f'{channel.topic} at {bag_format.utc(record.log_time)}: {exc}')
             continue
-        is_restated = k < len(restated_topics) and restated_topics[k] == channel.topic
-        cycle.messages.append(Recorded(channel.topic, record.log_time, record.publish_time, value,
-                                       is_restated, record.data, channel, schema))
+        topic = bag_format.source_topic(channel.topic, channel.metadata)
+        carried = topic != channel.topic or (k < len(restated_topics)
+                                             and restated_topics[k] == channel.topic)
+        cycle.messages.append(Recorded(topic, record.log_time, record.publish_time, value,
+                                       carried, record.data, channel, schema))
     return cycle
 
 
 def read_recording(path) -> List[Cycle]:
     cycles = [read_cycle(p, k + 1) for k, p in enumerate(recording_files(Path(path)))]
     for c in cycles:
-        c.in_progress = c.path.name == _in_progress(c.path.parent)
+        c.in_progress = c.path.name in _in_progress(c.path.parent)
     return cycles
 
 
-def _in_progress(directory: Path) -> str:
+def _in_progress(directory: Path) -> List[str]:
     import yaml
     try:
         info = yaml.safe_load((directory / 'metadata.yaml').read_text())
-        return (info['rosbag2_bagfile_information'].get('custom_data') or {}).get(
+        names = (info['rosbag2_bagfile_information'].get('custom_data') or {}).get(
             'carruthers_ros.in_progress', '')
+        return [n for n in str(names or '').split(',') if n]
     except (OSError, KeyError, TypeError, AttributeError, yaml.YAMLError):
-        return ''
+        return []
 
 
-def previous_cycle(cycles: Sequence[Cycle], cycle: Cycle) -> Optional[Cycle]:
-    earlier = [c for c in cycles if c.index < cycle.index and c.kind == 'cycle'
-               and c.candidate is not None]
-    return earlier[-1] if earlier else None
+def damage(cycles: Sequence[Cycle]) -> Tuple[int, List[str]]:
+    """The exit status the files call for (0 intact, 1 truncated or corrupt, 2 not MCAP)
+    and one line for each damaged file saying what is wrong."""
+    status, lines = 0, []
+    for c in cycles:
+        if c.scan.intact:
+            continue
+        status = max(status, 2 if c.scan.status == 'foreign' else 1)
+        line = f'{c.path}: {c.scan.summary_line()}'
+        if c.in_progress and c.scan.status == 'truncated':
+            line += ' (metadata.yaml names it as a file being written: the recorder is ' \
+                    'still writing it, or it stopped)'
+        lines.append(line)
+    return status, lines
 
 
 # ------------------------------------------------------------------ what changed
 
-def blackout_changes(before, after) -> Dict[str, List[str]]:
+@dataclass
+class BlockChange:
+    """One activity block the new plan added, removed or moved (times: epoch seconds)."""
+
+    change: str                      # 'added', 'removed', 'moved'
+    block_id: str
+    kind: str
+    target: str
+    old_start: Optional[float]
+    new_start: Optional[float]
+    duration_s: int
+    near_term: bool = False
+
+    @property
+    def time(self) -> float:
+        """When the change first matters: the earlier of the old and the new start."""
+        return min(t for t in (self.old_start, self.new_start) if t is not None)
+
+    def line(self) -> str:
+        if self.change == 'moved':
+            shift = (self.new_start - self.old_start) / 3600
+            return (f'{self.block_id}: {_iso(self.old_start)} -> {_iso(self.new_start)} UTC '
+                    f'({shift:+.2f} h)')
+        at = self.new_start if self.change == 'added' else self.old_start
+        return f'{self.block_id} at {_iso(at)} UTC ({self.duration_s / 60:.0f} min)'
+
+
+@dataclass
+class WindowChange:
+    """One blackout window added, removed or moved (start or length changed)."""
+
+    change: str                      # 'added', 'removed', 'moved'
+    window_id: str
+    reason: str
+    old_start: Optional[float]
+    old_duration_s: Optional[int]
+    new_start: Optional[float]
+    new_duration_s: Optional[int]
+    near_term: bool = False
+
+    @property
+    def time(self) -> float:
+        return min(t for t in (self.old_start, self.new_start) if t is not None)
+
+    def line(self) -> str:
+        def where(start, duration):
+            return f'{_iso(start)} UTC for {duration / 3600:.1f} h'
+        head = f'{self.window_id} ({self.reason})'
+        if self.change == 'moved':
+            return (f'{head} {where(self.old_start, self.old_duration_s)} -> '
+                    f'{where(self.new_start, self.new_duration_s)}')
+        if self.change == 'added':
+            return f'{head} {where(self.new_start, self.new_duration_s)}'
+        return f'{head} {where(self.old_start, self.old_duration_s)}'
+
+
+@dataclass
+class NearTerm:
+    """The stretch of time whose changes an operator must see first (epoch seconds)."""
+
+    start: float
+    end: float
+    source: str                      # how the end was chosen, in words
+
+
+@dataclass
+class PlanDiff:
+    """What a cycle's plan changes against the approved plan in force when it started.
+
+    `blocks` and `blackouts` are sorted near term first, then by time; `blackouts` is
+    None when the recording does not hold the blackout revision of the plan in force."""
+
+    cycle_index: int
+    planning_cycle_id: Optional[int]
+    against: Optional[str]           # the plan in force, in words; None: nothing to compare
+    base_cycle_id: Optional[int] = None
+    base_revision: Optional[int] = None
+    new_revision: Optional[int] = None
+    new_plan: bool = False           # False: the cycle produced no plan (unfinished)
+    new_plan_approved: bool = False
+    outcome: str = ''
+    cost_before: float = math.nan
+    cost_after: float = math.nan
+    kept: int = 0
+    config_changed: bool = False
+    near_term: Optional[NearTerm] = None
+    blocks: List[BlockChange] = field(default_factory=list)
+    blackouts: Optional[List[WindowChange]] = None
+    content_sha256: str = ''         # of the new plan (interfaces.content_hash)
+    base_content_sha256: str = ''
+
+    def of(self, change: str) -> List[BlockChange]:
+        return [b for b in self.blocks if b.change == change]
+
+    @property
+    def near(self) -> List[Any]:
+        """Every near-term change, blackout windows first, each in time order."""
+        return ([w for w in self.blackouts or [] if w.near_term]
+                + [b for b in self.blocks if b.near_term])
+
+    def as_dict(self) -> Dict[str, Any]:
+        """The whole diff as plain values (what --diff writes as JSON): every change, with
+        its times as epoch seconds and as UTC text."""
+        def stamp(out, key, value):
+            out[key] = value
+            out[key.replace('_start', '_start_utc')] = _iso(value) if value is not None else None
+        out = {k: v for k, v in asdict(self).items() if k not in ('blocks', 'blackouts',
+                                                                  'near_term')}
+        for key in ('cost_before', 'cost_after'):
+            out[key] = None if math.isnan(out[key]) else out[key]
+        out['format'] = 'carruthers_ros/plan-diff/1'
+        out['near_term'] = (None if self.near_term is None else
+                            {'start': self.near_term.start, 'end': self.near_term.end,
+                             'start_utc': _iso(self.near_term.start),
+                             'end_utc': _iso(self.near_term.end),
+                             'source': self.near_term.source})
+        out['counts'] = {k: len(self.of(k)) for k in ('added', 'removed', 'moved')}
+        out['counts']['kept'] = self.kept
+        out['counts']['near_term'] = len(self.near)
+        out['blocks'] = []
+        for b in self.blocks:
+            row = {'change': b.change, 'block_id': b.block_id, 'kind': b.kind,
+                   'target': b.target, 'duration_s': b.duration_s, 'near_term': b.near_term}
+            stamp(row, 'old_start', b.old_start)
+            stamp(row, 'new_start', b.new_start)
+            out['blocks'].append(row)
+        if self.blackouts is None:
+            out['blackouts'] = None
+        else:
+            out['blackouts'] = []
+            for w in self.blackouts:
+                row = {'change': w.change, 'window_id': w.window_id, 'reason': w.reason,
+                       'old_duration_s': w.old_duration_s, 'new_duration_s': w.new_duration_s,
+                       'near_term': w.near_term}
+                stamp(row, 'old_start', w.old_start)
+                stamp(row, 'new_start', w.new_start)
+                out['blackouts'].append(row)
+        return out
+
+
+def blackout_changes(before, after) -> List[WindowChange]:
     """Blackout windows added, removed and moved (start or length changed), by id."""
     a = {w.id: w for w in (before.windows if before is not None else [])}
     b = {w.id: w for w in (after.windows if after is not None else [])}
+    out = []
+    for k in sorted(set(a) | set(b)):
+        old, new = a.get(k), b.get(k)
+        if old is not None and new is not None:
+            if (_t(old.start), old.duration_s) == (_t(new.start), new.duration_s):
+                continue
+            change = 'moved'
+        else:
+            change = 'added' if old is None else 'removed'
+        w = new if new is not None else old
+        out.append(WindowChange(change, k, w.reason,
+                                _t(old.start) if old is not None else None,
+                                int(old.duration_s) if old is not None else None,
+                                _t(new.start) if new is not None else None,
+                                int(new.duration_s) if new is not None else None))
+    return out
 
-    def show(w):
-        return f'{w.id} ({w.reason}) {_iso(w.start)} UTC for {w.duration_s / 3600:.1f} h'
-    moved = [f'{show(a[k])} -> {_iso(b[k].start)} UTC for {b[k].duration_s / 3600:.1f} h'
-             for k in sorted(set(a) & set(b))
-             if (_t(a[k].start), a[k].duration_s) != (_t(b[k].start), b[k].duration_s)]
-    return {'added': [show(b[k]) for k in sorted(set(b) - set(a))],
-            'removed': [show(a[k]) for k in sorted(set(a) - set(b))], 'moved': moved}
 
-
-def block_changes(before, after) -> Dict[str, List[str]]:
-    """Activity blocks added, removed and moved between two schedules (by block id)."""
+def block_changes(before, after) -> Tuple[List[BlockChange], int]:
+    """Activity blocks added, removed and moved between two schedules (by block id: the
+    same block at another start is moved, pairing each id's starts in time order), and
+    how many blocks stayed at their second."""
     def starts(s):
-        out: Dict[str, List[float]] = {}
+        out: Dict[str, List[Any]] = {}
         for blk in (s.blocks if s is not None else []):
-            out.setdefault(blk.id, []).append(_t(blk.start))
-        return {k: sorted(v) for k, v in out.items()}
+            out.setdefault(blk.id, []).append(blk)
+        return {k: sorted(v, key=lambda blk: _t(blk.start)) for k, v in out.items()}
     a, b = starts(before), starts(after)
-    added, removed, moved = [], [], []
+    changes, kept = [], 0
     for bid in sorted(set(a) | set(b)):
         old, new = a.get(bid, []), b.get(bid, [])
-        same = sorted(set(old) & set(new))
-        old_left = [t for t in old if t not in same]
-        new_left = [t for t in new if t not in same]
+        same = {_t(x.start) for x in old} & {_t(x.start) for x in new}
+        kept += len(same)
+        old_left = [x for x in old if _t(x.start) not in same]
+        new_left = [x for x in new if _t(x.start) not in same]
         for o, n in zip(old_left, new_left):
-            moved.append(f'{bid}: {_iso(o)} -> {_iso(n)} UTC')
-        added += [f'{bid} at {_iso(n)} UTC' for n in new_left[len(old_left):]]
-        removed += [f'{bid} at {_iso(o)} UTC' for o in old_left[len(new_left):]]
-    return {'added': added, 'removed': removed, 'moved': moved}
+            changes.append(BlockChange('moved', bid, n.kind, n.target, _t(o.start), _t(n.start),
+                                       int(n.duration_s)))
+        changes += [BlockChange('added', bid, n.kind, n.target, None, _t(n.start),
+                                int(n.duration_s)) for n in new_left[len(old_left):]]
+        changes += [BlockChange('removed', bid, o.kind, o.target, _t(o.start), None,
+                                int(o.duration_s)) for o in old_left[len(new_left):]]
+    return changes, kept
 
 
-def changes(cycles: Sequence[Cycle], cycle: Cycle) -> Dict[str, Any]:
-    """What changed against the previous cycle of the recording (or, for the first one,
-    against the approved plan in force when it started)."""
-    prev = previous_cycle(cycles, cycle)
-    if prev is not None:
-        base_name = f'cycle #{prev.index} (planning cycle {prev.cycle_id})'
-        base_schedule, base_blackouts, base_cs = prev.candidate, prev.blackout_set, \
-            prev.constraint_set
-    elif cycle.plan_in_force is not None:
-        base_name = (f'the approved plan in force at its start (planning cycle '
-                     f'{cycle.plan_in_force.planning_cycle_id})')
-        base_schedule, base_blackouts, base_cs = cycle.plan_in_force, None, None
-    else:
-        return {'against': None}
+def plan_in_force(cycles: Sequence[Cycle], cycle: Cycle) -> Tuple[Any, Optional[Cycle]]:
+    """The approved schedule in force when a cycle started, and the file it was found in:
+    the one carried into the cycle's own file, else the newest approval in an earlier file
+    of the recording."""
+    own = cycle.plan_in_force
+    if own is not None:
+        return own, cycle
+    for earlier in sorted((c for c in cycles if c.index < cycle.index), key=lambda c: -c.index):
+        found = [m.msg for m in earlier.on(APPROVED_SCHEDULE)]
+        if found:
+            return found[-1], earlier
+    return None, None
+
+
+def _blackouts_anywhere(cycles: Sequence[Cycle], prefer: Optional[Cycle], revision):
+    for c in ([prefer] if prefer is not None else []) + list(reversed(cycles)):
+        found = c.blackouts_of(revision)
+        if found is not None:
+            return found
+    return None
+
+
+def near_term(cycle: Cycle, plan, hours: Optional[float] = None) -> Optional[NearTerm]:
+    """From mission time (the cycle's record; else the horizon start) to the freeze the
+    replan honoured (docs/replanning.md: mission time + uplink_lead_s), or, for a cycle
+    that recorded none, 48 h; `hours` overrides the length."""
+    fin = cycle.finished
+    mission = getattr(fin, 'mission_time', None) if fin is not None else None
     cs = cycle.constraint_set
-    out = {'against': base_name,
-           'blocks': block_changes(base_schedule, cycle.candidate),
-           'blackouts': blackout_changes(base_blackouts, cycle.blackout_set)
-           if base_blackouts is not None else None,
-           'cost': (getattr(base_schedule, 'cost', math.nan),
-                    getattr(cycle.candidate, 'cost', math.nan)),
-           'config_changed': (base_cs is not None and cs is not None
-                              and base_cs.config_sha256 != cs.config_sha256)}
+    horizon = plan.horizon_start if plan is not None else (cs.horizon_start if cs else None)
+    if mission is not None and mission.sec > 0:
+        start, where = _t(mission), 'mission time'
+    elif horizon is not None and horizon.sec > 0:
+        start, where = _t(horizon), 'the horizon start (no mission time recorded)'
+    else:
+        return None
+    if hours is not None:
+        return NearTerm(start, start + hours * 3600, f'{hours:g} h from {where} (--near-term-h)')
+    freeze = None
+    try:
+        changes = json.loads(getattr(fin, 'plan_changes_json', '') or '{}')
+        if changes.get('freeze_s') and horizon is not None:
+            freeze = _t(horizon) + float(changes['freeze_s'])
+    except (ValueError, TypeError, AttributeError):
+        freeze = None
+    lead = int(getattr(fin, 'uplink_lead_s', 0) or 0) if fin is not None else 0
+    if freeze is None and lead and where == 'mission time':
+        freeze = start + lead
+    if freeze is not None and freeze > start:
+        return NearTerm(start, freeze, f'until the freeze ({where} + uplink lead '
+                                       f'{(freeze - start) / 3600:g} h)')
+    return NearTerm(start, start + NEAR_TERM_DEFAULT_H * 3600,
+                    f'{NEAR_TERM_DEFAULT_H:g} h from {where} (the cycle recorded no freeze)')
+
+
+def changes(cycles: Sequence[Cycle], cycle: Cycle,
+            near_term_h: Optional[float] = None) -> PlanDiff:
+    """What the cycle's plan changes against the approved plan in force when it started."""
+    new = cycle.new_plan
+    diff = PlanDiff(cycle.index, cycle.cycle_id, None, new_plan=new is not None,
+                    new_plan_approved=cycle.approved is not None, outcome=cycle.outcome,
+                    new_revision=cycle.revision)
+    if new is not None:
+        diff.content_sha256 = schedule_content_hash(new)
+        diff.cost_after = float(new.cost)
+    base, found_in = plan_in_force(cycles, cycle)
+    if base is None:
+        return diff
+    diff.against = (f'the approved plan in force at its start (planning cycle '
+                    f'{base.planning_cycle_id}, blackout revision {base.blackout_revision})')
+    diff.base_cycle_id, diff.base_revision = int(base.planning_cycle_id), \
+        int(base.blackout_revision)
+    diff.base_content_sha256 = schedule_content_hash(base)
+    diff.cost_before = float(base.cost)
+    diff.near_term = near_term(cycle, new if new is not None else base, near_term_h)
+    base_blackouts = _blackouts_anywhere(cycles, found_in, base.blackout_revision)
+    if base_blackouts is not None:
+        diff.blackouts = blackout_changes(base_blackouts, cycle.blackout_set)
+    base_cs, cs = (found_in.constraint_set if found_in is not None else None), \
+        cycle.constraint_set
+    diff.config_changed = (base_cs is not None and cs is not None
+                           and base_cs.config_sha256 != cs.config_sha256)
+    if new is not None:
+        diff.blocks, diff.kept = block_changes(base, new)
+    nt = diff.near_term
+    for item in list(diff.blocks) + list(diff.blackouts or []):
+        item.near_term = nt is not None and item.time < nt.end
+    order = {'removed': 0, 'moved': 1, 'added': 2}
+    diff.blocks.sort(key=lambda b: (not b.near_term, b.time, order[b.change], b.block_id))
+    if diff.blackouts is not None:
+        diff.blackouts.sort(key=lambda w: (not w.near_term, w.time, w.window_id))
+    return diff
+
+
+# ------------------------------------------------------------------ release: hash and sign-off
+
+@dataclass
+class SignOff:
+    """One message on the sign-off topic, as far as the review can read it."""
+
+    file: str
+    log_time: int
+    fields: Dict[str, Any]
+    for_this_plan: bool
+
+
+def _plain(value) -> Any:
+    """A decoded message (mcap_ros2: __slots__; rclpy) as plain values."""
+    slots = getattr(type(value), '__slots__', None)
+    if slots and not isinstance(value, (str, bytes)):
+        names = [s.lstrip('_') for s in slots if s != '_check_fields']
+        return {n: _plain(getattr(value, n)) for n in names if hasattr(value, n)}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def signoffs(cycles: Sequence[Cycle], content_sha256: str) -> List[SignOff]:
+    """Every recorded sign-off message (any file: operators sign after the cycle's file
+    closed), marked whether one of its text fields is this plan's content hash."""
+    out = []
+    for c in cycles:
+        for m in c.on(SIGNOFF_TOPIC, live=True):
+            values = _plain(m.msg)
+            values = values if isinstance(values, dict) else {'value': values}
+            texts = [v for v in values.values() if isinstance(v, str)]
+            out.append(SignOff(c.path.name, m.log_time, values,
+                               bool(content_sha256) and content_sha256 in texts))
+    return out
+
+
+def signoff_state(cycles: Sequence[Cycle], content_sha256: str) -> List[str]:
+    """The sign-off state of a plan, in lines: 'not signed' unless the recording holds
+    sign-offs of its content hash."""
+    found = signoffs(cycles, content_sha256)
+    mine = [s for s in found if s.for_this_plan]
+    if not mine:
+        other = f' ({len(found)} sign-off message(s) for other hashes)' if found else ''
+        return [f'sign-off: not signed{other}']
+    out = [f'sign-off: {len(mine)} sign-off message(s) for this hash:']
+    for s in mine:
+        who = ', '.join(f'{k} {s.fields[k]}' for k in ('team', 'operator_id', 'operator')
+                        if s.fields.get(k) not in (None, ''))
+        verdict = ', '.join(f'{k} {s.fields[k]}' for k in ('accepted', 'refused', 'reason')
+                            if k in s.fields and s.fields[k] not in (None, ''))
+        out.append(f'  {bag_format.utc(s.log_time)} {who or "(no operator field)"}'
+                   + (f': {verdict}' if verdict else '') + f'  [{s.file}]')
     return out
 
 
@@ -339,17 +694,21 @@ def _validation(c: Cycle) -> str:
 
 
 def list_lines(cycles: Sequence[Cycle]) -> List[str]:
-    rows = [('#', 'file', 'cycle', 'rev', 'method', 'J', 'feasible', 'validation', 'decision',
-             'file status')]
+    rows = [('#', 'file', 'kind', 'cycle', 'rev', 'method', 'J', 'feasible', 'validation',
+             'outcome', 'plan sha256', 'file status')]
     for c in cycles:
         cand = c.candidate
-        rows.append((str(c.index), c.path.name,
+        plan = c.new_plan
+        rows.append((str(c.index), c.path.name, c.kind,
                      str(c.cycle_id) if c.cycle_id is not None else '-',
                      str(c.revision) if c.revision is not None else '-',
                      cand.method if cand is not None else (c.meta.get('planner') or '-'),
                      _j(cand.cost) if cand is not None else '-',
                      ('yes' if cand.feasibility == 1 else 'NO') if cand is not None else '-',
-                     _validation(c), c.outcome if c.kind == 'cycle' else c.kind,
+                     _validation(c),
+                     (c.outcome + (', no plan' if c.unfinished else '')) if c.kind == 'cycle'
+                     else '-',
+                     schedule_content_hash(plan)[:12] if plan is not None else '-',
                      'ok' if c.scan.intact else c.scan.status.upper()))
     widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
     lines = ['  '.join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in rows]
@@ -357,7 +716,7 @@ def list_lines(cycles: Sequence[Cycle]) -> List[str]:
         if not c.scan.intact:
             lines.append(f'#{c.index} {c.path.name}: {c.scan.summary_line()}')
             if c.in_progress and c.scan.status == 'truncated':
-                lines.append(f'#{c.index} {c.path.name}: metadata.yaml names it as the file '
+                lines.append(f'#{c.index} {c.path.name}: metadata.yaml names it as a file '
                              'being written: the recorder is still writing it, or it stopped')
         for err in c.decode_errors[:5]:
             lines.append(f'#{c.index} {c.path.name}: cannot decode {err}')
@@ -383,21 +742,91 @@ def _plan_changes_lines(fin) -> List[str]:
                    f'{c.get("removed", 0)} removed, {c.get("added", 0)} added')
         for kind in ('moved', 'removed', 'added'):
             listed = changes.get('blocks', {}).get(region, {}).get(kind, [])
-            if listed and region != 'elsewhere' or listed and len(listed) <= 12:
+            if listed and region != 'elsewhere' or listed and len(listed) <= LISTED:
                 out.append(f'    {kind}: ' + ', '.join(listed))
     return out
 
 
-def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
+def release_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
+    """The content hash of the cycle's plan (what a sign-off signs) and its sign-off state."""
+    plan = c.new_plan
+    if plan is None:
+        return ['release: no plan in this file, nothing to sign']
+    what = ('the approved schedule' if c.approved is not None
+            else 'the candidate, NOT approved: not for sign-off')
+    digest = schedule_content_hash(plan)
+    return ([f'release: content sha256 {digest} ({what} of planning cycle '
+             f'{plan.planning_cycle_id}, {len(plan.blocks)} blocks)']
+            + ['  ' + line for line in signoff_state(cycles, digest)])
+
+
+def change_lines(diff: PlanDiff, full: bool = False) -> List[str]:
+    """The diff as text: near-term changes first, flagged; then the rest by kind (the
+    first LISTED of each unless `full`)."""
+    if diff.against is None:
+        return ['changes: nothing earlier to compare with (no approved plan in force)']
+    out = [f'changes against {diff.against}:']
+    if not diff.new_plan:
+        out.append(f'  NO NEW PLAN: the cycle is {diff.outcome or "unfinished"} and this file '
+                   f'holds no schedule of it; the plan in force stays planning cycle '
+                   f'{diff.base_cycle_id} (J {_j(diff.cost_before)}). Only its inputs changed:')
+    if diff.config_changed:
+        out.append('  the constraint configuration changed')
+    nt = diff.near_term
+    if nt is not None:
+        near = diff.near
+        out.append(f'  NEAR TERM {_iso(nt.start)} .. {_iso(nt.end)} UTC ({nt.source}): '
+                   + (f'{len(near)} change(s), listed first' if near else 'no change'))
+        for w in near:
+            if isinstance(w, WindowChange):
+                out.append(f'  ! blackout {w.change}: {w.line()}')
+            else:
+                out.append(f'  ! {w.change}: {w.line()}')
+    if diff.blackouts is None:
+        out.append('  blackouts: the revision of the plan in force is not in this recording')
+    else:
+        for w in diff.blackouts:
+            if not w.near_term:
+                out.append(f'  blackout {w.change}: {w.line()}')
+    if not diff.new_plan:
+        return out
+    moved_ids = {b.block_id for b in diff.of('moved')}
+    out.append(f'  blocks: {len(diff.of("added"))} added, {len(diff.of("removed"))} removed, '
+               f'{len(diff.of("moved"))} moved ({len(moved_ids)} distinct activity blocks), '
+               f'{diff.kept} kept; J {_j(diff.cost_before)} -> {_j(diff.cost_after)}')
+    for kind in ('removed', 'moved', 'added'):
+        rest = [b for b in diff.of(kind) if not b.near_term]
+        shown = rest if full else rest[:LISTED]
+        for b in shown:
+            out.append(f'    {kind}: {b.line()}')
+        if len(rest) > len(shown):
+            out.append(f'    {kind}: ... {len(rest) - len(shown)} more (--full lists them, '
+                       '--diff FILE writes every change as JSON)')
+    return out
+
+
+def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
+               near_term_h: Optional[float] = None) -> List[str]:
     out = [f'#{c.index} {c.path}  ({c.kind}; file {"ok" if c.scan.intact else c.scan.status})']
     if not c.scan.intact:
         out.append(f'  WARNING: {c.scan.summary_line()}')
-    meta = c.meta
+    if c.kind == 'foreign':
+        return out
+    meta = c.record
     out.append(f'  planning cycle {c.cycle_id}, scheduler run '
                f'{meta.get("scheduler_run_id") or "?"}'
                f'; recorded {meta.get("opened_utc", "?")} .. {c.end.get("closed_utc", "(open)")};'
                f' outcome: {c.outcome}'
-               + (f': {c.end["reason"]}' if c.end.get('reason') else ''))
+               + (f': {c.end["reason"]}' if c.end.get('reason') else '')
+               + (' — UNFINISHED: no plan of this cycle in the file' if c.unfinished else ''))
+    if meta.get('previous_file') or meta.get('previous_cycle_file'):
+        out.append(f'  previous file {meta.get("previous_file") or "-"}'
+                   + (f', previous cycle {meta.get("previous_cycle_id")} in '
+                      f'{meta["previous_cycle_file"]}' if meta.get('previous_cycle_file') else ''))
+    if c.carried:
+        out.append('  carried from before the file opened: ' + ', '.join(
+            f'{x.get("topic")} (received {bag_format.utc(int(x.get("received_ns") or 0))})'
+            for x in c.carried))
     cs, bs = c.constraint_set, c.blackout_set
     out.append('inputs:')
     if cs is not None:
@@ -425,13 +854,13 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
         out.append(f'  {st.planner} (heuristic {st.heuristic}, variants {st.variants}, '
                    f'rollouts {st.rollouts}, seed {st.seed}, '
                    f'warm-start steps {st.warm_start_steps})')
-        if st.policy_path or st.policy_sha256:
-            out.append(f'  policy {st.policy_path or "(shipped)"} '
-                       f'sha256 {st.policy_sha256 or "?"}')
-        if st.training_config_sha256:
-            out.append(f'  training config sha256 {st.training_config_sha256}')
     else:
         out.append(f'  {meta.get("planner", "?")} (no PlanningCycle record in this file)')
+    if meta.get('policy_path') or meta.get('policy_sha256'):
+        out.append(f'  policy {meta.get("policy_path") or "(shipped)"} '
+                   f'sha256 {meta.get("policy_sha256") or "?"}')
+    if meta.get('training_config_sha256'):
+        out.append(f'  training config sha256 {meta["training_config_sha256"]}')
     phases = [m.msg for m in c.statuses]
     if phases:
         out.append('progress:')
@@ -462,7 +891,8 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
                    f'{images} images, scheduler check: '
                    f'{"feasible" if cand.feasibility == 1 else "INFEASIBLE"}')
     else:
-        out.append('schedule: none in this file')
+        out.append('schedule: none in this file'
+                   + (f' (the cycle is {c.outcome})' if c.kind == 'cycle' else ''))
     out.append('validation:')
     for name, r in sorted(c.reports.items()):
         out.append(f'  {name}: {"ok" if r.ok else "REJECTED"}, {len(r.checks_run)} checks, '
@@ -478,35 +908,18 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
                                + ', '.join(f'{n} {"ok" if v else "rejected"}'
                                            for n, v in zip(d.validators, d.verdicts))
                                if d is not None else 'no decision in this file'))
-    ch = changes(cycles, c)
-    if ch['against'] is None:
-        out.append('changes: nothing earlier to compare with')
-    else:
-        out.append(f'changes against {ch["against"]}:')
-        if ch['config_changed']:
-            out.append('  the constraint configuration changed')
-        if ch['blackouts'] is not None:
-            for kind in ('added', 'removed', 'moved'):
-                for line in ch['blackouts'][kind]:
-                    out.append(f'  blackout {kind}: {line}')
-        blocks = ch['blocks']
-        ids = {line.split(': ', 1)[0] for line in blocks['moved']}
-        out.append(f'  blocks: {len(blocks["added"])} added, {len(blocks["removed"])} removed, '
-                   f'{len(blocks["moved"])} moved ({len(ids)} distinct activity blocks); '
-                   f'J {_j(ch["cost"][0])} -> {_j(ch["cost"][1])}')
-        for kind in ('added', 'removed', 'moved'):
-            for line in blocks[kind][:12]:
-                out.append(f'    {kind}: {line}')
-            if len(blocks[kind]) > 12:
-                out.append(f'    {kind}: ... {len(blocks[kind]) - 12} more')
+    if c.kind == 'cycle':
+        out += release_lines(cycles, c)
+        out += change_lines(changes(cycles, c, near_term_h), full)
     return out
 
 
 # ------------------------------------------------------------------ pictures and HTML
 
 def timeline(c: Cycle, path: Path, schedule=None) -> Path:
-    """The cycle's schedule against time (plots.schedule_timeline), rebuilt from the
-    constraint set and blackout revision recorded with it."""
+    """The cycle's schedule alone against time, with the power regime of the pointed
+    target (plots.schedule_timeline), rebuilt from the constraint set and blackout
+    revision recorded with it."""
     import yaml
     # lazy: convert needs the ROS message packages, which reading a recording does not
     from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
@@ -531,6 +944,67 @@ def timeline(c: Cycle, path: Path, schedule=None) -> Path:
                              f'J = {_j(schedule.cost)}, {len(schedule.blocks)} activity blocks')
 
 
+def _plot_blocks(schedule, changed: Dict[Tuple[str, float], str]) -> List[PlotBlock]:
+    out = []
+    for blk in (schedule.blocks if schedule is not None else []):
+        images: Dict[str, List[Tuple[float, float]]] = {}
+        for img in list(blk.nfi_images) + list(blk.wfi_images):
+            images.setdefault(img.channel, []).append((_t(img.start),
+                                                       _t(img.start) + img.duration_s))
+        out.append(PlotBlock(blk.id, blk.kind, images,
+                             changed.get((blk.id, _t(blk.start)), 'kept')))
+    return out
+
+
+def overlay(cycles: Sequence[Cycle], c: Cycle, path: Path,
+            diff: Optional[PlanDiff] = None) -> Path:
+    """The plan in force and the cycle's new plan on one timeline (plots.plan_overlay),
+    drawn from the recorded messages alone, with the changed blackout windows and the
+    near term marked."""
+    diff = diff if diff is not None else changes(cycles, c)
+    base, found_in = plan_in_force(cycles, c)
+    new = c.new_plan
+    if base is None and new is None:
+        raise ValueError(f'#{c.index}: no plan in force and no new plan to draw')
+    old_changed = {(b.block_id, b.old_start): b.change for b in diff.blocks
+                   if b.old_start is not None}
+    new_changed = {(b.block_id, b.new_start): b.change for b in diff.blocks
+                   if b.new_start is not None}
+    ref = new if new is not None else base
+    horizon = (_t(ref.horizon_start), _t(ref.horizon_end))
+    windows: List[PlotWindow] = []
+    changed = {w.window_id: w for w in diff.blackouts or []}
+    for w in (c.blackout_set.windows if c.blackout_set is not None else []):
+        kind = changed[w.id].change if w.id in changed else 'same'
+        windows.append(PlotWindow(w.id, w.reason, _t(w.start), _t(w.start) + w.duration_s,
+                                  {'same': 'same', 'added': 'added', 'moved': 'moved_to'}[kind]))
+    for w in changed.values():
+        if w.change in ('moved', 'removed'):
+            windows.append(PlotWindow(w.window_id, w.reason, w.old_start,
+                                      w.old_start + w.old_duration_s,
+                                      'moved_from' if w.change == 'moved' else 'removed'))
+    moves = [PlotMove(b.block_id, b.old_start, b.new_start, b.near_term) for b in diff.blocks]
+    nt = diff.near_term
+    counts = ', '.join(f'{len(diff.of(k))} {k}' for k in ('added', 'removed', 'moved'))
+    if new is None:
+        title = (f'planning cycle {c.cycle_id} is {c.outcome} (no new plan): the plan in force, '
+                 f'planning cycle {base.planning_cycle_id}, J = {_j(base.cost)}')
+    elif base is None:
+        title = (f'planning cycle {c.cycle_id}: {new.method}, J = {_j(new.cost)}, '
+                 f'{len(new.blocks)} blocks (no plan in force to compare with)')
+    else:
+        title = (f'planning cycle {base.planning_cycle_id} (revision {base.blackout_revision}, '
+                 f'J = {_j(base.cost)}) -> planning cycle {c.cycle_id} (revision '
+                 f'{new.blackout_revision}, J = {_j(new.cost)}): {counts}, {diff.kept} kept; '
+                 f'sha256 {diff.content_sha256[:12]}')
+    return plan_overlay(horizon, _plot_blocks(base, old_changed), _plot_blocks(new, new_changed),
+                        windows, moves, Path(path), title,
+                        (nt.start, nt.end) if nt is not None else None,
+                        labels=(f'plan in force (cycle {base.planning_cycle_id})'
+                                if base is not None else 'no plan in force',
+                                f'cycle {c.cycle_id}' if new is not None else 'no new plan'))
+
+
 _CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
 h1{font-size:1.4em}h2{font-size:1.1em;margin-top:1.6em;border-bottom:1px solid #ccc}
 table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ddd;padding:2px 8px;
@@ -545,18 +1019,40 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
                       for r in rows) + '</table>')
 
 
-def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Path] = None) -> Path:
-    """A self-contained HTML page of one cycle: the text review, tables, and the timeline
-    picture embedded as data."""
+def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Path] = None,
+                diff: Optional[PlanDiff] = None) -> Path:
+    """A self-contained HTML page of one cycle: the text review, tables (every change,
+    the near term first), and the overlay picture embedded as data."""
     e = html.escape
+    diff = diff if diff is not None else changes(cycles, c)
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>Planning cycle '
              f'{c.cycle_id} — audit review</title><style>{_CSS}</style></head><body>',
              f'<h1>Planning cycle {c.cycle_id} (#{c.index}, {e(c.path.name)}): '
-             f'{e(c.outcome)}</h1>']
+             f'{e(c.outcome)}{" — unfinished, no plan" if c.unfinished else ""}</h1>']
     if not c.scan.intact:
         parts.append(f'<p class="bad">File {e(c.scan.status)}: {e(c.scan.summary_line())}</p>')
-    meta = c.meta
-    parts.append('<h2>Record</h2>' + _table(('key', 'value'), sorted(meta.items())))
+    parts.append('<h2>Release</h2><pre>' + e('\n'.join(release_lines(cycles, c))) + '</pre>')
+    parts.append('<h2>Record</h2>' + _table(('key', 'value'), sorted(c.record.items())))
+    if png is not None and Path(png).is_file():
+        data = base64.b64encode(Path(png).read_bytes()).decode()
+        parts.append(f'<h2>Old and new plan</h2><img alt="old and new plan on one timeline" '
+                     f'src="data:image/png;base64,{data}">')
+    if diff.against is not None:
+        nt = diff.near_term
+        parts.append(f'<h2>Changes against {e(diff.against)}</h2>')
+        if nt is not None:
+            parts.append(f'<p>Near term: {e(_iso(nt.start))} .. {e(_iso(nt.end))} UTC '
+                         f'({e(nt.source)}); near-term changes first, marked.</p>')
+        rows = [('NEAR' if w.near_term else '', 'blackout ' + w.change, w.window_id, w.reason,
+                 _iso(w.old_start) if w.old_start is not None else '',
+                 _iso(w.new_start) if w.new_start is not None else '')
+                for w in diff.blackouts or []]
+        rows += [('NEAR' if b.near_term else '', b.change, b.block_id, b.kind,
+                  _iso(b.old_start) if b.old_start is not None else '',
+                  _iso(b.new_start) if b.new_start is not None else '')
+                 for b in diff.blocks]
+        parts.append(_table(('', 'change', 'id', 'kind / reason', 'old start UTC',
+                             'new start UTC'), rows))
     fin = c.finished
     if fin is not None and fin.candidates:
         parts.append('<h2>Candidates</h2>' + _table(
@@ -578,11 +1074,8 @@ def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Pat
         parts.append(f'<h2>Blackout revision {bs.revision}</h2>' + _table(
             ('id', 'reason', 'start UTC', 'hours'),
             [(w.id, w.reason, _iso(w.start), f'{w.duration_s / 3600:.1f}') for w in bs.windows]))
-    if png is not None and Path(png).is_file():
-        data = base64.b64encode(Path(png).read_bytes()).decode()
-        parts.append(f'<h2>Timeline</h2><img alt="schedule timeline" '
-                     f'src="data:image/png;base64,{data}">')
-    parts.append('<h2>Review</h2><pre>' + e('\n'.join(show_lines(cycles, c))) + '</pre>')
+    parts.append('<h2>Review</h2><pre>' + e('\n'.join(show_lines(cycles, c, full=True)))
+                 + '</pre>')
     parts.append('</body></html>')
     path = Path(path)
     path.write_text('\n'.join(parts))
@@ -607,11 +1100,24 @@ def pick(cycles: Sequence[Cycle], which: str) -> Cycle:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog='review', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='review', description=__doc__.splitlines()[0],
+                                     epilog='exit status: 0 intact; 1 a file is truncated or '
+                                     'corrupt; 2 a file is not MCAP, or PATH is no recording')
     parser.add_argument('path', help='a recording (bag directory), one of its files, or out/audit')
     parser.add_argument('cycle', nargs='?', help='# of the cycle in the list, or "last"')
-    parser.add_argument('--png', help='write the cycle\'s timeline picture here')
+    parser.add_argument('--png', help='write the old and the new plan, overlaid on one '
+                        'timeline, here')
+    parser.add_argument('--timeline', help='write the cycle\'s plan alone (with the power '
+                        'regime strip) here')
     parser.add_argument('--html', help='write a self-contained HTML report of the cycle here')
+    parser.add_argument('--diff', help='write every change against the plan in force here, '
+                        'as JSON')
+    parser.add_argument('--full', action='store_true',
+                        help='list every change (default: the near term, then '
+                        f'{LISTED} of each kind)')
+    parser.add_argument('--near-term-h', type=float, default=None,
+                        help='the near term, hours from mission time (default: until the '
+                        f'freeze the cycle recorded, else {NEAR_TERM_DEFAULT_H:g} h)')
     parser.add_argument('--recover', action='store_true',
                         help='write what is intact of PATH (an MCAP file) to a new file')
     parser.add_argument('-o', '--output', help='--recover: output file '
@@ -627,26 +1133,48 @@ def main(argv=None) -> int:
     except FileNotFoundError as exc:
         print(f'review: {exc}', file=sys.stderr)
         return 2
-    if options.cycle is None:
-        if options.png or options.html:
-            parser.error('--png/--html need a cycle (its # from the list, or "last")')
-        print('\n'.join(list_lines(cycles)))
-        return 0
-    c = pick(cycles, options.cycle)
-    print('\n'.join(show_lines(cycles, c)))
-    png = Path(options.png) if options.png else None
-    if options.html and png is None:
-        png = Path(options.html).with_suffix('.png')
-    if png is not None:
-        try:
-            timeline(c, png)
-            print(f'timeline: {png}')
-        except (ValueError, KeyError) as exc:
-            print(f'review: no timeline: {exc}', file=sys.stderr)
-            png = None
-    if options.html:
-        print(f'report: {html_report(cycles, c, Path(options.html), png)}')
-    return 0
+    status, problems = damage(cycles)
+    try:
+        if options.cycle is None:
+            if options.png or options.html or options.diff or options.timeline:
+                parser.error('--png/--html/--diff/--timeline need a cycle (its # from the '
+                             'list, or "last")')
+            print('\n'.join(list_lines(cycles)))
+            return status
+        c = pick(cycles, options.cycle)
+        print('\n'.join(show_lines(cycles, c, options.full, options.near_term_h)))
+        if c.kind == 'foreign':
+            return status
+        diff = changes(cycles, c, options.near_term_h)
+        if options.diff:
+            Path(options.diff).write_text(json.dumps(diff.as_dict(), indent=1) + '\n')
+            print(f'diff: {options.diff} ({len(diff.blocks)} block and '
+                  f'{len(diff.blackouts or [])} blackout changes)')
+        png = Path(options.png) if options.png else None
+        if options.html and png is None:
+            png = Path(options.html).with_suffix('.png')
+        if png is not None:
+            try:
+                overlay(cycles, c, png, diff)
+                print(f'overlay: {png}')
+            except (ValueError, KeyError) as exc:
+                print(f'review: no overlay picture: {exc}', file=sys.stderr)
+                status = max(status, 1)
+                png = None
+        if options.timeline:
+            try:
+                timeline(c, Path(options.timeline))
+                print(f'timeline: {options.timeline}')
+            except (ValueError, KeyError) as exc:
+                print(f'review: no timeline: {exc}', file=sys.stderr)
+                status = max(status, 1)
+        if options.html:
+            print(f'report: {html_report(cycles, c, Path(options.html), png, diff)}')
+        return status
+    finally:
+        # After the listing, so the reason is the last thing an operator sees.
+        for line in problems:
+            print(f'review: {line}', file=sys.stderr)
 
 
 if __name__ == '__main__':

@@ -90,6 +90,12 @@ def route_of(topic: str, data: bytes) -> Dict[str, Any]:
                 'rollouts': m.rollouts, 'warm_start_steps': m.warm_start_steps,
                 'policy_path': m.policy_path, 'policy_sha256': m.policy_sha256,
                 'training_config_sha256': m.training_config_sha256}
+        else:
+            # A DRL cycle picks its policy (the operator's, the previous cycle's or the
+            # shipped one) while it runs: only its end record names it.
+            route['meta'] = {'policy_path': m.policy_path, 'policy_sha256': m.policy_sha256,
+                             'training_config_sha256': m.training_config_sha256,
+                             'method': m.method, 'scenario_fingerprint': m.scenario_fingerprint}
         return route
     if topic == PLANNING_STATUS:
         m = deserialize_message(data, PlanningStatus)
