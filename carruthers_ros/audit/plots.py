@@ -141,7 +141,7 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
     def x(t: float) -> float:
         return (t - t0) / day
 
-    fig, (strip, ax) = plt.subplots(2, 1, figsize=(16, 4.8), sharex=True,
+    fig, (strip, ax) = plt.subplots(2, 1, figsize=(16, 5.2), sharex=True,
                                     gridspec_kw={'height_ratios': [1.3, 3]})
     rows = {'NFI': 1.0, 'WFI': 0.0}
     if near_term is not None:
@@ -178,7 +178,15 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
     ax.set_ylim(-0.6, 1.6)
     ax.set_xlim(0, x(t1))
     ax.set_xlabel(f'days from {_utc(t0)} UTC')
-    ax.legend(handles=[Patch(color='#9e9e9e', label=labels[0])]
+    # The change strip's marks first, then the plans' and the blackouts' colours.
+    handles = [Line2D([], [], color=CHANGE_COLOURS['moved'], marker='>',
+                      label='moved: old -> new'),
+               Line2D([], [], color=CHANGE_COLOURS['added'], marker='^', ls='', label='added'),
+               Line2D([], [], color=CHANGE_COLOURS['removed'], marker='v', ls='',
+                      label='removed')]
+    if near_term is not None:
+        handles.append(Patch(color='#cfe3ff', label=f'near term (until {_utc(near_term[1])})'))
+    ax.legend(handles=handles + [Patch(color='#9e9e9e', label=labels[0])]
               + [Patch(color=c, label=f'{labels[1]}: {k.replace("_", " ")}')
                  for k, c in KIND_COLOURS.items()]
               + [Patch(color='#bbbbbb', label='blackout'),
@@ -186,7 +194,7 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
                        label='blackout added / moved here'),
                  Patch(facecolor='none', edgecolor='#d62728', ls='--',
                        label='blackout removed / moved from')],
-              loc='upper center', bbox_to_anchor=(0.5, -0.28), ncol=5, fontsize=8,
+              loc='upper center', bbox_to_anchor=(0.5, -0.28), ncol=6, fontsize=8,
               framealpha=0.9)
     # The change strip: one row per kind of change.
     ys = {'moved': 2.0, 'added': 1.0, 'removed': 0.0}
@@ -207,17 +215,14 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
             strip.plot([x(m.old_start)], [ys[kind]], 'v', color=CHANGE_COLOURS[kind],
                        ms=7 if m.near_term else 5)
         counts[kind] += 1
+        if m.near_term and sum(1 for n in moves if n.near_term) <= 12:
+            # The near term is what the next uplink carries: name each change there.
+            at = m.new_start if m.new_start is not None else m.old_start
+            strip.text(x(at), ys[kind] + 0.25, m.block_id, fontsize=7, ha='center',
+                       va='bottom', color=CHANGE_COLOURS[kind])
     strip.set_yticks(list(ys.values()), [f'{k} ({counts[k]})' for k in ys])
     strip.set_ylim(-0.6, 2.6)
     strip.set_title(title or 'old and new plan', pad=14)
-    handles = [Line2D([], [], color=CHANGE_COLOURS['moved'], marker='>',
-                      label='moved: old -> new'),
-               Line2D([], [], color=CHANGE_COLOURS['added'], marker='^', ls='', label='added'),
-               Line2D([], [], color=CHANGE_COLOURS['removed'], marker='v', ls='',
-                      label='removed')]
-    if near_term is not None:
-        handles.append(Patch(color='#cfe3ff', label=f'near term (until {_utc(near_term[1])})'))
-    strip.legend(handles=handles, loc='upper right', ncol=4, fontsize=8, framealpha=0.9)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)

@@ -21,6 +21,11 @@ offered (from the channel's offered_qos_profiles: latched topics replay latched,
 node started later still gets the constraint set, blackouts and schedules). Messages
 keep their recorded spacing, divided by --rate (0: as fast as possible). A fresh
 validator node re-checks a recorded schedule this way (docs/audit.md).
+
+One cycle's file replays with the latched state it was carried from before it opened
+(constraint set, blackout revision, plan in force), on their own topics, first: what the
+cycle started from. The whole recording replays without those carried copies: each value
+is republished once, when it was first recorded, never again as if it were new.
 """
 
 from __future__ import annotations
@@ -64,6 +69,24 @@ def qos_from_metadata(metadata: Dict[str, str]):
                                   else DurabilityPolicy.VOLATILE))
 
 
+def to_replay(cycles: Sequence, which: Optional[str] = None,
+              topics: Optional[Sequence[str]] = None) -> List:
+    """The recorded messages to republish, in order: one file's (`which`, as for review)
+    with the state carried into it first, or every file's without the carried copies."""
+    chosen = [pick(cycles, which)] if which is not None else list(cycles)
+    records = []
+    for c in chosen:
+        if not c.scan.intact:
+            print(f'replay: {c.path.name}: {c.scan.summary_line()}; replaying what is intact',
+                  file=sys.stderr)
+        records += [m for m in c.messages
+                    if (topics is None or m.topic in topics)
+                    and (which is not None or not m.carried)]
+    # Within a file the carried latched state comes first; across files, log time order.
+    records.sort(key=lambda m: m.log_time)
+    return records
+
+
 def message_class(type_name: str):
     package, _, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.msg'), name)
@@ -95,23 +118,11 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     except FileNotFoundError as exc:
         print(f'replay: {exc}', file=sys.stderr)
         return 2
-    if options.cycle is not None:
-        cycles = [read_cycle(p, k + 1) for k, p in enumerate(files)]
-        chosen = [pick(cycles, options.cycle)]
-    else:
-        chosen = [read_cycle(p, k + 1) for k, p in enumerate(files)]
-    records = []
-    for c in chosen:
-        if not c.scan.intact:
-            print(f'replay: {c.path.name}: {c.scan.summary_line()}; replaying what is intact',
-                  file=sys.stderr)
-        records += [m for m in c.messages
-                    if options.topics is None or m.topic in options.topics]
+    records = to_replay([read_cycle(p, k + 1) for k, p in enumerate(files)], options.cycle,
+                        options.topics)
     if not records:
         print('replay: nothing to republish', file=sys.stderr)
         return 1
-    # Within a file the restated latched state comes first; across files, log time order.
-    records.sort(key=lambda m: m.log_time)
 
     import rclpy
     from rclpy.node import Node

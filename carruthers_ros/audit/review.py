@@ -577,8 +577,8 @@ def near_term(cycle: Cycle, plan, hours: Optional[float] = None) -> Optional[Nea
     if freeze is None and lead and where == 'mission time':
         freeze = start + lead
     if freeze is not None and freeze > start:
-        return NearTerm(start, freeze, f'until the freeze ({where} + uplink lead '
-                                       f'{(freeze - start) / 3600:g} h)')
+        return NearTerm(start, freeze, f'until the freeze: {where} + uplink lead '
+                                       f'{(freeze - start) / 3600:g} h')
     return NearTerm(start, start + NEAR_TERM_DEFAULT_H * 3600,
                     f'{NEAR_TERM_DEFAULT_H:g} h from {where} (the cycle recorded no freeze)')
 
