@@ -96,11 +96,24 @@ class Watcher:
 
 
 def cycle_files(directory):
+    """The closed planning-cycle files metadata.yaml lists (custom_data names the kind)."""
+    import json
     meta = directory / 'metadata.yaml'
     if not meta.exists():
         return []
     info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
-    return [p for p in info['relative_file_paths'] if 'cycle' in p]
+    segments = json.loads(info['custom_data']['carruthers_ros.segments'])
+    kinds = {s['file']: s['kind'] for s in segments}
+    return [p for p in info['relative_file_paths'] if kinds.get(p) == 'cycle']
+
+
+def cycle_file(directory, cycle_id):
+    """The file of a planning cycle (closed or still being written), by its metadata."""
+    for path in sorted(directory.glob('*.mcap')):
+        meta = bag_reader.scan(path).meta(bag_format.CYCLE_METADATA)
+        if meta.get('kind') == 'cycle' and meta.get('planning_cycle_id') == str(cycle_id):
+            return path
+    return None
 
 
 @pytest.fixture(scope='module')
@@ -146,8 +159,8 @@ def run(tmp_path_factory):
 
         # Kill B while cycle 2 is in flight: as soon as its file has a chunk on disk.
         def cycle2_on_disk():
-            files = sorted((root / 'b').glob('*_cycle2.mcap'))
-            return files and bag_reader.scan(files[0]).messages and files[0]
+            path = cycle_file(root / 'b', 2)
+            return path is not None and bag_reader.scan(path).messages and path
         killed_file = wait_for(cycle2_on_disk, CYCLE, "recorder B's cycle 2 file")
         os.killpg(procs['recorder_b'].pid, signal.SIGKILL)
         procs['recorder_b'].wait(timeout=10)
@@ -216,18 +229,21 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
             store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
             assert c.digest == bag_format.type_hash(c.msgtype) and c.digest.startswith('RIHS01_')
             durability = {q.durability.name for q in c.ext.offered_qos_profiles}
-            assert durability == ({'TRANSIENT_LOCAL'} if c.topic in LATCHED_TOPICS
+            # A carried copy keeps the QoS its source topic was offered with.
+            source = bag_format.source_topic(c.topic)
+            assert source in TOPICS and (c.topic == source or source in LATCHED_TOPICS)
+            assert durability == ({'TRANSIENT_LOCAL'} if source in LATCHED_TOPICS
                                   else {'VOLATILE'}), (c.topic, durability)
         for c, _, raw in reader.messages():
             decoded = store.deserialize_cdr(raw, c.msgtype)
             recorded.setdefault(c.topic, []).append((bytes(raw), decoded))
     for topic, (cls, _) in TOPICS.items():
         published = run['published'][topic]
-        # The recorder wrote the bytes as sent: everything the watcher saw is in the bag (a
-        # latched value restated at the start of a later cycle's file appears twice in the
-        # bag, once here). The bag may hold more: a volatile event published before DDS
-        # discovery had matched the watcher (the scheduler's first 'started' can be) reached
-        # the recorder only. Over the wire DDS pads a payload to 4 bytes; this process's own
+        # The recorder wrote the bytes as sent: everything the watcher saw is in the bag, on
+        # its topic once (a latched value carried into a later cycle's file is on the
+        # carried topic there, checked below). The bag may hold more: a volatile event
+        # published before DDS discovery had matched the watcher (the scheduler's first
+        # 'started' can be) reached the recorder only. Over the wire DDS pads a payload to 4 bytes; this process's own
         # updates reach the watcher unpadded, hence the padding in the comparison.
         in_bag = {_pad(raw) for raw, _ in recorded.get(topic, [])}
         seen = {_pad(raw) for raw in published}
@@ -236,6 +252,12 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
             assert in_bag == seen, topic
         for raw, decoded in recorded.get(topic, []):
             assert _plain(decoded) == _plain(deserialize_message(raw, cls)), topic
+        # What was carried is a copy of what was received live, decoded the same way.
+        for raw, decoded in recorded.get(bag_format.carried_topic(topic), []):
+            assert _pad(raw) in seen, topic
+            assert _plain(decoded) == _plain(deserialize_message(raw, cls)), topic
+    assert recorded.get(bag_format.carried_topic('/carruthers/constraint_set')), \
+        'cycle 2 carries the constraint set it started from'
     # Values the test itself knows: the update it sent and the two approved schedules.
     updates = [_plain(d) for _, d in recorded['/carruthers/blackouts/update']]
     assert len(updates) == 1 and updates[0]['shift_ids'] == [run['window'].id]
@@ -254,6 +276,10 @@ def test_files_follow_the_ros2_mcap_conventions(run):
     from mcap.reader import make_reader
     from mcap.records import DataEnd
     from mcap.stream_reader import StreamReader
+    names = sorted(p.name for p in run['a'].glob('*.mcap'))
+    # rosbag2's split-file names, from index 0 (what `ros2 bag reindex` finds).
+    assert names == sorted(f'a_{k}.mcap' for k in range(len(names)))
+    assert all(bag_format.ROSBAG2_FILE_PATTERN.fullmatch(n) for n in names)
     for path in sorted(run['a'].glob('*.mcap')):
         with open(path, 'rb') as f:
             reader = make_reader(f, validate_crcs=True)
@@ -270,18 +296,26 @@ def test_files_follow_the_ros2_mcap_conventions(run):
         assert [r for r in records if isinstance(r, DataEnd)][0].data_section_crc != 0
         assert type(records[1]).__name__ == 'Metadata'
         assert records[1].name == bag_format.CYCLE_METADATA
-    second = sorted(run['a'].glob('*_cycle2.mcap'))[0]
+    second = cycle_file(run['a'], 2)
     meta = bag_reader.scan(second).meta(bag_format.CYCLE_METADATA)
     assert meta['planning_cycle_id'] == '2' and meta['planner'] == 'heuristic'
     assert meta['blackout_revision'] == str(run['second'].blackout_revision)
     assert len(meta['config_sha256']) == 64
+    assert meta['previous_cycle_file'] == cycle_file(run['a'], 1).name
+    # Each carried channel names its source; no live channel is marked.
+    channels = bag_reader.scan(second).channels.values()
+    carried = {c.topic: dict(c.metadata).get(bag_format.CARRIED_FROM) for c in channels
+               if c.topic.startswith(bag_format.CARRIED_PREFIX)}
+    assert carried and all(bag_format.carried_topic(v) == k for k, v in carried.items())
+    assert not any(bag_format.CARRIED_FROM in c.metadata for c in channels
+                   if c.topic not in carried)
 
 
 def test_sigkill_mid_cycle_leaves_the_earlier_cycles_intact(run):
     from rosbags.rosbag2 import Reader
     b = run['b']
     closed = cycle_files(b)
-    assert len(closed) == 1 and closed[0].endswith('_cycle1.mcap'), closed
+    assert len(closed) == 1 and b / closed[0] == cycle_file(b, 1), closed
     assert bag_reader.scan(b / closed[0]).status == 'ok'
     with Reader(b) as reader:                 # the bag as metadata.yaml describes it reads
         assert sum(1 for _ in reader.messages()) == reader.message_count > 0
@@ -290,12 +324,13 @@ def test_sigkill_mid_cycle_leaves_the_earlier_cycles_intact(run):
     assert 'not closed' in cut.summary_line()
     assert cut.messages and cut.meta(bag_format.CYCLE_METADATA)['planning_cycle_id'] == '2'
     from carruthers_ros.audit.review import main as review
-    buf = io.StringIO()
-    from contextlib import redirect_stdout
-    with redirect_stdout(buf):
-        assert review([str(b)]) == 0
+    buf, err = io.StringIO(), io.StringIO()
+    from contextlib import redirect_stderr, redirect_stdout
+    with redirect_stdout(buf), redirect_stderr(err):
+        assert review([str(b)]) == 1                 # a damaged file: not a clean bill
     text = buf.getvalue()
     assert 'TRUNCATED' in text and 'recorder stopped while writing it' in text
+    assert f'{run["killed_file"]}: truncated' in err.getvalue()
     out, _ = bag_reader.recover(run['killed_file'])
     again = bag_reader.scan(out)
     assert again.status == 'ok' and len(again.messages) == len(cut.messages)
@@ -347,24 +382,38 @@ def test_review_lists_shows_draws_and_reports(run, tmp_path):
     with redirect_stdout(buf):
         assert review([str(run['root'] / 'a')]) == 0
     listing = buf.getvalue()
-    assert listing.count('approved') >= 2 and '_cycle2.mcap' in listing
-    index = next(line.split()[0] for line in listing.splitlines() if '_cycle2.mcap' in line)
+    assert listing.count('approved') >= 2
+    rows = [line.split() for line in listing.splitlines()[1:]]
+    index = next(r[0] for r in rows if r[2:4] == ['cycle', '2'])
     buf = io.StringIO()
-    png, page = tmp_path / 't.png', tmp_path / 'r.html'
+    png, page, diff = tmp_path / 't.png', tmp_path / 'r.html', tmp_path / 'd.json'
     with redirect_stdout(buf):
-        assert review([str(run['a']), index, '--png', str(png), '--html', str(page)]) == 0
+        assert review([str(run['a']), index, '--png', str(png), '--html', str(page),
+                       '--diff', str(diff), '--timeline', str(tmp_path / 'alone.png')]) == 0
     shown = buf.getvalue()
-    assert f'blackout moved: {run["window"].id}' in shown
+    assert f'blackout moved: {run["window"].id}' in shown or \
+        f'! blackout moved: {run["window"].id}' in shown
     assert 'candidates (2; chosen:' in shown and 'approval: APPROVED' in shown
     assert 'blocks:' in shown and 'mission_ops: ok' in shown
-    assert png.stat().st_size > 10000
+    assert 'NEAR TERM' in shown and 'sign-off: not signed' in shown
+    from carruthers_ros.interfaces.content_hash import schedule_content_hash
+    digest = schedule_content_hash(run['second'])
+    assert f'release: content sha256 {digest} (the approved schedule' in shown
+    import json
+    data = json.loads(diff.read_text())
+    assert data['content_sha256'] == digest
+    assert data['base_content_sha256'] == schedule_content_hash(run['first'])
+    assert [w['window_id'] for w in data['blackouts']] == [run['window'].id]
+    assert data['counts']['kept'] + data['counts']['moved'] + data['counts']['removed'] == \
+        len(run['first'].blocks)
+    assert png.stat().st_size > 10000 and (tmp_path / 'alone.png').stat().st_size > 10000
     text = page.read_text()
     assert 'data:image/png;base64,' in text and '<script' not in text and 'http' not in text
 
 
 def test_damaged_files_say_what_is_wrong_and_keep_what_is_intact(run, tmp_path):
     from carruthers_ros.audit.review import list_lines, read_cycle
-    source = sorted(run['a'].glob('*_cycle2.mcap'))[0]
+    source = cycle_file(run['a'], 2)
     data = source.read_bytes()
     whole = bag_reader.scan(source)
     # Cut short: everything before the cut is kept.
