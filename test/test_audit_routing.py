@@ -587,3 +587,15 @@ def test_replay_carries_the_starting_state_of_one_cycle_but_not_into_the_whole(r
     assert [(m.topic, m.carried) for m in one][:2] == [(CONSTRAINT_SET, True),
                                                        (APPROVED_SCHEDULE, True)]
     assert one[1].msg.planning_cycle_id == 1        # the plan in force when cycle 2 started
+
+
+def test_review_pairs_moves_as_the_scheduler_does():
+    from carruthers_ros.audit import review
+    from carruthers_ros.model import plan_changes
+    assert review.MOVE_MAX_S == plan_changes.MOVE_MAX_S
+    old = _schedule(1, 1, [_block(1, T0), _block(1, T0 + 3 * DAY, kind='earth')], 1.0)
+    new = _schedule(2, 1, [_block(1, T0 + 3600), _block(1, T0 + 5 * DAY, kind='earth')], 1.0)
+    changes, kept = review.block_changes(old, new)
+    assert kept == 0
+    assert sorted((c.change, c.block_id) for c in changes) == [
+        ('added', 'earth:day1'), ('moved', 'star:hip1'), ('removed', 'earth:day1')]

@@ -117,7 +117,8 @@ class BagDirectory:
                             enable_data_crcs=True)
         seg.writer.start(profile=PROFILE, library=f'{LIBRARY}; {_mcap_library()}')
         seg.meta = {k: _text(v) for k, v in dict(meta, kind=kind, sequence=self.sequence,
-                                                 file=name, opened_utc=utc(now_ns),
+                                                 index=self.sequence - 1, file=name,
+                                                 opened_utc=utc(now_ns),
                                                  opened_ns=now_ns).items()}
         # The file opened just before this one (it may still be open: a cycle's file
         # lingers after its end while the next cycle starts), and for a cycle the previous

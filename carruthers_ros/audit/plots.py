@@ -158,11 +158,16 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
             else:   # removed, moved_from: where the window was
                 a.axvspan(x(w.start), x(w.end), facecolor='none', edgecolor='#d62728',
                           ls='--', lw=1.2, zorder=1)
-        if w.change != 'same':
-            verb = {'added': 'added', 'moved_to': 'moved here', 'removed': 'removed',
-                    'moved_from': 'moved from here'}[w.change]
-            strip.text(x(w.start), 1.02, f'{w.window_id} {verb}', fontsize=7, va='bottom',
-                       ha='left', color='#b00020', transform=strip.get_xaxis_transform())
+        # One label per changed window, at its new place (a moved window's old place is the
+        # red outline, which the legend names).
+        if w.change in ('added', 'moved_to', 'removed'):
+            was = next((o for o in windows if o.window_id == w.window_id
+                        and o.change == 'moved_from'), None)
+            text = {'added': f'{w.window_id} added', 'removed': f'{w.window_id} removed',
+                    'moved_to': f'{w.window_id} moved here'
+                    + (f' ({(w.start - was.start) / day:+.1f} d)' if was else '')}[w.change]
+            strip.text(x(w.start), 1.02, text, fontsize=7, va='bottom', ha='left',
+                       color='#b00020', transform=strip.get_xaxis_transform())
     for plan, height, zorder, grey in ((old, 0.84, 2, True), (new, 0.5, 3, False)):
         for blk in plan:
             colour = '#9e9e9e' if grey else KIND_COLOURS.get(blk.kind, 'k')

@@ -57,6 +57,10 @@ from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDU
 SIGNOFF_TOPIC = '/carruthers/signoff'
 NEAR_TERM_DEFAULT_H = 48.0     # the near term when the cycle recorded no freeze
 LISTED = 12                    # changes listed per kind without --full
+# A block starting again within this of its old start is the same block moved; farther, one
+# removed and another added: the scheduler's rule (model.plan_changes.MOVE_MAX_S, not
+# imported: that module loads the scenario model, which reading a recording does not need).
+MOVE_MAX_S = 12 * 3600
 # Record keys that only a cycle's end record knows (the policy a DRL cycle chose).
 _RESULT_KEYS = ('policy_path', 'policy_sha256', 'training_config_sha256', 'method',
                 'scenario_fingerprint')
@@ -502,9 +506,10 @@ def blackout_changes(before, after) -> List[WindowChange]:
 
 
 def block_changes(before, after) -> Tuple[List[BlockChange], int]:
-    """Activity blocks added, removed and moved between two schedules (by block id: the
-    same block at another start is moved, pairing each id's starts in time order), and
-    how many blocks stayed at their second."""
+    """Activity blocks added, removed and moved between two schedules, and how many stayed
+    at their second. The scheduler's rule (model.plan_changes.compare_plans): per block
+    id, starts in both are kept; the rest are paired in time order as moved when within
+    MOVE_MAX_S of each other; what is left is removed (old only) or added (new only)."""
     def starts(s):
         out: Dict[str, List[Any]] = {}
         for blk in (s.blocks if s is not None else []):
@@ -518,13 +523,22 @@ def block_changes(before, after) -> Tuple[List[BlockChange], int]:
         kept += len(same)
         old_left = [x for x in old if _t(x.start) not in same]
         new_left = [x for x in new if _t(x.start) not in same]
-        for o, n in zip(old_left, new_left):
-            changes.append(BlockChange('moved', bid, n.kind, n.target, _t(o.start), _t(n.start),
-                                       int(n.duration_s)))
+        i = j = 0
+        while i < len(old_left) and j < len(new_left):
+            o, n = old_left[i], new_left[j]
+            if abs(_t(o.start) - _t(n.start)) <= MOVE_MAX_S:
+                changes.append(BlockChange('moved', bid, n.kind, n.target, _t(o.start),
+                                           _t(n.start), int(n.duration_s)))
+                old_left.pop(i)
+                new_left.pop(j)
+            elif _t(o.start) < _t(n.start):
+                i += 1
+            else:
+                j += 1
         changes += [BlockChange('added', bid, n.kind, n.target, None, _t(n.start),
-                                int(n.duration_s)) for n in new_left[len(old_left):]]
+                                int(n.duration_s)) for n in new_left]
         changes += [BlockChange('removed', bid, o.kind, o.target, _t(o.start), None,
-                                int(o.duration_s)) for o in old_left[len(new_left):]]
+                                int(o.duration_s)) for o in old_left]
     return changes, kept
 
 
