@@ -243,8 +243,9 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
         # its topic once (a latched value carried into a later cycle's file is on the
         # carried topic there, checked below). The bag may hold more: a volatile event
         # published before DDS discovery had matched the watcher (the scheduler's first
-        # 'started' can be) reached the recorder only. Over the wire DDS pads a payload to 4 bytes; this process's own
-        # updates reach the watcher unpadded, hence the padding in the comparison.
+        # 'started' can be) reached the recorder only. Over the wire DDS pads a payload to 4
+        # bytes; this process's own updates reach the watcher unpadded, hence the padding in
+        # the comparison.
         in_bag = {_pad(raw) for raw, _ in recorded.get(topic, [])}
         seen = {_pad(raw) for raw in published}
         assert seen <= in_bag, topic

@@ -333,6 +333,7 @@ def test_file_names_follow_rosbag2_and_previous_file_is_the_one_opened_before(re
     names = f.files()
     assert names == [f'rec_{k}.mcap' for k in range(4)]          # idle, cycles 1, 2, 3
     assert all(bag_format.ROSBAG2_FILE_PATTERN.fullmatch(n) for n in names)
+    assert not bag_format.ROSBAG2_FILE_PATTERN.fullmatch('rec_2.recovered.mcap')  # reindex skips
     info = yaml.safe_load((f.bag.path / 'metadata.yaml').read_text())
     info = info['rosbag2_bagfile_information']
     assert info['relative_file_paths'] == [x['path'] for x in info['files']] == names
