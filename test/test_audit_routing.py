@@ -436,14 +436,18 @@ def test_review_flags_the_near_term_first_and_writes_the_diff_and_the_overlay(re
     assert 'data:image/png;base64,' in text and 'NEAR' in text and digest in text
 
 
-def test_an_unfinished_cycle_reads_as_unfinished(replan, capsys):
+def test_an_unfinished_cycle_reads_as_unfinished(replan, capsys, tmp_path):
     f, _, _ = replan
     code, listing, _ = _review(capsys, f.bag.path)
     assert code == 0
     row = next(line for line in listing.splitlines() if line.startswith('4 '))
     assert 'incomplete, no plan' in row
-    code, out, _ = _review(capsys, f.bag.path, 4)
-    assert code == 0
+    png, diff_file = tmp_path / 'o.png', tmp_path / 'd.json'
+    code, out, err = _review(capsys, f.bag.path, 4, '--png', png, '--diff', diff_file)
+    assert code == 0, err
+    assert png.stat().st_size > 10000                     # the plan in force, drawn alone
+    data = json.loads(diff_file.read_text())
+    assert data['new_plan'] is False and data['blocks'] == [] and data['content_sha256'] == ''
     assert 'UNFINISHED: no plan of this cycle in the file' in out
     assert 'NO NEW PLAN: the cycle is incomplete' in out
     assert 'the plan in force stays planning cycle 2 (J 11.700)' in out
