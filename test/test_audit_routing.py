@@ -531,30 +531,52 @@ def test_a_recovered_file_records_what_was_lost(replan, tmp_path):
     assert json.loads(record['lost'])[0]['why'].startswith('damaged')
 
 
-def test_sign_offs_are_read_by_topic_name_and_matched_by_hash(replan, capsys):
-    """The sign-off half of issue 20 defines the message; the review reads any message on
-    /carruthers/signoff (decoded with the definition stored with it) and counts those
-    naming the plan's content hash."""
+def test_sign_off_verdicts_and_the_release_are_matched_by_hash(replan, capsys):
+    """The review reads the release node's verdicts on /carruthers/signoff and the release on
+    /carruthers/schedule/released (decoded with the definitions stored with them), and counts
+    those naming the plan's content hash."""
     from mcap_ros2.writer import Writer
-    from carruthers_ros.audit.review import SIGNOFF_TOPIC
     from carruthers_ros.interfaces.content_hash import schedule_content_hash
+    from carruthers_ros.interfaces.topics import RELEASED_SCHEDULE, SIGNOFF
     f, _, second = replan
     digest = schedule_content_hash(second)
     with open(f.bag.path / 'rec_4.mcap', 'wb') as stream:
         writer = Writer(stream)
-        schema = writer.register_msgdef('test_msgs/msg/SignOff', 'string content_sha256\n'
-                                        'string team\nstring operator_id\nbool accepted\n')
-        for sha, team, who in ((digest, 'mission_ops', 'alice'), ('0' * 64, 'science_ops', 'bob')):
-            writer.write_message(SIGNOFF_TOPIC, schema, {'content_sha256': sha, 'team': team,
-                                                         'operator_id': who, 'accepted': True},
-                                 log_time=1_800_000_100 * S)
+        verdict = writer.register_msgdef(
+            'carruthers_interfaces/msg/SignOffDecision', 'string operator_id\nstring team\n'
+            'string content_sha256\nstring verdict\nbool accepted\nstring reason\n')
+        for sha, team, who, said in ((digest, 'mission_ops', 'alice', 'accepted'),
+                                     (digest, 'science_ops', 'carol', 'refused'),
+                                     ('0' * 64, 'science_ops', 'bob', 'accepted')):
+            writer.write_message(SIGNOFF, verdict, {
+                'content_sha256': sha, 'team': team, 'operator_id': who, 'verdict': said,
+                'accepted': said == 'accepted', 'reason': f'{who} {said}'},
+                log_time=1_800_000_100 * S)
         writer.finish()
     code, out, err = _review(capsys, f.bag.path, 3)
     assert code == 0, err
-    assert 'sign-off: 1 sign-off message(s) for this hash:' in out
-    assert 'team mission_ops, operator_id alice: accepted True  [rec_4.mcap]' in out
+    assert 'sign-off: NOT RELEASED; accepted so far: alice for mission_ops' in out
+    assert 'accepted alice (mission_ops): alice accepted  [rec_4.mcap]' in out
+    assert 'refused carol (science_ops): carol refused' in out
     code, out, err = _review(capsys, f.bag.path, 2)        # cycle 1's plan: signed by no one
-    assert '  sign-off: not signed (2 sign-off message(s) for other hashes)' in out
+    assert '  sign-off: not signed (3 sign-off verdict(s) for other hashes)' in out
+    with open(f.bag.path / 'rec_5.mcap', 'wb') as stream:
+        writer = Writer(stream)
+        sign_off = 'string operator_id\nstring team\nstring content_sha256\n'
+        released = writer.register_msgdef(
+            'carruthers_interfaces/msg/ReleasedSchedule',
+            'string schedule_id\nstring content_sha256\nSignOff[] signoffs\n'
+            '================================================================================\n'
+            'MSG: carruthers_interfaces/SignOff\n' + sign_off)
+        writer.write_message(RELEASED_SCHEDULE, released, {
+            'schedule_id': '2/2', 'content_sha256': digest, 'signoffs': [
+                {'operator_id': 'alice', 'team': 'mission_ops', 'content_sha256': digest},
+                {'operator_id': 'dave', 'team': 'science_ops', 'content_sha256': digest}]},
+            log_time=1_800_000_200 * S)
+        writer.finish()
+    code, out, err = _review(capsys, f.bag.path, 3)
+    assert ('sign-off: RELEASED for uplink as 2/2 (alice for mission_ops, dave for '
+            'science_ops)') in out, out
 
 
 def test_the_content_hash_is_the_blocks_alone_in_every_form(replan):

@@ -50,11 +50,9 @@ from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
-                                              PLANNING_STATUS, VALIDATION_REPORT)
+                                              PLANNING_STATUS, RELEASED_SCHEDULE, SIGNOFF,
+                                              VALIDATION_REPORT)
 
-# Operators' sign-offs of a plan's content hash (the release half of issue 20 publishes
-# them; read here by name, so a recording without them reads as "not signed").
-SIGNOFF_TOPIC = '/carruthers/signoff'
 NEAR_TERM_DEFAULT_H = 48.0     # the near term when the cycle recorded no freeze
 LISTED = 12                    # changes listed per kind without --full
 # A block starting again within this of its old start is the same block moved; farther, one
@@ -660,35 +658,51 @@ def _plain(value) -> Any:
 
 
 def signoffs(cycles: Sequence[Cycle], content_sha256: str) -> List[SignOff]:
-    """Every recorded sign-off message (any file: operators sign after the cycle's file
-    closed), marked whether one of its text fields is this plan's content hash."""
+    """Every recorded sign-off verdict (any file: operators sign after the cycle's file
+    closed), marked whether it names this plan's content hash."""
     out = []
     for c in cycles:
-        for m in c.on(SIGNOFF_TOPIC, live=True):
+        for m in c.on(SIGNOFF, live=True):
             values = _plain(m.msg)
             values = values if isinstance(values, dict) else {'value': values}
-            texts = [v for v in values.values() if isinstance(v, str)]
-            out.append(SignOff(c.path.name, m.log_time, values,
-                               bool(content_sha256) and content_sha256 in texts))
+            out.append(SignOff(c.path.name, m.log_time, values, bool(content_sha256) and
+                               values.get('content_sha256') == content_sha256))
     return out
 
 
+def released_with(cycles: Sequence[Cycle], content_sha256: str) -> Optional[Dict[str, Any]]:
+    """The recorded release of this content hash (the ReleasedSchedule, as plain values)."""
+    for c in cycles:
+        for m in c.on(RELEASED_SCHEDULE, live=True):
+            values = _plain(m.msg)
+            if isinstance(values, dict) and values.get('content_sha256') == content_sha256:
+                return values
+    return None
+
+
 def signoff_state(cycles: Sequence[Cycle], content_sha256: str) -> List[str]:
-    """The sign-off state of a plan, in lines: 'not signed' unless the recording holds
-    sign-offs of its content hash."""
+    """The sign-off state of a plan, in lines: released (and by whom), the accepted sign-offs
+    so far, or 'not signed'; then every verdict on a sign-off of its content hash."""
     found = signoffs(cycles, content_sha256)
     mine = [s for s in found if s.for_this_plan]
-    if not mine:
-        other = f' ({len(found)} sign-off message(s) for other hashes)' if found else ''
+    released = released_with(cycles, content_sha256)
+    if released is not None:
+        who = ', '.join(f'{s.get("operator_id")} for {s.get("team")}'
+                        for s in released.get('signoffs', []))
+        out = [f'sign-off: RELEASED for uplink as {released.get("schedule_id")} ({who})']
+    elif not mine:
+        other = f' ({len(found)} sign-off verdict(s) for other hashes)' if found else ''
         return [f'sign-off: not signed{other}']
-    out = [f'sign-off: {len(mine)} sign-off message(s) for this hash:']
+    else:
+        accepted = [s.fields for s in mine if s.fields.get('verdict') == 'accepted']
+        out = ['sign-off: NOT RELEASED; accepted so far: '
+               + (', '.join(f'{f.get("operator_id")} for {f.get("team")}' for f in accepted)
+                  or 'none')]
     for s in mine:
-        who = ', '.join(f'{k} {s.fields[k]}' for k in ('team', 'operator_id', 'operator')
-                        if s.fields.get(k) not in (None, ''))
-        verdict = ', '.join(f'{k} {s.fields[k]}' for k in ('accepted', 'refused', 'reason')
-                            if k in s.fields and s.fields[k] not in (None, ''))
-        out.append(f'  {bag_format.utc(s.log_time)} {who or "(no operator field)"}'
-                   + (f': {verdict}' if verdict else '') + f'  [{s.file}]')
+        f = s.fields
+        out.append(f'  {bag_format.utc(s.log_time)} {f.get("verdict", "?"):>8} '
+                   f'{f.get("operator_id")} ({f.get("team")}): {f.get("reason", "")}'
+                   f'  [{s.file}]')
     return out
 
 

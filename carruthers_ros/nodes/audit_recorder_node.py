@@ -36,7 +36,8 @@ from rclpy.serialization import deserialize_message
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUpdate,
                                        BlackoutUpdateResult, ConstraintSet, PlanningCycle,
-                                       PlanningStatus, Schedule, ValidationReport)
+                                       PlanningStatus, ReleasedSchedule, ReleaseStatus,
+                                       Schedule, SignOffDecision, ValidationReport)
 
 from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.interfaces.convert import iso_utc
@@ -45,7 +46,8 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
-                                              PLANNING_STATUS, VALIDATION_REPORT)
+                                              PLANNING_STATUS, RELEASE_STATUS,
+                                              RELEASED_SCHEDULE, SIGNOFF, VALIDATION_REPORT)
 
 # Every topic of the node set: (message class, the QoS its publishers use).
 TOPICS = {
@@ -59,6 +61,10 @@ TOPICS = {
     VALIDATION_REPORT: (ValidationReport, EVENTS),
     APPROVAL_DECISION: (ApprovalDecision, EVENTS),
     APPROVED_SCHEDULE: (Schedule, LATCHED),
+    # Release for uplink: every sign-off's verdict, the release state, the released schedule.
+    SIGNOFF: (SignOffDecision, EVENTS),
+    RELEASE_STATUS: (ReleaseStatus, LATCHED),
+    RELEASED_SCHEDULE: (ReleasedSchedule, LATCHED),
 }
 LATCHED_TOPICS = [t for t, (_, q) in TOPICS.items() if q.durability ==
                   DurabilityPolicy.TRANSIENT_LOCAL]

@@ -20,12 +20,11 @@ The operator's way to inject or re-announce a schedule without the `ros2` CLI:
 import json
 
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 
 from carruthers_interfaces.msg import Schedule
 
 from carruthers_ros.interfaces.msg_json import dict_to_message
-from carruthers_ros.nodes import spin_nodes
+from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import LATCHED
 from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE
 
@@ -35,12 +34,11 @@ class SchedulePublisher(Node):
 
     def __init__(self):
         super().__init__('schedule_publisher')
-        path = self.declare_parameter(
-            'file', '',
-            ParameterDescriptor(description='JSON file holding a Schedule message')).value
-        topic = self.declare_parameter(
-            'topic', APPROVED_SCHEDULE,
-            ParameterDescriptor(description='topic to publish the schedule on')).value
+        # Read once at start: published latched, so a later `param set` would change nothing.
+        path = self.declare_parameter('file', '', read_only(
+            'JSON file holding a Schedule message')).value
+        topic = self.declare_parameter('topic', APPROVED_SCHEDULE, read_only(
+            'topic to publish the schedule on')).value
         if not path:
             raise ValueError('parameter "file" is required (a JSON Schedule)')
         with open(path, encoding='utf-8') as f:

@@ -24,6 +24,7 @@ picture) under out/.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -158,7 +159,7 @@ def main(argv=None) -> int:
         print(f'      audit trail: {out / "audit"}/ (ros2 run carruthers_ros review '
               f'{out / "audit"})', flush=True)
         feasible = second.feasibility == Schedule.FEASIBILITY_FEASIBLE
-        return 0 if feasible and split and released else 1
+        code = 0 if feasible and split and released else 1
     except TimeoutError as exc:
         print(f'main: {exc}; see {out / "nodes.log"}', file=sys.stderr)
         return 1
@@ -174,6 +175,8 @@ def main(argv=None) -> int:
         log.close()
         import shutil
         shutil.rmtree(secrets_dir, ignore_errors=True)
+    # The recorder has closed its files: the review of the replan, as an operator reads it.
+    return code if _review(out) else 1
 
 
 MISSION_DAY = 5          # the demo's mission time: five days into the horizon
@@ -254,6 +257,21 @@ def _release(operator, schedule, keys: Path, out: Path) -> bool:
           + ', '.join(f'{s.operator_id} ({s.team})' for s in released.signoffs)
           + f'; uplink product {product}' + ('' if ok else ' -- HASH MISMATCH'), flush=True)
     return ok
+
+
+def _review(out: Path) -> bool:
+    """The review of the last cycle: its listing, the overlay of the old and the new plan,
+    the full diff and the HTML report, under out/."""
+    from carruthers_ros.audit import review       # lazy: mcap, matplotlib, only at the end
+    listing = out / 'review.txt'
+    with open(listing, 'w') as f, contextlib.redirect_stdout(f):
+        code = review.main([str(out / 'audit'), 'last', '--png', str(out / 'review-overlay.png'),
+                            '--diff', str(out / 'review-diff.json'),
+                            '--html', str(out / 'review.html')])
+    print(f'      review of the replan: {listing}, {out / "review-overlay.png"} (old and new '
+          f'plan overlaid), {out / "review-diff.json"}, {out / "review.html"}'
+          + ('' if code == 0 else f' -- review exited {code}'), flush=True)
+    return code == 0
 
 
 def _write(path: Path, data) -> None:
