@@ -16,9 +16,11 @@
 Starts the node set (constraint inputs, scheduler, mission- and science-operations
 validators) as its own process, waits for the first approved schedule, then runs
 the paper's operational-readiness test: a maneuver blackout shifted by three days,
-published as a BlackoutUpdate, and a replanned schedule, validated and approved,
+sent as a goal of the replan action, and a replanned schedule, validated and approved,
 that honours it. Prints what changed and writes both plans (JSON and a timeline
-picture) under out/.
+picture) under out/. Two demo operators, one of each team, then sign the replanned
+schedule and it is released for uplink (out/uplink/); the review of the replan
+(listing, overlay picture, diff, HTML) goes under out/ too.
 """
 
 from __future__ import annotations
