@@ -219,7 +219,7 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore, get_types_from_msg
-    from carruthers_ros.nodes.audit_recorder_node import LATCHED_TOPICS, TOPICS
+    from carruthers_ros.nodes.audit_recorder_node import LATCHED_TOPICS, STATE_TOPICS, TOPICS
     store = get_typestore(Stores.EMPTY)       # only the definitions stored in the bag
     recorded = {}
     with Reader(run['a']) as reader:
@@ -232,8 +232,9 @@ def test_rosbags_reads_the_recording_and_every_message_is_what_was_published(run
             # A carried copy keeps the QoS its source topic was offered with.
             source = bag_format.source_topic(c.topic)
             assert source in TOPICS and (c.topic == source or source in LATCHED_TOPICS)
-            assert durability == ({'TRANSIENT_LOCAL'} if source in LATCHED_TOPICS
-                                  else {'VOLATILE'}), (c.topic, durability)
+            latched = source in LATCHED_TOPICS or source in STATE_TOPICS
+            assert durability == ({'TRANSIENT_LOCAL'} if latched else {'VOLATILE'}), (
+                c.topic, durability)
         for c, _, raw in reader.messages():
             decoded = store.deserialize_cdr(raw, c.msgtype)
             recorded.setdefault(c.topic, []).append((bytes(raw), decoded))

@@ -186,7 +186,7 @@ def test_replay_keeps_the_recorded_spacing_divided_by_the_rate():
         [qos_to_dict(TOPICS[CONSTRAINT_SET][1])])})
     assert latched.durability.name == 'TRANSIENT_LOCAL' and latched.depth == 1
     events = qos_from_metadata({'offered_qos_profiles': bag_format.qos_yaml(
-        [qos_to_dict(TOPICS[PLANNING_STATUS][1])])})
+        [qos_to_dict(TOPICS[PLANNING_CYCLE][1])])})
     assert events.durability.name == 'VOLATILE' and events.depth == 100
 
 

@@ -359,7 +359,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
                                                  training_profile='smoke',
                                                  run_dir=str(tmp_path / 'c1')),
                        lambda *a: seen.append(a))
-    assert {p for p, _, _ in seen} == {'training', 'rollout'}
+    assert {a[0] for a in seen} == {'training', 'rollout'}
     assert len(first.episodes) == 2 and first.placements
     assert not any(c.startswith(('INST', 'POWER')) for c in first.episodes[0].constraints)
     assert policy_fingerprint(first.policy_path) == scenario.fingerprint()

@@ -42,7 +42,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUp
 from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.nodes import read_only, spin_nodes
-from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
@@ -56,9 +56,9 @@ TOPICS = {
     BLACKOUT_UPDATE: (BlackoutUpdate, EVENTS),
     BLACKOUT_UPDATE_RESULT: (BlackoutUpdateResult, EVENTS),
     PLANNING_CYCLE: (PlanningCycle, EVENTS),
-    PLANNING_STATUS: (PlanningStatus, EVENTS),
+    PLANNING_STATUS: (PlanningStatus, STATE),
     CANDIDATE_SCHEDULE: (Schedule, LATCHED),
-    VALIDATION_REPORT: (ValidationReport, EVENTS),
+    VALIDATION_REPORT: (ValidationReport, STATE),
     APPROVAL_DECISION: (ApprovalDecision, EVENTS),
     APPROVED_SCHEDULE: (Schedule, LATCHED),
     # Release for uplink: every sign-off's verdict, the release state, the released schedule.
@@ -66,8 +66,15 @@ TOPICS = {
     RELEASE_STATUS: (ReleaseStatus, LATCHED),
     RELEASED_SCHEDULE: (ReleasedSchedule, LATCHED),
 }
+# Published latched as the newest state for late displays, but recorded as a log: read
+# latched (the state in force when the recorder joined) with a deep history (a depth-1
+# reader could lose a burst), never carried into a new file as a cycle's starting input.
+STATE_TOPICS = (PLANNING_STATUS, VALIDATION_REPORT)
+STATE_LOG = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EVENTS.depth,
+                       reliability=LATCHED.reliability,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_TOPICS = [t for t, (_, q) in TOPICS.items() if q.durability ==
-                  DurabilityPolicy.TRANSIENT_LOCAL]
+                  DurabilityPolicy.TRANSIENT_LOCAL and t not in STATE_TOPICS]
 
 
 def type_name(msg_class) -> str:
@@ -103,8 +110,10 @@ def route_of(topic: str, data: bytes) -> Dict[str, Any]:
         return route
     if topic == PLANNING_STATUS:
         m = deserialize_message(data, PlanningStatus)
-        return {'cycle': int(m.planning_cycle_id), 'kind': 'status', 'phase': m.phase,
-                'revision': int(m.blackout_revision), 'message': m.message}
+        route = {'kind': 'status', 'phase': m.phase, 'revision': int(m.blackout_revision),
+                 'message': m.message}
+        # Cycle 0 is the scheduler's idle state before its first cycle: about no cycle.
+        return dict(route, cycle=int(m.planning_cycle_id)) if m.planning_cycle_id else route
     if topic in (CANDIDATE_SCHEDULE, APPROVED_SCHEDULE):
         m = deserialize_message(data, Schedule)
         return {'cycle': int(m.planning_cycle_id), 'revision': int(m.blackout_revision),
@@ -179,7 +188,8 @@ class AuditRecorderNode(Node):
             flush_s=float(flush), no_decision_s=float(no_decision),
             log=lambda text: self.get_logger().info(text))
         for topic, (msg_class, qos) in TOPICS.items():
-            self.create_subscription(msg_class, topic, self._callback(topic), qos, raw=True)
+            self.create_subscription(msg_class, topic, self._callback(topic),
+                                     STATE_LOG if topic in STATE_TOPICS else qos, raw=True)
         self.create_timer(min(0.25, float(flush)), self.recorder.tick)
         self.get_logger().info(f'recording {len(TOPICS)} topics to {path}/')
 
