@@ -55,6 +55,7 @@ from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, V
 from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_training_config,
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
+from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
 # sb3-contrib pitfall: MaskableCategorical re-validates its arguments on every masking.
@@ -484,12 +485,12 @@ def _resume_source(out: Path):
 
 
 def _sha256_of(relative: Union[str, Path]) -> str:
-    import hashlib
+    """SHA-256 of a config file, absolute or found among the package's data files."""
     try:
         path = Path(relative) if Path(relative).is_absolute() else find_data_file(str(relative))
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    except (OSError, FileNotFoundError):
+    except FileNotFoundError:
         return ''
+    return sha256_file(path)
 
 
 def _git_commit() -> str:

@@ -21,8 +21,6 @@ accepted update publishes the next BlackoutSet revision, a rejected one leaves t
 current revision exactly as it was.
 """
 
-import hashlib
-
 from rclpy.node import Node
 import yaml
 
@@ -35,6 +33,7 @@ from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout
 from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change, check_windows
 from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.model.digests import sha256_text
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.nodes import read_only, spin_nodes
@@ -92,7 +91,7 @@ class ConstraintInputNode(Node):
             revision=1, scenario_name=self.scenario.name,
             horizon_start=stamp(self.scenario, 0),
             horizon_end=stamp(self.scenario, self.scenario.horizon), config_yaml=config_yaml,
-            config_sha256=hashlib.sha256(config_yaml.encode()).hexdigest())
+            config_sha256=sha256_text(config_yaml))
         self.constraint_set.header.stamp = self.get_clock().now().to_msg()
 
         self.constraint_publisher = self.create_publisher(ConstraintSet, CONSTRAINT_SET, LATCHED)
@@ -114,8 +113,8 @@ class ConstraintInputNode(Node):
     def _state_key(self):
         return {'scenario': self.scenario.name, 'horizon_s': self.scenario.horizon,
                 't0': self.scenario.t0.isoformat(),
-                'config_sha256': hashlib.sha256(yaml.safe_dump(
-                    self.scenario.config, sort_keys=True).encode()).hexdigest()}
+                'config_sha256': sha256_text(yaml.safe_dump(self.scenario.config,
+                                                            sort_keys=True))}
 
     def restore_state(self):
         """Continue from the revision in force before a restart, if it is for this scenario."""

@@ -46,6 +46,7 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               PLANNING_CYCLE, PLANNING_STATUS)
+from carruthers_ros.model.digests import sha256_file, sha256_text
 from carruthers_ros.model.paths import find_data_file
 
 
@@ -352,10 +353,10 @@ class SchedulerNode(Node):
         policy = (result or {}).get('policy_path') or self.settings.policy_path
         if self.settings.planner == 'drl':
             msg.policy_path = str(policy)
-            msg.policy_sha256 = _sha256_file(policy)
+            msg.policy_sha256 = sha256_file(policy)
             msg.training_config_yaml = (result or {}).get('training_config_yaml') or \
                 _training_config_text()
-            msg.training_config_sha256 = _sha256_text(msg.training_config_yaml)
+            msg.training_config_sha256 = sha256_text(msg.training_config_yaml)
         if result is not None:
             fields = CandidateResult.get_fields_and_field_types()
             msg.candidates = [CandidateResult(**{k: v for k, v in c.items() if k in fields})
@@ -390,21 +391,6 @@ def _run_id() -> str:
     from datetime import datetime, timezone
     return (f'{datetime.now(timezone.utc):%Y%m%dT%H%M%SZ}-{socket.gethostname()}-'
             f'{os.getpid()}')
-
-
-def _sha256_text(text: str) -> str:
-    import hashlib
-    return hashlib.sha256(text.encode()).hexdigest() if text else ''
-
-
-def _sha256_file(path) -> str:
-    """SHA-256 of a file (a policy zip), empty when there is none to read."""
-    import hashlib
-    try:
-        with open(path, 'rb') as f:
-            return hashlib.file_digest(f, 'sha256').hexdigest()
-    except (OSError, TypeError):
-        return ''
 
 
 def _training_config_text() -> str:
