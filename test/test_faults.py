@@ -24,10 +24,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
+from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -134,7 +134,16 @@ def test_kill_each_node_mid_cycle_and_restart(nodes):
         ops.close()
 
     # The approver dies: the plan must come back when it restarts, from the audit trail.
-    time.sleep(2.0)                      # let the recorder write the approval to disk
+    # The recorder has the approval on disk (what a restarted approver restores from).
+    from carruthers_ros.audit.bag_reader import latest_message
+    from carruthers_interfaces.msg import Schedule
+    from rclpy.serialization import deserialize_message
+
+    def on_disk():
+        data = latest_message(str(nodes.audit), '/carruthers/schedule/approved')
+        return data is not None and deserialize_message(data, Schedule).blackout_revision \
+            == approved.blackout_revision
+    wait_for(on_disk, 30, 'the approval in the audit trail')
     nodes.kill('mission_ops')
     nodes.start('mission_ops')
     late = client(nodes, 'late_joiner')

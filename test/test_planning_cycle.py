@@ -182,7 +182,8 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
         time.sleep(0.2)
     assert len(family) >= 2, f'expected training workers under the cycle, saw {family}'
     assert worker.cancel() is True
-    time.sleep(0.5)
-    alive = [p for p in family if os.path.exists(f'/proc/{p}')
-             and open(f'/proc/{p}/stat').read().rsplit(')', 1)[1].split()[0] != 'Z']
-    assert not alive, f'left behind: {alive}'
+
+    def alive():
+        return [p for p in family if os.path.exists(f'/proc/{p}')
+                and open(f'/proc/{p}/stat').read().rsplit(')', 1)[1].split()[0] != 'Z']
+    wait_for(lambda: not alive(), 10, f'the cycle\'s processes to end (left: {alive()})')
