@@ -186,7 +186,7 @@ def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
 # --------------------------------------------------------- per-process shared problem
 
 _PROBLEMS: Dict[Any, Tuple[Scenario, MaskTables]] = {}
-_COSTS: Dict[Tuple[int, int], Any] = {}
+_COSTS: Dict[Tuple[int, int], Tuple[Scenario, Any]] = {}
 
 
 def shared_problem(horizon: Optional[str] = None, start_utc: Optional[str] = None,
@@ -230,8 +230,9 @@ def shared_cost(scenario: Scenario, seed: int = 0):
     """The mission's ScienceCost for ``scenario``, one per process and seed."""
     key = (id(scenario), int(seed))
     if key not in _COSTS:
-        _COSTS[key] = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
-    return _COSTS[key]
+        # The scenario is kept with its cost: alive, its id cannot be reused by another one.
+        _COSTS[key] = (scenario, ScienceCost(scenario.instrument, scenario.stars, seed=seed))
+    return _COSTS[key][1]
 
 
 def n_ground_truths(cost) -> int:

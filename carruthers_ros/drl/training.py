@@ -46,6 +46,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import torch
+from sb3_contrib.common.maskable.utils import EXPECTED_METHOD_NAME
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
@@ -61,7 +62,8 @@ from carruthers_ros.model.paths import find_data_file
 # sb3-contrib pitfall: MaskableCategorical re-validates its arguments on every masking.
 torch.distributions.Distribution.set_default_validate_args(False)
 
-MASK_METHOD = 'action_masks'
+# The env method sb3-contrib's MaskablePPO calls for masks (its own name for it, not a copy).
+MASK_METHOD = EXPECTED_METHOD_NAME
 
 
 # --------------------------------------------------------------------- problem spec
