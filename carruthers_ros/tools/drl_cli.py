@@ -37,8 +37,10 @@ from typing import Any, Dict, List, Optional
 import yaml
 
 from carruthers_ros.drl.env import load_training_config
+from carruthers_ros.drl.imitation import imitate
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, train
+from carruthers_ros.planners.star_budget import StarBudget
 from carruthers_ros.tools.plan_cli import write_results
 
 
@@ -71,6 +73,9 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument('--env-config', default=None, metavar='YAML',
                    help='overrides of config/training.yaml env section from a YAML file '
                         '(e.g. config/drl_levers/oed_objective.yaml); --cost-seeds wins')
+    p.add_argument('--init-model', default=None, metavar='ZIP',
+                   help='start from this policy (e.g. the behaviour clone of `drl imitate`); '
+                        '--timesteps more steps are trained')
 
 
 def _seed_list(text: str) -> List[int]:
@@ -97,25 +102,30 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
     p.add_argument('--deterministic', action='store_true', help='greedy actions (paper: sampled)')
 
 
+def _env_file(path: Optional[str]) -> Dict[str, Any]:
+    """The env overrides of a --env-config YAML file (none without one)."""
+    if not path:
+        return {}
+    with open(path, encoding='utf-8') as f:
+        loaded = yaml.safe_load(f) or {}
+    if not isinstance(loaded, dict):
+        raise ValueError(f'{path}: expected a mapping of env overrides')
+    return loaded
+
+
 def _do_train(options, spec: ProblemSpec):
     over: Dict[str, Any] = {}
     if options.n_envs is not None:
         over['n_envs'] = options.n_envs
     if options.workers is not None:
         over['n_workers'] = options.workers if options.workers == 'auto' else int(options.workers)
-    env_over: Dict[str, Any] = {}
-    if options.env_config:
-        with open(options.env_config, encoding='utf-8') as f:
-            loaded = yaml.safe_load(f) or {}
-        if not isinstance(loaded, dict):
-            raise ValueError(f'{options.env_config}: expected a mapping of env overrides')
-        env_over.update(loaded)
+    env_over: Dict[str, Any] = dict(_env_file(options.env_config))
     if options.cost_seeds:
         env_over['cost_seeds'] = options.cost_seeds
     result = train(spec, profile=options.profile, out=options.out,
                    total_timesteps=options.timesteps, seed=options.seed, resume=options.resume,
                    masking=not options.no_mask, profile_overrides=over,
-                   env_overrides=env_over or None,
+                   env_overrides=env_over or None, init_model=options.init_model,
                    progress_bar=not options.no_progress)
     print(f'trained {result.new_timesteps} steps ({result.timesteps} in all) in '
           f'{result.wall_s:.0f} s: {result.steps_per_s:.0f} steps/s; model {result.model_path}',
@@ -151,6 +161,19 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
     return 0 if result.best is not None else 1
 
 
+def _do_imitate(options, spec: ProblemSpec) -> int:
+    fraction, _, pacing = options.star_budget.partition(':')
+    budget = StarBudget(float(fraction), pacing or 'none', StarBudget.from_config().slack)
+    result = imitate(spec, out=options.out, rule=options.rule,
+                     variants=_seed_list(options.variants), star_budget=budget,
+                     profile=options.profile, seed=options.seed,
+                     env_overrides=_env_file(options.env_config) or None,
+                     epochs=options.epochs, learning_rate=options.lr)
+    print(f'behaviour clone of {result.samples} decisions in {result.wall_s:.0f} s '
+          f'(greedy accuracy {result.accuracy:.3f}); model {result.model_path}', flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='drl', description=__doc__.split('\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -164,6 +187,20 @@ def main(argv=None) -> int:
     p_roll.add_argument('--model', required=True, help='model.zip (training.json beside it '
                         'gives the scenario and env settings unless overridden)')
     p_roll.add_argument('--out', default=None, help='default: <model folder>/plan')
+    p_im = sub.add_parser('imitate', help="behaviour clone of a heuristic's episodes "
+                          '(a warm start for train --init-model)')
+    _add_problem(p_im)
+    p_im.add_argument('--rule', default='a_optimal', help='the expert heuristic')
+    p_im.add_argument('--variants', default='0-7', help="the heuristic's variants (e.g. 0-7)")
+    p_im.add_argument('--star-budget', default='1', metavar='FRACTION[:PACING]',
+                      help="the expert's star budget (1: none; e.g. 0.7:linear)")
+    p_im.add_argument('--profile', default='small', help='the network and PPO settings')
+    p_im.add_argument('--seed', type=int, default=0)
+    p_im.add_argument('--epochs', type=int, default=30)
+    p_im.add_argument('--lr', type=float, default=1e-3)
+    p_im.add_argument('--env-config', default=None, metavar='YAML',
+                      help='env overrides the clone records for rollout and fine-tuning')
+    p_im.add_argument('--out', default='runs/drl_bc', help='run folder (model.zip)')
     p_plan = sub.add_parser('plan', help='train, then roll out')
     _add_problem(p_plan)
     _add_train(p_plan)
@@ -176,6 +213,8 @@ def main(argv=None) -> int:
         if options.command == 'train':
             _do_train(options, _spec(options))
             return 0
+        if options.command == 'imitate':
+            return _do_imitate(options, _spec(options))
         if options.command == 'rollout':
             model = Path(options.model)
             meta_path = model.parent / 'training.json'
