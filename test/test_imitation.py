@@ -16,7 +16,6 @@
 import numpy as np
 import pytest
 
-from carruthers_ros.drl import env as se
 from carruthers_ros.drl.imitation import build_model, clone, replay
 from carruthers_ros.drl.training import ProblemSpec, make_env
 from carruthers_ros.planners.heuristics import HeuristicPlanner
