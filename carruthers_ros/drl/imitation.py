@@ -207,8 +207,9 @@ def imitate(spec: ProblemSpec = ProblemSpec(), *, out: Union[str, Path] = 'runs/
             star_budget: Optional[StarBudget] = None, profile: str = 'small', seed: int = 0,
             env_overrides: Optional[Mapping[str, Any]] = None, epochs: int = 30,
             batch_size: int = 256, learning_rate: float = 1e-3,
-            config_path: Union[str, Path, None] = None, log=print) -> CloneResult:
+            config_path: Union[str, Path, None] = None, log=None) -> CloneResult:
     """Replay a heuristic's variants, clone them, save ``out/model.zip`` and training.json."""
+    log = log or (lambda message: print(message, flush=True))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
@@ -225,7 +226,8 @@ def imitate(spec: ProblemSpec = ProblemSpec(), *, out: Union[str, Path] = 'runs/
                'replay_J_seed0': j_replay, 'planned': len(ep.planned), 'built': len(ep.built),
                'matched': ep.matched, 'match_rate': ep.match_rate, 'decisions': ep.decisions,
                'fallbacks': ep.fallbacks,
-               'noop_share': float(np.mean(ep.actions == env.action_space.n - 1))}
+               'noop_share': float(np.mean(ep.actions == env.action_space.n - 1)),
+               'built_placements': ep.built}
         log(f'{label}: {ep.matched}/{len(ep.planned)} placements rebuilt '
             f'({100 * ep.match_rate:.1f} %), J seed 0 {j:.3f} -> replay {j_replay:.3f}, '
             f'{ep.decisions} decisions, {ep.fallbacks} fallbacks')
