@@ -67,6 +67,8 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument('--resume', action='store_true', help='continue from the newest checkpoint')
     p.add_argument('--n-envs', type=int, default=None)
     p.add_argument('--workers', default=None, help="env worker processes (auto, 0, N)")
+    p.add_argument('--checkpoint-every', type=int, default=None, metavar='STEPS',
+                   help="override the profile's checkpoint interval")
     p.add_argument('--cost-seeds', type=_seed_list, default=None, metavar='SEEDS',
                    help="J' on a noise seed drawn per episode from these (e.g. 10-17 or "
                         "10,12,14; config env.cost_seeds)")
@@ -119,6 +121,8 @@ def _do_train(options, spec: ProblemSpec):
         over['n_envs'] = options.n_envs
     if options.workers is not None:
         over['n_workers'] = options.workers if options.workers == 'auto' else int(options.workers)
+    if options.checkpoint_every is not None:
+        over['checkpoint_every'] = options.checkpoint_every
     env_over: Dict[str, Any] = dict(_env_file(options.env_config))
     if options.cost_seeds:
         env_over['cost_seeds'] = options.cost_seeds
