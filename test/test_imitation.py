@@ -91,12 +91,19 @@ def test_the_clone_fits_saves_and_loads_as_maskable_ppo(spec, expert, tmp_path):
 
 @pytest.mark.slow
 def test_training_continues_from_the_clone(spec, expert, tmp_path):
+    import torch
+    from sb3_contrib import MaskablePPO
     from carruthers_ros.drl.training import train
     _, _, ep = expert
     model, _, _ = build_model(spec, 'smoke', seed=0, cost=NoScience())
     clone(model, [ep], epochs=2, batch_size=64)
     model.save(str(tmp_path / 'bc.zip'))
+    # One update (2 envs x 64 steps) with the policy frozen: only the value head moves.
     result = train(spec, profile='smoke', out=tmp_path / 'ft', cost=NoScience(),
                    progress_bar=False, verbose=0, init_model=tmp_path / 'bc.zip',
-                   total_timesteps=128)
+                   total_timesteps=128, critic_warmup=1)
     assert result.resumed_from == str(tmp_path / 'bc.zip') and result.timesteps >= 128
+    after = MaskablePPO.load(result.model_path, device='cpu').policy.state_dict()
+    before = model.policy.state_dict()
+    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    assert moved and all(k.startswith(('mlp_extractor.value_net', 'value_net')) for k in moved)

@@ -411,6 +411,38 @@ class ThreadsCallback(BaseCallback):
         return True
 
 
+class CriticWarmupCallback(BaseCallback):
+    """For the first ``rollouts`` updates only the value head learns; the policy is frozen.
+
+    A warm start (an imitation clone) comes with a policy worth keeping and a value head
+    that knows nothing: PPO's first advantages are then noise, and a full update moves the
+    policy far (approx KL 0.38 in the first update from the clone, issue #17).
+    """
+
+    def __init__(self, rollouts: int):
+        super().__init__()
+        self.rollouts = int(rollouts)
+        self._seen = 0
+
+    def _policy_params(self):
+        p = self.model.policy
+        return list(p.mlp_extractor.policy_net.parameters()) + list(p.action_net.parameters())
+
+    def _on_rollout_end(self) -> None:
+        self._seen += 1                      # train() on this rollout comes next
+        frozen = self._seen <= self.rollouts
+        for param in self._policy_params():
+            param.requires_grad_(not frozen)
+        self.logger.record('train/policy_frozen', float(frozen))
+
+    def _on_training_end(self) -> None:
+        for param in self._policy_params():
+            param.requires_grad_(True)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 # --------------------------------------------------------------------------- training
 
 @dataclass
@@ -528,7 +560,7 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
           profile_overrides: Optional[Mapping[str, Any]] = None,
           cost: Any = None, cost_seed: int = 0, progress_bar: bool = True,
           verbose: int = 1, config_path: Union[str, Path, None] = None,
-          init_model: Union[str, Path, None] = None,
+          init_model: Union[str, Path, None] = None, critic_warmup: int = 0,
           callback: Optional[BaseCallback] = None) -> TrainResult:
     """Train (or resume) a MaskablePPO policy on ``spec`` with a profile of config/training.yaml.
 
@@ -546,6 +578,8 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
     :param progress_bar: SB3's tqdm/rich progress bar.
     :param init_model: start from this policy's weights (warm start: a replanning cycle
         after a blackout change); ``total_timesteps`` more steps are trained.
+    :param critic_warmup: the first this many updates train the value head only (the
+        policy frozen): for a warm start whose value head is untrained (imitation).
     :param callback: one more SB3 callback (e.g. progress reporting).
     :return: where the model is and how fast training went.
     """
@@ -598,6 +632,8 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                                log_formats() if verbose else ['csv']))
 
     callbacks: List[BaseCallback] = [EpisodeSummaryCallback()]
+    if critic_warmup > 0:
+        callbacks.append(CriticWarmupCallback(critic_warmup))
     if callback is not None:
         callbacks.append(callback)
     update_threads = int(cfg.get('update_threads', threads))
@@ -639,6 +675,6 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
     return result
 
 
-__all__ = ['EpisodeSummaryCallback', 'GroupedSubprocVecEnv', 'ProblemSpec', 'TrainResult',
+__all__ = ['CriticWarmupCallback', 'EpisodeSummaryCallback', 'GroupedSubprocVecEnv', 'ProblemSpec', 'TrainResult',
            'latest_checkpoint', 'make_env', 'make_vec_env', 'profile_config',
            'resolve_workers', 'train']

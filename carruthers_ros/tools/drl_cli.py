@@ -78,6 +78,8 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     p.add_argument('--init-model', default=None, metavar='ZIP',
                    help='start from this policy (e.g. the behaviour clone of `drl imitate`); '
                         '--timesteps more steps are trained')
+    p.add_argument('--critic-warmup', type=int, default=0, metavar='UPDATES',
+                   help='the first UPDATES updates train only the value head (warm starts)')
 
 
 def _seed_list(text: str) -> List[int]:
@@ -130,6 +132,7 @@ def _do_train(options, spec: ProblemSpec):
                    total_timesteps=options.timesteps, seed=options.seed, resume=options.resume,
                    masking=not options.no_mask, profile_overrides=over,
                    env_overrides=env_over or None, init_model=options.init_model,
+                   critic_warmup=options.critic_warmup,
                    progress_bar=not options.no_progress)
     print(f'trained {result.new_timesteps} steps ({result.timesteps} in all) in '
           f'{result.wall_s:.0f} s: {result.steps_per_s:.0f} steps/s; model {result.model_path}',
