@@ -162,7 +162,7 @@ def do_drl(opt, scorer: Scorer) -> None:
     meta = next((json.loads(p.read_text()) for p in metas if p.exists()), {})
     started = time.perf_counter()
     res = rollout(ProblemSpec(scorer.horizon), str(model), episodes=opt.episodes,
-                  workers=opt.workers, seed=opt.rollout_seed,
+                  workers=opt.workers, seed=opt.rollout_seed, deterministic=opt.deterministic,
                   env_overrides=dict(meta.get('env_overrides') or {}), progress=False)
     rollout_s = time.perf_counter() - started
     sc = scorer.scenario
@@ -179,7 +179,8 @@ def do_drl(opt, scorer: Scorer) -> None:
     chosen = res.episodes[k]
     trained = meta.get('result') or {}
     scorer.point(f'drl_{opt.label}', 'drl', f'DRL {opt.label}', chosen.placements, {
-        'model': str(model), 'episodes': len(res.episodes),
+        'model': str(model), 'episodes': len(res.episodes), 'deterministic': opt.deterministic,
+        'infeasible_by': sorted({c for e in res.episodes for c in e.constraints}),
         'feasible_episodes': sum(e.feasible for e in res.episodes),
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],
         'select_J_all': [j if np.isfinite(j) else None for j in sel_j],
@@ -348,6 +349,8 @@ def main(argv=None) -> int:
     parser.add_argument('--episodes', type=int, default=50)
     parser.add_argument('--rollout-seed', type=int, default=1000)
     parser.add_argument('--select', default='100-109', help='drl: selection noise seeds')
+    parser.add_argument('--deterministic', action='store_true',
+                        help="drl: the policy's most likely actions (one episode is enough)")
     parser.add_argument('--skip-done', action='store_true', help='keep points already written')
     opt = parser.parse_args(argv)
     if opt.what == 'render':
