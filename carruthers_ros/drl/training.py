@@ -675,6 +675,6 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
     return result
 
 
-__all__ = ['CriticWarmupCallback', 'EpisodeSummaryCallback', 'GroupedSubprocVecEnv', 'ProblemSpec', 'TrainResult',
-           'latest_checkpoint', 'make_env', 'make_vec_env', 'profile_config',
+__all__ = ['CriticWarmupCallback', 'EpisodeSummaryCallback', 'GroupedSubprocVecEnv',
+           'ProblemSpec', 'TrainResult', 'latest_checkpoint', 'make_env', 'make_vec_env', 'profile_config',
            'resolve_workers', 'train']
