@@ -676,5 +676,5 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
 
 
 __all__ = ['CriticWarmupCallback', 'EpisodeSummaryCallback', 'GroupedSubprocVecEnv',
-           'ProblemSpec', 'TrainResult', 'latest_checkpoint', 'make_env', 'make_vec_env', 'profile_config',
-           'resolve_workers', 'train']
+           'ProblemSpec', 'TrainResult', 'latest_checkpoint', 'make_env', 'make_vec_env',
+           'profile_config', 'resolve_workers', 'train']
