@@ -46,6 +46,8 @@ scheduler_node:
                                  # the demo and the tests
     reoptimise_gain: 0.0         # > 0: plan everything after the freeze anew too, and take it when
                                  # its J is lower by more than this share (0: keep the plan)
+    ray_address: ''              # e.g. 10.0.0.5:6379: the rollout's episodes on that Ray cluster;
+                                 # unreachable: rolled out here, said on the status topic
     # With repair off: plan from scratch and choose among the candidates.
     stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
                                  # 0.5 % of the best J (J of one schedule spreads by 1.8 % between

@@ -138,8 +138,13 @@ def plan_cycle(scenario, settings: PlannerSettings,
                  f'episode {done}/{total}: {"feasible" if result.feasible else "infeasible"}'
                  f', J = {result.cost:.3f}', best[0])
 
+    def note(text: str) -> None:               # where the rollout runs (a cluster fallback)
+        notes.append(text)
+        progress('rollout', 0.5, text, best[0])
+
     ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
-                 env_overrides=trained_env(policy), on_episode=tick, kept=kept)
+                 env_overrides=trained_env(policy), on_episode=tick, kept=kept,
+                 ray_address=str(settings.ray_address or ''), on_note=note)
     chosen = ro.chosen()
     notes.append(ro.summary())
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
+from carruthers_ros.drl.cluster import split_address
 from carruthers_ros.planners.heuristics import RULES as HEURISTICS
 
 # A blackout window relative to the horizon start: (start s, duration s, reason, window id).
@@ -67,6 +68,9 @@ class PlannerSettings:
         already uplinked, never moved.
     :param reoptimise_gain: also plan everything after the freeze from scratch, and take that
         plan instead of the repair when its J is lower by more than this share (0: never).
+    :param ray_address: drl: spread the Monte Carlo rollout over this Ray cluster
+        ('host:port'; empty: local worker processes). One that does not answer: the rollout
+        runs locally and the status says so (docs/scale.md).
     """
 
     planner: str = 'heuristic'
@@ -86,6 +90,7 @@ class PlannerSettings:
     repair: bool = True
     uplink_lead_s: int = 86400
     reoptimise_gain: float = 0.0
+    ray_address: str = ''
 
     def check(self) -> 'PlannerSettings':
         """These settings, or ValueError naming every value a planning cycle cannot use."""
@@ -103,6 +108,11 @@ class PlannerSettings:
             value = float(getattr(self, name))
             if not 0.0 <= value < 1.0:
                 bad.append(f'{name} must be a share in [0, 1), got {value}')
+        if self.ray_address:
+            try:
+                split_address(self.ray_address)
+            except ValueError as exc:
+                bad.append(str(exc))
         if self.policy_path and not Path(self.policy_path).expanduser().is_file():
             bad.append(f'policy_path {self.policy_path!r} is not a file')
         if bad:

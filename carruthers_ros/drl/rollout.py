@@ -19,19 +19,28 @@ the feasible one with the lowest J is the plan. Episodes run in parallel worker
 processes, each loading the model once; episode k is seeded with ``seed + k``
 (environment and policy sampling), so a rollout is reproducible whatever the
 number of workers.
+
+With a Ray address (the scheduler node's ``ray_address`` parameter, or ``--ray-address``)
+the episodes are spread over that cluster's workers instead, in as many tasks as it has
+CPUs, the policy sent to them through Ray's object store; a cluster that does not answer
+leaves the rollout here, on local workers, and says so (``RolloutResult.notes``).
 """
 
 from __future__ import annotations
 
+import io
 import multiprocessing as mp
 import os
+import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 import torch
 
+from carruthers_ros.drl.cluster import ClusterUnreachable, connect, disconnect
 from carruthers_ros.drl.env import observations_of, shared_cost
 from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
 from carruthers_ros.model.builder import KeptPlan
@@ -69,6 +78,8 @@ class RolloutResult:
     best: Optional[EpisodeResult]
     wall_s: float
     workers: int
+    where: str = 'this machine'
+    notes: List[str] = field(default_factory=list)
 
     @property
     def feasible_rate(self) -> float:
@@ -94,7 +105,8 @@ class RolloutResult:
         for e in self.episodes:
             for c in e.constraints:
                 failed[c] = failed.get(c, 0) + 1
-        line = (f'{len(self.episodes)} episodes on {self.workers} worker(s) in '
+        line = (f'{len(self.episodes)} episodes on {self.workers} worker(s) '
+                f'({self.where}) in '
                 f'{self.wall_s:.1f} s: {sum(e.feasible for e in self.episodes)} feasible '
                 f'({100 * self.feasible_rate:.0f} %)')
         if costs:
@@ -111,7 +123,7 @@ class EpisodeRunner:
     """A loaded policy and one environment: runs, validates and scores episodes.
 
     :param spec: the scenario.
-    :param model_path: a MaskablePPO (or, with ``masking=False``, PPO) zip.
+    :param model_path: a MaskablePPO (or, with ``masking=False``, PPO) zip, or its bytes.
     :param env_overrides: the ``env`` config the policy was trained with.
     :param cost: the ScienceCost scoring J (None: the mission's, seeded ``cost_seed``).
     """
@@ -128,7 +140,8 @@ class EpisodeRunner:
         over['masking'] = bool(masking)
         self.env = make_env(spec, over, self.cost, cost_seed)
         self.masking = masking
-        self.model = (MaskablePPO if masking else PPO).load(model_path, device='cpu')
+        source = io.BytesIO(model_path) if isinstance(model_path, bytes) else model_path
+        self.model = (MaskablePPO if masking else PPO).load(source, device='cpu')
 
     def run(self, episode: int, seed: int, deterministic: bool = False,
             kept: Optional[KeptPlan] = None) -> EpisodeResult:
@@ -173,13 +186,64 @@ def _run_one(job: Tuple[int, int, bool, Optional[KeptPlan]]) -> EpisodeResult:
     return _RUNNER.run(*job)
 
 
+def run_episodes(args, jobs) -> List[EpisodeResult]:
+    """A share of a rollout's episodes in one process (a Ray task on a cluster's worker)."""
+    torch.set_num_threads(1)
+    runner = EpisodeRunner(*args)
+    return [runner.run(*job) for job in jobs]
+
+
+def _on_ray(args, jobs, connection, done: Callable[[EpisodeResult], None]) -> int:
+    """The episodes as Ray tasks, one per cluster CPU at most; ``done`` as each share ends."""
+    import ray
+    n_tasks = max(1, min(len(jobs), int(connection.cpus) or 1))
+    shares = [jobs[i::n_tasks] for i in range(n_tasks)]     # seeds interleaved over tasks
+    spec, model_path = args[0], args[1]
+    # The policy travels in the object store: a worker node need not see this file system.
+    shipped = ray.put((spec, Path(model_path).read_bytes()) + tuple(args[2:]))
+    task = ray.remote(run_episodes)
+    pending = [task.options(name=f'rollout:{k}', num_cpus=1, max_retries=3).remote(shipped,
+                                                                                   share)
+               for k, share in enumerate(shares)]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for result in ray.get(ready[0]):
+            done(result)
+    return n_tasks
+
+
+def _try_cluster(address: str, args, jobs, results: List[EpisodeResult], bar,
+                 note: Callable[[str], None]):
+    """(tasks, where) after running the episodes on the cluster, or False (then run them here)."""
+    try:
+        connection = connect(address)
+    except ClusterUnreachable as exc:
+        note(f'{exc}; rolling out locally instead')
+        return False
+    import ray
+    try:
+        def done(result: EpisodeResult) -> None:
+            results.append(result)
+            bar(result)
+        return _on_ray(args, jobs, connection, done), connection.where
+    except ray.exceptions.RayError as exc:       # the cluster failed under us: start again here
+        note(f'Ray cluster {address} failed during the rollout ({type(exc).__name__}: '
+             f'{str(exc).strip().splitlines()[0] if str(exc).strip() else ""}); '
+             'rolling out locally instead')
+        results.clear()
+        return False
+    finally:
+        disconnect(connection)
+
+
 def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any = 'auto',
             seed: int = 1000, deterministic: bool = False,
             env_overrides: Optional[Mapping[str, Any]] = None, cost: Any = None,
             cost_seed: int = 0, masking: bool = True, progress: bool = True,
             start_method: Optional[str] = None,
             on_episode: Optional[Callable[[EpisodeResult, int, int], None]] = None,
-            kept: Optional[KeptPlan] = None) -> RolloutResult:
+            kept: Optional[KeptPlan] = None, ray_address: str = '',
+            on_note: Optional[Callable[[str], None]] = None) -> RolloutResult:
     """Run ``episodes`` episodes of the policy and keep the best feasible schedule.
 
     :param workers: processes ('auto': one per core; 1: in this process).
@@ -191,6 +255,9 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     :param on_episode: called as each episode finishes: (result, done so far, total).
     :param kept: a replan: every episode starts from these approved blocks (the policy fills
         only the time they leave free).
+    :param ray_address: a Ray cluster ('host:port'): the episodes run there ('': here).
+        One that does not answer: the rollout runs here and ``on_note`` is told why.
+    :param on_note: where a note on where the rollout ran goes (default: stderr).
     :return: every episode and the best feasible one (None if none is feasible).
     """
     started = time.perf_counter()
@@ -211,12 +278,29 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
             on_episode(result, len(results), n)
 
     results: List[EpisodeResult] = []
-    if start_method is None and workers > 1:
+    notes: List[str] = []
+    where = 'this machine'
+
+    def note(text: str) -> None:
+        notes.append(text)
+        if on_note is not None:
+            on_note(text)
+        else:
+            print(f'rollout: {text}', file=sys.stderr, flush=True)
+
+    on_cluster = False
+    if ray_address:
+        on_cluster = _try_cluster(ray_address, args, jobs, results, bar, note)
+        if on_cluster:
+            workers, where = on_cluster
+    if not on_cluster and start_method is None and workers > 1:
         if default_start_method() != 'fork':
             # A process that already runs other threads cannot fork safely, and a fresh
             # interpreter per worker costs more than these episodes: run them here.
             workers = 1
-    if workers == 1:
+    if on_cluster:
+        pass
+    elif workers == 1:
         # One small MLP forward per decision: a single torch thread is fastest, and does not
         # fight whatever else the machine runs (measured beside a training run: 2.0-2.3 s per
         # one-month episode with 2 torch threads, 0.45-0.6 s with one).
@@ -239,7 +323,7 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     results.sort(key=lambda e: e.episode)
     feasible = [e for e in results if e.feasible]
     best = min(feasible, key=lambda e: (e.cost, e.episode)) if feasible else None
-    return RolloutResult(results, best, time.perf_counter() - started, workers)
+    return RolloutResult(results, best, time.perf_counter() - started, workers, where, notes)
 
 
 def _progress(total: int, enabled: bool):

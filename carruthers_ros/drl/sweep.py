@@ -326,6 +326,8 @@ class RunResult:
     held_out_J: Optional[float] = None
     held_out_J_all: List[float] = field(default_factory=list)
     stars: int = 0
+    episode_J: List[float] = field(default_factory=list)     # J (noise seed 0) per episode
+    episode_feasible: List[bool] = field(default_factory=list)
     rollout_wall_s: float = 0.0
     train_node: str = ''
     score_node: str = ''
@@ -431,7 +433,8 @@ def score_run(config: SweepConfig, run: SweepRun, trained: Mapping[str, Any]) ->
         episodes=len(ro.episodes), feasible_episodes=sum(e.feasible for e in ro.episodes),
         chosen_episode=None if k is None else ro.episodes[k].episode, select_J=select_j,
         held_out_J=float(np.mean(report)) if report else None, held_out_J_all=report,
-        stars=stars, rollout_wall_s=ro.wall_s, train_node=str(trained.get('node', '')),
+        stars=stars, episode_J=[float(e.cost) for e in ro.episodes],
+        episode_feasible=[bool(e.feasible) for e in ro.episodes], rollout_wall_s=ro.wall_s, train_node=str(trained.get('node', '')),
         score_node=status['node'], attempts=int(trained.get('attempts', 1)),
         identity=config.identity(run))
     _write_json(folder / RESULT, asdict(result))
@@ -583,13 +586,14 @@ def _ray_runs(config: SweepConfig, todo: List[SweepRun], results: Dict[str, RunR
     import ray
     # Retries: a dead worker (killed, OOM, node lost) always; an OSError (storage) too.
     retry = dict(max_retries=config.max_retries, retry_exceptions=[OSError])
-    train_task = ray.remote(train_run).options(num_cpus=config.num_cpus, **retry)
-    score_task = ray.remote(score_run).options(num_cpus=1, **retry)
+    train_task, score_task = ray.remote(train_run), ray.remote(score_run)
     cfg_ref = ray.put(config)
     pending: Dict[Any, SweepRun] = {}
     for run in todo:
-        trained = train_task.options(name=f'train:{run.key}').remote(cfg_ref, run)
-        scored = score_task.options(name=f'score:{run.key}').remote(cfg_ref, run, trained)
+        trained = train_task.options(name=f'train:{run.key}', num_cpus=config.num_cpus,
+                                     **retry).remote(cfg_ref, run)
+        scored = score_task.options(name=f'score:{run.key}', num_cpus=1,
+                                    **retry).remote(cfg_ref, run, trained)
         pending[scored] = run
     seen: Dict[str, Tuple[str, int]] = {}
     while pending:

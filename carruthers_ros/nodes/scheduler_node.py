@@ -158,7 +158,11 @@ class SchedulerNode(Node):
             reoptimise_gain=float(declare(
                 'reoptimise_gain', 0.0,
                 'also plan everything after the freeze anew and take it when its J is lower '
-                'than the repair\'s by more than this share (0: never, the plan is kept)')))
+                'than the repair\'s by more than this share (0: never, the plan is kept)')),
+            ray_address=str(declare(
+                'ray_address', '',
+                'drl: spread the Monte Carlo rollout over this Ray cluster (host:port; empty: '
+                'local workers); unreachable: local rollout, said on the status topic')))
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """Check a `ros2 param set`; apply it from the next planning cycle, or refuse it."""

@@ -16,6 +16,7 @@
     python -m carruthers_ros.tools.drl_cli train --profile small --horizon one_month --out runs/m1
     python -m carruthers_ros.tools.drl_cli rollout --model runs/m1/model.zip --out runs/m1/plan
     python -m carruthers_ros.tools.drl_cli plan --profile small --horizon two_month --out runs/m2
+    python -m carruthers_ros.tools.drl_cli sweep config/sweeps/smoke.yaml [--address HOST:PORT]
 
 ``train`` writes the model, checkpoints and logs (see carruthers_ros.drl.training);
 ``--resume`` continues from the newest checkpoint. ``rollout`` runs the Monte Carlo
@@ -23,6 +24,14 @@ rollout and writes, like the heuristics' planner: the best feasible schedule as
 JSON, its validator report, the table row (J, # stars, % of the horizon on stars,
 # activity blocks, # images) in table.md/table.json, plus rollout.json with every
 episode. ``plan`` does both. Exit status: 0 when a feasible schedule was found.
+``--ray-address`` spreads a rollout's episodes over a Ray cluster (one that does not
+answer: the rollout runs here, and says so on stderr).
+
+``sweep`` runs a sweep YAML (carruthers_ros.drl.sweep): every training a Ray task, on this
+machine's cores or, with ``--address``/``RAY_ADDRESS``, on a cluster; one line per run as
+it starts and ends, then the summary table (also in <storage>/summary.md). Runs done in an
+earlier sweep are skipped. Exit status: 0 when every run is done, 1 when one failed, 2 for
+a sweep that cannot start (a bad YAML, an address that does not answer).
 """
 
 from __future__ import annotations
@@ -36,8 +45,10 @@ from typing import Any, Dict, List, Optional
 
 import yaml
 
+from carruthers_ros.drl.cluster import ClusterUnreachable
 from carruthers_ros.drl.env import load_training_config
 from carruthers_ros.drl.rollout import rollout
+from carruthers_ros.drl.sweep import load_sweep, main_table, run_sweep
 from carruthers_ros.drl.training import ProblemSpec, train
 from carruthers_ros.tools.plan_cli import write_results
 
@@ -95,6 +106,8 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
     p.add_argument('--rollout-workers', default=None, help="processes (auto, N)")
     p.add_argument('--rollout-seed', type=int, default=None)
     p.add_argument('--deterministic', action='store_true', help='greedy actions (paper: sampled)')
+    p.add_argument('--ray-address', default='', metavar='HOST:PORT',
+                   help='spread the episodes over this Ray cluster (unreachable: run here)')
 
 
 def _do_train(options, spec: ProblemSpec):
@@ -131,7 +144,7 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
     seed = options.rollout_seed if options.rollout_seed is not None else int(cfg['seed'])
     result = rollout(spec, str(model), episodes, workers, seed, options.deterministic,
                      env_overrides=env_overrides, masking=not options.no_mask,
-                     progress=not options.no_progress)
+                     progress=not options.no_progress, ray_address=options.ray_address)
     print(result.summary(), flush=True)
     scenario, _ = spec.problem()
     out.mkdir(parents=True, exist_ok=True)
@@ -169,8 +182,21 @@ def main(argv=None) -> int:
     _add_train(p_plan)
     _add_rollout(p_plan)
     p_plan.add_argument('--out', default='runs/drl', help='run folder (plan in <out>/plan)')
+    p_sweep = sub.add_parser('sweep', help='a training sweep (YAML grid) on Ray')
+    p_sweep.add_argument('config', help='sweep YAML (e.g. config/sweeps/smoke.yaml)')
+    p_sweep.add_argument('--address', default=None, metavar='HOST:PORT',
+                         help='Ray cluster to run on (default: RAY_ADDRESS, else Ray on this '
+                              "machine's cores)")
+    p_sweep.add_argument('--storage', default=None,
+                         help="override the YAML's storage folder (every node must reach it)")
+    p_sweep.add_argument('--num-cpus', type=int, default=None,
+                         help='CPUs of a local Ray instance (default: all cores)')
+    p_sweep.add_argument('--sequential', action='store_true',
+                         help='no Ray: the runs one after the other in this process')
     options = parser.parse_args(argv)
 
+    if options.command == 'sweep':
+        return _do_sweep(options)
     started = time.perf_counter()
     try:
         if options.command == 'train':
@@ -196,6 +222,23 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f'drl: {exc}', file=sys.stderr)
         return 2
+
+
+def _do_sweep(options) -> int:
+    try:
+        config = load_sweep(options.config)
+        if options.storage:
+            config = config.with_storage(options.storage)
+        report = run_sweep(config, options.address, sequential=options.sequential,
+                           num_cpus=options.num_cpus)
+    except ClusterUnreachable as exc:
+        print(f'drl sweep: {exc}', file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f'drl sweep: {exc}', file=sys.stderr)
+        return 2
+    main_table(report)
+    return 1 if report.failed else 0
 
 
 if __name__ == '__main__':
