@@ -25,14 +25,41 @@ heuristic planning cycle or a local rollout never needs it.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Iterator, Optional, Tuple
 
 LOOPBACK = '127.0.0.1'
 DEFAULT_PORT = 6379              # Ray's GCS port when `ray start --head` is given none
 CLIENT_PORT = 10001              # Ray Client's (ray://host) default port
+
+
+# Ray's dashboard process asks the cloud metadata services (169.254.169.254,
+# metadata.google.internal) which cloud it runs on, even with usage stats off
+# (usage_stats_head -> usage_lib.get_cloud_from_metadata_requests, through `requests`). A
+# Ray node started here must send nothing off this machine, so its processes get a proxy
+# on a loopback port where nothing listens: those requests fail at once, on loopback, and
+# everything addressed to 127.0.0.1 bypasses the proxy.
+NO_EGRESS_ENV = {name: 'http://127.0.0.1:9' for name in
+                 ('HTTP_PROXY', 'HTTPS_PROXY', 'http_proxy', 'https_proxy')}
+NO_EGRESS_ENV.update({name: '127.0.0.1,localhost' for name in ('NO_PROXY', 'no_proxy')})
+
+
+@contextlib.contextmanager
+def no_egress_env() -> Iterator[None]:
+    """While Ray starts its processes here: `NO_EGRESS_ENV` in the environment they inherit."""
+    saved = {name: os.environ.get(name) for name in NO_EGRESS_ENV}
+    os.environ.update(NO_EGRESS_ENV)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 class ClusterUnreachable(ConnectionError):
@@ -131,8 +158,8 @@ def connect(address: Optional[str] = None, *, num_cpus: Optional[int] = None,
             temp_dir: Optional[str] = None, timeout_s: float = 3.0) -> Connection:
     """Join the Ray cluster at ``address`` (or ``RAY_ADDRESS``), else start Ray here.
 
-    A local instance gets ``num_cpus`` (default: this machine's cores), no dashboard, and
-    binds 127.0.0.1 only. Joining a cluster whose head is on this machine's loopback binds
+    A local instance gets ``num_cpus`` (default: this machine's cores), no dashboard, binds
+    127.0.0.1 only and sends nothing off the machine (`no_egress_env`). Joining a cluster whose head is on this machine's loopback binds
     the driver to loopback too. ``temp_dir``: Ray's session folder for a local instance
     (keep it short: Ray's socket paths must fit in about 107 characters).
 
@@ -155,8 +182,9 @@ def connect(address: Optional[str] = None, *, num_cpus: Optional[int] = None,
         kwargs.pop('include_dashboard')     # a cluster's head decides that
         ray.init(address=target, **kwargs)
     else:
-        ray.init(num_cpus=num_cpus or os.cpu_count() or 1, _node_ip_address=LOOPBACK,
-                 _temp_dir=temp_dir, **kwargs)
+        with no_egress_env():
+            ray.init(num_cpus=num_cpus or os.cpu_count() or 1, _node_ip_address=LOOPBACK,
+                     _temp_dir=temp_dir, **kwargs)
     return Connection(target, True, ray.get_runtime_context().get_node_id(),
                       float(ray.cluster_resources().get('CPU', 0)))
 
@@ -168,5 +196,5 @@ def disconnect(connection: Optional[Connection]) -> None:
         ray.shutdown()
 
 
-__all__ = ['ClusterUnreachable', 'Connection', 'check_address', 'connect', 'disconnect',
-           'resolve_address', 'split_address']
+__all__ = ['ClusterUnreachable', 'Connection', 'NO_EGRESS_ENV', 'check_address', 'connect',
+           'disconnect', 'keep_loopback', 'no_egress_env', 'resolve_address', 'split_address']

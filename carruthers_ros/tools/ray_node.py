@@ -21,7 +21,10 @@
 Every argument is Ray's (``ray start --help``). The one difference: Ray 2.60 replaces a
 node address of 127.0.0.1 by the machine's network address and binds to that, so a
 "loopback" cluster would listen on the network; here it stays on 127.0.0.1
-(`carruthers_ros.drl.cluster.keep_loopback`). On a real cluster use plain ``ray start``
+(`carruthers_ros.drl.cluster.keep_loopback`), and its processes send nothing off the
+machine: Ray's dashboard asks the cloud metadata address which cloud it is on, which a
+proxy on a dead loopback port turns into an immediate local failure
+(`carruthers_ros.drl.cluster.NO_EGRESS_ENV`). On a real cluster use plain ``ray start``
 with each machine's own address. With ``--block`` the node runs in the foreground, so
 its one process id stops it (SIGTERM), and nothing else on the machine is touched.
 """
@@ -31,11 +34,12 @@ from __future__ import annotations
 import os
 import sys
 
-from carruthers_ros.drl.cluster import keep_loopback
+from carruthers_ros.drl.cluster import NO_EGRESS_ENV, keep_loopback
 
 
 def main(argv=None) -> int:
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')
+    os.environ.update(NO_EGRESS_ENV)           # inherited by every process of the node
     keep_loopback()
     from ray.scripts.scripts import main as ray_main
     sys.argv = ['ray'] + list(sys.argv[1:] if argv is None else argv)
