@@ -599,22 +599,33 @@ def _ray_runs(config: SweepConfig, todo: List[SweepRun], results: Dict[str, RunR
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=poll_s)
         for run in pending.values():                  # starts and retries, from status.json
-            status = read_status(run.folder(config.storage))
-            mark = (status.get('phase', ''), int(status.get('attempts', 0)))
-            if status.get('state') == 'running' and mark != seen.get(run.key) and mark[1]:
-                seen[run.key] = mark
-                retry_note = f', attempt {mark[1]}' if mark[1] > 1 else ''
-                out(_line(len(results), n, 'running', run,
-                          f'{mark[0]} on node {str(status.get("node"))[:8]} (pid '
-                          f'{status.get("pid")}{retry_note})'))
+            _report_start(config, run, seen, len(results), n, out)
         for ref in ready:
             run = pending.pop(ref)
+            if run.key not in seen:                   # started and ended between two looks
+                _report_start(config, run, seen, len(results), n, out, ended=True)
             try:
                 results[run.key] = RunResult(**ray.get(ref))
                 out(_line(len(results), n, 'done', run, _done_detail(results[run.key])))
             except Exception as exc:       # RayTaskError, WorkerCrashedError: that run fails
                 results[run.key] = _failed(config, run, _error_text(exc))
                 out(_line(len(results), n, 'failed', run, results[run.key].error))
+
+
+def _report_start(config: SweepConfig, run: SweepRun, seen: Dict[str, Tuple[str, int]],
+                  i: int, n: int, out: Callable[[str], None], ended: bool = False) -> None:
+    """A 'running' line when status.json shows a new phase or attempt of ``run``."""
+    status = read_status(run.folder(config.storage))
+    mark = (str(status.get('phase', '')), int(status.get('attempts', 0)))
+    if not mark[1] or mark == seen.get(run.key):
+        return
+    if status.get('state') != 'running' and not ended:
+        return
+    seen[run.key] = mark
+    retry_note = f', attempt {mark[1]}' if mark[1] > 1 else ''
+    phase = 'training' if ended else mark[0]
+    out(_line(i, n, 'running', run, f'{phase} on node {str(status.get("node"))[:8]} (pid '
+                                    f'{status.get("pid")}{retry_note})'))
 
 
 def task_nodes(prefix: str = '') -> List[Dict[str, Any]]:
