@@ -14,7 +14,7 @@
 r"""Sweeps on Ray, measured (issue 21, docs/scale.md).
 
     .venv/bin/python bench/ray_scale.py two-node     # docs/scale-two-node.md
-    .venv/bin/python bench/ray_scale.py overhead     # runs/bench/scale/overhead.json
+    .venv/bin/python bench/ray_scale.py overhead     # runs/bench/scale/overhead-*.json
 
 * ``two-node``: a Ray cluster of two nodes on this host, a head and a worker, each started
   with `ray start` on 127.0.0.1 (carruthers_ros.tools.ray_node, in the foreground, stopped
@@ -24,8 +24,8 @@ r"""Sweeps on Ray, measured (issue 21, docs/scale.md).
 * ``overhead``: the results page's quick-profile trainings (config/sweeps/quick.yaml: one
   month, profile small, 40,000 steps, seeds 0 and 1) run once one after the other in one
   process (``--sequential``) and once as Ray tasks on a local 2-CPU instance, each in a
-  fresh process of its own; the wall times and their ratio go to
-  runs/bench/scale/overhead.json.
+  fresh process of its own (``--order`` says which first); the wall times and their
+  ratio go to runs/bench/scale/overhead-<time>.json.
 """
 
 from __future__ import annotations
@@ -249,7 +249,7 @@ def overhead(opt) -> int:
                'wall_overhead': ray_['wall_s'] / seq['wall_s'] - 1.0,
                'training_overhead': train_ray / train_seq - 1.0,
                'load_1min_after': os.getloadavg()[0]}
-    (OUT / 'overhead.json').write_text(json.dumps(summary, indent=1))
+    (OUT / f'overhead-{stamp}.json').write_text(json.dumps(summary, indent=1))
     print(f'sweep wall: sequential {seq["wall_s"]:.1f} s, Ray {ray_["wall_s"]:.1f} s '
           f'({100 * summary["wall_overhead"]:+.1f} %); training inside the tasks: '
           f'{train_seq:.1f} s vs {train_ray:.1f} s ({100 * summary["training_overhead"]:+.1f} %)')

@@ -31,6 +31,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+import yaml
 
 from carruthers_ros.cycle.request import PlannerSettings
 from carruthers_ros.drl.cluster import ClusterUnreachable, check_address, split_address
@@ -43,6 +44,10 @@ SMOKE = ROOT / 'config' / 'sweeps' / 'smoke.yaml'
 
 
 def _tiny(where, **over):
+    return parse_sweep({'sweep': _tiny_data(where, **over)})
+
+
+def _tiny_data(where, **over):
     data = {'name': 'tiny', 'storage': str(where),
             'problem': {'start_utc': '2025-11-10T00:00:00Z', 'end_utc': '2025-11-14T00:00:00Z'},
             'profile': 'smoke', 'seeds': [0], 'budgets': [128],
@@ -51,7 +56,7 @@ def _tiny(where, **over):
             'scoring': {'select_seeds': [100], 'report_seeds': [1, 2]},
             'resources': {'num_cpus': 1}, 'max_retries': 3}
     data.update(over)
-    return parse_sweep({'sweep': data})
+    return data
 
 
 def _dead_port() -> int:
@@ -157,7 +162,7 @@ def test_a_stored_result_of_another_sweep_definition_is_not_taken_as_done(tmp_pa
 # ---------------------------------------------------------------------- Ray (slow)
 
 @pytest.mark.slow
-def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path):
+def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, capsys):
     config = _tiny(tmp_path / 'ray')
     lines = []
     report = run_sweep(config, num_cpus=2, temp_dir=_ray_tmp(), out=lines.append)
@@ -181,14 +186,17 @@ def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path):
         assert any(' done ' in ln and run.key in ln for ln in lines), lines
     assert (Path(report.config.storage) / 'summary.md').read_text().count('| done |') == 2
 
-    # Run again: every run is done, nothing trains.
+    # Run again, from the command line: every run is done, nothing trains, no Ray starts.
     stamps = {r.key: (Path(report.config.storage) / r.key / 'model.zip').stat().st_mtime_ns
               for r in report.results}
-    again_lines = []
-    again = run_sweep(config, num_cpus=2, temp_dir=_ray_tmp(), out=again_lines.append)
-    assert sorted(again.skipped) == sorted(stamps)
-    assert [r.held_out_J for r in again.results] == [r.held_out_J for r in report.results]
-    assert all('finished earlier, skipped' in ln for ln in again_lines), again_lines
+    yaml_file = tmp_path / 'tiny.yaml'
+    yaml_file.write_text(yaml.safe_dump({'sweep': _tiny_data(report.config.storage)}))
+    assert drl_cli.main(['sweep', str(yaml_file)]) == 0
+    printed = capsys.readouterr().out
+    for key in stamps:
+        assert f'{key}: finished earlier, skipped' in printed, printed
+        assert f'| {key} | 0 |' in printed, 'the summary table has the run'
+    assert '2 runs on this process' not in printed and '2 done earlier' in printed, printed
     assert {k: (Path(report.config.storage) / k / 'model.zip').stat().st_mtime_ns
             for k in stamps} == stamps
 

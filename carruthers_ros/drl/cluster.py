@@ -159,9 +159,10 @@ def connect(address: Optional[str] = None, *, num_cpus: Optional[int] = None,
     """Join the Ray cluster at ``address`` (or ``RAY_ADDRESS``), else start Ray here.
 
     A local instance gets ``num_cpus`` (default: this machine's cores), no dashboard, binds
-    127.0.0.1 only and sends nothing off the machine (`no_egress_env`). Joining a cluster whose head is on this machine's loopback binds
-    the driver to loopback too. ``temp_dir``: Ray's session folder for a local instance
-    (keep it short: Ray's socket paths must fit in about 107 characters).
+    127.0.0.1 only and sends nothing off the machine (`no_egress_env`). Joining a cluster
+    whose head is on this machine's loopback binds the driver to loopback too.
+    ``temp_dir``: Ray's session folder for a local instance (keep it short: Ray's socket
+    paths must fit in about 107 characters).
 
     :raises ClusterUnreachable: the address does not answer.
     """

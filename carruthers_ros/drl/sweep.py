@@ -35,7 +35,6 @@ exception fails that run, and the rest of the sweep goes on.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import os
 import sys
@@ -48,7 +47,7 @@ import numpy as np
 import yaml
 
 from carruthers_ros.drl.cluster import Connection, connect, disconnect
-from carruthers_ros.drl.env import deep_merge, env_config, shared_cost
+from carruthers_ros.drl.env import env_config, shared_cost
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, profile_config, resolve_workers, train
 from carruthers_ros.model.schedule import schedule_of
@@ -434,7 +433,8 @@ def score_run(config: SweepConfig, run: SweepRun, trained: Mapping[str, Any]) ->
         chosen_episode=None if k is None else ro.episodes[k].episode, select_J=select_j,
         held_out_J=float(np.mean(report)) if report else None, held_out_J_all=report,
         stars=stars, episode_J=[float(e.cost) for e in ro.episodes],
-        episode_feasible=[bool(e.feasible) for e in ro.episodes], rollout_wall_s=ro.wall_s, train_node=str(trained.get('node', '')),
+        episode_feasible=[bool(e.feasible) for e in ro.episodes], rollout_wall_s=ro.wall_s,
+        train_node=str(trained.get('node', '')),
         score_node=status['node'], attempts=int(trained.get('attempts', 1)),
         identity=config.identity(run))
     _write_json(folder / RESULT, asdict(result))
@@ -539,7 +539,7 @@ def run_sweep(config: SweepConfig, address: Optional[str] = None, *,
             out(_line(len(results), n, 'done', run, 'finished earlier, skipped'))
         else:
             todo.append(run)
-    where = 'this process, one run after another'
+    where = 'this process, one run after another' if todo else 'nothing left to run'
     if sequential:
         for run in todo:
             out(_line(len(results), n, 'running', run))
@@ -639,13 +639,9 @@ def task_nodes(prefix: str = '') -> List[Dict[str, Any]]:
     return sorted(rows, key=lambda r: (r['name'], r['attempt']))
 
 
-def config_digest(config: SweepConfig) -> str:
-    """A short hash of the sweep's grid and scoring (for logs)."""
-    text = json.dumps([config.identity(r) for r in config.runs()], sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
-
-
-def main_table(report: SweepReport, stream=sys.stdout) -> None:
+def main_table(report: SweepReport, stream=None) -> None:
+    """The sweep's last words: a line of totals and the summary table (stdout)."""
+    stream = stream if stream is not None else sys.stdout
     print(f'\nsweep {report.config.name}: {len(report.results)} runs on {report.where} in '
           f'{report.wall_s:.0f} s, {len(report.failed)} failed, {len(report.skipped)} '
           f'done earlier', file=stream)
