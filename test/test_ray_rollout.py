@@ -163,6 +163,8 @@ def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env
             environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
         except OSError:
             continue                      # a worker that ended meanwhile
+        if not any(environ):
+            continue                      # an exiting process: the kernel shows no environment
         assert b'HTTP_PROXY=http://127.0.0.1:9' in environ, pid
 
 
