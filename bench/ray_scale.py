@@ -209,10 +209,14 @@ def overhead_one(opt) -> int:
     """One timed sweep in this (fresh) process; its numbers as JSON on the last line."""
     from carruthers_ros.drl.sweep import load_sweep, run_sweep
     config = load_sweep(opt.config).with_storage(opt.storage)
+    session = tempfile.mkdtemp(prefix='r21o-', dir='/tmp')      # Ray's socket paths: short
     started = time.perf_counter()
-    report = run_sweep(config, sequential=opt.mode == 'sequential', num_cpus=2,
-                       temp_dir=tempfile.mkdtemp(prefix='r21o-', dir='/tmp'))
-    wall = time.perf_counter() - started
+    try:
+        report = run_sweep(config, sequential=opt.mode == 'sequential', num_cpus=2,
+                           temp_dir=session)
+        wall = time.perf_counter() - started
+    finally:
+        shutil.rmtree(session, ignore_errors=True)
     print(json.dumps({'mode': opt.mode, 'wall_s': wall, 'where': report.where,
                       'failed': len(report.failed),
                       'runs': [{'key': r.key, 'train_wall_s': r.train_wall_s,

@@ -22,6 +22,7 @@ policy is a 128-step smoke training on the 4-day horizon.
 import json
 import os
 import secrets
+import shutil
 import socket
 import subprocess
 import sys
@@ -99,6 +100,7 @@ def head(ray_env):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
+        shutil.rmtree(temp, ignore_errors=True)
 
 
 def _tree(pid: int):

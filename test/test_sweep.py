@@ -21,6 +21,7 @@ rewards, so a training takes a fraction of a second and a run a few seconds.
 import hashlib
 import json
 import os
+import shutil
 import signal
 import socket
 import tempfile
@@ -71,8 +72,17 @@ def _policy_digest(folder: Path) -> str:
         return hashlib.sha256(z.read('policy.pth')).hexdigest()
 
 
-def _ray_tmp() -> str:
-    return tempfile.mkdtemp(prefix='r21-', dir='/tmp')     # Ray's socket paths stay short
+@pytest.fixture
+def ray_tmp():
+    """A factory of Ray session folders, short (Ray's socket paths) and removed after."""
+    made = []
+
+    def make() -> str:
+        made.append(tempfile.mkdtemp(prefix='r21-', dir='/tmp'))
+        return made[-1]
+    yield make
+    for folder in made:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 # ------------------------------------------------------------------ config (fast)
@@ -162,10 +172,11 @@ def test_a_stored_result_of_another_sweep_definition_is_not_taken_as_done(tmp_pa
 # ---------------------------------------------------------------------- Ray (slow)
 
 @pytest.mark.slow
-def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, capsys):
+def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, capsys,
+                                                                   ray_tmp):
     config = _tiny(tmp_path / 'ray')
     lines = []
-    report = run_sweep(config, num_cpus=2, temp_dir=_ray_tmp(), out=lines.append)
+    report = run_sweep(config, num_cpus=2, temp_dir=ray_tmp(), out=lines.append)
     assert not report.failed, report.table()
     assert report.where.startswith('local Ray (2 CPUs)')
     # The same runs, one after the other in this process, with the same seeds.
@@ -202,7 +213,8 @@ def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, caps
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint(tmp_path):
+def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint(tmp_path,
+                                                                                 ray_tmp):
     config = _tiny(tmp_path, variants={'paper': {}}, budgets=[10000],
                    profile_overrides={'checkpoint_every': 512})
     run = config.runs()[0]
@@ -225,7 +237,7 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
     killer = threading.Thread(target=kill_after_a_checkpoint, daemon=True)
     killer.start()
     lines = []
-    report = run_sweep(config, num_cpus=2, temp_dir=_ray_tmp(), out=lines.append)
+    report = run_sweep(config, num_cpus=2, temp_dir=ray_tmp(), out=lines.append)
     killer.join(timeout=5)
     assert killed, 'the training never reached two checkpoints'
     result = report.results[0]
@@ -239,11 +251,11 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
 
 
 @pytest.mark.slow
-def test_a_run_that_raises_fails_alone_and_the_sweep_goes_on(tmp_path):
+def test_a_run_that_raises_fails_alone_and_the_sweep_goes_on(tmp_path, ray_tmp):
     # A variant the env rejects only when it is built: the training raises, once.
     config = _tiny(tmp_path, variants={'paper': {}, 'broken': {'invalid_action': 'explode'}})
     lines = []
-    report = run_sweep(config, num_cpus=2, temp_dir=_ray_tmp(), out=lines.append)
+    report = run_sweep(config, num_cpus=2, temp_dir=ray_tmp(), out=lines.append)
     states = {r.variant: r for r in report.results}
     assert states['paper'].state == 'done'
     assert states['broken'].state == 'failed' and 'explode' in states['broken'].error
