@@ -160,14 +160,17 @@ def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env
     tree = _tree(proc.pid)
     assert not _sockets_off_loopback(tree)
     assert len(tree) > 3, tree
+    checked = 0
     for pid in tree[1:]:                  # the node's processes (the first set it in-process)
         try:
             environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
         except OSError:
             continue                      # a worker that ended meanwhile
-        if not any(environ):
-            continue                      # an exiting process: the kernel shows no environment
+        if sum(b'=' in e for e in environ) < 3:
+            continue                      # exiting, or its title written over its environment
         assert b'HTTP_PROXY=http://127.0.0.1:9' in environ, pid
+        checked += 1
+    assert checked >= 2, 'at least the GCS and the raylet were checked'
 
 
 def test_an_unreachable_cluster_leaves_the_rollout_here_and_says_so(policy, ray_env, tmp_path):
