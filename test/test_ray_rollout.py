@@ -159,18 +159,22 @@ def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env
     # requests (NO_EGRESS_ENV).
     tree = _tree(proc.pid)
     assert not _sockets_off_loopback(tree)
-    assert len(tree) > 3, tree
-    checked = 0
+    # Ray workers write their title over their environment, so the processes checked are the
+    # GCS, the raylet and the dashboard process (which sends the metadata probe).
+    checked = set()
     for pid in tree[1:]:                  # the node's processes (the first set it in-process)
         try:
+            cmdline = Path(f'/proc/{pid}/cmdline').read_bytes()
             environ = Path(f'/proc/{pid}/environ').read_bytes().split(b'\0')
         except OSError:
-            continue                      # a worker that ended meanwhile
-        if sum(b'=' in e for e in environ) < 3:
-            continue                      # exiting, or its title written over its environment
-        assert b'HTTP_PROXY=http://127.0.0.1:9' in environ, pid
-        checked += 1
-    assert checked >= 2, 'at least the GCS and the raylet were checked'
+            continue                      # a process that ended meanwhile
+        kind = next((k for k in ('gcs_server', 'raylet', 'dashboard/dashboard.py')
+                     if k.encode() in cmdline), None)
+        if kind is None or not any(environ):
+            continue
+        assert b'HTTP_PROXY=http://127.0.0.1:9' in environ, (pid, kind)
+        checked.add(kind)
+    assert checked == {'gcs_server', 'raylet', 'dashboard/dashboard.py'}, checked
 
 
 def test_an_unreachable_cluster_leaves_the_rollout_here_and_says_so(policy, ray_env, tmp_path):
