@@ -18,6 +18,7 @@ r"""Held-out J against time on stars, one curve per planner (issue #17).
     .venv/bin/python bench/star_tradeoff.py drl --model runs/exp17/NAME/model.zip --label NAME
     .venv/bin/python bench/star_tradeoff.py floor
     .venv/bin/python bench/star_tradeoff.py render     # bench/star_tradeoff.md and .png
+    .venv/bin/python bench/star_tradeoff.py pair KEY_A KEY_B [KEY_C KEY_D ...]
 
 Each point is one schedule, written as runs/bench/tradeoff/<key>.json with its placements,
 its J on every reporting noise seed (default 1-40: no planner selects on them), its star
@@ -37,6 +38,8 @@ readings (``validate_readings(...).ok``).
 
 ``render`` reads every point and writes the table (mean held-out J, paired difference to
 A-optimal without a budget with its 95 % interval, % time on stars) and the picture.
+``pair`` prints the paired difference A - B (95 % interval) of two written points, by their
+keys (the JSON file names without ``.json``), for each pair given.
 """
 
 from __future__ import annotations
@@ -331,9 +334,23 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     plt.close(fig)
 
 
+def do_pair(keys: Sequence[str]) -> None:
+    if len(keys) < 2 or len(keys) % 2:
+        raise SystemExit('pair needs KEY_A KEY_B [KEY_C KEY_D ...]')
+    for a, b in zip(keys[0::2], keys[1::2]):
+        ra, rb = (json.loads((OUT / f'{k}.json').read_text()) for k in (a, b))
+        if ra['seeds'] != rb['seeds']:
+            raise SystemExit(f'{a} and {b} were scored on different seeds')
+        d = np.asarray(ra['J']) - np.asarray(rb['J'])
+        print(f'{a} - {b}: {d.mean():+.3f} ± {interval(d):.3f} '
+              f'({len(d)} seeds; {ra["pct_time_on_stars"]:.1f} % against '
+              f'{rb["pct_time_on_stars"]:.1f} % on stars)')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render'))
+    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render', 'pair'))
+    parser.add_argument('keys', nargs='*', help='pair: point keys, A B [A B ...]')
     parser.add_argument('--horizon', default='one_month')
     parser.add_argument('--seeds', default='1-40', help='reporting noise seeds')
     parser.add_argument('--rules', default='a_optimal,d_optimal,baseline')
@@ -352,6 +369,9 @@ def main(argv=None) -> int:
     opt = parser.parse_args(argv)
     if opt.what == 'render':
         do_render(opt)
+        return 0
+    if opt.what == 'pair':
+        do_pair(opt.keys)
         return 0
     if opt.what == 'drl' and not (opt.model and opt.label):
         parser.error('drl needs --model and --label')

@@ -1,0 +1,53 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""bench/star_tradeoff.py pair: the paired difference of two written points, from their JSON."""
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench import star_tradeoff  # noqa: E402
+from bench.paired_j import interval  # noqa: E402
+
+
+def _write(folder: pathlib.Path, key: str, j, seeds=(1, 2, 3, 4), pct=50.0) -> None:
+    row = {'key': key, 'seeds': list(seeds), 'J': list(j), 'pct_time_on_stars': pct}
+    (folder / f'{key}.json').write_text(json.dumps(row))
+
+
+def test_pair_prints_the_paired_mean_and_interval(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(star_tradeoff, 'OUT', tmp_path)
+    _write(tmp_path, 'a', [11.6, 11.7, 11.5, 11.65], pct=60.0)
+    _write(tmp_path, 'b', [11.5, 11.65, 11.5, 11.6], pct=70.0)
+    assert star_tradeoff.main(['pair', 'a', 'b']) == 0
+    d = np.array([0.1, 0.05, 0.0, 0.05])
+    out = capsys.readouterr().out
+    assert f'a - b: {d.mean():+.3f} ± {interval(d):.3f}' in out
+    assert '60.0 % against 70.0 %' in out
+
+
+def test_pair_refuses_points_scored_on_other_seeds(tmp_path, monkeypatch):
+    monkeypatch.setattr(star_tradeoff, 'OUT', tmp_path)
+    _write(tmp_path, 'a', [1, 2, 3, 4])
+    _write(tmp_path, 'b', [1, 2, 3, 4], seeds=(5, 6, 7, 8))
+    with pytest.raises(SystemExit, match='different seeds'):
+        star_tradeoff.main(['pair', 'a', 'b'])
+    with pytest.raises(SystemExit, match='pair needs'):
+        star_tradeoff.main(['pair', 'a'])
