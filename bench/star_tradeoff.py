@@ -283,7 +283,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
+    fig, ax = plt.subplots(figsize=(12, 5.5), dpi=110)
     styles = {'a_optimal': ('tab:blue', 'A-optimal'), 'd_optimal': ('tab:orange', 'D-optimal'),
               'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
     for planner, (color, name) in styles.items():
@@ -309,18 +309,30 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
         ax.plot([r['pct_time_on_stars'] for r in per_s], [r['J_mean'] for r in per_s], 's',
                 mfc='none', color='tab:blue', ms=7, linestyle='none',
                 label='A-optimal (linear pacing, gain per second)')
-    drl = [r for r in pts if r['planner'] == 'drl']
-    for n, r in enumerate(sorted(drl, key=lambda r: r['J_mean'])):
+    drl = sorted((r for r in pts if r['planner'] == 'drl'), key=lambda r: r['label'])
+    key = []                                     # numbered: the labels crowd at 68-72 %
+    for n, r in enumerate(drl, 1):
         ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
                 linestyle='none')
-        ax.annotate(r['label'].replace('DRL ', ''), (r['pct_time_on_stars'], r['J_mean']),
-                    textcoords='offset points', xytext=(6, 6 if n % 2 else -9), fontsize=7,
-                    color='tab:red')
+        ax.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), textcoords='offset points',
+                    xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
+        key.append(f'{n:2d}  {r["label"].replace("DRL ", "")}  '
+                   f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
+    if key:
+        fig.text(0.66, 0.93, 'DRL points (J, % on stars)\n' + '\n'.join(key), fontsize=6.5,
+                 va='top', ha='left', family='monospace', color='tab:red')
     if drl:
         ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
                 label='DRL (best of 50 on selection seeds)')
     if any(not r['feasible'] for r in pts):
         ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
+    ref = [r for r in pts if r['planner'] == 'a_optimal' and r.get('budget') == 1.0]
+    if ref:                                      # issue #17's must-show: J <= A-optimal's at
+        x0 = 0.85 * ref[0]['pct_time_on_stars']  # <= 0.85x its time on stars
+        lo = floor['J_mean'] if floor else ref[0]['J_mean'] - 0.2
+        ax.fill_between([ax.get_xlim()[0], x0], lo, ref[0]['J_mean'], color='tab:green',
+                        alpha=0.08, lw=0, label=f'target: J <= {ref[0]["J_mean"]:.3f} at '
+                        f'<= {x0:.1f} % (0.85x A-optimal)')
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
@@ -328,8 +340,8 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
     ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc='lower left')
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))
+    fig.subplots_adjust(left=0.06, right=0.64, top=0.93, bottom=0.1)
     fig.savefig(png)
     plt.close(fig)
 
