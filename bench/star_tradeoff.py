@@ -318,6 +318,30 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                     xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
         key.append(f'{n:2d}  {r["label"].replace("DRL ", "")}  '
                    f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
+    near = [r for r in drl if 66 <= r['pct_time_on_stars'] <= 74 and r['J_mean'] < 11.7]
+    if len(near) > 3:                            # the crowd at 66-74 %, enlarged
+        ins = ax.inset_axes([0.67, 0.035, 0.31, 0.28])
+        for planner, color in (('a_optimal', 'tab:blue'), ('d_optimal', 'tab:orange'),
+                               ('cpsat', 'tab:green')):
+            sel = sorted((r for r in pts if r['planner'] == planner
+                          and r.get('rank', 'gain') == 'gain'
+                          and (r.get('pacing') in ('linear', None)
+                               or r.get('budget') == 1.0)),
+                         key=lambda r: r['pct_time_on_stars'])   # the paced curves
+            ins.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], '-o',
+                     color=color, ms=3)
+        for n, r in enumerate(drl, 1):
+            if r in near:
+                ins.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=9,
+                         color='tab:red', linestyle='none')
+                ins.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), fontsize=6,
+                             textcoords='offset points', xytext=(3, 3), color='tab:red')
+        lo = min(r['J_mean'] for r in near) - 0.08
+        ins.set_xlim(66, 74)
+        ins.set_ylim(lo, max(r['J_mean'] for r in near) + 0.015)
+        ins.tick_params(labelsize=6)
+        ins.grid(alpha=0.3)
+        ax.indicate_inset_zoom(ins, edgecolor='gray')
     if key:
         fig.text(0.66, 0.93, 'DRL points (J, % on stars)\n' + '\n'.join(key), fontsize=6.5,
                  va='top', ha='left', family='monospace', color='tab:red')
