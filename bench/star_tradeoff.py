@@ -18,6 +18,7 @@ r"""Held-out J against time on stars, one curve per planner (issue #17).
     .venv/bin/python bench/star_tradeoff.py drl --model runs/exp17/NAME/model.zip --label NAME
     .venv/bin/python bench/star_tradeoff.py floor
     .venv/bin/python bench/star_tradeoff.py render     # bench/star_tradeoff.md and .png
+    .venv/bin/python bench/star_tradeoff.py pair KEY_A KEY_B [KEY_C KEY_D ...]
 
 Each point is one schedule, written as runs/bench/tradeoff/<key>.json with its placements,
 its J on every reporting noise seed (default 1-40: no planner selects on them), its star
@@ -37,6 +38,8 @@ readings (``validate_readings(...).ok``).
 
 ``render`` reads every point and writes the table (mean held-out J, paired difference to
 A-optimal without a budget with its 95 % interval, % time on stars) and the picture.
+``pair`` prints the paired difference A - B (95 % interval) of two written points, by their
+keys (the JSON file names without ``.json``), for each pair given.
 """
 
 from __future__ import annotations
@@ -281,7 +284,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
+    fig, ax = plt.subplots(figsize=(12, 5.5), dpi=110)
     styles = {'a_optimal': ('tab:blue', 'A-optimal'), 'd_optimal': ('tab:orange', 'D-optimal'),
               'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
     for planner, (color, name) in styles.items():
@@ -307,18 +310,54 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
         ax.plot([r['pct_time_on_stars'] for r in per_s], [r['J_mean'] for r in per_s], 's',
                 mfc='none', color='tab:blue', ms=7, linestyle='none',
                 label='A-optimal (linear pacing, gain per second)')
-    drl = [r for r in pts if r['planner'] == 'drl']
-    for n, r in enumerate(sorted(drl, key=lambda r: r['J_mean'])):
+    drl = sorted((r for r in pts if r['planner'] == 'drl'), key=lambda r: r['label'])
+    key = []                                     # numbered: the labels crowd at 68-72 %
+    for n, r in enumerate(drl, 1):
         ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
                 linestyle='none')
-        ax.annotate(r['label'].replace('DRL ', ''), (r['pct_time_on_stars'], r['J_mean']),
-                    textcoords='offset points', xytext=(6, 6 if n % 2 else -9), fontsize=7,
-                    color='tab:red')
+        ax.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), textcoords='offset points',
+                    xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
+        key.append(f'{n:2d}  {r["label"].replace("DRL ", "")}  '
+                   f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
+    near = [r for r in drl if 66 <= r['pct_time_on_stars'] <= 74 and r['J_mean'] < 11.7]
+    if len(near) > 3:                            # the crowd at 66-74 %, enlarged
+        ins = ax.inset_axes([0.67, 0.035, 0.31, 0.28])
+        for planner, color in (('a_optimal', 'tab:blue'), ('d_optimal', 'tab:orange'),
+                               ('cpsat', 'tab:green')):
+            sel = sorted((r for r in pts if r['planner'] == planner
+                          and r.get('rank', 'gain') == 'gain'
+                          and (r.get('pacing') in ('linear', None)
+                               or r.get('budget') == 1.0)),
+                         key=lambda r: r['pct_time_on_stars'])   # the paced curves
+            ins.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], '-o',
+                     color=color, ms=3)
+        for n, r in enumerate(drl, 1):
+            if r in near:
+                ins.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=9,
+                         color='tab:red', linestyle='none')
+                ins.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), fontsize=6,
+                             textcoords='offset points', xytext=(3, 3), color='tab:red')
+        lo = min(r['J_mean'] for r in near) - 0.08
+        ins.set_xlim(66, 74)
+        ins.set_ylim(lo, max(r['J_mean'] for r in near) + 0.015)
+        ins.tick_params(labelsize=6)
+        ins.grid(alpha=0.3)
+        ax.indicate_inset_zoom(ins, edgecolor='gray')
+    if key:
+        fig.text(0.66, 0.93, 'DRL points (J, % on stars)\n' + '\n'.join(key), fontsize=6.5,
+                 va='top', ha='left', family='monospace', color='tab:red')
     if drl:
         ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
                 label='DRL (best of 50 on selection seeds)')
     if any(not r['feasible'] for r in pts):
         ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
+    ref = [r for r in pts if r['planner'] == 'a_optimal' and r.get('budget') == 1.0]
+    if ref:                                      # issue #17's must-show: J <= A-optimal's at
+        x0 = 0.85 * ref[0]['pct_time_on_stars']  # <= 0.85x its time on stars
+        lo = floor['J_mean'] if floor else ref[0]['J_mean'] - 0.2
+        ax.fill_between([ax.get_xlim()[0], x0], lo, ref[0]['J_mean'], color='tab:green',
+                        alpha=0.08, lw=0, label=f'target: J <= {ref[0]["J_mean"]:.3f} at '
+                        f'<= {x0:.1f} % (0.85x A-optimal)')
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
@@ -326,15 +365,29 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
     ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc='lower left')
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))
+    fig.subplots_adjust(left=0.06, right=0.64, top=0.93, bottom=0.1)
     fig.savefig(png)
     plt.close(fig)
 
 
+def do_pair(keys: Sequence[str]) -> None:
+    if len(keys) < 2 or len(keys) % 2:
+        raise SystemExit('pair needs KEY_A KEY_B [KEY_C KEY_D ...]')
+    for a, b in zip(keys[0::2], keys[1::2]):
+        ra, rb = (json.loads((OUT / f'{k}.json').read_text()) for k in (a, b))
+        if ra['seeds'] != rb['seeds']:
+            raise SystemExit(f'{a} and {b} were scored on different seeds')
+        d = np.asarray(ra['J']) - np.asarray(rb['J'])
+        print(f'{a} - {b}: {d.mean():+.3f} ± {interval(d):.3f} '
+              f'({len(d)} seeds; {ra["pct_time_on_stars"]:.1f} % against '
+              f'{rb["pct_time_on_stars"]:.1f} % on stars)')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render'))
+    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render', 'pair'))
+    parser.add_argument('keys', nargs='*', help='pair: point keys, A B [A B ...]')
     parser.add_argument('--horizon', default='one_month')
     parser.add_argument('--seeds', default='1-40', help='reporting noise seeds')
     parser.add_argument('--rules', default='a_optimal,d_optimal,baseline')
@@ -355,6 +408,9 @@ def main(argv=None) -> int:
     opt = parser.parse_args(argv)
     if opt.what == 'render':
         do_render(opt)
+        return 0
+    if opt.what == 'pair':
+        do_pair(opt.keys)
         return 0
     if opt.what == 'drl' and not (opt.model and opt.label):
         parser.error('drl needs --model and --label')
