@@ -68,11 +68,12 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
-from carruthers_ros.model.builder import TAIL, MaskTables, ScheduleBuilder, _diff
+from carruthers_ros.model.builder import (TAIL, DroppedBlock, KeptPlan, MaskTables,
+                                         ScheduleBuilder, _diff)
 from carruthers_ros.model.cost import observations_from_images
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario
-from carruthers_ros.model.schedule import Schedule, schedule_of
+from carruthers_ros.model.schedule import EARTH, Schedule, schedule_of
 from carruthers_ros.model.validator import PAPER, validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
@@ -104,6 +105,9 @@ class CpsatConfig:
     paper_rounds: int = 4
     paper_round_s: float = 30.0
     seed: int = 0
+    # A repair (CpsatPlanner(kept=...)): the heuristic whose repair judges which kept blocks
+    # survive (the builder's judgement) and, run on the slot grid, gives the hint.
+    repair_heuristic: str = 'a_optimal'
     # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
     # (its pacing applies to the grid hint only), 1: no constraint.
     star_budget: Optional[float] = None
@@ -249,12 +253,18 @@ def _star_budget(counts: np.ndarray, budget: int) -> np.ndarray:
 
 
 class CpsatPlanner:
-    """Builds the CP-SAT model once; solve() runs it with a time limit (and a hint)."""
+    """Builds the CP-SAT model once; solve() runs it with a time limit (and a hint).
+
+    With ``kept`` (a replan, model.builder.KeptPlan) the model is a repair: the kept blocks
+    that survive the change are fixed intervals at their exact seconds, and the solver fills
+    only the time they leave free (`repair`, docs/replanning.md).
+    """
 
     def __init__(self, scenario: Scenario, cost=None, tables: Optional[MaskTables] = None,
                  config: Optional[CpsatConfig] = None,
                  hint: Union[PlanResult, Placements, str, None] = 'grid',
-                 progress: Optional[Callable[[str], None]] = None):
+                 progress: Optional[Callable[[str], None]] = None,
+                 kept: Optional[KeptPlan] = None):
         try:
             from ortools.sat.python import cp_model
         except ImportError as exc:                                     # pragma: no cover
@@ -269,30 +279,84 @@ class CpsatPlanner:
         self.star_budget = budget
         self.tables = tables or MaskTables(scenario)
         self.progress = progress or (lambda message: None)
+        if isinstance(hint, str) and hint != 'grid':
+            raise ValueError(f"hint must be a PlanResult, placements, 'grid' or None, "
+                             f"got {hint!r}")
         started = time.perf_counter()
         self._geometry()
-        self.grid_result: Optional[PlanResult] = None       # set when the grid is the hint
         self.left_out: set = set()                           # candidates the hold cuts forbid
+        self._setup(kept, hint)
+        self.build_s = time.perf_counter() - started
+
+    def _setup(self, kept: Optional[KeptPlan],
+               hint: Union[PlanResult, Placements, str, None]) -> None:
+        """Judge the kept blocks (a repair), make the hint, the candidates and the model."""
+        self.grid_result: Optional[PlanResult] = None       # set when the grid is the hint
         self.extra_slots: List[Tuple[int, int]] = []
+        self._judge(kept)
+        self._fixed_geometry()
         self.hint_source = 'none' if hint is None else (hint if isinstance(hint, str)
                                                          else 'given')
         if isinstance(hint, str):
-            if hint != 'grid':
-                raise ValueError(f"hint must be a PlanResult, placements, 'grid' or None, "
-                                 f"got {hint!r}")
             hint = self.grid_hint()
-        self.hint_placements = _placements_of(hint)
+        # The fixed blocks are constants of the model, not hinted decisions.
+        fixed = set(self.fixed)
+        self.hint_placements = [p for p in _placements_of(hint) if p not in fixed]
         self._candidates()
         self._build()
-        self.build_s = time.perf_counter() - started
+
+    def _judge(self, kept: Optional[KeptPlan]) -> None:
+        """The kept blocks the repair model fixes, and those it drops, with the reasons.
+
+        Which kept blocks survive a change is the schedule builder's judgement, and the
+        heuristic repair is where it is made: a block the new blackouts rule out, one the
+        power budget or SCI-5 no longer allows when the clock reaches it, a kept star that
+        gives way to a required sequence (`ScheduleBuilder.make_room`), and the blocks the
+        validator's findings name. So the heuristic repair runs first (its rule:
+        ``CpsatConfig.repair_heuristic``), and the model fixes exactly the kept blocks its
+        result keeps, at their exact seconds; the solver then re-plans all the rest.
+        """
+        self.kept = kept
+        self.fixed: List[Tuple[int, int]] = []
+        self.dropped: List[DroppedBlock] = []
+        self.judged: Optional[PlanResult] = None
+        self.freeze_cell = 0
+        self.replacements = 0
+        if kept is None:
+            return
+        t = self.tables
+        started = time.perf_counter()
+        rule = self.config.repair_heuristic if self.cost is not None else 'baseline'
+        planner = HeuristicPlanner(self.scenario, rule, cost=self.cost, tables=t,
+                                   seed=self.config.seed, star_budget=self.star_budget)
+        judged = planner.repair(kept)
+        placed = set(judged.placements)
+        pins = set(kept.pins)
+        # Before the freeze nothing new starts, except where a frozen block had to go (safety
+        # first): the builder's replacement there is fixed too, the solver adds nothing.
+        self.fixed = sorted((p for p in placed if p in pins or p[1] < kept.freeze_s),
+                            key=lambda p: (p[1], p[0]))
+        self.replacements = sum(1 for p in self.fixed if p not in pins)
+        self.dropped = [d for d in judged.dropped if (d.block, d.start) in pins]
+        named = {(d.block, d.start) for d in self.dropped}
+        self.dropped += [DroppedBlock(b, s, s < kept.freeze_s, 'not kept by the heuristic repair')
+                         for b, s in sorted(pins - placed - named, key=lambda p: p[1])]
+        self.freeze_cell = -(-int(kept.freeze_s) // t.step)
+        self.judged = judged
+        self.progress(f'cpsat repair: {len(self.fixed)} of {len(pins)} kept blocks fixed '
+                      f'({judged.method} repair {"feasible" if judged.feasible else "infeasible"}'
+                      f', J = {judged.cost:.4f}, {time.perf_counter() - started:.1f} s)')
 
     def grid_hint(self) -> PlanResult:
-        """The A-optimal heuristic on the slot grid (baseline rule without a cost)."""
+        """The A-optimal heuristic on the slot grid (baseline rule without a cost); in a
+        repair, its repair around the fixed blocks (new blocks on the grid only)."""
         started = time.perf_counter()
         rule = 'a_optimal' if self.cost is not None else 'baseline'
         result = grid_heuristic(self.scenario, self.cost, rule, tables=self.tables,
                                 slot_s=self.config.slot_s, seed=self.config.seed,
-                                star_budget=self.star_budget)
+                                star_budget=self.star_budget,
+                                fixed=(KeptPlan(tuple(self.fixed), self.kept.freeze_s)
+                                       if self.kept is not None else None))
         verdict = ('validator clean' if result.feasible else
                    'breaks ' + ', '.join(result.report.constraints))
         self.progress(f'cpsat grid hint ({result.method}): {verdict}, J = {result.cost:.3f}, '
@@ -328,10 +392,76 @@ class CpsatPlanner:
         self.unobservable = [sc.blocks[b].block_id for b in self.sci4_blocks
                              if not t.static_ok[:, b].any()]
 
+    def _fixed_geometry(self) -> None:
+        """Cells of the fixed blocks (a repair): footprint, first image, pointing span.
+
+        """
+        t, G = self.tables, self.G
+        self.f_block = np.array([b for b, _ in self.fixed], dtype=np.int64)
+        self.f_start = np.array([s // t.step for _, s in self.fixed], dtype=np.int64)
+        b, c = self.f_block, self.f_start
+        self.f_end = c + t.end[b]
+        self.f_first = c + t.first[b]
+        self.f_span_a = self.f_first
+        self.f_span_b = self.f_end + t.tail           # until _fixed_spans knows the free slots
+        self.f_kind = [t.kind[int(k)] for k in b]
+        self.f_positive = t.all_r1[c, b] if len(b) else np.zeros(0, dtype=bool)
+        self.f_last_r1 = t.last_r1[c, b] if len(b) else np.zeros(0, dtype=bool)
+
+    def _fixed_spans(self, free: np.ndarray) -> None:
+        """A fixed block's span runs, like a candidate's, to where the next block can start
+        plus its lead-in: the next fixed block's start, else the first slot after it where
+        any candidate may start (in frozen time none may: the hold lasts), and no later than
+        the next blackout's start. The hold of both readings when the next block follows as
+        soon as it can."""
+        t, G = self.tables, self.G
+        if not len(self.f_block):
+            return
+        n_slots = free.shape[0]
+        nxt = np.full(n_slots + 1, n_slots, dtype=np.int64)       # first slot >= j with one
+        idx = np.flatnonzero(free.any(axis=1))
+        nxt[idx] = idx
+        nxt = np.minimum.accumulate(nxt[::-1])[::-1]
+        slot = np.minimum(-(-self.f_end // G), n_slots)
+        follow = np.minimum(nxt[slot] * G, np.r_[self.f_start[1:], [t.n_cells]])
+        bo = np.array(sorted(w.start // t.step for w in self.scenario.blackouts.windows)
+                      + [t.n_cells], dtype=np.int64)
+        blackout = bo[np.searchsorted(bo, self.f_end, side='left')]
+        self.f_span_b = np.minimum(np.minimum(follow + t.tail, blackout), t.n_cells)
+
+    def _free_slots(self) -> np.ndarray:
+        """(n_slots, n_blocks): where a new block may start. Everywhere ``static_ok`` holds
+        for a plan from scratch; in a repair, only in the time the fixed blocks leave free,
+        after the freeze, no second Earth sequence on a day that keeps its own, no kept
+        SCI-4 target again."""
+        t, G = self.tables, self.G
+        ok = t.static_ok[::G].copy()
+        if self.kept is None:
+            return ok
+        n_slots = ok.shape[0]
+        starts = np.arange(n_slots, dtype=np.int64) * G
+        occupied = np.zeros(t.n_cells + t.pad + 1, dtype=np.int64)
+        for a, e in zip(self.f_start, self.f_end):
+            occupied[a:e] = 1
+        cum = np.zeros(len(occupied) + 1, dtype=np.int64)
+        np.cumsum(occupied, out=cum[1:])
+        for b in range(t.n_blocks):
+            e = np.minimum(starts + t.end[b], len(occupied))
+            ok[:, b] &= cum[e] == cum[starts]
+        ok[starts < self.freeze_cell] = False
+        earth_days = {int(f // t.day) for f, k in zip(self.f_first, self.f_kind)
+                      if k == EARTH_KIND}
+        day_of = (starts + t.first[t.earth_block]) // t.day
+        ok[np.isin(day_of, sorted(earth_days)), t.earth_block] = False
+        for b in {int(b) for b in self.f_block if t.is_sci4[b]}:
+            ok[:, b] = False
+        return ok
+
     # ---------------------------------------------------------------- candidates
     def _candidates(self) -> None:
         t, cfg, G = self.tables, self.config, self.G
-        grid_ok = t.static_ok[::G]                                # (n_slots, n_blocks)
+        grid_ok = self._free_slots()                              # (n_slots, n_blocks)
+        self._fixed_spans(grid_ok)
         chosen: List[Tuple[np.ndarray, np.ndarray]] = []
         rng = np.random.default_rng(cfg.seed)
         # Stars: a budget spread evenly over each star's feasible slots.
@@ -415,9 +545,15 @@ class CpsatPlanner:
         self.c_positive = t.all_r1[self.c_start, b]
         self._star_cand = [i for i in range(self.n_cand) if kinds[i] == STAR]
         self.span_a = self.c_start + t.first[b]
-        # The pointing span runs to the next slot (where the next block can start) plus that
-        # block's lead-in: the hold of both readings when the next block follows at once.
-        self.span_b = np.minimum((self.c_last_slot + 1) * G + t.tail, t.n_cells)
+        # The pointing span runs to the next slot (where the next block can start, or a
+        # fixed block's start before it) plus that block's lead-in: the hold of both
+        # readings when the next block follows at once.
+        follow = (self.c_last_slot + 1) * G
+        if len(self.f_start):
+            k = np.searchsorted(self.f_start, self.c_end, side='left')
+            after = np.r_[self.f_start, np.array([t.n_cells], dtype=np.int64)][k]
+            follow = np.minimum(follow, after)
+        self.span_b = np.minimum(follow + t.tail, t.n_cells)
         self.c_day = self.span_a // t.day
 
     # ------------------------------------------------------------------- model
@@ -457,8 +593,13 @@ class CpsatPlanner:
         earth_by_day = defaultdict(list)
         for i in by_kind[EARTH_KIND]:
             earth_by_day[int(self.c_day[i])].append(x[i])
+        # A day whose Earth sequence is fixed has no Earth candidate (`_free_slots`).
+        kept_days = {int(f // t.day) for f, k in zip(self.f_first, self.f_kind)
+                     if k == EARTH_KIND}
         for d in range(-(-t.n_cells // t.day)):
             lits = earth_by_day.get(d, [])
+            if d in kept_days:
+                continue
             if d < full_days:
                 if lits:
                     m.AddExactlyOne(lits)
@@ -470,18 +611,27 @@ class CpsatPlanner:
         for i in range(n):
             by_block[int(self.cb[i])].append(i)
         self.by_block = by_block
+        fixed_blocks = set(self.f_block.tolist())
+        no_room = []
         for b in self.sci4_blocks:
             if by_block.get(b):
                 m.AddExactlyOne([x[i] for i in by_block[b]])
+            elif (b not in fixed_blocks and self.kept is not None
+                  and self.scenario.blocks[b].block_id not in self.unobservable):
+                no_room.append(self.scenario.blocks[b].block_id)
         if self.unobservable:
             self.notes.append('SCI-4 cannot be met in this horizon: no feasible slot for '
                               + ', '.join(self.unobservable))
+        if no_room:
+            self.notes.append('SCI-4 cannot be met in the time the kept blocks leave free: '
+                              'no slot for ' + ', '.join(no_room))
 
         if self.star_budget.active:
             span = {int(b): star_seconds(self.scenario.blocks[int(b)])
-                    for b in set(self.cb[self._star_cand].tolist())}
+                    for b in set(self.cb[self._star_cand].tolist()) | fixed_blocks}
+            fixed_s = sum(span[int(b)] for b in self.f_block.tolist())
             m.Add(sum(span[int(self.cb[i])] * x[i] for i in self._star_cand)
-                  <= int(self.star_budget.fraction * self.scenario.horizon))
+                  <= max(0, int(self.star_budget.fraction * self.scenario.horizon) - fixed_s))
         self._power_budgets()
         self._power5()
         self._power2()
@@ -491,24 +641,27 @@ class CpsatPlanner:
     # POWER-3 / POWER-4: regime seconds of each candidate's span per fixed block.
     def _power_budgets(self) -> None:
         t, lim, m, x = self.tables, self.limits, self.model, self.x
-        rows = t.target_index[self.cb]
         for k, size, limit in ((2, t.day, lim.regime2_per_day // t.step),
                                (3, t.period, lim.regime3_per_period // t.step)):
             terms = defaultdict(list)
-            a, b = self.span_a, self.span_b
-            blk = a // size
-            edge = (blk + 1) * size
-            first = _diff(t.cum[k], rows, a, np.minimum(b, edge)).astype(np.int64)
-            second = np.where(b > edge, _diff(t.cum[k], rows, np.minimum(edge, b), b), 0)
-            for i in np.flatnonzero(first > 0).tolist():
-                terms[int(blk[i])].append((x[i], int(first[i])))
-            for i in np.flatnonzero(second > 0).tolist():
-                terms[int(blk[i]) + 1].append((x[i], int(second[i])))
-            for _, tl in sorted(terms.items()):
-                # Skip the days / 28-day blocks where even every candidate at once fits.
-                if sum(c for _, c in tl) <= limit:
+            for i, blk, cells in _split_spans(t, k, size, self.cb, self.span_a, self.span_b):
+                terms[blk].append((x[i], cells))
+            # The fixed blocks' regime time is a constant part of each budget.
+            used = defaultdict(int)
+            for _, blk, cells in _split_spans(t, k, size, self.f_block, self.f_span_a,
+                                              self.f_span_b):
+                used[blk] += cells
+            for blk in sorted(set(terms) | set(used)):
+                tl, room = terms.get(blk, []), limit - used.get(blk, 0)
+                if room < 0:
+                    self.notes.append(f'POWER-{k + 1}: the fixed blocks alone exceed the '
+                                      f'regime-{k} budget of block {blk} by {-room * t.step} s')
+                    m.AddBoolOr([])                     # the model is infeasible: say so
                     continue
-                m.Add(sum(c * v for v, c in tl) <= limit)
+                # Skip the days / 28-day blocks where even every candidate at once fits.
+                if sum(c for _, c in tl) <= room:
+                    continue
+                m.Add(sum(c * v for v, c in tl) <= room)
 
     # POWER-5: 8 h Regime-1 recovery stretches, disjoint from all non-Regime-1 pointing.
     def _power5(self) -> None:
@@ -540,6 +693,14 @@ class CpsatPlanner:
             bad = np.flatnonzero(regime[rows[i], a[i]:b[i]] != 1)
             lo, hi = int(a[i] + bad[0]), int(a[i] + bad[-1] + 1)
             intervals.append(m.NewOptionalFixedSizeIntervalVar(lo, hi - lo, x[i], ''))
+        # The fixed blocks' hulls are where no recovery stretch can be, whatever is chosen.
+        f_rows = t.target_index[self.f_block]
+        fa, fb = self.f_span_a, self.f_span_b
+        for i in range(len(self.f_block)):
+            bad = np.flatnonzero(regime[f_rows[i], fa[i]:fb[i]] != 1)
+            if len(bad):
+                lo, hi = int(fa[i] + bad[0]), int(fa[i] + bad[-1] + 1)
+                intervals.append(m.NewFixedSizeIntervalVar(lo, hi - lo, ''))
         self.n_bad_hulls = len(intervals)
         if not intervals:
             return
@@ -572,9 +733,16 @@ class CpsatPlanner:
 
     # POWER-2: chains of negative blocks with no positive event in between last <= 8 h.
     def _power2(self) -> None:
+        """Chain state slot by slot: ``o`` (a chain is open after the slot) and ``cs`` (the
+        cell of its first negative image). In a slot, a blackout comes first (it started
+        before or at the boundary), then a candidate's first image at the boundary, then a
+        fixed block's first image inside the slot (never both: they would overlap). A fixed
+        block follows the builder: negative unless each image has Regime-1 time, and a
+        negative one whose last image has Regime-1 time closes its chain."""
         t, lim, m, x, G = self.tables, self.limits, self.model, self.x, self.G
         neg = np.flatnonzero(~self.c_positive)
-        if not len(neg):
+        f_neg = np.flatnonzero(~self.f_positive)
+        if not len(neg) and not len(f_neg):
             return
         slot_s = self.config.slot_s
         ns = defaultdict(list)
@@ -583,43 +751,60 @@ class CpsatPlanner:
             (br if self.c_positive[i] else ns)[int(self.c_first_slot[i])].append(x[i])
         # A blackout is a positive event; one starting inside a slot closes from the next.
         br_const = {-(-w.start // slot_s) for w in self.scenario.blackouts.windows}
-        ends = defaultdict(list)
         limit = lim.power_negative_max // t.step                  # cells
+        ends = defaultdict(list)
         for i in neg.tolist():
-            je = int(self.c_end_slot[i])
-            r = int(self.c_end[i] - je * G)                       # cells of the end slot used
-            ends[je].append((x[i], (limit - r) // G))
-        first_neg = int(self.c_first_slot[neg].min())
-        last_end = max(ends)
-        # open: a chain is open after slot j; cs: the slot of its first (negative) image.
-        open_prev, cs_prev = 0, m.NewConstant(0)
-        for j in range(first_neg, last_end + 1):
+            ends[int(self.c_end_slot[i])].append((x[i], int(self.c_end[i]) - limit))
+        fixed_at = {int(f // G): k for k, f in enumerate(self.f_first.tolist())}
+        # Before the first negative first image no chain is open (none is at t0).
+        first = min([int(self.c_first_slot[i]) for i in neg.tolist()]
+                    + [int(self.f_first[k] // G) for k in f_neg[:1]])
+        last = max(list(ends) + [int(self.f_first[k] // G) for k in f_neg[-1:]])
+        open_prev, cs_prev = 0, 0            # literal or 0/1; cell (IntVar or int)
+        for j in range(first, last + 1):
             ns_l = self._literal(ns.get(j, []))
             br_l = 1 if j in br_const else self._literal(br.get(j, []))
-            if _zero(ns_l) and _zero(br_l):
-                o, cs = open_prev, cs_prev                        # nothing happens here
-            elif _zero(ns_l):
-                # Only a positive event can happen: open = open_prev and not br.
-                o = 0 if (_zero(open_prev) or _one(br_l)) else _and_not(m, open_prev, br_l)
+            # The chain goes on from the previous slot unless a positive event breaks it; a
+            # negative first image here starts one if none goes on.
+            cont = _conj(m, open_prev, _neg(br_l))
+            o = _disj(m, ns_l, cont)
+            if _zero(ns_l) or _one(cont):
                 cs = cs_prev
+            elif _zero(cont):
+                cs = j * G
             else:
-                # o = ns or (open_prev and not br); a positive event in the slot comes first.
-                o = m.NewBoolVar(f'open{j}')
-                cs = m.NewIntVar(0, self.n_slots, f'cs{j}')
-                m.AddImplication(ns_l, o)
-                m.Add(o <= ns_l + open_prev)
-                m.Add(o <= ns_l + 1 - br_l)
-                m.Add(o >= open_prev - br_l)
-                fresh = [ns_l] + ([] if _zero(open_prev) else [_not(open_prev)])
-                m.Add(cs == j).OnlyEnforceIf(fresh)
-                if not _zero(br_l) and not _one(br_l):
-                    m.Add(cs == j).OnlyEnforceIf([ns_l, br_l])
-                if not _zero(open_prev) and not _one(br_l):
-                    cont = [open_prev] + ([] if _zero(br_l) else [_not(br_l)])
-                    m.Add(cs == cs_prev).OnlyEnforceIf(cont)
-            for lit, amax in ends.get(j, []):
-                m.Add(cs >= j - amax).OnlyEnforceIf(lit)
+                cs = m.NewIntVar(0, t.n_cells, f'cs{j}')
+                m.Add(cs == cs_prev).OnlyEnforceIf(cont)
+                m.Add(cs == j * G).OnlyEnforceIf(cont.Not())
+            k = fixed_at.get(j)
+            if k is not None:
+                o, cs = self._fixed_chain(k, o, cs, limit)
+            for lit, lowest in ends.get(j, []):
+                _at_least(m, cs, lowest, [lit])
             open_prev, cs_prev = o, cs
+
+    def _fixed_chain(self, k: int, o, cs, limit: int):
+        """The chain state after fixed block k's first image, given the state before it."""
+        m = self.model
+        if self.f_positive[k]:
+            return 0, cs
+        a, e = int(self.f_first[k]), int(self.f_end[k])
+        lowest = e - limit                    # the chain it ends must start at or after this
+        if _one(o):
+            start = cs
+        elif _zero(o):
+            start = a
+        else:
+            start = m.NewIntVar(0, self.tables.n_cells, '')
+            m.Add(start == cs).OnlyEnforceIf(o)
+            m.Add(start == a).OnlyEnforceIf(o.Not())
+        if isinstance(start, int) and start < lowest:
+            self.notes.append(f'POWER-2: the fixed block '
+                              f'{self.scenario.blocks[int(self.f_block[k])].block_id} at '
+                              f'{int(self.f_start[k]) * self.tables.step} s ends a negative '
+                              'chain of more than 8 h')
+        _at_least(m, start, lowest, [])
+        return (0, start) if self.f_last_r1[k] else (1, start)
 
     def _literal(self, terms: List[object]):
         """0 for no terms, the literal itself for one, else a new literal equal to their sum."""
@@ -633,7 +818,15 @@ class CpsatPlanner:
 
     # SCI-5: Earth-hold flags and a resetting accumulator of Earth imaging seconds.
     def _sci5(self) -> None:
-        lim, m, x = self.limits, self.model, self.x
+        """The Earth-hold flags and the accumulator, slot by slot.
+
+        Events at a slot's boundary (a candidate's first image, a blackout starting there)
+        set the slot's flag h. Events inside a slot are constants, *marks*: a blackout
+        starting there, or a fixed block's first image (a repair; off the grid). After a
+        mark the hold is known: on after a fixed Earth sequence, off after anything else; a
+        fixed calibration needs the seconds accrued up to it in [21 h, 24 h] and resets.
+        """
+        t, lim, m, x = self.tables, self.limits, self.model, self.x
         slot_s = self.config.slot_s
         ev = defaultdict(list)
         es = defaultdict(list)
@@ -646,16 +839,21 @@ class CpsatPlanner:
             elif self.c_kind[i] == CALIBRATION_SEQUENCE:
                 cal_at[j] = x[i]
         bl_event = set()
-        bl_mid: Dict[int, int] = {}
+        marks: Dict[int, List[Tuple[int, str, int]]] = defaultdict(list)  # (offset s, kind, k)
         for w in self.scenario.blackouts.windows:
             if w.start % slot_s == 0:
                 bl_event.add(w.start // slot_s)
             else:
-                bl_mid[w.start // slot_s] = w.start % slot_s
+                marks[w.start // slot_s].append((w.start % slot_s, 'off', -1))
+        for k, (f, kind) in enumerate(zip(self.f_first.tolist(), self.f_kind)):
+            at = f * t.step
+            marks[at // slot_s].append((at % slot_s, 'earth' if kind == EARTH_KIND else
+                                        'cal' if kind == CALIBRATION_SEQUENCE else 'off', k))
         lo, hi = lim.earth_cal_min, lim.earth_cal_max
         h_prev = 0
         acc_base = None                     # IntVar, or None for 0
         terms: Dict[object, int] = {}
+        const = 0                           # seconds accrued after marks (constants)
         self.h = []
         for j in range(self.n_slots):
             # h: Earth imaging is being counted through slot j (an Earth block's first image
@@ -663,10 +861,9 @@ class CpsatPlanner:
             ES = self._literal(es.get(j, []))
             evs = ev.get(j, [])
             blackout = j in bl_event
-            mid = (j - 1) in bl_mid
-            if not evs and not blackout and not mid:
+            if not evs and not blackout:
                 h = h_prev
-            elif _zero(ES) and (_zero(h_prev) or blackout or mid):
+            elif _zero(ES) and (_zero(h_prev) or blackout):
                 h = 0
             else:
                 EV = (self._literal(evs) if evs else 0) + (1 if blackout else 0)
@@ -677,14 +874,13 @@ class CpsatPlanner:
                 m.Add(h <= 1 - EV + ES)
                 if not _zero(h_prev):
                     m.Add(h >= h_prev - EV)
-                if mid:
-                    m.Add(h <= ES)
             self.h.append(h)
-            seconds = self._slot_seconds(j, bl_mid)
+            length = min(slot_s, self.scenario.horizon - j * slot_s)
+            inside = sorted(p for p in marks.get(j, ()) if p[0] < length)
+            seconds = inside[0][0] if inside else length       # up to the first mark
             cal = cal_at.get(j)
             if cal is not None:
-                pre = (acc_base if acc_base is not None else 0) + sum(
-                    c * v for v, c in terms.items())
+                pre = self._accrued(acc_base, terms, const)
                 if not isinstance(pre, int):
                     m.Add(pre >= lo).OnlyEnforceIf(cal)
                     m.Add(pre <= hi)
@@ -693,22 +889,53 @@ class CpsatPlanner:
                 acc = m.NewIntVar(0, hi, f'acc{j}')
                 m.Add(acc == 0).OnlyEnforceIf(cal)
                 m.Add(acc == pre + (seconds * h if not _zero(h) else 0)).OnlyEnforceIf(_not(cal))
-                acc_base, terms = acc, {}
+                acc_base, terms, const = acc, {}, 0
             elif not _zero(h):
                 terms[h] = terms.get(h, 0) + seconds
+            for n, (offset, kind, k) in enumerate(inside):
+                if kind == 'cal':
+                    self._fixed_calibration(k, self._accrued(acc_base, terms, const))
+                    acc_base, terms, const = None, {}, 0
+                h = 1 if kind == 'earth' else 0
+                until = inside[n + 1][0] if n + 1 < len(inside) else length
+                const += (until - offset) * h
             h_prev = h
-        final = (acc_base if acc_base is not None else 0) + sum(c * v for v, c in terms.items())
+        final = self._accrued(acc_base, terms, const)
         if not isinstance(final, int):
             m.Add(final <= hi)
+        elif final > hi:
+            self.notes.append(f'SCI-5: the fixed blocks leave {final / 3600:.1f} h of Earth '
+                              'imaging after the last calibration')
+            m.AddBoolOr([])
 
-    def _slot_seconds(self, j: int, bl_mid: Dict[int, int]) -> int:
-        slot_s = self.config.slot_s
-        seconds = min(slot_s, self.scenario.horizon - j * slot_s)
-        return bl_mid.get(j, seconds)
+    @staticmethod
+    def _accrued(acc_base, terms: Dict[object, int], const: int):
+        """Earth seconds since the last calibration: an expression, or an int."""
+        total = (acc_base if acc_base is not None else 0) + const
+        return total + sum(c * v for v, c in terms.items()) if terms else total
+
+    def _fixed_calibration(self, k: int, pre) -> None:
+        """A fixed calibration: the Earth imaging before it lies in [21 h, 24 h]."""
+        lim, m = self.limits, self.model
+        if isinstance(pre, int):
+            if not lim.earth_cal_min <= pre <= lim.earth_cal_max:
+                self.notes.append(f'SCI-5: the fixed calibration at '
+                                  f'{int(self.f_start[k]) * self.tables.step} s follows '
+                                  f'{pre / 3600:.1f} h of Earth imaging')
+                m.AddBoolOr([])
+            return
+        m.Add(pre >= lim.earth_cal_min)
+        m.Add(pre <= lim.earth_cal_max)
 
     def _objective(self) -> None:
         m, x, cfg = self.model, self.x, self.config
-        stars = [b for b in self.star_blocks.tolist() if self.by_block.get(b)]
+        # A repair's fixed stars count as visits already made (constants of the objective).
+        fixed_visits: Dict[int, int] = defaultdict(int)
+        for b, kind in zip(self.f_block.tolist(), self.f_kind):
+            if kind == STAR:
+                fixed_visits[int(b)] += 1
+        stars = [b for b in self.star_blocks.tolist()
+                 if self.by_block.get(b) or fixed_visits.get(b)]
         self.obj_stars = stars
         self.y: Dict[int, List[object]] = {}
         if self.cost is None or not stars:
@@ -716,8 +943,8 @@ class CpsatPlanner:
             self.scale = 1.0
             return
         reference = None
-        if cfg.linearize == 'hint' and self.hint_placements:
-            visits = defaultdict(int)
+        if cfg.linearize == 'hint' and (self.hint_placements or fixed_visits):
+            visits = defaultdict(int, fixed_visits)
             for b, _ in self.hint_placements:
                 visits[b] += 1
             reference = [visits[b] for b in stars]
@@ -731,10 +958,11 @@ class CpsatPlanner:
         self.wint = wint
         obj = []
         for n, b in enumerate(stars):
-            cands = [x[i] for i in self.by_block[b]]
-            R = min(cfg.max_visits, len(cands))
+            cands = [x[i] for i in self.by_block.get(b, ())]
+            R = min(cfg.max_visits, len(cands) + fixed_visits.get(b, 0))
             ys = [m.NewBoolVar(f'y{b}_{r}') for r in range(R)]
-            m.Add(sum(ys) <= sum(cands))          # visits beyond max_visits earn nothing
+            # visits beyond max_visits earn nothing
+            m.Add(sum(ys) <= sum(cands) + fixed_visits.get(b, 0))
             for r in range(R - 1):
                 m.AddImplication(ys[r + 1], ys[r])
             self.y[b] = ys
@@ -872,7 +1100,8 @@ class CpsatPlanner:
         own = [v for v in report.violations if v.only_in != PAPER]
         if (placements and len(own) < len(report.violations) and grid is not None
                 and not any(v.only_in == PAPER for v in grid.report.violations)
-                and len(grid.report.violations) <= len(own)):
+                and len(grid.report.violations) <= len(own)
+                and set(self.fixed) <= set(grid.placements)):
             notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
                          'the grid hint, which does not, is the result')
             placements, schedule, report = list(grid.placements), grid.schedule, grid.report
@@ -888,11 +1117,51 @@ class CpsatPlanner:
                      f'({hint_kind}), build {self.build_s:.1f} s, solve {solve_s:.1f} s')
         if report.ok is False and placements:
             notes.append('validator disagrees with the model: ' + ', '.join(report.constraints))
+        dropped: List[DroppedBlock] = []
+        if self.kept is not None:
+            dropped = list(self.dropped)
+            frozen = sum(1 for _, start in self.fixed if start < self.kept.freeze_s)
+            notes.append(f'repair: {len(self.fixed) - self.replacements} of '
+                         f'{len(self.kept.pins)} approved blocks fixed at their seconds '
+                         f'({frozen - self.replacements} frozen'
+                         + (f'; {self.replacements} replacements in the frozen window, fixed '
+                            'as the builder placed them' if self.replacements else '')
+                         + f'), {len(dropped)} dropped'
+                         + (f' ({_reasons(dropped)})' if dropped else '')
+                         + f'; the heuristic repair that judged them: J = '
+                         f'{self.judged.cost:.4f}')
         return CpsatResult(METHOD, schedule, placements, report, cost,
-                           self.build_s + solve_s, 0, 0, notes, status=name, proxy=proxy,
-                           bound=bound, incumbents=callback.incumbents, build_s=self.build_s,
-                           solve_s=solve_s, n_candidates=self.n_cand,
+                           self.build_s + solve_s, 0, 0, notes, dropped=dropped, status=name,
+                           proxy=proxy, bound=bound, incumbents=callback.incumbents,
+                           build_s=self.build_s, solve_s=solve_s, n_candidates=self.n_cand,
                            unobservable=list(self.unobservable), time_limit_s=time_limit_s)
+
+    def repair(self, kept: KeptPlan, time_limit_s: float = 30.0, workers: int = 2,
+               log: bool = False) -> CpsatResult:
+        """Replan around the approved blocks in ``kept``: the heuristic repair's contract.
+
+        The kept blocks that survive the change (`_judge`: the builder's judgement) are
+        fixed intervals at their exact seconds, frozen ones included; the model's
+        candidates lie only in the time they leave free, on the slot grid and after the
+        freeze. The solver starts from the heuristic's repair on the grid and has
+        ``time_limit_s`` (hint completion and search). When it finds no schedule that
+        passes the validator, the result says so (not ``feasible``, the status and the
+        notes): the caller falls back, as the planning cycle does to a plan after the
+        freeze. A planner built with another (or no) kept plan builds the model anew.
+        """
+        if self.kept != kept:
+            started = time.perf_counter()
+            self.left_out.clear()
+            self._setup(kept, 'grid' if self.hint_source != 'none' else None)
+            self.build_s = time.perf_counter() - started
+        result = self.solve(time_limit_s, workers=workers, log=log)
+        result.wall_s = self.build_s + result.solve_s
+        if not result.feasible:
+            result.notes.append(
+                f'CP-SAT repair: no validator-clean schedule in {time_limit_s:g} s '
+                f'({result.status}); fall back to the heuristic repair or a plan after the '
+                'freeze')
+        return result
 
     def _hold_cuts(self, placements: Placements, report) -> int:
         """Lazy cuts for the paper's reading: offending blocks must be followed at once.
@@ -909,21 +1178,24 @@ class CpsatPlanner:
         paper_only = [v for v in report.violations if v.only_in == PAPER]
         if not paper_only:
             return 0
-        placed = sorted((self.index[(b, start // self.config.slot_s)] for b, start in placements),
-                        key=lambda i: int(self.ck[i]))
-        owner: List[int] = []                     # schedule image index -> candidate
-        for i in placed:
-            owner += [i] * len(self.scenario.blocks[int(self.cb[i])].images)
+        fixed = set(self.fixed)
+        # Each placement in time order: its candidate (None for a fixed block) and start cell.
+        placed = [(None if (b, s) in fixed else self.index[(b, s // self.config.slot_s)],
+                   s // step, b) for b, s in sorted(placements, key=lambda p: p[1])]
+        owner: List[Optional[int]] = []           # schedule image index -> candidate
+        for i, _, b in placed:
+            owner += [i] * len(self.scenario.blocks[b].images)
         involved = {owner[n] for v in paper_only for n in v.images if n < len(owner)}
         times = [v.time // step for v in paper_only if not v.images]
         bo_start = sorted(w.start // step for w in self.scenario.blackouts.windows)
         cuts = 0
-        for n, i in enumerate(placed):
-            if self.scenario.blocks[int(self.cb[i])].target == rules.earth_sequence.target:
+        for n, (i, _, b) in enumerate(placed):
+            if i is None or self.scenario.blocks[b].target == rules.earth_sequence.target:
                 continue
-            follow = int(self.c_last_slot[i]) + 1
-            nxt = int(self.ck[placed[n + 1]]) if n + 1 < len(placed) else None
-            if nxt == follow:
+            # Followed at once: the next block starts where the model's span assumed it.
+            follow = int(self.span_b[i]) - t.tail
+            nxt = placed[n + 1][1] if n + 1 < len(placed) else None
+            if nxt is not None and nxt <= follow:
                 continue
             end = int(self.span_b[i])
             k = bisect.bisect_left(bo_start, int(self.c_end[i]))
@@ -940,9 +1212,12 @@ class CpsatPlanner:
 
     def _placements(self, value: Callable[[object], bool], only_stars: bool = False
                     ) -> List[Tuple[int, int]]:
+        """The chosen candidates and the fixed blocks (a repair), in time order."""
         slot_s = self.config.slot_s
         idx = self.star_cand if only_stars else range(self.n_cand)
         out = [(int(self.cb[i]), int(self.ck[i]) * slot_s) for i in idx if value(self.x[i])]
+        out += [(b, s) for b, s in self.fixed
+                if not only_stars or self.tables.kind[b] == STAR]
         return sorted(out, key=lambda p: p[1])
 
     @property
@@ -951,6 +1226,75 @@ class CpsatPlanner:
 
     def schedule(self, placements: Placements) -> Schedule:
         return schedule_of(self.scenario, placements)
+
+
+def _split_spans(t: MaskTables, regime: int, size: int, blocks: np.ndarray, a: np.ndarray,
+                 b: np.ndarray) -> List[Tuple[int, int, int]]:
+    """(index, budget block, cells) of each span's regime-``regime`` cells in each fixed
+    budget block of ``size`` cells it touches (a span is shorter than a day: at most two)."""
+    if not len(blocks):
+        return []
+    rows = t.target_index[blocks]
+    blk = a // size
+    edge = (blk + 1) * size
+    first = _diff(t.cum[regime], rows, a, np.minimum(b, edge)).astype(np.int64)
+    second = np.where(b > edge, _diff(t.cum[regime], rows, np.minimum(edge, b), b), 0)
+    out = [(i, int(blk[i]), int(first[i])) for i in np.flatnonzero(first > 0).tolist()]
+    out += [(i, int(blk[i]) + 1, int(second[i])) for i in np.flatnonzero(second > 0).tolist()]
+    return out
+
+
+def _neg(v):
+    """Not v, for a literal or a 0/1 constant."""
+    return 1 - v if isinstance(v, int) else v.Not()
+
+
+def _conj(m, a, b):
+    """a and b, for literals or 0/1 constants (a new literal only where both are literals)."""
+    if _zero(a) or _zero(b):
+        return 0
+    if _one(a):
+        return b
+    if _one(b):
+        return a
+    o = m.NewBoolVar('')
+    m.AddBoolAnd([a, b]).OnlyEnforceIf(o)
+    m.AddBoolOr([o, a.Not(), b.Not()])
+    return o
+
+
+def _disj(m, a, b):
+    """a or b, for literals or 0/1 constants."""
+    if _one(a) or _one(b):
+        return 1
+    if _zero(a):
+        return b
+    if _zero(b):
+        return a
+    o = m.NewBoolVar('')
+    m.AddBoolOr([a, b]).OnlyEnforceIf(o)
+    m.AddImplication(a, o)
+    m.AddImplication(b, o)
+    return o
+
+
+def _at_least(m, value, lowest: int, enforce: List[object]) -> None:
+    """value >= lowest (value an IntVar or an int) where every literal of ``enforce`` holds."""
+    if isinstance(value, int):
+        if value < lowest:
+            m.AddBoolOr([lit.Not() for lit in enforce])    # empty: the model is infeasible
+        return
+    ct = m.Add(value >= lowest)
+    if enforce:
+        ct.OnlyEnforceIf(enforce)
+
+
+def _reasons(dropped: Sequence[DroppedBlock]) -> str:
+    """'n: reason' per distinct reason, most frequent first."""
+    count: Dict[str, int] = defaultdict(int)
+    for d in dropped:
+        count[d.reason] += 1
+    return '; '.join(f'{n}: {r}' for r, n in sorted(count.items(), key=lambda x: -x[1]))
 
 
 def _zero(v) -> bool:
@@ -1020,13 +1364,48 @@ class _Callback:
 
 
 class _GridBuilder(ScheduleBuilder):
-    """The heuristics' schedule builder, deciding only on slot boundaries."""
+    """The heuristics' schedule builder, deciding only on slot boundaries.
+
+    In a repair the kept blocks run at their own seconds, off the grid: the clock never
+    passes the next kept block's start, and there nothing new may start (the mask is empty
+    off the grid), so new blocks start on slot boundaries only.
+    """
 
     grid = 20
+    forced = False        # a CP-SAT repair's hint: the kept blocks are fixed, never dropped
+
+    def _pins_from(self, kept: Optional[KeptPlan]) -> None:
+        super()._pins_from(kept)
+        if self.forced and kept is not None:
+            pins = sorted(kept.pins, key=lambda p: p[1])
+            self.pin_cells = np.array([s // self.tables.step for _, s in pins], dtype=np.int64)
+            self.pin_blocks = np.array([b for b, _ in pins], dtype=np.int64)
+            self.dropped = []
+
+    def due_pin(self) -> Optional[int]:
+        if not self.forced:
+            return super().due_pin()
+        if self.next_pin < len(self.pin_cells) and self.pin_cells[self.next_pin] == self.cell:
+            return int(self.pin_blocks[self.next_pin])
+        return None
+
+    def yield_pins(self, until_cell: int, reason: str) -> bool:
+        return False if self.forced else super().yield_pins(until_cell, reason)
+
+    def _base_mask(self) -> np.ndarray:
+        ok = super()._base_mask()
+        if (self.forced and self.next_pin < len(self.pin_cells)
+                and self.pin_cells[self.next_pin] == self.cell):
+            ok[int(self.pin_blocks[self.next_pin])] = True      # a fixed block runs regardless
+        return ok
+
+    def _capped(self, cell: int) -> int:
+        """``cell``, but not past the next kept block's start (nor back before now)."""
+        return max(self.cell, min(cell, self.tables.n_cells, self._next_pin_cell()))
 
     def _round(self) -> None:
         g = self.grid
-        cell = min(-(-self.cell // g) * g, self.tables.n_cells)
+        cell = self._capped(-(-self.cell // g) * g)
         if cell != self.cell:
             self.cell = cell
             self._process_blackouts()
@@ -1036,13 +1415,15 @@ class _GridBuilder(ScheduleBuilder):
         while True:
             super().skip_to_opportunity()
             self._round()
-            if self.done or self.tables.any_static[self.cell]:
+            if (self.done or self.tables.any_static[self.cell]
+                    or self.cell == self._next_pin_cell()):
                 return self.cell - before
             self.cell += 1
             self._process_blackouts()
 
     def wait(self, cells: int = 1) -> None:
-        self.cell = min((self.cell // self.grid + 1) * self.grid, self.tables.n_cells)
+        self.cell = max(self.cell + 1, self._capped((self.cell // self.grid + 1) * self.grid))
+        self.cell = min(self.cell, self.tables.n_cells)
         self._process_blackouts()
 
     def execute(self, b: int):
@@ -1050,27 +1431,52 @@ class _GridBuilder(ScheduleBuilder):
         self._round()
         return placement
 
+    def mask(self) -> np.ndarray:
+        if self.cell % self.grid:
+            return np.zeros(self.tables.n_blocks, dtype=bool)
+        return super().mask()
+
 
 def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
                    tables: Optional[MaskTables] = None, slot_s: int = 600, variants: int = 1,
-                   seed: int = 0, star_budget: Optional[StarBudget] = None) -> PlanResult:
+                   seed: int = 0, star_budget: Optional[StarBudget] = None,
+                   fixed: Optional[KeptPlan] = None) -> PlanResult:
     """A heuristic schedule whose blocks all start on the slot grid: a hint CP-SAT can keep.
 
     The heuristic planner runs unchanged, with its schedule builder swapped for one that
     only decides on slot boundaries (waiting to the next one), so the mask still keeps
     POWER-1..6 and INST-8 by construction.
+
+    With ``fixed`` (a CP-SAT repair's fixed blocks, judged already), one pass of the
+    heuristic around them: each runs at its own (off-grid) second, none is dropped or gives
+    way, and new blocks start on the grid only, in the time they leave free.
     """
     # A block ends anywhere in a slot and the next starts on the next boundary at the
     # earliest, its first image a lead-in later: the paper's reading holds the target that
     # long, so the grid builder's mask counts a tail of up to a slot more than the 600 s.
     tail = TAIL + slot_s - scenario.step
+    if fixed is not None and tables is not None:
+        # A repair's fill places a few blocks in the freed time: the mask tables it is given
+        # (their 600 s tail) serve, and building the longer-tailed ones would cost more than
+        # the whole repair (about 10 s for one month here). The model judges the hint; on
+        # the four changes of test_replanning it completed every time.
+        tail = tables.tail * tables.step
     if tables is None or tables.tail * tables.step != tail:
         tables = MaskTables(scenario, tail=tail)
-    builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step})
+    builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step,
+                                                   'forced': fixed is not None})
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed,
                                builder_cls=builder, star_budget=star_budget,
                                earth_ends_hold=False)
-    result = planner.plan(variants)
+    if fixed is None:
+        result = planner.plan(variants)
+    else:
+        # One pass, no repair rounds: a round would give fixed blocks up.
+        planner.kept, planner.max_repairs = fixed, 0
+        try:
+            result = planner.plan_variant(0)
+        finally:
+            planner.kept = None
     result.method = f'{result.method}-grid'
     return result
 
