@@ -169,3 +169,29 @@ def test_star_budget_is_a_constraint_on_time_on_stars(small_scenario, planner, s
     assert result.status.split(',')[0] in ('FEASIBLE', 'OPTIMAL'), result.status
     assert star_time(result.placements) <= 0.3 * small_scenario.horizon
     assert star_time(result.placements) < star_time(solved.placements)
+
+
+def test_a_repair_keeps_every_approved_block_at_its_second(small_scenario, planner):
+    """The kept blocks of a repair are fixed intervals at their own seconds, off the slot
+    grid; CP-SAT adds only in the time they leave free, and nothing before the freeze."""
+    from carruthers_ros.model.builder import KeptPlan
+    tables = planner.tables
+    approved = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)
+    assert sum(1 for _, s in approved.placements if s % 600) > len(approved.placements) // 2
+    freeze = 86400
+    kept = KeptPlan(tuple(approved.placements), freeze_s=freeze)
+    repair = CpsatPlanner(small_scenario, planner.cost, tables=tables, kept=kept,
+                          config=CpsatConfig(star_per_slot=3.0, j_every_s=0.0))
+    assert sorted(repair.fixed) == sorted(approved.placements) and not repair.dropped
+    result = repair.repair(kept, SOLVE_S)
+    assert set(approved.placements) <= set(result.placements) and not result.dropped
+    added = set(result.placements) - set(approved.placements)
+    assert all(s >= freeze and s % 600 == 0 for _, s in added)
+    # Four days hold no slot for every SCI-4 target, so no schedule is validator-clean: the
+    # repair says so, for its caller to fall back, rather than call it feasible.
+    assert {v.constraint for v in result.report.violations} == {'SCI-4'}
+    assert not result.feasible and any('fall back' in n for n in result.notes)
+    # The same planner repairs another kept plan by building its model anew.
+    fewer = KeptPlan(tuple(approved.placements[:len(approved.placements) // 2]), freeze)
+    again = repair.repair(fewer, SOLVE_S)
+    assert set(fewer.pins) <= set(again.placements)
