@@ -20,7 +20,15 @@ two added 3 h passes, a 3 h window inside the frozen day) is replanned by the sa
 the default 24 h uplink lead. Prints, per change: wall time, feasibility, J before and
 after, and the kept share per region; writes runs/bench/replan/<planner>.json.
 
-    .venv/bin/python bench/bench_replan.py [--planner heuristic|drl] [--variants 1]
+CP-SAT is an offline planner (not one the scheduler node runs): `--planner cpsat` makes the
+first plan with `plan_cpsat` (or, with `--approved heuristic`, takes the heuristic cycle's,
+whose blocks lie off CP-SAT's grid) and repairs it with `CpsatPlanner.repair`, each step
+timed from building the changed scenario, as the cycle does; where the repair is not
+validator-clean, the heuristic repair that judged its kept blocks is the result (and the
+row says so). Writes runs/bench/replan/cpsat[-heuristic].json.
+
+    .venv/bin/python bench/bench_replan.py [--planner heuristic|drl|cpsat] [--variants 1]
+        [--time-limit 30] [--repair-limit 10] [--approved own|heuristic]
 """
 
 from __future__ import annotations
@@ -37,7 +45,13 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle  # noqa: E402
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings  # noqa: E402
+from carruthers_ros.model.blackouts import BlackoutSet  # noqa: E402
+from carruthers_ros.model.builder import MaskTables  # noqa: E402
+from carruthers_ros.model.cost import ScienceCost  # noqa: E402
+from carruthers_ros.model.plan_changes import (changed_windows, compare_plans,  # noqa: E402
+                                               kept_plan_of)
 from carruthers_ros.model.scenario import load_scenario  # noqa: E402
+from carruthers_ros.model.schedule import Blackout  # noqa: E402
 
 H, D = 3600, 86400
 START, END = '2025-11-10T00:00:00Z', '2025-12-10T00:00:00Z'
@@ -61,27 +75,80 @@ def changes(windows):
     }
 
 
+def cpsat_first_plan(time_limit_s: float) -> dict:
+    """CP-SAT's plan from scratch of the default month, as a cycle's result would give it."""
+    from carruthers_ros.planners.cpsat import plan_cpsat
+    scenario = load_scenario(start_utc=START, end_utc=END)
+    cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
+    result = plan_cpsat(scenario, cost, time_limit_s)
+    return {'method': f'{result.method} ({result.status})', 'cost': result.cost,
+            'feasible': result.feasible,
+            'blocks': [(scenario.blocks[b].block_id, s) for b, s in result.placements]}
+
+
+def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: float) -> dict:
+    """One change repaired by CP-SAT, from building the changed scenario on (as a cycle)."""
+    from carruthers_ros.planners.cpsat import CpsatPlanner
+    scenario = load_scenario(start_utc=START, end_utc=END)
+    new = tuple(Blackout(*w) for w in changed)
+    scenario = scenario.with_blackouts(BlackoutSet(2, new, 'bench'))
+    cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
+    freeze = NOW + PlannerSettings().uplink_lead_s
+    kept, _ = kept_plan_of(scenario, approved, freeze)
+    planner = CpsatPlanner(scenario, cost, tables=MaskTables(scenario), kept=kept)
+    result = planner.repair(kept, time_limit_s)
+    method = f'{result.method} repair ({result.status})'
+    if not result.feasible and planner.judged is not None and planner.judged.feasible:
+        # The caller's fall-back: the heuristic repair that judged the kept blocks.
+        result, method = planner.judged, f'{planner.judged.method} repair (CP-SAT fell back)'
+    after = [(scenario.blocks[b].block_id, s) for b, s in result.placements]
+    report = compare_plans(scenario, approved, after,
+                           changed_windows(tuple(Blackout(*w) for w in windows), new), freeze,
+                           cost_before=cost_before, cost_after=result.cost)
+    return {'method': method, 'cost': result.cost, 'feasible': result.feasible,
+            'changes': report.as_dict(), 'build_s': planner.build_s,
+            'solve_s': getattr(result, 'solve_s', float('nan')),
+            'n_candidates': planner.n_cand, 'fixed': len(planner.fixed)}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--planner', choices=('heuristic', 'drl'), default='heuristic')
+    parser.add_argument('--planner', choices=('heuristic', 'drl', 'cpsat'), default='heuristic')
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--rollouts', type=int, default=50)
+    parser.add_argument('--time-limit', type=float, default=30.0,
+                        help='cpsat: seconds of the solve of its first plan')
+    parser.add_argument('--repair-limit', type=float, default=10.0,
+                        help='cpsat: seconds of the solve of each repair')
+    parser.add_argument('--approved', choices=('own', 'heuristic'), default='own',
+                        help="cpsat: repair its own first plan, or the heuristic cycle's")
     parser.add_argument('--out', default='runs/bench/replan')
     options = parser.parse_args(argv)
+    for flag in ('time_limit', 'repair_limit'):
+        if getattr(options, flag) <= 0:
+            parser.error(f'--{flag.replace("_", "-")} must be > 0, got {getattr(options, flag)}')
+    cpsat = options.planner == 'cpsat'
     scenario = load_scenario(start_utc=START, end_utc=END)
-    settings = PlannerSettings(planner=options.planner, heuristic='d_optimal',
-                               variants=options.variants, rollouts=options.rollouts)
+    settings = PlannerSettings(planner='heuristic' if cpsat else options.planner,
+                               heuristic='d_optimal', variants=options.variants,
+                               rollouts=options.rollouts)
     windows = tuple((w.start, w.duration, w.reason, w.window_id)
                     for w in scenario.blackouts.windows)
     base = CycleRequest(config=None, start_utc=START, end_utc=END, blackouts=windows,
                         revision=1, settings=settings)
     started = time.perf_counter()
-    first = run_planning_cycle(base, lambda *a: None)
+    if cpsat and options.approved == 'own':
+        first = cpsat_first_plan(options.time_limit)
+        approved = tuple(first['blocks'])
+    else:
+        first = run_planning_cycle(base, lambda *a: None)
+        approved = tuple((b['id'], b['start']['sec'] - first['schedule']['horizon_start']['sec'])
+                         for b in first['schedule']['blocks'])
     first_s = time.perf_counter() - started
-    print(f'first plan ({options.planner}): {first["method"]}, J {first["cost"]:.4f}, '
+    label = options.planner + ('-heuristic' if cpsat and options.approved == 'heuristic'
+                               else '')
+    print(f'first plan ({label}): {first["method"]}, J {first["cost"]:.4f}, '
           f'{"feasible" if first["feasible"] else "INFEASIBLE"}, {first_s:.1f} s', flush=True)
-    approved = tuple((b['id'], b['start']['sec'] - first['schedule']['horizon_start']['sec'])
-                     for b in first['schedule']['blocks'])
     rows = []
     for name, changed in changes(scenario.blackouts.windows).items():
         changed = tuple(sorted(changed))
@@ -90,7 +157,9 @@ def main(argv=None) -> int:
                           previous_cost=first['cost'])
         started = time.perf_counter()
         try:
-            result = run_planning_cycle(request, lambda *a: None)
+            result = (cpsat_replan(changed, approved, windows, first['cost'],
+                                   options.repair_limit) if cpsat
+                      else run_planning_cycle(request, lambda *a: None))
         except ValueError as exc:            # a change the configuration refuses
             print(f'{name}: refused: {exc}')
             continue
@@ -100,7 +169,9 @@ def main(argv=None) -> int:
                  for r, c in counts.items()}
         rows.append({'change': name, 'wall_s': wall, 'feasible': result['feasible'],
                      'method': result['method'], 'cost_before': first['cost'],
-                     'cost_after': result['cost'], 'kept_share': share, 'counts': counts})
+                     'cost_after': result['cost'], 'kept_share': share, 'counts': counts,
+                     **{k: result[k] for k in ('build_s', 'solve_s', 'n_candidates', 'fixed')
+                        if k in result}})
         print(f'{name}: {wall:.1f} s, {result["method"]}, '
               f'{"feasible" if result["feasible"] else "INFEASIBLE"}, '
               f'J {first["cost"]:.4f} -> {result["cost"]:.4f}; kept: frozen '
@@ -108,9 +179,11 @@ def main(argv=None) -> int:
               f' %, elsewhere {100 * share["elsewhere"]:.1f} %', flush=True)
     out = pathlib.Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f'{options.planner}.json').write_text(json.dumps(
-        {'planner': options.planner, 'first_plan_s': first_s, 'first_cost': first['cost'],
-         'changes': rows}, indent=1))
+    (out / f'{label}.json').write_text(json.dumps(
+        {'planner': label, 'first_plan_s': first_s, 'first_cost': first['cost'],
+         'first_method': first['method'],
+         'time_limit_s': options.time_limit if cpsat else None,
+         'repair_limit_s': options.repair_limit if cpsat else None, 'changes': rows}, indent=1))
     return 0 if rows and all(r['feasible'] and r['wall_s'] <= 60 for r in rows) else 1
 
 

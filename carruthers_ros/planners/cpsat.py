@@ -69,11 +69,11 @@ import numpy as np
 
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
 from carruthers_ros.model.builder import (TAIL, DroppedBlock, KeptPlan, MaskTables,
-                                         ScheduleBuilder, _diff)
+                                          ScheduleBuilder, _diff)
 from carruthers_ros.model.cost import observations_from_images
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario
-from carruthers_ros.model.schedule import EARTH, Schedule, schedule_of
+from carruthers_ros.model.schedule import Schedule, schedule_of
 from carruthers_ros.model.validator import PAPER, validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
@@ -393,10 +393,9 @@ class CpsatPlanner:
                              if not t.static_ok[:, b].any()]
 
     def _fixed_geometry(self) -> None:
-        """Cells of the fixed blocks (a repair): footprint, first image, pointing span.
-
-        """
-        t, G = self.tables, self.G
+        """Cells of the fixed blocks (a repair): footprint, first image, kinds, POWER-2 flags
+        (their pointing spans need the free slots: `_fixed_spans`)."""
+        t = self.tables
         self.f_block = np.array([b for b, _ in self.fixed], dtype=np.int64)
         self.f_start = np.array([s // t.step for _, s in self.fixed], dtype=np.int64)
         b, c = self.f_block, self.f_start
@@ -1464,7 +1463,7 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
     if tables is None or tables.tail * tables.step != tail:
         tables = MaskTables(scenario, tail=tail)
     builder = type('GridBuilder', (_GridBuilder,), {'grid': slot_s // tables.step,
-                                                   'forced': fixed is not None})
+                                                    'forced': fixed is not None})
     planner = HeuristicPlanner(scenario, rule, cost=cost, tables=tables, seed=seed,
                                builder_cls=builder, star_budget=star_budget,
                                earth_ends_hold=False)
