@@ -28,7 +28,7 @@ validator-clean, the heuristic repair that judged its kept blocks is the result 
 row says so). Writes runs/bench/replan/cpsat[-heuristic].json.
 
     .venv/bin/python bench/bench_replan.py [--planner heuristic|drl|cpsat] [--variants 1]
-        [--time-limit 30] [--repair-limit 10] [--approved own|heuristic]
+        [--time-limit 30] [--repair-limit 10] [--approved own|heuristic] [--scratch]
 """
 
 from __future__ import annotations
@@ -86,9 +86,11 @@ def cpsat_first_plan(time_limit_s: float) -> dict:
             'blocks': [(scenario.blocks[b].block_id, s) for b, s in result.placements]}
 
 
-def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: float) -> dict:
-    """One change repaired by CP-SAT, from building the changed scenario on (as a cycle)."""
-    from carruthers_ros.planners.cpsat import CpsatPlanner
+def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: float,
+                 scratch_s: float = 0.0) -> dict:
+    """One change repaired by CP-SAT, from building the changed scenario on (as a cycle); with
+    ``scratch_s``, also CP-SAT's plan of the change from scratch, outside the timing."""
+    from carruthers_ros.planners.cpsat import CpsatPlanner, plan_cpsat
     scenario = load_scenario(start_utc=START, end_utc=END)
     new = tuple(Blackout(*w) for w in changed)
     scenario = scenario.with_blackouts(BlackoutSet(2, new, 'bench'))
@@ -105,10 +107,17 @@ def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: f
     report = compare_plans(scenario, approved, after,
                            changed_windows(tuple(Blackout(*w) for w in windows), new), freeze,
                            cost_before=cost_before, cost_after=result.cost)
-    return {'method': method, 'cost': result.cost, 'feasible': result.feasible,
-            'changes': report.as_dict(), 'build_s': planner.build_s,
-            'solve_s': getattr(result, 'solve_s', float('nan')),
-            'n_candidates': planner.n_cand, 'fixed': len(planner.fixed)}
+    row = {'method': method, 'cost': result.cost, 'feasible': result.feasible,
+           'changes': report.as_dict(), 'build_s': planner.build_s,
+           'solve_s': getattr(result, 'solve_s', float('nan')),
+           'n_candidates': planner.n_cand, 'fixed': len(planner.fixed),
+           'judged_cost': planner.judged.cost if planner.judged is not None else float('nan')}
+    if scratch_s > 0:
+        started = time.perf_counter()
+        scratch = plan_cpsat(scenario, cost, scratch_s, tables=planner.tables)
+        row.update(scratch_cost=scratch.cost, scratch_feasible=scratch.feasible,
+                   scratch_s=time.perf_counter() - started)
+    return row
 
 
 def main(argv=None) -> int:
@@ -120,6 +129,9 @@ def main(argv=None) -> int:
                         help='cpsat: seconds of the solve of its first plan')
     parser.add_argument('--repair-limit', type=float, default=10.0,
                         help='cpsat: seconds of the solve of each repair')
+    parser.add_argument('--scratch', action='store_true',
+                        help='cpsat: also plan each change from scratch (--time-limit), '
+                             'outside the timing, for its J')
     parser.add_argument('--approved', choices=('own', 'heuristic'), default='own',
                         help="cpsat: repair its own first plan, or the heuristic cycle's")
     parser.add_argument('--out', default='runs/bench/replan')
@@ -158,30 +170,38 @@ def main(argv=None) -> int:
         started = time.perf_counter()
         try:
             result = (cpsat_replan(changed, approved, windows, first['cost'],
-                                   options.repair_limit) if cpsat
+                                   options.repair_limit,
+                                   options.time_limit if options.scratch else 0.0) if cpsat
                       else run_planning_cycle(request, lambda *a: None))
         except ValueError as exc:            # a change the configuration refuses
             print(f'{name}: refused: {exc}')
             continue
-        wall = time.perf_counter() - started
+        wall = time.perf_counter() - started - result.get('scratch_s', 0.0)
         counts = result['changes']['counts']
         share = {r: (c['kept'] / max(1, c['kept'] + c['moved'] + c['removed']))
                  for r, c in counts.items()}
         rows.append({'change': name, 'wall_s': wall, 'feasible': result['feasible'],
                      'method': result['method'], 'cost_before': first['cost'],
                      'cost_after': result['cost'], 'kept_share': share, 'counts': counts,
-                     **{k: result[k] for k in ('build_s', 'solve_s', 'n_candidates', 'fixed')
+                     **{k: result[k] for k in ('build_s', 'solve_s', 'n_candidates', 'fixed',
+                                               'judged_cost', 'scratch_cost',
+                                               'scratch_feasible', 'scratch_s')
                         if k in result}})
         print(f'{name}: {wall:.1f} s, {result["method"]}, '
               f'{"feasible" if result["feasible"] else "INFEASIBLE"}, '
               f'J {first["cost"]:.4f} -> {result["cost"]:.4f}; kept: frozen '
               f'{100 * share["frozen"]:.0f} %, near the change {100 * share["near_change"]:.0f}'
-              f' %, elsewhere {100 * share["elsewhere"]:.1f} %', flush=True)
+              f' %, elsewhere {100 * share["elsewhere"]:.1f} %'
+              + (f'; the heuristic repair it started from: J {result["judged_cost"]:.4f}'
+                 if 'judged_cost' in result else '')
+              + (f'; CP-SAT from scratch: J {result["scratch_cost"]:.4f} '
+                 f'({100 * (result["cost"] / result["scratch_cost"] - 1):+.2f} %)'
+                 if 'scratch_cost' in result else ''), flush=True)
     out = pathlib.Path(options.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / f'{label}.json').write_text(json.dumps(
         {'planner': label, 'first_plan_s': first_s, 'first_cost': first['cost'],
-         'first_method': first['method'],
+         'first_method': first['method'], 'approved': [list(b) for b in approved],
          'time_limit_s': options.time_limit if cpsat else None,
          'repair_limit_s': options.repair_limit if cpsat else None, 'changes': rows}, indent=1))
     return 0 if rows and all(r['feasible'] and r['wall_s'] <= 60 for r in rows) else 1

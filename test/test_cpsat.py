@@ -186,12 +186,19 @@ def test_a_repair_keeps_every_approved_block_at_its_second(small_scenario, plann
     result = repair.repair(kept, SOLVE_S)
     assert set(approved.placements) <= set(result.placements) and not result.dropped
     added = set(result.placements) - set(approved.placements)
-    assert all(s >= freeze and s % 600 == 0 for _, s in added)
+    assert all(s >= freeze and s % repair.config.slot_s == 0 for _, s in added)
     # Four days hold no slot for every SCI-4 target, so no schedule is validator-clean: the
     # repair says so, for its caller to fall back, rather than call it feasible.
     assert {v.constraint for v in result.report.violations} == {'SCI-4'}
     assert not result.feasible and any('fall back' in n for n in result.notes)
-    # The same planner repairs another kept plan by building its model anew.
+    # The same planner repairs another kept plan by building its model anew: each kept
+    # block is in the result at its second, or dropped with the reason.
     fewer = KeptPlan(tuple(approved.placements[:len(approved.placements) // 2]), freeze)
     again = repair.repair(fewer, SOLVE_S)
-    assert set(fewer.pins) <= set(again.placements)
+    # More time freed: a coarser grid (the finest that keeps the model small).
+    assert repair.config.slot_s > 60 and repair.free_s > 24 * 3600
+    assert repair.kept == fewer and set(repair.fixed) <= set(again.placements)
+    gone = {(d.block, d.start) for d in again.dropped if d.reason}
+    assert set(fewer.pins) <= set(again.placements) | gone
+    early = [p for p in set(again.placements) - set(fewer.pins) if p[1] < freeze]
+    assert len(early) == repair.replacements       # only the builder's, for a dropped frozen

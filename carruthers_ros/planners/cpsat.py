@@ -62,7 +62,7 @@ import bisect
 import math
 import time
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -108,6 +108,11 @@ class CpsatConfig:
     # A repair (CpsatPlanner(kept=...)): the heuristic whose repair judges which kept blocks
     # survive (the builder's judgement) and, run on the slot grid, gives the hint.
     repair_heuristic: str = 'a_optimal'
+    # A repair's start grid (it replaces slot_s): the finest of these whose slots in the
+    # freed time number at most repair_max_slots. The 600 s grid loses up to 10 min after
+    # each block; where little time is freed a finer one costs little (docs/cpsat.md).
+    repair_slots: Tuple[int, ...] = (60, 120, 300, 600)
+    repair_max_slots: int = 1500
     # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
     # (its pacing applies to the grid hint only), 1: no constraint.
     star_budget: Optional[float] = None
@@ -273,6 +278,7 @@ class CpsatPlanner:
         self.scenario = scenario
         self.cost = cost
         self.config = config or CpsatConfig()
+        self.base_slot_s = self.config.slot_s                # a repair: _repair_slot()
         budget = StarBudget.from_config()
         if self.config.star_budget is not None:
             budget = StarBudget(float(self.config.star_budget), budget.pacing, budget.slack)
@@ -283,7 +289,6 @@ class CpsatPlanner:
             raise ValueError(f"hint must be a PlanResult, placements, 'grid' or None, "
                              f"got {hint!r}")
         started = time.perf_counter()
-        self._geometry()
         self.left_out: set = set()                           # candidates the hold cuts forbid
         self._setup(kept, hint)
         self.build_s = time.perf_counter() - started
@@ -295,6 +300,9 @@ class CpsatPlanner:
         self.extra_slots: List[Tuple[int, int]] = []
         self._judge(kept)
         self._fixed_geometry()
+        self.config = replace(self.config, slot_s=self._repair_slot() if kept is not None
+                              else self.base_slot_s)
+        self._geometry()
         self.hint_source = 'none' if hint is None else (hint if isinstance(hint, str)
                                                          else 'given')
         if isinstance(hint, str):
@@ -322,6 +330,7 @@ class CpsatPlanner:
         self.judged: Optional[PlanResult] = None
         self.freeze_cell = 0
         self.replacements = 0
+        self.free_s = 0
         if kept is None:
             return
         t = self.tables
@@ -346,6 +355,20 @@ class CpsatPlanner:
         self.progress(f'cpsat repair: {len(self.fixed)} of {len(pins)} kept blocks fixed '
                       f'({judged.method} repair {"feasible" if judged.feasible else "infeasible"}'
                       f', J = {judged.cost:.4f}, {time.perf_counter() - started:.1f} s)')
+
+    def _repair_slot(self) -> int:
+        """The finest of ``repair_slots`` that keeps the freed time within
+        ``repair_max_slots`` slots (the coarsest where none does)."""
+        t, cfg = self.tables, self.config
+        free = np.zeros(t.n_cells, dtype=bool)
+        free[self.freeze_cell:] = True
+        for a, e in zip(self.f_start, self.f_end):
+            free[a:e] = False
+        free_s = int((free & t.any_static[:t.n_cells]).sum()) * t.step
+        fits = [s for s in sorted(cfg.repair_slots) if free_s / s <= cfg.repair_max_slots]
+        slot_s = fits[0] if fits else max(cfg.repair_slots)
+        self.free_s = free_s
+        return slot_s
 
     def grid_hint(self) -> PlanResult:
         """The A-optimal heuristic on the slot grid (baseline rule without a cost); in a
@@ -466,8 +489,14 @@ class CpsatPlanner:
         # Stars: a budget spread evenly over each star's feasible slots.
         feas = [np.flatnonzero(grid_ok[:, b]) for b in self.star_blocks]
         counts = np.array([len(f) for f in feas], dtype=np.int64)
+        # A repair's budget is per slot where a star may start: its free time is small.
+        if self.kept is None:
+            slots = self.n_slots
+        else:
+            slots = int(grid_ok[:, self.star_blocks].any(axis=1).sum()) if len(
+                self.star_blocks) else 0
         budget = (cfg.star_candidates if cfg.star_candidates is not None
-                  else int(cfg.star_per_slot * self.n_slots))
+                  else int(cfg.star_per_slot * slots))
         per = _star_budget(counts, budget) if len(counts) else counts
         for b, f, k in zip(self.star_blocks, feas, per):
             if len(f) > k and k > 0:
@@ -993,6 +1022,7 @@ class CpsatPlanner:
         one of the model's (conservative) constraints, only the placements are hinted.
         """
         self.model.ClearHints()
+        self.completed_hint: Optional[List[Tuple[int, int]]] = None
         if not self.hint_slots:
             return 'none'
         chosen = {self.index[(b, k)] for b, k in self.hint_slots if (b, k) in self.index}
@@ -1010,6 +1040,8 @@ class CpsatPlanner:
         if status in (cp.OPTIMAL, cp.FEASIBLE):
             values = [int(solver.Value(self.model.GetIntVarFromProtoIndex(n)))
                       for n in range(len(self.model.Proto().variables))]
+            # A solution of the model already: the result if the search finds none in time.
+            self.completed_hint = self._placements(solver.BooleanValue)
             self.model.ClearHints()
             for n, value in enumerate(values):
                 self.model.AddHint(self.model.GetIntVarFromProtoIndex(n), value)
@@ -1053,11 +1085,17 @@ class CpsatPlanner:
             placements = self._placements(solver.BooleanValue)
             proxy = solver.ObjectiveValue() / self.scale
             bound = solver.BestObjectiveBound() / self.scale
+        elif hint_kind == 'complete' and self.completed_hint is not None:
+            # The hint's completion is a solution of the model: the search found no better
+            # one in time (on a large repair, presolve alone can take the time limit).
+            placements = list(self.completed_hint)
+            proxy, bound = self.proxy_of(placements), float('nan')
+            notes.append(f'CP-SAT\'s search found no solution ({name}) in {time_limit_s:.0f} s: '
+                         'the completed hint is the result')
+            name = 'FEASIBLE, completed hint'
         else:
             proxy = bound = float('nan')
             notes.append(f'CP-SAT found no solution ({name}) in {time_limit_s:.0f} s')
-            if status == cp.UNKNOWN:
-                bound = float('nan')
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
         rounds = 0
@@ -1076,8 +1114,9 @@ class CpsatPlanner:
             self.model.ClearAssumptions()
             self.model.AddAssumptions([self.x[i].Not() for i in sorted(self.left_out)])
             self.model.ClearHints()
+            chosen = self._chosen(placements)
             for i, v in enumerate(self.x):
-                self.model.AddHint(v, solver.BooleanValue(v) and i not in self.left_out)
+                self.model.AddHint(v, i in chosen and i not in self.left_out)
             p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s))
             p.repair_hint = True
             # The incumbents reported are those of the solve whose solution is the result.
@@ -1128,7 +1167,8 @@ class CpsatPlanner:
                          + f'), {len(dropped)} dropped'
                          + (f' ({_reasons(dropped)})' if dropped else '')
                          + f'; the heuristic repair that judged them: J = '
-                         f'{self.judged.cost:.4f}')
+                         f'{self.judged.cost:.4f}; the freed time, {self.free_s / 3600:.1f} h, '
+                         f'on a {self.config.slot_s} s grid')
         return CpsatResult(METHOD, schedule, placements, report, cost,
                            self.build_s + solve_s, 0, 0, notes, dropped=dropped, status=name,
                            proxy=proxy, bound=bound, incumbents=callback.incumbents,
@@ -1208,6 +1248,12 @@ class CpsatPlanner:
             self.left_out.add(i)
             cuts += 1
         return cuts
+
+    def _chosen(self, placements: Placements) -> set:
+        """The candidates of placements (the fixed blocks are none)."""
+        slot_s = self.config.slot_s
+        return {self.index[(b, s // slot_s)] for b, s in placements
+                if s % slot_s == 0 and (b, s // slot_s) in self.index}
 
     def _placements(self, value: Callable[[object], bool], only_stars: bool = False
                     ) -> List[Tuple[int, int]]:
