@@ -134,11 +134,12 @@ def test_a_repair_keeps_the_plan_and_honours_the_change(approved, change_of, kin
 
 # CP-SAT's time limits: small, so that the tests stay quick; its plan from scratch needs about
 # 8 s for the hint completion before its first incumbent (docs/cpsat.md), so it gets more.
-CPSAT_REPAIR_S, CPSAT_SCRATCH_S = 10.0, 15.0
+CPSAT_REPAIR_S, CPSAT_SCRATCH_S = 5.0, 15.0
 # The approved plan is the D-optimal heuristic's, on the 30 s grid (as in operations, where
-# the heuristic or the DRL planner made it), and a repair keeps it: about 0.5 % above what
-# CP-SAT plans from scratch in two minutes (docs/cpsat.md). The bound says the repair costs
-# no more than that; measured here: +0.26 % and +0.21 % against 15 s from scratch.
+# the heuristic or the DRL planner made it), and a repair keeps it: it is about 0.5 % above
+# what CP-SAT plans from scratch in two minutes (docs/cpsat.md), so the bound is 1 %.
+# Measured here: +0.21 % (new long window) and +0.19 % (inside the frozen window) against
+# 15 s from scratch; docs/replanning.md has CP-SAT repairing its own plan.
 CPSAT_J_BOUND = 0.01
 
 
