@@ -111,8 +111,8 @@ class CpsatConfig:
     # A repair's start grid (it replaces slot_s): the finest of these whose slots in the
     # freed time number at most repair_max_slots. The 600 s grid loses up to 10 min after
     # each block; where little time is freed a finer one costs little (docs/cpsat.md).
-    repair_slots: Tuple[int, ...] = (60, 120, 300, 600)
-    repair_max_slots: int = 1500
+    repair_slots: Tuple[int, ...] = (30, 60, 120, 300, 600)
+    repair_max_slots: int = 400
     # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
     # (its pacing applies to the grid hint only), 1: no constraint.
     star_budget: Optional[float] = None
@@ -305,13 +305,21 @@ class CpsatPlanner:
         self._geometry()
         self.hint_source = 'none' if hint is None else (hint if isinstance(hint, str)
                                                          else 'given')
-        if isinstance(hint, str):
+        if isinstance(hint, str) and kept is not None:
+            # A repair starts from the heuristic repair that judged the kept blocks: on the
+            # 30 s grid its new blocks are candidates as they are (falling back, where the
+            # model cannot complete it, to the heuristic's pass on the grid, `grid_hint`).
+            hint, self.hint_source = self.judged, 'heuristic repair'
+        elif isinstance(hint, str):
             hint = self.grid_hint()
-        # The fixed blocks are constants of the model, not hinted decisions.
-        fixed = set(self.fixed)
-        self.hint_placements = [p for p in _placements_of(hint) if p not in fixed]
+        self.hint_placements = self._unfixed(_placements_of(hint))
         self._candidates()
         self._build()
+
+    def _unfixed(self, placements: Placements) -> List[Tuple[int, int]]:
+        """Placements less the fixed blocks: those are constants, not hinted decisions."""
+        fixed = set(self.fixed)
+        return [p for p in placements if p not in fixed]
 
     def _judge(self, kept: Optional[KeptPlan]) -> None:
         """The kept blocks the repair model fixes, and those it drops, with the reasons.
@@ -358,16 +366,28 @@ class CpsatPlanner:
 
     def _repair_slot(self) -> int:
         """The finest of ``repair_slots`` that keeps the freed time within
-        ``repair_max_slots`` slots (the coarsest where none does)."""
+        ``repair_max_slots`` slots (the coarsest where none does).
+
+        The freed time counts the 30 s cells after the freeze where some block may start and
+        end before the next fixed block: the short idle between kept blocks is not freed.
+        """
         t, cfg = self.tables, self.config
-        free = np.zeros(t.n_cells, dtype=bool)
-        free[self.freeze_cell:] = True
-        for a, e in zip(self.f_start, self.f_end):
-            free[a:e] = False
-        free_s = int((free & t.any_static[:t.n_cells]).sum()) * t.step
+        n = t.n_cells
+        after = np.full(n + 1, n, dtype=np.int64)           # next fixed start at or after c
+        for a, e in zip(self.f_start.tolist(), self.f_end.tolist()):
+            after[a] = min(after[a], a)
+        after = np.minimum.accumulate(after[::-1])[::-1][:n]
+        room = after - np.arange(n)
+        for a, e in zip(self.f_start.tolist(), self.f_end.tolist()):
+            room[a:e] = 0                                     # inside a fixed block
+        room[:self.freeze_cell] = 0
+        start = np.zeros(n, dtype=bool)
+        for b in range(t.n_blocks):
+            start |= t.static_ok[:n, b] & (t.end[b] <= room)
+        free_s = int(start.sum()) * t.step
         fits = [s for s in sorted(cfg.repair_slots) if free_s / s <= cfg.repair_max_slots]
         slot_s = fits[0] if fits else max(cfg.repair_slots)
-        self.free_s = free_s
+        self.free_s = free_s                  # seconds where a new block may start
         return slot_s
 
     def grid_hint(self) -> PlanResult:
@@ -391,7 +411,7 @@ class CpsatPlanner:
         """A given hint the model cannot complete: keep its slots as candidates, hint the grid."""
         started = time.perf_counter()
         self.extra_slots = list(self.hint_slots)
-        self.hint_placements = _placements_of(self.grid_hint())
+        self.hint_placements = self._unfixed(_placements_of(self.grid_hint()))
         self.hint_source = 'grid (fallback)'
         self._candidates()
         self._build()
@@ -1055,7 +1075,7 @@ class CpsatPlanner:
         self.model.ClearHints()
         hint_kind = self._set_hint()
         if (hint_kind.startswith('placements') and self.config.hint_fallback
-                and self.hint_source == 'given'):
+                and self.hint_source in ('given', 'heuristic repair')):
             self.progress(f'cpsat hint: {len(self.hint_slots)} placements, {hint_kind}; '
                           'falling back to the grid heuristic')
             self._rebuild_with_grid_hint()
@@ -1151,10 +1171,19 @@ class CpsatPlanner:
                          f'passes {" and ".join(report.passed) or "neither reading"}')
         cost = (self.cost.J(observations_from_images(schedule.images))
                 if self.cost is not None else float('nan'))
-        notes.append(f'CP-SAT {name}: {self.n_cand} candidates, hint {self.hint_source} '
-                     f'({hint_kind}), build {self.build_s:.1f} s, solve {solve_s:.1f} s')
         if report.ok is False and placements:
             notes.append('validator disagrees with the model: ' + ', '.join(report.constraints))
+        hint = self._better_hint(placements, report, cost)
+        if hint is not None:
+            notes.append(f'CP-SAT\'s schedule (J = {cost:.4f}, '
+                         f'{"feasible" if report.ok else "infeasible"}) is no better than the '
+                         f'completed hint ({self.hint_source}, J = {hint[3]:.4f}): the hint is '
+                         'the result')
+            placements, schedule, report, cost = hint
+            proxy = self.proxy_of(placements)
+            name = f'{name}, hint returned'
+        notes.append(f'CP-SAT {name}: {self.n_cand} candidates, hint {self.hint_source} '
+                     f'({hint_kind}), build {self.build_s:.1f} s, solve {solve_s:.1f} s')
         dropped: List[DroppedBlock] = []
         if self.kept is not None:
             dropped = list(self.dropped)
@@ -1167,13 +1196,33 @@ class CpsatPlanner:
                          + f'), {len(dropped)} dropped'
                          + (f' ({_reasons(dropped)})' if dropped else '')
                          + f'; the heuristic repair that judged them: J = '
-                         f'{self.judged.cost:.4f}; the freed time, {self.free_s / 3600:.1f} h, '
-                         f'on a {self.config.slot_s} s grid')
+                         f'{self.judged.cost:.4f}; new blocks may start in '
+                         f'{self.free_s / 3600:.1f} h, on a {self.config.slot_s} s grid')
         return CpsatResult(METHOD, schedule, placements, report, cost,
                            self.build_s + solve_s, 0, 0, notes, dropped=dropped, status=name,
                            proxy=proxy, bound=bound, incumbents=callback.incumbents,
                            build_s=self.build_s, solve_s=solve_s, n_candidates=self.n_cand,
                            unobservable=list(self.unobservable), time_limit_s=time_limit_s)
+
+    def _better_hint(self, placements: Placements, report, cost: float):
+        """A repair's completed hint (placements, schedule, report, J) where it passes the
+        validator and the solution does not, or has a higher J; else None.
+
+        The proxy is linear around the hint, so a solution it prefers can score a worse J
+        (docs/cpsat.md); a repair is never worse than the heuristic repair it started from.
+        """
+        hint = self.completed_hint
+        if self.kept is None or hint is None or sorted(hint) == sorted(placements):
+            return None
+        schedule = self.schedule(hint)
+        verdict = validate_readings(schedule, self.scenario.rules)
+        if not verdict.ok:
+            return None
+        j = (self.cost.J(observations_from_images(schedule.images))
+             if self.cost is not None else float('nan'))
+        if report.ok and not j < cost:
+            return None
+        return list(hint), schedule, verdict, j
 
     def repair(self, kept: KeptPlan, time_limit_s: float = 30.0, workers: int = 2,
                log: bool = False) -> CpsatResult:
