@@ -144,11 +144,12 @@ def test_keygen_enters_operators_in_teams_and_keeps_their_keys(tmp_path):
 def test_the_release_node_releases_a_schedule_signed_by_both_teams(tmp_path, ros_env):
     rclpy = pytest.importorskip('rclpy')
     from rclpy.serialization import deserialize_message
-    from carruthers_interfaces.msg import (ActivityBlock, ReleasedSchedule, Schedule,
-                                           SignOffDecision)
+    from carruthers_interfaces.msg import (ActivityBlock, ReleasedSchedule, ReleaseStatus,
+                                           Schedule, SignOffDecision)
     from carruthers_ros.interfaces.content_hash import schedule_content_hash
     from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-    from carruthers_ros.interfaces.topics import APPROVED_SCHEDULE, RELEASED_SCHEDULE, SIGNOFF
+    from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, RELEASE_STATUS,
+                                                  RELEASED_SCHEDULE, SIGNOFF)
     keys = write_key_file(tmp_path / 'keys.yaml', {o: new_key() for o in OPERATORS},
                           {'mission_ops': ['flight-director'], 'science_ops': ['science-lead']})
     uplink = tmp_path / 'uplink'
@@ -158,7 +159,8 @@ def test_the_release_node_releases_a_schedule_signed_by_both_teams(tmp_path, ros
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     test = rclpy.create_node('release_test')
-    decisions, released = [], []
+    decisions, released, statuses = [], [], []
+    test.create_subscription(ReleaseStatus, RELEASE_STATUS, statuses.append, LATCHED)
     test.create_subscription(SignOffDecision, SIGNOFF, decisions.append, EVENTS)
     test.create_subscription(ReleasedSchedule, RELEASED_SCHEDULE, released.append, LATCHED)
     approver = test.create_publisher(Schedule, APPROVED_SCHEDULE, LATCHED)
@@ -187,7 +189,11 @@ def test_the_release_node_releases_a_schedule_signed_by_both_teams(tmp_path, ros
         return proc.returncode, proc.stdout.read() + proc.stderr.read()
 
     try:
+        # The verdicts are volatile: this test hears them only once it has met their publisher.
+        spin_until(lambda: test.count_publishers(SIGNOFF) >= 1, 60, 'the release node')
         first = approve(4, 2, 1762732800)
+        spin_until(lambda: statuses and statuses[-1].schedule_id == '4/2', 60,
+                   'the release node to have the approved schedule')
         code, out = sign_command('flight-director', 'mission_ops')
         assert code == 0 and 'approved schedule 4/2' in out, out
         assert 'waiting for science_ops' in out, out
