@@ -364,14 +364,19 @@ def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append, STATE)
     try:
         deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and not (seen['status'] and len(seen['report']) >= 2):
+        while time.monotonic() < deadline and not (
+                seen['status'] and {r.validator for r in seen['report']} >= {'mission_ops',
+                                                                              'science_ops'}):
             rclpy.spin_once(late, timeout_sec=0.2)
     finally:
         late.destroy_node()
     assert [s.phase for s in seen['status']] == ['done']
     assert seen['status'][0].planning_cycle_id == approved.planning_cycle_id
-    assert {r.validator for r in seen['report']} == {'mission_ops', 'science_ops'}
-    assert {r.planning_cycle_id for r in seen['report']} == {approved.planning_cycle_id}
+    # Each validator's newest report (DDS may hand a late joiner one sample twice): the cycle
+    # that was approved.
+    last = {r.validator: r for r in seen['report']}
+    assert set(last) == {'mission_ops', 'science_ops'}
+    assert {r.planning_cycle_id for r in last.values()} == {approved.planning_cycle_id}
 
 
 def test_a_signed_update_printed_as_yaml_is_accepted_as_published(node_set, ros_env_module):
