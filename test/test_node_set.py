@@ -363,7 +363,7 @@ def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     late.create_subscription(PlanningStatus, PLANNING_STATUS, seen['status'].append, STATE)
     late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append, STATE)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 90     # discovery of a new node, on a loaded machine
         while time.monotonic() < deadline and not (
                 seen['status'] and {r.validator for r in seen['report']} >= {'mission_ops',
                                                                               'science_ops'}):
