@@ -1123,6 +1123,12 @@ class CpsatPlanner:
         self.left_out.clear()
         while (placements and any(v.only_in == PAPER for v in report.violations)
                and rounds < self.config.paper_rounds):
+            # A repair's time limit covers its rounds too: it is a replan operators wait for.
+            left = (float(time_limit_s) - (time.perf_counter() - started)
+                    if self.kept is not None else float('inf'))
+            if left < 1.0:
+                notes.append('CP-SAT: no time left for hold cuts of the paper reading')
+                break
             cuts = self._hold_cuts(placements, report)
             if not cuts:
                 break
@@ -1137,7 +1143,8 @@ class CpsatPlanner:
             chosen = self._chosen(placements)
             for i, v in enumerate(self.x):
                 self.model.AddHint(v, i in chosen and i not in self.left_out)
-            p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s))
+            p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s),
+                                        left)
             p.repair_hint = True
             # The incumbents reported are those of the solve whose solution is the result.
             round_callback = _Callback(self)
