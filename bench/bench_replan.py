@@ -111,6 +111,7 @@ def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: f
            'changes': report.as_dict(), 'build_s': planner.build_s,
            'solve_s': getattr(result, 'solve_s', float('nan')),
            'n_candidates': planner.n_cand, 'fixed': len(planner.fixed),
+           'slot_s': planner.config.slot_s, 'free_s': planner.free_s,
            'judged_cost': planner.judged.cost if planner.judged is not None else float('nan')}
     if scratch_s > 0:
         started = time.perf_counter()
@@ -184,8 +185,9 @@ def main(argv=None) -> int:
                      'method': result['method'], 'cost_before': first['cost'],
                      'cost_after': result['cost'], 'kept_share': share, 'counts': counts,
                      **{k: result[k] for k in ('build_s', 'solve_s', 'n_candidates', 'fixed',
-                                               'judged_cost', 'scratch_cost',
-                                               'scratch_feasible', 'scratch_s')
+                                               'slot_s', 'free_s', 'judged_cost',
+                                               'scratch_cost', 'scratch_feasible',
+                                               'scratch_s')
                         if k in result}})
         print(f'{name}: {wall:.1f} s, {result["method"]}, '
               f'{"feasible" if result["feasible"] else "INFEASIBLE"}, '
