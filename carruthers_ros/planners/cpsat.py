@@ -54,6 +54,13 @@ slot grid; or a PlanResult / placements, snapped to the grid, with a fall-back t
 heuristic when the model cannot complete them), an incumbent callback that reports the
 proxy objective, the solver's bound (so a gap) and, throttled, the full J of the incumbent.
 Every schedule is judged by the independent validator and scored with the full J.
+
+A repair (a replan, `CpsatPlanner(kept=KeptPlan)` and `repair`): the kept blocks the
+heuristic repair keeps (the schedule builder's judgement) are fixed intervals at their exact
+seconds, off the slot grid, with their effects on every constraint above (marks inside a
+slot for POWER-2 and SCI-5); candidates lie only in the time they leave free after the
+freeze, on a grid as fine as that freed time allows, hinted with that heuristic repair,
+which the result is never worse than.
 """
 
 from __future__ import annotations
@@ -106,7 +113,7 @@ class CpsatConfig:
     paper_round_s: float = 30.0
     seed: int = 0
     # A repair (CpsatPlanner(kept=...)): the heuristic whose repair judges which kept blocks
-    # survive (the builder's judgement) and, run on the slot grid, gives the hint.
+    # survive (the builder's judgement) and is the repair's hint.
     repair_heuristic: str = 'a_optimal'
     # A repair's start grid (it replaces slot_s): the finest of these whose slots in the
     # freed time number at most repair_max_slots. The 600 s grid loses up to 10 min after
@@ -374,8 +381,7 @@ class CpsatPlanner:
         t, cfg = self.tables, self.config
         n = t.n_cells
         after = np.full(n + 1, n, dtype=np.int64)           # next fixed start at or after c
-        for a, e in zip(self.f_start.tolist(), self.f_end.tolist()):
-            after[a] = min(after[a], a)
+        after[self.f_start] = self.f_start
         after = np.minimum.accumulate(after[::-1])[::-1][:n]
         room = after - np.arange(n)
         for a, e in zip(self.f_start.tolist(), self.f_end.tolist()):
@@ -392,7 +398,7 @@ class CpsatPlanner:
 
     def grid_hint(self) -> PlanResult:
         """The A-optimal heuristic on the slot grid (baseline rule without a cost); in a
-        repair, its repair around the fixed blocks (new blocks on the grid only)."""
+        repair, one pass of it around the fixed blocks (new blocks on the grid only)."""
         started = time.perf_counter()
         rule = 'a_optimal' if self.cost is not None else 'baseline'
         result = grid_heuristic(self.scenario, self.cost, rule, tables=self.tables,
