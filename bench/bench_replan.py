@@ -77,7 +77,7 @@ def changes(windows):
 
 def cpsat_first_plan(time_limit_s: float) -> dict:
     """CP-SAT's plan from scratch of the default month, as a cycle's result would give it."""
-    from carruthers_ros.planners.cpsat import plan_cpsat
+    from carruthers_ros.planners.cpsat import plan_cpsat     # lazy: OR-Tools, cpsat rows only
     scenario = load_scenario(start_utc=START, end_utc=END)
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
     result = plan_cpsat(scenario, cost, time_limit_s)
@@ -90,6 +90,7 @@ def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: f
                  scratch_s: float = 0.0) -> dict:
     """One change repaired by CP-SAT, from building the changed scenario on (as a cycle); with
     ``scratch_s``, also CP-SAT's plan of the change from scratch, outside the timing."""
+    # lazy: OR-Tools, needed by the cpsat rows only
     from carruthers_ros.planners.cpsat import CpsatPlanner, plan_cpsat
     scenario = load_scenario(start_utc=START, end_utc=END)
     new = tuple(Blackout(*w) for w in changed)

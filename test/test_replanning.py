@@ -147,6 +147,7 @@ CPSAT_J_BOUND = 0.01
 @pytest.mark.skipif(not HAVE_ORTOOLS, reason='the CP-SAT planner needs OR-Tools')
 @pytest.mark.parametrize('kind', ['new_long_window', 'inside_frozen_window'])
 def test_the_cpsat_repair_fixes_the_kept_blocks_at_their_seconds(approved, change_of, kind):
+    # lazy: OR-Tools may be missing (the test is skipped then)
     from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner, plan_cpsat
     _, cost, plan = approved
     change = change_of(kind)

@@ -150,6 +150,7 @@ def run_cpsat(scenario: Scenario, time_limit_s: float, seed: int = 0,
               kept: Optional[KeptPlan] = None) -> PlanResult:
     """CP-SAT's plan from scratch, or with ``kept`` its repair; a repair that is not
     validator-clean falls back to the heuristic repair that judged its kept blocks."""
+    # lazy: CP-SAT needs OR-Tools, which planning with the heuristics does not
     from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner, plan_cpsat
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
     if kept is None:
