@@ -138,7 +138,7 @@ CPSAT_REPAIR_S, CPSAT_SCRATCH_S = 5.0, 15.0
 # The approved plan is the D-optimal heuristic's, on the 30 s grid (as in operations, where
 # the heuristic or the DRL planner made it), and a repair keeps it: it is about 0.5 % above
 # what CP-SAT plans from scratch in two minutes (docs/cpsat.md), so the bound is 1 %.
-# Measured here: +0.21 % (new long window) and +0.19 % (inside the frozen window) against
+# Measured here: +0.21 % (new long window) and +0.21 % (inside the frozen window) against
 # 15 s from scratch; docs/replanning.md has CP-SAT repairing its own plan.
 CPSAT_J_BOUND = 0.01
 

@@ -1149,6 +1149,13 @@ class CpsatPlanner:
             chosen = self._chosen(placements)
             for i, v in enumerate(self.x):
                 self.model.AddHint(v, i in chosen and i not in self.left_out)
+            # A fresh solver for each round: OR-Tools 9.15 aborted the process (CHECK
+            # heuristics.fixed_search != nullptr) re-solving with one that had solved before,
+            # on a one-month model with the cuts as assumptions (measured, reproducible).
+            settings = p
+            solver = cp.CpSolver()
+            p = solver.parameters
+            p.copy_from(settings)
             p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s),
                                         left)
             p.repair_hint = True
