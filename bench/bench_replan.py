@@ -77,7 +77,7 @@ def changes(windows):
 
 def cpsat_first_plan(time_limit_s: float) -> dict:
     """CP-SAT's plan from scratch of the default month, as a cycle's result would give it."""
-    from carruthers_ros.planners.cpsat import plan_cpsat
+    from carruthers_ros.planners.cpsat import plan_cpsat     # lazy: OR-Tools, cpsat rows only
     scenario = load_scenario(start_utc=START, end_utc=END)
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=0)
     result = plan_cpsat(scenario, cost, time_limit_s)
@@ -90,6 +90,7 @@ def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: f
                  scratch_s: float = 0.0) -> dict:
     """One change repaired by CP-SAT, from building the changed scenario on (as a cycle); with
     ``scratch_s``, also CP-SAT's plan of the change from scratch, outside the timing."""
+    # lazy: OR-Tools, needed by the cpsat rows only
     from carruthers_ros.planners.cpsat import CpsatPlanner, plan_cpsat
     scenario = load_scenario(start_utc=START, end_utc=END)
     new = tuple(Blackout(*w) for w in changed)
@@ -111,6 +112,7 @@ def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: f
            'changes': report.as_dict(), 'build_s': planner.build_s,
            'solve_s': getattr(result, 'solve_s', float('nan')),
            'n_candidates': planner.n_cand, 'fixed': len(planner.fixed),
+           'slot_s': planner.config.slot_s, 'free_s': planner.free_s,
            'judged_cost': planner.judged.cost if planner.judged is not None else float('nan')}
     if scratch_s > 0:
         started = time.perf_counter()
@@ -184,8 +186,9 @@ def main(argv=None) -> int:
                      'method': result['method'], 'cost_before': first['cost'],
                      'cost_after': result['cost'], 'kept_share': share, 'counts': counts,
                      **{k: result[k] for k in ('build_s', 'solve_s', 'n_candidates', 'fixed',
-                                               'judged_cost', 'scratch_cost',
-                                               'scratch_feasible', 'scratch_s')
+                                               'slot_s', 'free_s', 'judged_cost',
+                                               'scratch_cost', 'scratch_feasible',
+                                               'scratch_s')
                         if k in result}})
         print(f'{name}: {wall:.1f} s, {result["method"]}, '
               f'{"feasible" if result["feasible"] else "INFEASIBLE"}, '
