@@ -353,7 +353,7 @@ def test_the_apply_service_judges_an_update_at_once(node_set):
 
 def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     from carruthers_interfaces.msg import PlanningStatus, ValidationReport
-    from carruthers_ros.interfaces.qos import STATE
+    from carruthers_ros.interfaces.qos import STATE, STATE_READER
     from carruthers_ros.interfaces.topics import PLANNING_STATUS, VALIDATION_REPORT
     client, _ = node_set
     # Planned and approved: the node set is idle, and 'done' was its last status.
@@ -361,7 +361,9 @@ def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     seen = {'status': [], 'report': []}
     late = rclpy.create_node('late_display')
     late.create_subscription(PlanningStatus, PLANNING_STATUS, seen['status'].append, STATE)
-    late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append, STATE)
+    # Two validators publish reports: a depth-1 reader would keep only one of their latched samples.
+    late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append,
+                             STATE_READER)
     try:
         deadline = time.monotonic() + 90     # discovery of a new node, on a loaded machine
         while time.monotonic() < deadline and not (

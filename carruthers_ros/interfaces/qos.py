@@ -40,3 +40,15 @@ EVENTS = QoSProfile(
 # every cycle is the PlanningCycle topic (EVENTS); a reader too slow for a burst of statuses
 # gets the newest one.
 STATE = LATCHED    # the same profile as a latched input: newest sample, kept for late joiners
+
+# A late joiner's end of a state topic with several publishers (each validator keeps its own
+# newest report). DDS delivers every publisher's kept sample at once into one reader history; a
+# reader of depth 1 keeps only the last of them, so a display would see one validator's report
+# and never the other's (measured: one CI run in about four missed science_ops). Depth 10 holds
+# one sample of each publisher with room to spare; durability and reliability stay STATE's.
+STATE_READER = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=STATE.reliability,
+    durability=STATE.durability,
+)
