@@ -122,21 +122,25 @@ def do_heuristics(opt, scorer: Scorer) -> None:
             for f in [float(x) for x in opt.budgets.split(',')]:
                 if f >= 1.0 and pacing != 'none':
                     continue                    # budget 1 is no budget: one point
-                key = f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
-                                                     f'_{opt.rank}')
-                if opt.skip_done and (OUT / f'{key}.json').exists():
-                    continue
-                budget = StarBudget(f, pacing, base.slack, opt.rank)
-                started = time.perf_counter()
-                r = HeuristicPlanner(scorer.scenario, rule, cost=cost0, tables=scorer.tables,
-                                     star_budget=budget).plan(opt.variants)
-                scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing}'
-                             + ('' if opt.rank == 'gain' else f', {opt.rank}') + ')',
-                             r.placements,
-                             {'budget': f, 'pacing': pacing, 'slack': budget.slack,
-                              'rank': opt.rank,
-                              'variants': opt.variants,
-                              'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
+                for visits in [int(v) for v in opt.visits.split(',')]:
+                    key = (f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
+                                                          f'_{opt.rank}')
+                           + (f'_v{visits}' if visits else ''))
+                    if opt.skip_done and (OUT / f'{key}.json').exists():
+                        continue
+                    budget = StarBudget(f, pacing, base.slack, opt.rank, visits)
+                    started = time.perf_counter()
+                    r = HeuristicPlanner(scorer.scenario, rule, cost=cost0,
+                                         tables=scorer.tables,
+                                         star_budget=budget).plan(opt.variants)
+                    scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing}'
+                                 + ('' if opt.rank == 'gain' else f', {opt.rank}')
+                                 + (f', at most {visits} per star' if visits else '') + ')',
+                                 r.placements,
+                                 {'budget': f, 'pacing': pacing, 'slack': budget.slack,
+                                  'rank': opt.rank, 'visits': visits,
+                                  'variants': opt.variants,
+                                  'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
 
 
 def do_cpsat(opt, scorer: Scorer) -> None:
@@ -144,14 +148,17 @@ def do_cpsat(opt, scorer: Scorer) -> None:
     from carruthers_ros.planners.cpsat import CpsatConfig, plan_cpsat
     cost0 = shared_cost(scorer.scenario, 0)
     for f in [float(x) for x in opt.budgets.split(',')]:
-        key = f'cpsat_b{f:.2f}'
-        if opt.skip_done and (OUT / f'{key}.json').exists():
-            continue
-        r = plan_cpsat(scorer.scenario, cost0, time_limit_s=opt.cpsat_s, workers=opt.workers,
-                       tables=scorer.tables, config=CpsatConfig(star_budget=f))
-        scorer.point(key, 'cpsat', f'CP-SAT budget {f:.2f} ({opt.cpsat_s:.0f} s)',
-                     r.placements, {'budget': f, 'status': r.status, 'J_seed0': r.cost,
-                                    'plan_s': r.wall_s})
+        for visits in [int(v) for v in opt.visits.split(',')]:
+            key = f'cpsat_b{f:.2f}' + (f'_v{visits}' if visits else '')
+            if opt.skip_done and (OUT / f'{key}.json').exists():
+                continue
+            r = plan_cpsat(scorer.scenario, cost0, time_limit_s=opt.cpsat_s,
+                           workers=opt.workers, tables=scorer.tables,
+                           config=CpsatConfig(star_budget=f, star_visits=visits))
+            scorer.point(key, 'cpsat', f'CP-SAT budget {f:.2f} ({opt.cpsat_s:.0f} s'
+                         + (f', at most {visits} per star' if visits else '') + ')',
+                         r.placements, {'budget': f, 'visits': visits, 'status': r.status,
+                                        'J_seed0': r.cost, 'plan_s': r.wall_s})
 
 
 def do_drl(opt, scorer: Scorer) -> None:
@@ -394,6 +401,9 @@ def main(argv=None) -> int:
     parser.add_argument('--budgets', default='1,0.9,0.8,0.7,0.6,0.5,0.4')
     parser.add_argument('--pacing', default='linear,none')
     parser.add_argument('--rank', default='gain', help="heuristics: gain | gain_per_s")
+    parser.add_argument('--visits', default='0',
+                        help='heuristics, cpsat: caps on star blocks per star, swept '
+                             '(0: no cap; e.g. 0,1)')
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--cpsat-s', type=float, default=60.0)
     parser.add_argument('--workers', type=int, default=1)

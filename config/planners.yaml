@@ -26,3 +26,5 @@ star_budget:
   slack: 0.05                  # share of the horizon the linear pace may run ahead
   rank: gain                   # while a budget binds, the OED rules rank stars by: gain (their
                                # own score) | gain_per_s (score per second of star time)
+  visits: 0                    # the most star blocks of any one star; 0: no cap (issue #17:
+                               # 1, every star once, gave lower J at less star time)

@@ -24,7 +24,9 @@ schedule built through it satisfies them by construction; the mission-model
 validator re-checks that in the tests. On top of it, the required-sequence guard
 (ours, config ``env.guard``, see `ScheduleEnv._guard`) masks the choices that would
 make a SCI-3, SCI-4 or SCI-5 miss certain, and when one of those sequences is due
-and possible it is the only action allowed (do-nothing then masked too).
+and possible it is the only action allowed (do-nothing then masked too). With
+``star_visits`` (ours, config ``env.star_visits``, 0 by default) a star already observed
+that many times in the episode is masked as well.
 
 ## Action Space
 
@@ -338,6 +340,7 @@ class ScheduleEnv(gym.Env):
         self.n_cells = t.n_cells
         self.n_days = scenario.horizon // DAY                # days SCI-3 must serve (full days)
         self.masking = bool(self.cfg['masking'])
+        self.star_visits = int(self.cfg.get('star_visits', 0))
         self.skip_idle = bool(self.cfg['skip_idle'])
         self.auto_wait = bool(self.cfg['auto_wait_forced']) and self.masking
         self.invalid_action = str(self.cfg['invalid_action'])
@@ -445,6 +448,9 @@ class ScheduleEnv(gym.Env):
             bad.append('reward.star_second and reward.oed_potential.scale must be >= 0')
         if not float(p['every_days']) > 0:
             bad.append(f"reward.partial.every_days={p['every_days']!r} (must be > 0)")
+        visits = cfg.get('star_visits', 0)
+        if isinstance(visits, bool) or not isinstance(visits, int) or visits < 0:
+            bad.append(f'star_visits={visits!r} (an integer >= 0; 0: no cap)')
         seeds = cfg.get('cost_seeds')
         if not isinstance(seeds, (list, tuple)) or not all(
                 isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
@@ -551,12 +557,22 @@ class ScheduleEnv(gym.Env):
         """Actions allowed now: the builder's mask plus the always-allowed do-nothing."""
         return self._action_mask.copy()
 
+    def _offered(self, allowed: np.ndarray) -> np.ndarray:
+        """The builder's mask less the stars at their visit cap (``star_visits``, ours).
+
+        Not a constraint of the paper, so the validator does not check it: a policy choice
+        that a new star is worth more than a repeat (docs/drl.md).
+        """
+        if not self.star_visits:
+            return allowed
+        return allowed & ~(self.is_star & (self.builder.executed >= self.star_visits))
+
     def _refresh_mask(self) -> None:
         b = self.builder
         if b.done:
             self._action_mask[:self.n_blocks] = False
         elif self.masking:
-            allowed = b.mask()
+            allowed = self._offered(b.mask())
             if self.guarding:
                 allowed, urgent = self._guard(allowed)
                 self._action_mask[:self.n_blocks] = allowed
@@ -751,7 +767,7 @@ class ScheduleEnv(gym.Env):
                     continue                 # landed on a kept block's start, perhaps
                 if b.done:
                     break
-            if not self.auto_wait or b.mask().any():
+            if not self.auto_wait or self._offered(b.mask()).any():
                 break
             b.wait(1)
         # SCI-5's upper bound: charged when a gap passes 24 h of Earth imaging, and again

@@ -68,7 +68,7 @@ from __future__ import annotations
 import bisect
 import math
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -123,6 +123,8 @@ class CpsatConfig:
     # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
     # (its pacing applies to the grid hint only), 1: no constraint.
     star_budget: Optional[float] = None
+    # The most star blocks of one star (issue #17); None: config/planners.yaml's, 0: no cap.
+    star_visits: Optional[int] = None
     # CP-SAT parameters (docs/cpsat.md: probing and symmetry detection cost more than they
     # give on these models within a few minutes).
     parameters: Dict[str, object] = field(default_factory=lambda: {
@@ -288,7 +290,11 @@ class CpsatPlanner:
         self.base_slot_s = self.config.slot_s                # a repair: _repair_slot()
         budget = StarBudget.from_config()
         if self.config.star_budget is not None:
-            budget = StarBudget(float(self.config.star_budget), budget.pacing, budget.slack)
+            budget = StarBudget(float(self.config.star_budget), budget.pacing, budget.slack,
+                                budget.rank, budget.visits)
+        if self.config.star_visits is not None:
+            budget = StarBudget(budget.fraction, budget.pacing, budget.slack, budget.rank,
+                                int(self.config.star_visits))
         self.star_budget = budget
         self.tables = tables or MaskTables(scenario)
         self.progress = progress or (lambda message: None)
@@ -686,6 +692,12 @@ class CpsatPlanner:
             fixed_s = sum(span[int(b)] for b in self.f_block.tolist())
             m.Add(sum(span[int(self.cb[i])] * x[i] for i in self._star_cand)
                   <= max(0, int(self.star_budget.fraction * self.scenario.horizon) - fixed_s))
+        if self.star_budget.capped:
+            # At most `visits` blocks of each star, the fixed ones counted.
+            fixed_count = Counter(int(b) for b in self.f_block.tolist())
+            for b in set(self.cb[self._star_cand].tolist()):
+                room = max(0, self.star_budget.visits - fixed_count[int(b)])
+                m.Add(sum(x[i] for i in by_block[int(b)]) <= room)
         self._power_budgets()
         self._power5()
         self._power2()

@@ -250,17 +250,21 @@ class HeuristicPlanner:
         t = self.tables
         c = builder.cell
         stars = self.star_blocks[mask[self.star_blocks]]
+        offered = len(stars)
+        if len(stars) and self.star_budget.capped:
+            # A star observed `visits` times already is not offered again.
+            stars = stars[builder.executed[stars] < self.star_budget.visits]
         if len(stars) and self.star_budget.active:
             # Time on stars: only the blocks that keep it within the (paced) budget.
             ends = (c + t.end[stars]) * t.step
             allowed = self.star_budget.allowed_s(ends, self.scenario.horizon)
             stars = stars[self._star_used + self.star_s[stars] <= allowed]
-            if (len(stars) == 0 and self.earth_ends_hold and mask[self.earth]
-                    and builder.placements
-                    and self.star_s[builder.placements[-1].block] > 0):
-                # Idle after a star holds its pointing in the paper's reading (and so its
-                # regime-2/3 time): an Earth sequence (Regime 1) ends the hold instead.
-                return self.earth
+        if (offered and len(stars) == 0 and self.earth_ends_hold and mask[self.earth]
+                and builder.placements and self.star_s[builder.placements[-1].block] > 0):
+            # The budget or the cap refused every star. Idle after a star holds its pointing
+            # in the paper's reading (and so its regime-2/3 time): an Earth sequence
+            # (Regime 1) ends the hold instead.
+            return self.earth
         if len(stars) == 0:
             return None
         if any(builder.executed[b] == 0 for b in self.sci4_blocks):

@@ -17,8 +17,10 @@ Star time is counted as the results table counts "% time on stars": each star bl
 its first image to its last image end (``ActivityBlock.duration - first_image_offset``).
 The heuristics stop placing stars once a block would take the total over the budget; with
 ``pacing: linear`` also once it would run ahead of ``fraction x elapsed share + slack`` at
-the block's end. CP-SAT takes the total as a linear constraint. Settings in
-config/planners.yaml (``star_budget``).
+the block's end. CP-SAT takes the total as a linear constraint. ``visits`` caps the star
+blocks of one star (0: no cap): a repeat adds photon counts to a star already observed, but
+not another star's independent spectral error, so a new star is usually worth more (issue
+#17, docs/drl.md). Settings in config/planners.yaml (``star_budget``).
 """
 
 from __future__ import annotations
@@ -46,12 +48,14 @@ class StarBudget:
     :param slack: share of the horizon the linear pace may run ahead.
     :param rank: how the OED heuristics rank stars while the budget is active: 'gain' (the
         rule's own score) or 'gain_per_s' (score per second of star time).
+    :param visits: the most star blocks of any one star (0: no cap).
     """
 
     fraction: float = 1.0
     pacing: str = 'none'
     slack: float = 0.05
     rank: str = 'gain'
+    visits: int = 0
 
     def __post_init__(self):
         if not self.fraction > 0:
@@ -62,11 +66,18 @@ class StarBudget:
             raise ValueError(f'star_budget.rank must be one of {RANKS}, got {self.rank!r}')
         if self.slack < 0:
             raise ValueError(f'star_budget.slack must be >= 0, got {self.slack!r}')
+        if isinstance(self.visits, bool) or not isinstance(self.visits, int) or self.visits < 0:
+            raise ValueError(f'star_budget.visits must be an integer >= 0, got {self.visits!r}')
 
     @property
     def active(self) -> bool:
         """False for fraction >= 1: no star is ever refused (the planners as before)."""
         return self.fraction < 1.0
+
+    @property
+    def capped(self) -> bool:
+        """True when a star may be observed at most ``visits`` times."""
+        return self.visits > 0
 
     def allowed_s(self, at_s, horizon_s: float):
         """Star seconds allowed in all by time ``at_s`` (seconds from t0; scalar or array)."""
@@ -79,12 +90,15 @@ class StarBudget:
     @classmethod
     def from_mapping(cls, cfg: Optional[Mapping[str, Any]]) -> 'StarBudget':
         cfg = dict(cfg or {})
-        unknown = set(cfg) - {'fraction', 'pacing', 'slack', 'rank'}
+        unknown = set(cfg) - {'fraction', 'pacing', 'slack', 'rank', 'visits'}
         if unknown:
             raise ValueError(f'star_budget: unknown keys {sorted(unknown)} '
-                             '(fraction, pacing, slack, rank)')
+                             '(fraction, pacing, slack, rank, visits)')
+        visits = cfg.get('visits', 0)
+        if isinstance(visits, float) and visits.is_integer():
+            visits = int(visits)
         return cls(float(cfg.get('fraction', 1.0)), str(cfg.get('pacing', 'none')),
-                   float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')))
+                   float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')), visits)
 
     @classmethod
     def from_config(cls, path: Union[str, Path, None] = None) -> 'StarBudget':
