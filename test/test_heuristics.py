@@ -173,3 +173,37 @@ def test_gain_per_second_ranking_changes_the_choice_only_under_a_budget(small_sc
     assert plans[(0.3, 'gain')] != plans[(0.3, 'gain_per_s')]
     with pytest.raises(ValueError, match='rank'):
         StarBudget(0.5, 'linear', 0.05, 'value')
+
+
+def test_star_visits_cap_observes_each_star_at_most_that_often_and_stays_feasible(
+        small_scenario, setup):
+    """Issue #17: star_budget.visits; the idle it leaves ends in an Earth sequence, not a hold."""
+    from collections import Counter
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    full = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                            star_budget=StarBudget(1.0)).plan_variant(0)
+    visits = Counter(small_scenario.blocks[b].target for b, _ in full.placements
+                     if small_scenario.blocks[b].kind == 'star')
+    assert max(visits.values()) > 1, 'the uncapped plan repeats stars (else nothing to test)'
+    capped = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                              star_budget=StarBudget(1.0, visits=1)).plan_variant(0)
+    once = Counter(small_scenario.blocks[b].target for b, _ in capped.placements
+                   if small_scenario.blocks[b].kind == 'star')
+    assert max(once.values()) == 1
+    assert len(once) >= len(visits) - 2        # about the same stars, each once
+    assert _star_time(small_scenario, capped.placements) < _star_time(small_scenario,
+                                                                      full.placements)
+    assert set(capped.report.constraints) <= set(full.report.constraints), \
+        capped.report.summary()
+
+
+def test_star_visits_config_is_read_and_checked(tmp_path):
+    from carruthers_ros.planners.star_budget import StarBudget
+    assert StarBudget.from_config().visits == 0 and not StarBudget().capped
+    p = tmp_path / 'planners.yaml'
+    p.write_text('star_budget: {fraction: 1.0, visits: 2}\n')
+    assert StarBudget.from_config(p) == StarBudget(1.0, 'none', 0.05, 'gain', 2)
+    for bad in (-1, 1.5, True, '1'):
+        with pytest.raises(ValueError, match='visits'):
+            StarBudget.from_mapping({'visits': bad})

@@ -506,3 +506,40 @@ def test_star_cost_and_oed_potential_are_off_by_default(problem):
         make(problem, reward={'oed_potential': {'scale': 1.0, 'criterion': 'e'}})
     with pytest.raises(ValueError, match='star_second'):
         make(problem, reward={'star_second': -1.0})
+
+
+def test_star_visits_masks_a_star_once_it_has_been_observed_that_often(problem):
+    """Issue #17: env.star_visits (ours) takes repeats out of the mask, nothing else."""
+    from collections import Counter
+    capped = make(problem, star_visits=1)
+    rng = np.random.default_rng(3)
+    capped.reset(seed=3)
+    done, offered_again = False, 0
+    while not done:
+        mask = capped.action_masks()
+        seen = capped.is_star & (capped.builder.executed >= 1)
+        offered_again += int((mask[:capped.n_blocks] & seen).sum())
+        stars = np.flatnonzero(mask[:capped.n_blocks] & capped.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        _, _, done, _, _ = capped.step(a)
+    assert offered_again == 0
+    sc = capped.scenario
+    counts = Counter(sc.blocks[b].target for b, _ in capped.placements()
+                     if sc.blocks[b].kind == 'star')
+    assert counts and max(counts.values()) == 1
+    # Uncapped, the same star-first policy repeats stars.
+    free = make(problem)
+    rng = np.random.default_rng(3)
+    free.reset(seed=3)
+    done = False
+    while not done:
+        mask = free.action_masks()
+        stars = np.flatnonzero(mask[:free.n_blocks] & free.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        _, _, done, _, _ = free.step(a)
+    again = Counter(sc.blocks[b].target for b, _ in free.placements()
+                    if sc.blocks[b].kind == 'star')
+    assert max(again.values()) > 1
+    for bad in (-1, 0.5, True):
+        with pytest.raises(ValueError, match='star_visits'):
+            make(problem, star_visits=bad)
