@@ -19,6 +19,8 @@ a dependency the layering forbids.
 
 import ast
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -166,3 +168,16 @@ def test_a_lazy_project_import_says_why():
                 wrong.append(f'{path.relative_to(ROOT)}:{node.lineno}: {own[0].strip()}')
     assert not wrong, ('import these at the top, or say on the line above why not '
                        '(e.g. "# lazy: loads torch"):\n' + '\n'.join(wrong))
+
+
+def test_importing_the_drl_layer_leaves_torch_settings_alone():
+    """Issue #16: process-wide settings are applied by entry points, not by imports."""
+    code = ('import torch, carruthers_ros.drl.training, carruthers_ros.drl.rollout, '
+            'carruthers_ros.drl.imitation\n'
+            'assert torch.distributions.Distribution._validate_args, "changed at import"\n'
+            'from carruthers_ros.drl.process import use_policy_settings\n'
+            'use_policy_settings()\n'
+            'assert not torch.distributions.Distribution._validate_args\n')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr

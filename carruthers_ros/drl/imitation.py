@@ -43,12 +43,12 @@ import numpy as np
 import torch
 
 from carruthers_ros.drl.env import ScheduleEnv, deep_merge, env_config, shared_cost
+from carruthers_ros.drl.process import use_policy_settings
 from carruthers_ros.drl.training import (ProblemSpec, _git_commit, _sha256_of, make_env,
                                          profile_config)
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.star_budget import StarBudget
 
-torch.distributions.Distribution.set_default_validate_args(False)
 
 Placement = Tuple[int, int]
 
@@ -155,6 +155,7 @@ def build_model(spec: ProblemSpec, profile: str = 'small', seed: int = 0,
     # lazy: sb3 imports are heavy and a replay needs none of them
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv
+    use_policy_settings()
     cfg = profile_config(profile, config_path)
     env_over = deep_merge(deep_merge(cfg.get('env') or {}, env_overrides), {'masking': True})
     vec = DummyVecEnv([lambda: make_env(spec, env_over, cost)])

@@ -42,13 +42,13 @@ import torch
 
 from carruthers_ros.drl.cluster import ClusterUnreachable, connect, disconnect
 from carruthers_ros.drl.env import observations_of, shared_cost
+from carruthers_ros.drl.process import use_policy_settings
 from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
 from carruthers_ros.model.builder import KeptPlan
 from carruthers_ros.model.schedule import schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.result import PlanResult
 
-torch.distributions.Distribution.set_default_validate_args(False)
 
 
 @dataclass
@@ -133,6 +133,7 @@ class EpisodeRunner:
                  cost_seed: int = 0, masking: bool = True):
         from sb3_contrib import MaskablePPO
         from stable_baselines3 import PPO
+        use_policy_settings()
         self.spec = spec
         self.scenario, _ = spec.problem()
         self.cost = cost if cost is not None else shared_cost(self.scenario, cost_seed)

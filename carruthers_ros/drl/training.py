@@ -56,11 +56,10 @@ from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, V
 from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_training_config,
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
+from carruthers_ros.drl.process import use_policy_settings
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
-# sb3-contrib pitfall: MaskableCategorical re-validates its arguments on every masking.
-torch.distributions.Distribution.set_default_validate_args(False)
 
 # The env method sb3-contrib's MaskablePPO calls for masks (its own name for it, not a copy).
 MASK_METHOD = EXPECTED_METHOD_NAME
@@ -593,6 +592,7 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
     n_envs = int(cfg['n_envs'])
     threads = int(cfg.get('torch_threads', 1))
     torch.set_num_threads(threads)
+    use_policy_settings()
     set_random_seed(seed)
     env_over = deep_merge(deep_merge(cfg.get('env') or {}, env_overrides),
                           {'masking': bool(masking)})
