@@ -361,7 +361,7 @@ def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     seen = {'status': [], 'report': []}
     late = rclpy.create_node('late_display')
     late.create_subscription(PlanningStatus, PLANNING_STATUS, seen['status'].append, STATE)
-    # Two validators publish reports: a depth-1 reader would keep only one of their latched samples.
+    # Two validators publish reports: a depth-1 reader would keep one of their latched samples.
     late.create_subscription(ValidationReport, VALIDATION_REPORT, seen['report'].append,
                              STATE_READER)
     try:
