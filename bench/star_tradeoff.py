@@ -170,10 +170,20 @@ def do_drl(opt, scorer: Scorer) -> None:
     # training.json beside the model, or one folder up for a checkpoint.
     metas = [d / 'training.json' for d in (model.parent, model.parent.parent)]
     meta = next((json.loads(p.read_text()) for p in metas if p.exists()), {})
+    env_over = dict(meta.get('env_overrides') or {})
+    if opt.env_config:
+        # A checkpoint of a run still training has no training.json yet: its lever file.
+        import yaml
+        from carruthers_ros.drl.env import deep_merge
+        env_over = deep_merge(env_over, yaml.safe_load(pathlib.Path(opt.env_config)
+                                                       .read_text()) or {})
+    elif not meta:
+        print(f'drl {opt.label}: no training.json beside {model} or above it, and no '
+              '--env-config: the rollout uses the default env', file=sys.stderr)
     started = time.perf_counter()
     res = rollout(ProblemSpec(scorer.horizon), str(model), episodes=opt.episodes,
                   workers=opt.workers, seed=opt.rollout_seed, deterministic=opt.deterministic,
-                  env_overrides=dict(meta.get('env_overrides') or {}), progress=False)
+                  env_overrides=env_over, progress=False)
     rollout_s = time.perf_counter() - started
     sc = scorer.scenario
     select = [ScienceCost(sc.instrument, sc.stars, seed=s) for s in parse_seeds(opt.select)]
@@ -199,7 +209,7 @@ def do_drl(opt, scorer: Scorer) -> None:
             trained.get('timesteps') if model.name == 'model.zip' else model.stem),
         'training_wall_s': trained.get('wall_s') if model.name == 'model.zip' else None,
         'training_steps_per_s': trained.get('steps_per_s'),
-        'env_overrides': meta.get('env_overrides')})
+        'env_overrides': env_over})
 
 
 def do_floor(opt, scorer: Scorer) -> None:
@@ -409,6 +419,8 @@ def main(argv=None) -> int:
     parser.add_argument('--workers', type=int, default=1)
     parser.add_argument('--model', default=None, help='drl: model.zip')
     parser.add_argument('--label', default=None, help='drl: the point\'s name')
+    parser.add_argument('--env-config', default=None,
+                        help="drl: the run's lever file (for a checkpoint without training.json)")
     parser.add_argument('--episodes', type=int, default=50)
     parser.add_argument('--rollout-seed', type=int, default=1000)
     parser.add_argument('--select', default='100-109', help='drl: selection noise seeds')
