@@ -52,7 +52,7 @@ def timed(fn, repeat=10):
 
 
 def observations(stars, combos, required, per_star):
-    """stars -> per_star(star) combos, each for its SCI-2 time."""
+    """Return the observations: stars -> per_star(star) combos, each for its SCI-2 time."""
     obs = {}
     for s in stars:
         for cf in per_star(s, combos):

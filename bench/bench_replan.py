@@ -59,7 +59,7 @@ NOW = 5 * D
 
 
 def changes(windows):
-    """name -> the changed window list (start s, duration s, reason, id)."""
+    """Return the mapping name -> the changed window list (start s, duration s, reason, id)."""
     w = [(x.start, x.duration, x.reason, x.window_id) for x in windows]
     maneuver = next(x for x in w if x[2] == 'maneuver')
     later = next(x for x in w if x[0] > NOW + D + 12 * H and x[2] == 'communications')
@@ -88,8 +88,10 @@ def cpsat_first_plan(time_limit_s: float) -> dict:
 
 def cpsat_replan(changed, approved, windows, cost_before: float, time_limit_s: float,
                  scratch_s: float = 0.0) -> dict:
-    """One change repaired by CP-SAT, from building the changed scenario on (as a cycle); with
-    ``scratch_s``, also CP-SAT's plan of the change from scratch, outside the timing."""
+    """One change repaired by CP-SAT, from building the changed scenario on (as a cycle).
+
+    With ``scratch_s``, also CP-SAT's plan of the change from scratch, outside the timing.
+    """
     # lazy: OR-Tools, needed by the cpsat rows only
     from carruthers_ros.planners.cpsat import CpsatPlanner, plan_cpsat
     scenario = load_scenario(start_utc=START, end_utc=END)

@@ -11,8 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Coverage-guided fuzzing (atheris) of the blackout-update path, the config loader and the
-MCAP readers of the audit trail.
+"""Coverage-guided fuzzing (atheris).
+
+It fuzzes the blackout-update path, the config loader and the MCAP readers of the audit trail.
 
     source setup_env.sh
     python bench/fuzz_atheris.py updates -atheris_runs=20000
@@ -128,7 +129,7 @@ def fuzz_mcap(data: bytes) -> None:
 
 
 def mcap_seed_corpus() -> str:
-    """A folder with one real cycle file, recorded by the recorder's own code (no DDS)."""
+    """Make a folder with one real cycle file, recorded by the recorder's own code (no DDS)."""
     import tempfile
     from pathlib import Path
     from rclpy.serialization import serialize_message

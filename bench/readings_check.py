@@ -11,9 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Every planner's schedules of a horizon, judged in both of the validator's readings.
+r"""Every planner's schedules of a horizon, judged in both of the validator's readings.
 
-    .venv/bin/python bench/readings_check.py --horizon one_month --out out/readings/one_month \\
+    .venv/bin/python bench/readings_check.py --horizon one_month --out out/readings/one_month \
         [--cpsat-s 120] [--policy policies/one_month/model.zip --episodes 50]
 
 Plans the horizon with the three heuristics (their best of 3 variants), CP-SAT (one solve of

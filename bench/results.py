@@ -93,12 +93,12 @@ REWARD_VARIANTS = {
 
 
 def seed_runs(p: Dict[str, Any]) -> List[str]:
-    """The one-month DRL runs of the default scenario and config, one per training seed."""
+    """Return the one-month DRL runs of the default scenario and config, one per training seed."""
     return [f'drl_one_month_s{s}' for s in [0] + list(p['extra_seeds'])]
 
 
 def robustness_runs(p: Dict[str, Any]) -> List[str]:
-    """The one-month DRL runs whose rollouts are all scored on the held-out seeds too."""
+    """Return the one-month DRL runs whose rollouts are all scored on the held-out seeds too."""
     return (seed_runs(p) + (['drl_one_month_pool'] if p.get('cost_pool') else [])
             + list(REWARD_VARIANTS))
 
@@ -143,7 +143,7 @@ class Bench:
         return shared_problem(horizon)
 
     def shifted(self, horizon: str):
-        """The readiness test: the maneuver blackout moved by three days (as `make run`)."""
+        """Build the readiness test: the maneuver blackout moved by three days (as `make run`)."""
         from carruthers_ros.model.blackouts import BlackoutChange, apply_change
         from carruthers_ros.model.rules import DAY
         from carruthers_ros.drl.env import prepared_problem, register_problem
@@ -160,9 +160,12 @@ class Bench:
         return self._scenarios[key]
 
     def heldout(self, scenario, placements) -> float:
-        """Mean J of a schedule over noise seeds no planner saw (every planner picks its best
-        candidate by J on seed 0: the DRL among 50 rollouts, a heuristic among its variants, so
-        part of a seed-0 lead can be that seed's noise; J spreads ~1.8 % between seeds)."""
+        """Mean J of a schedule over noise seeds no planner saw.
+
+        Every planner picks its best candidate by J on seed 0: the DRL among 50 rollouts, a
+        heuristic among its variants, so part of a seed-0 lead can be that seed's noise; J spreads
+        ~1.8 % between seeds.
+        """
         from carruthers_ros.model.cost import ScienceCost
         from carruthers_ros.model.schedule import schedule_of
         key = ('costs', scenario.name)
@@ -271,8 +274,7 @@ class Bench:
         return self.cached(key, run)
 
     def agility(self, base: Dict[str, Any], retrain: bool) -> Dict[str, Any]:
-        """The readiness test replanned: as is, warm start, heuristic; ``retrain``: from
-        scratch."""
+        """Replan the readiness test: as is, warm start, heuristic; ``retrain``: from scratch."""
         horizon = 'one_month'
         base_model = str(pathlib.Path(base['run_dir']) / 'model.zip')
 
@@ -296,8 +298,11 @@ class Bench:
         return results
 
     def agility_repair(self, base: Dict[str, Any]) -> Dict[str, Any]:
-        """The readiness test replanned as the scheduler node does now: a repair of the DRL
-        plan (mission time day 5, 24 h uplink lead), by the heuristic and by the policy."""
+        """Replan the readiness test as the scheduler node does now.
+
+        A repair of the DRL plan (mission time day 5, 24 h uplink lead), by the heuristic and by
+        the policy.
+        """
         def run():
             from carruthers_ros.cycle.planning_cycle import run_planning_cycle
             from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
@@ -339,8 +344,10 @@ class Bench:
         return {'row': table_row(scenario, r), 'wall_s': time.perf_counter() - started}
 
     def longer(self, horizon: str, steps: int) -> Optional[Dict[str, Any]]:
-        """The horizon's DRL run trained on to ``steps`` (a copy of its folder, resumed from its
-        last checkpoint): does a bigger budget close the gap to the heuristics?"""
+        """Train the horizon's DRL run on to ``steps``, a copy of its folder.
+
+        Resumed from its last checkpoint: does a bigger budget close the gap to the heuristics?
+        """
         import shutil
         key, base = f'drl_{horizon}_long', self.runs / f'drl_{horizon}_s0'
         if not (self.runs / f'{key}.json').exists() and not (self.runs / key).exists():
@@ -351,9 +358,11 @@ class Bench:
         return self.drl(key, horizon, steps)
 
     def robustness(self, key: str, horizon: str = 'one_month') -> Optional[Dict[str, Any]]:
-        """A finished DRL run's rollouts again, every feasible one scored on seed 0 and on the
-        held-out seeds: whether a held-out gap comes from the policy or from best-of-N on
-        seed 0."""
+        """Roll out a finished DRL run again.
+
+        Every feasible rollout is scored on seed 0 and on the held-out seeds: whether a held-out
+        gap comes from the policy or from best-of-N on seed 0.
+        """
         done = self.load(key)
         if not done:
             return None

@@ -107,8 +107,10 @@ def read_calspec():
 
 
 def near_anti_sun(ra_deg, dec_deg, radius_deg=55.0):
-    """Rough diagnostic only: within radius of the anti-Sun on any day of the
-    commissioning phase (the real cut belongs to the sky-geometry model)."""
+    """Rough diagnostic only: within radius of the anti-Sun on any day of the commissioning phase.
+
+    The real cut belongs to the sky-geometry model.
+    """
     from astropy.coordinates import SkyCoord, get_sun
     from astropy.time import Time
     import astropy.units as u

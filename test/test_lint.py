@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Lint: flake8 (syntax errors, pyflakes, lines over 99 characters) and licence headers."""
+"""Lint: flake8 (syntax errors, pyflakes, lines over 99 characters), pep257 docstrings, headers."""
 
 import pathlib
 import subprocess
@@ -22,6 +22,10 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PATHS = ['carruthers_ros', 'bench', 'scripts', 'test', 'launch', 'setup.py']
 FLAKE8_OPTIONS = ['--max-line-length', '99', '--select', 'E9,F,E501']
+# ament_pep257's convention (as ros2/examples run it): pep257, with missing docstrings allowed
+# (D100-D107) and D404 (a first word 'This') ignored.
+PEP257_OPTIONS = ['--convention=pep257',
+                  '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D404']
 HEADER = '# Copyright 2026 The carruthers_ros authors'
 
 
@@ -40,6 +44,14 @@ def test_flake8_reports_nothing():
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     report = out.stdout + out.stderr
     assert out.returncode == 0 and not report.strip(), f'flake8 found:\n{report}'
+
+
+def test_docstrings_follow_pep257():
+    pytest.importorskip('pydocstyle')
+    out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257_OPTIONS, *PATHS],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    report = out.stdout + out.stderr
+    assert out.returncode == 0 and not report.strip(), f'pydocstyle found:\n{report}'
 
 
 def test_every_python_file_starts_with_the_licence_header():

@@ -11,6 +11,8 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The audit trail: the recording format, the recorder's storage rules, reading and
-recovering recordings, and the review and replay tools built on them.
+"""The audit trail.
+
+The recording format, the recorder's storage rules, reading and recovering recordings, and the
+review and replay tools built on them.
 """

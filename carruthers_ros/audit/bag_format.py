@@ -65,7 +65,7 @@ def utc(ns: int) -> str:
 
 
 def storage_file_name(bag_name: str, index: int) -> str:
-    """A storage file's name as rosbag2 names split files: `<bag>_<index>.mcap`."""
+    """Return a storage file's name as rosbag2 names split files: `<bag>_<index>.mcap`."""
     return f'{bag_name}_{int(index)}.mcap'
 
 
@@ -74,13 +74,15 @@ ROSBAG2_FILE_PATTERN = re.compile(r'.+_(\d+)\.([a-zA-Z0-9])+')
 
 
 def carried_topic(topic: str) -> str:
-    """The topic a latched value carried into a later file is recorded on."""
+    """Return the topic a latched value carried into a later file is recorded on."""
     return CARRIED_PREFIX + topic
 
 
 def source_topic(channel_topic: str, channel_metadata=None) -> str:
-    """The topic a recorded channel's messages were received on (a carried channel names
-    it in its metadata; any other channel is its own)."""
+    """Return the topic a recorded channel's messages were received on.
+
+    A carried channel names it in its metadata; any other channel is its own.
+    """
     meta = dict(channel_metadata or {})
     if meta.get(CARRIED_FROM):
         return meta[CARRIED_FROM]
@@ -116,7 +118,7 @@ def _msg_file(package: str, name: str, suffix: str = '.msg') -> Path:
 
 
 def _dependencies(text: str, package: str) -> List[Tuple[str, str]]:
-    """The message types a .msg text uses, in order of first use, each once."""
+    """Return the message types a .msg text uses, in order of first use, each once."""
     out: List[Tuple[str, str]] = []
     for line in text.splitlines():
         line = line.split('#', 1)[0].strip()
@@ -134,8 +136,10 @@ def _dependencies(text: str, package: str) -> List[Tuple[str, str]]:
 
 
 def message_definition(type_name: str) -> str:
-    """The ros2msg schema text of a type: the root definition, then each dependency once,
-    after a line of 80 '=' and 'MSG: pkg/Type' (the text rosbag2 stores)."""
+    """Return the ros2msg schema text of a type (the text rosbag2 stores).
+
+    The root definition, then each dependency once, after a line of 80 '=' and 'MSG: pkg/Type'.
+    """
     package, name = _split_type(type_name)
     root = _msg_file(package, name).read_text()
     seen = {(package, name)}
@@ -155,7 +159,7 @@ def message_definition(type_name: str) -> str:
 
 
 def type_hash(type_name: str) -> str:
-    """The RIHS01 type hash the rosidl generators computed for the installed type."""
+    """Return the RIHS01 type hash the rosidl generators computed for the installed type."""
     package, name = _split_type(type_name)
     try:
         data = json.loads(_msg_file(package, name, '.json').read_text())
@@ -180,7 +184,7 @@ def qos_dict(history: str, depth: int, reliability: str, durability: str,
 
 
 def qos_yaml(profiles: Sequence[Dict[str, Any]]) -> str:
-    """The offered_qos_profiles channel metadata value: a YAML list of profiles."""
+    """Return the offered_qos_profiles channel metadata value: a YAML list of profiles."""
     if not profiles:
         return ''
     return yaml.safe_dump(list(profiles), default_flow_style=False, sort_keys=False).strip()

@@ -11,9 +11,11 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The audit trail's reading side: `scan` reads an MCAP file record by record, checking
-every CRC, and keeps what is intact of a truncated or corrupt one; `recover` writes that
-to a new file; `latest_message` finds a topic's newest message in a directory of recordings.
+"""The audit trail's reading side.
+
+`scan` reads an MCAP file record by record, checking every CRC, and keeps what is intact of a
+truncated or corrupt one; `recover` writes that to a new file; `latest_message` finds a topic's
+newest message in a directory of recordings.
 """
 
 from __future__ import annotations
@@ -62,8 +64,10 @@ class Scan:
 
     @property
     def messages_lost(self) -> Optional[int]:
-        """Messages the file held but are not readable, when its Statistics record survived
-        to say how many it held (None: unknown, e.g. a truncated file)."""
+        """Messages the file held but are not readable (None: unknown, e.g. a truncated file).
+
+        Known only when its Statistics record survived to say how many it held.
+        """
         if self.statistics is None:
             return None
         return max(0, int(self.statistics.message_count) - len(self.messages))
@@ -73,7 +77,7 @@ class Scan:
         return self.status == 'ok'
 
     def meta(self, name: str) -> Dict[str, str]:
-        """The first metadata record of that name (empty if none survived)."""
+        """Return the first metadata record of that name (empty if none survived)."""
         return next((dict(m.metadata) for m in self.metadata if m.name == name), {})
 
     def summary_line(self) -> str:
@@ -87,10 +91,12 @@ class Scan:
 
 
 def scan(path) -> Scan:
-    """Read an MCAP file record by record, checking the chunk, data-section and summary
-    CRCs; keep every intact record. A truncated file (the recorder stopped while writing
-    it) or a damaged chunk costs only what is damaged: later chunks are still read, as
-    long as the record framing is intact."""
+    """Read an MCAP file record by record, checking the chunk, data-section and summary CRCs.
+
+    Keep every intact record. A truncated file (the recorder stopped while writing it) or a
+    damaged chunk costs only what is damaged: later chunks are still read, as long as the record
+    framing is intact.
+    """
     from mcap.data_stream import ReadDataStream
     from mcap.opcode import Opcode
     from mcap.records import (Channel, Chunk, DataEnd, Footer, Header, Message, Metadata,
@@ -244,7 +250,7 @@ def _first_bytes(data: bytes) -> str:
 
 
 def _chunk_times(data: bytes, pos: int) -> Dict[str, int]:
-    """A chunk record's message time range, if its first 16 bytes survived."""
+    """Return a chunk record's message time range, if its first 16 bytes survived."""
     body = pos + 9
     if body + 16 > len(data):
         return {}
@@ -263,8 +269,10 @@ def _keep(out: Scan, record) -> None:
 
 
 def recover(path, output=None) -> Tuple[Path, Scan]:
-    """Write what is intact of an MCAP file to a new, properly closed one (by default
-    <name>.recovered.mcap beside it). Returns its path and the scan of the source."""
+    """Write what is intact of an MCAP file to a new, properly closed one.
+
+    By default <name>.recovered.mcap beside it. Returns its path and the scan of the source.
+    """
     from mcap.writer import CompressionType, Writer
     found = scan(path)
     path = Path(path)
@@ -307,9 +315,12 @@ def recover(path, output=None) -> Tuple[Path, Scan]:
 
 
 def latest_message(directory, topic: str) -> Optional[bytes]:
-    """The serialized bytes of the newest message on `topic` anywhere in a directory of
-    recordings (bag directories or MCAP files), or None. Damaged files give what is intact:
-    this is how a restarted node gets back what it had published before it died."""
+    """Return the serialized bytes of the newest message on `topic`, or None.
+
+    Searched for anywhere in a directory of recordings (bag directories or MCAP files). Damaged
+    files give what is intact: this is how a restarted node gets back what it had published
+    before it died.
+    """
     root = Path(directory).expanduser()
     if not root.exists():
         return None

@@ -147,8 +147,11 @@ class BagDirectory:
         return info
 
     def channel(self, seg: Segment, topic: str, carried: bool = False) -> int:
-        """The file's channel for a topic; `carried`: for values restated from before
-        the file opened, on the carried topic (bag_format.carried_topic)."""
+        """Return the file's channel for a topic.
+
+        `carried`: for values restated from before the file opened, on the carried topic
+        (bag_format.carried_topic).
+        """
         name = carried_topic(topic) if carried else topic
         if name in seg.channels:
             return seg.channels[name]
@@ -493,7 +496,7 @@ class CycleRecorder:
         self.bag.flush(seg)
 
     def _restatement(self, revision) -> List[Pending]:
-        """The latched state a cycle starts from: what a late joiner would receive."""
+        """Return the latched state a cycle starts from: what a late joiner would receive."""
         out = []
         for topic, item in self.latched.items():
             if item.route.get('kind') == 'candidate':
@@ -515,8 +518,11 @@ class CycleRecorder:
     # -------------------------------------------------------------- time
 
     def tick(self, now: Optional[int] = None) -> None:
-        """Periodic work: open a waiting cycle, close ended ones, move waiting messages to
-        an idle file, flush chunks so a crash loses at most `flush_s`."""
+        """Periodic work.
+
+        Open a waiting cycle, close ended ones, move waiting messages to an idle file, flush chunks
+        so a crash loses at most `flush_s`.
+        """
         now = self.clock() if now is None else now
         if self.opening is not None and now >= self.opening['deadline']:
             self._open_cycle(self.opening['cycle'], self.opening['route'],

@@ -11,8 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Pictures a planner would rather look at than read: the schedule timeline, and the old
-and new plan overlaid on one time axis."""
+"""Pictures a planner would rather look at than read.
+
+The schedule timeline, and the old and new plan overlaid on one time axis.
+"""
 
 from __future__ import annotations
 
@@ -29,8 +31,10 @@ REGIME_COLOURS = ['#444444', '#2ca02c', '#ffbf00', '#ff6a00']   # forbidden, 1, 
 
 def schedule_timeline(scenario, placements: Sequence[Tuple[int, int]], path: Path,
                       title: str = '') -> Path:
-    """Both channels against time, blocks coloured by kind, blackouts shaded, and the
-    power regime of the pointed target as a strip underneath."""
+    """Both channels against time, blocks coloured by kind, blackouts shaded.
+
+    And the power regime of the pointed target as a strip underneath.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -84,8 +88,11 @@ def schedule_timeline(scenario, placements: Sequence[Tuple[int, int]], path: Pat
 
 @dataclass
 class PlotBlock:
-    """One activity block as drawn: its kind, its images per channel (start, end: epoch s)
-    and what the new plan did to it ('kept', 'moved', 'added', 'removed')."""
+    """One activity block as drawn.
+
+    Its kind, its images per channel (start, end: epoch s) and what the new plan did to it
+    ('kept', 'moved', 'added', 'removed').
+    """
 
     block_id: str
     kind: str
@@ -95,8 +102,10 @@ class PlotBlock:
 
 @dataclass
 class PlotWindow:
-    """One blackout window as drawn (epoch s) and how it changed: 'same', 'added',
-    'removed', 'moved_from' (its old place) or 'moved_to' (its new place)."""
+    """One blackout window as drawn (epoch s) and how it changed.
+
+    'same', 'added', 'removed', 'moved_from' (its old place) or 'moved_to' (its new place).
+    """
 
     window_id: str
     reason: str
@@ -123,12 +132,14 @@ def plan_overlay(horizon: Tuple[float, float], old: Sequence[PlotBlock],
                  moves: Sequence[PlotMove], path: Path, title: str = '',
                  near_term: Optional[Tuple[float, float]] = None,
                  labels: Tuple[str, str] = ('approved plan in force', 'new plan')) -> Path:
-    """The old and the new plan on one time axis: per channel the old plan as grey bars
-    behind the new plan's coloured ones (a kept block shows colour on grey, a moved or
-    removed one leaves grey alone, an added one is colour alone); a change strip above
-    with every added, removed and moved block (a moved one as an arrow from its old to
-    its new start); blackouts shaded, the changed ones marked (the new place hatched in
-    orange, the old place outlined in red); the near term shaded blue."""
+    """Draw the old and the new plan on one time axis.
+
+    Per channel the old plan as grey bars behind the new plan's coloured ones (a kept block shows
+    colour on grey, a moved or removed one leaves grey alone, an added one is colour alone); a
+    change strip above with every added, removed and moved block (a moved one as an arrow from its
+    old to its new start); blackouts shaded, the changed ones marked (the new place hatched in
+    orange, the old place outlined in red); the near term shaded blue.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

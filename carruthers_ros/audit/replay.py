@@ -53,7 +53,7 @@ def plan(messages: Sequence[Tuple[int, object]], rate: float) -> List[float]:
 
 
 def qos_from_metadata(metadata: Dict[str, str]):
-    """The QoS to republish a channel with: the offered profile it was recorded with."""
+    """Return the QoS to republish a channel with: the offered profile it was recorded with."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     profiles = yaml.safe_load(metadata.get('offered_qos_profiles') or '[]') or []
     durable = any(str(p.get('durability', '')).lower() == 'transient_local' for p in profiles)
@@ -71,8 +71,11 @@ def qos_from_metadata(metadata: Dict[str, str]):
 
 def to_replay(cycles: Sequence, which: Optional[str] = None,
               topics: Optional[Sequence[str]] = None) -> List:
-    """The recorded messages to republish, in order: one file's (`which`, as for review)
-    with the state carried into it first, or every file's without the carried copies."""
+    """Return the recorded messages to republish, in order.
+
+    One file's (`which`, as for review) with the state carried into it first, or every file's
+    without the carried copies.
+    """
     chosen = [pick(cycles, which)] if which is not None else list(cycles)
     records = []
     for c in chosen:

@@ -75,9 +75,12 @@ def _iso(stamp_or_s) -> str:
 
 @dataclass
 class Recorded:
-    """One message of a file: its topic (the one it was received on), times, decoded
-    value, and whether it was carried from before the file opened (a latched value the
-    cycle started from, on a carried topic) rather than received live into it."""
+    """One message of a file.
+
+    Its topic (the one it was received on), times, decoded value, and whether it was carried
+    from before the file opened (a latched value the cycle started from, on a carried topic)
+    rather than received live into it.
+    """
 
     topic: str
     log_time: int
@@ -111,9 +114,12 @@ class Cycle:
 
     @property
     def record(self) -> Dict[str, str]:
-        """The cycle's metadata as the review shows it: the record written when the file
-        opened, completed by what only the end of the cycle knows (the policy a DRL cycle
-        used: from the file's end record, else from the recorded 'finished' message)."""
+        """The cycle's metadata as the review shows it.
+
+        The record written when the file opened, completed by what only the end of the cycle knows
+        (the policy a DRL cycle used: from the file's end record, else from the recorded 'finished'
+        message).
+        """
         out = dict(self.meta)
         end, fin = self.end, self.finished
         for key in _RESULT_KEYS:
@@ -180,14 +186,18 @@ class Cycle:
 
     @property
     def new_plan(self):
-        """The cycle's plan: the approved schedule if it was approved, else its candidate
-        (None: the cycle produced none in this file)."""
+        """The cycle's plan: the approved schedule if it was approved, else its candidate.
+
+        None: the cycle produced none in this file.
+        """
         return self.approved if self.approved is not None else self.candidate
 
     @property
     def plan_in_force(self):
-        """The approved schedule in force when the cycle started, if this file holds it
-        (carried at its start, or another cycle's approval received into it)."""
+        """The approved schedule in force when the cycle started, if this file holds it.
+
+        Carried at its start, or another cycle's approval received into it.
+        """
         found = [m for m in self.on(APPROVED_SCHEDULE)
                  if m.carried or getattr(m.msg, 'planning_cycle_id', None) != self.cycle_id]
         return found[-1].msg if found else None
@@ -234,16 +244,20 @@ class Cycle:
 
     @property
     def unfinished(self) -> bool:
-        """A planning cycle whose file holds no plan of it: it did not finish (still
-        running when the file ended, failed, cancelled, superseded)."""
+        """A planning cycle whose file holds no plan of it: it did not finish.
+
+        Still running when the file ended, failed, cancelled, superseded.
+        """
         return self.kind == 'cycle' and self.candidate is None
 
 
 # ------------------------------------------------------------------ reading
 
 def recording_files(path: Path) -> List[Path]:
-    """The MCAP files of a recording path (file, bag directory, or directory of bags), in
-    the recording's order (rosbag2's file index; other names after, by name)."""
+    """Return the MCAP files of a recording path (file, bag directory, or directory of bags).
+
+    In the recording's order (rosbag2's file index; other names after, by name).
+    """
     path = Path(path)
     if path.is_file():
         return [path]
@@ -267,8 +281,10 @@ def _file_order(path: Path):
 
 
 def read_cycle(path: Path, index: int = 1) -> Cycle:
-    """Scan one file (recovering what is intact) and decode its messages with the message
-    definitions stored in it."""
+    """Scan one file (recovering what is intact) and decode its messages.
+
+    It decodes them with the message definitions stored in the file.
+    """
     from mcap_ros2.decoder import DecoderFactory
     found = bag_reader.scan(path)
     cycle = Cycle(index, Path(path), found)
@@ -324,8 +340,10 @@ def _in_progress(directory: Path) -> List[str]:
 
 
 def damage(cycles: Sequence[Cycle]) -> Tuple[int, List[str]]:
-    """The exit status the files call for (0 intact, 1 truncated or corrupt, 2 not MCAP)
-    and one line for each damaged file saying what is wrong."""
+    """Return the exit status the files call for (0 intact, 1 truncated or corrupt, 2 not MCAP).
+
+    And one line for each damaged file saying what is wrong.
+    """
     status, lines = 0, []
     for c in cycles:
         if c.scan.intact:
@@ -411,7 +429,8 @@ class PlanDiff:
     """What a cycle's plan changes against the approved plan in force when it started.
 
     `blocks` and `blackouts` are sorted near term first, then by time; `blackouts` is
-    None when the recording does not hold the blackout revision of the plan in force."""
+    None when the recording does not hold the blackout revision of the plan in force.
+    """
 
     cycle_index: int
     planning_cycle_id: Optional[int]
@@ -442,8 +461,10 @@ class PlanDiff:
                 + [b for b in self.blocks if b.near_term])
 
     def as_dict(self) -> Dict[str, Any]:
-        """The whole diff as plain values (what --diff writes as JSON): every change, with
-        its times as epoch seconds and as UTC text."""
+        """Return the whole diff as plain values (what --diff writes as JSON).
+
+        Every change, with its times as epoch seconds and as UTC text.
+        """
         def stamp(out, key, value):
             out[key] = value
             out[key.replace('_start', '_start_utc')] = _iso(value) if value is not None else None
@@ -504,10 +525,12 @@ def blackout_changes(before, after) -> List[WindowChange]:
 
 
 def block_changes(before, after) -> Tuple[List[BlockChange], int]:
-    """Activity blocks added, removed and moved between two schedules, and how many stayed
-    at their second. The scheduler's rule (model.plan_changes.compare_plans): per block
-    id, starts in both are kept; the rest are paired in time order as moved when within
-    MOVE_MAX_S of each other; what is left is removed (old only) or added (new only)."""
+    """Activity blocks added, removed and moved between two schedules.
+
+    And how many stayed at their second. The scheduler's rule (model.plan_changes.compare_plans):
+    per block id, starts in both are kept; the rest are paired in time order as moved when within
+    MOVE_MAX_S of each other; what is left is removed (old only) or added (new only).
+    """
     def starts(s):
         out: Dict[str, List[Any]] = {}
         for blk in (s.blocks if s is not None else []):
@@ -541,9 +564,11 @@ def block_changes(before, after) -> Tuple[List[BlockChange], int]:
 
 
 def plan_in_force(cycles: Sequence[Cycle], cycle: Cycle) -> Tuple[Any, Optional[Cycle]]:
-    """The approved schedule in force when a cycle started, and the file it was found in:
-    the one carried into the cycle's own file, else the newest approval in an earlier file
-    of the recording."""
+    """Return the approved schedule in force when a cycle started, and the file it was found in.
+
+    The one carried into the cycle's own file, else the newest approval in an earlier file of the
+    recording.
+    """
     own = cycle.plan_in_force
     if own is not None:
         return own, cycle
@@ -563,9 +588,12 @@ def _blackouts_anywhere(cycles: Sequence[Cycle], prefer: Optional[Cycle], revisi
 
 
 def near_term(cycle: Cycle, plan, hours: Optional[float] = None) -> Optional[NearTerm]:
-    """From mission time (the cycle's record; else the horizon start) to the freeze the
-    replan honoured (docs/replanning.md: mission time + uplink_lead_s), or, for a cycle
-    that recorded none, 48 h; `hours` overrides the length."""
+    """Return the near term: from mission time to the freeze the replan honoured.
+
+    Mission time is the cycle's record, else the horizon start; the freeze is at mission time +
+    uplink_lead_s (docs/replanning.md). For a cycle that recorded none, 48 h; `hours` overrides
+    the length.
+    """
     fin = cycle.finished
     mission = getattr(fin, 'mission_time', None) if fin is not None else None
     cs = cycle.constraint_set
@@ -597,7 +625,7 @@ def near_term(cycle: Cycle, plan, hours: Optional[float] = None) -> Optional[Nea
 
 def changes(cycles: Sequence[Cycle], cycle: Cycle,
             near_term_h: Optional[float] = None) -> PlanDiff:
-    """What the cycle's plan changes against the approved plan in force when it started."""
+    """Find what the cycle's plan changes against the approved plan in force when it started."""
     new = cycle.new_plan
     diff = PlanDiff(cycle.index, cycle.cycle_id, None, new_plan=new is not None,
                     new_plan_approved=cycle.approved is not None, outcome=cycle.outcome,
@@ -647,7 +675,7 @@ class SignOff:
 
 
 def _plain(value) -> Any:
-    """A decoded message (mcap_ros2: __slots__; rclpy) as plain values."""
+    """Return a decoded message (mcap_ros2: __slots__; rclpy) as plain values."""
     slots = getattr(type(value), '__slots__', None)
     if slots and not isinstance(value, (str, bytes)):
         names = [s.lstrip('_') for s in slots if s != '_check_fields']
@@ -658,8 +686,10 @@ def _plain(value) -> Any:
 
 
 def signoffs(cycles: Sequence[Cycle], content_sha256: str) -> List[SignOff]:
-    """Every recorded sign-off verdict (any file: operators sign after the cycle's file
-    closed), marked whether it names this plan's content hash."""
+    """Every recorded sign-off verdict, marked whether it names this plan's content hash.
+
+    Any file: operators sign after the cycle's file closed.
+    """
     out = []
     for c in cycles:
         for m in c.on(SIGNOFF, live=True):
@@ -671,7 +701,7 @@ def signoffs(cycles: Sequence[Cycle], content_sha256: str) -> List[SignOff]:
 
 
 def released_with(cycles: Sequence[Cycle], content_sha256: str) -> Optional[Dict[str, Any]]:
-    """The recorded release of this content hash (the ReleasedSchedule, as plain values)."""
+    """Find the recorded release of this content hash (the ReleasedSchedule, as plain values)."""
     for c in cycles:
         for m in c.on(RELEASED_SCHEDULE, live=True):
             values = _plain(m.msg)
@@ -681,8 +711,11 @@ def released_with(cycles: Sequence[Cycle], content_sha256: str) -> Optional[Dict
 
 
 def signoff_state(cycles: Sequence[Cycle], content_sha256: str) -> List[str]:
-    """The sign-off state of a plan, in lines: released (and by whom), the accepted sign-offs
-    so far, or 'not signed'; then every verdict on a sign-off of its content hash."""
+    """Return the sign-off state of a plan, in lines.
+
+    Released (and by whom), the accepted sign-offs so far, or 'not signed'; then every verdict on
+    a sign-off of its content hash.
+    """
     found = signoffs(cycles, content_sha256)
     mine = [s for s in found if s.for_this_plan]
     released = released_with(cycles, content_sha256)
@@ -752,7 +785,7 @@ def list_lines(cycles: Sequence[Cycle]) -> List[str]:
 
 
 def _plan_changes_lines(fin) -> List[str]:
-    """The replan's change report: per region, blocks kept, moved, removed and added."""
+    """Return the replan's change report: per region, blocks kept, moved, removed and added."""
     try:
         changes = json.loads(fin.plan_changes_json)
         counts = changes['counts']
@@ -776,7 +809,10 @@ def _plan_changes_lines(fin) -> List[str]:
 
 
 def release_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
-    """The content hash of the cycle's plan (what a sign-off signs) and its sign-off state."""
+    """Return the content hash of the cycle's plan and its sign-off state.
+
+    The hash is what a sign-off signs.
+    """
     plan = c.new_plan
     if plan is None:
         return ['release: no plan in this file, nothing to sign']
@@ -789,8 +825,10 @@ def release_lines(cycles: Sequence[Cycle], c: Cycle) -> List[str]:
 
 
 def change_lines(diff: PlanDiff, full: bool = False) -> List[str]:
-    """The diff as text: near-term changes first, flagged; then the rest by kind (the
-    first LISTED of each unless `full`)."""
+    """Return the diff as text: near-term changes first, flagged; then the rest by kind.
+
+    The first LISTED of each unless `full`.
+    """
     if diff.against is None:
         return ['changes: nothing earlier to compare with (no approved plan in force)']
     out = [f'changes against {diff.against}:']
@@ -945,9 +983,11 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
 # ------------------------------------------------------------------ pictures and HTML
 
 def timeline(c: Cycle, path: Path, schedule=None) -> Path:
-    """The cycle's schedule alone against time, with the power regime of the pointed
-    target (plots.schedule_timeline), rebuilt from the constraint set and blackout
-    revision recorded with it."""
+    """Draw the cycle's schedule alone against time (plots.schedule_timeline).
+
+    With the power regime of the pointed target, rebuilt from the constraint set and blackout
+    revision recorded with it.
+    """
     import yaml
     # lazy: convert needs the ROS message packages, which reading a recording does not
     from carruthers_ros.interfaces.convert import blackout_set_from_msg, placements_from_msg
@@ -986,9 +1026,11 @@ def _plot_blocks(schedule, changed: Dict[Tuple[str, float], str]) -> List[PlotBl
 
 def overlay(cycles: Sequence[Cycle], c: Cycle, path: Path,
             diff: Optional[PlanDiff] = None) -> Path:
-    """The plan in force and the cycle's new plan on one timeline (plots.plan_overlay),
-    drawn from the recorded messages alone, with the changed blackout windows and the
-    near term marked."""
+    """Draw the plan in force and the cycle's new plan on one timeline (plots.plan_overlay).
+
+    Drawn from the recorded messages alone, with the changed blackout windows and the near term
+    marked.
+    """
     diff = diff if diff is not None else changes(cycles, c)
     base, found_in = plan_in_force(cycles, c)
     new = c.new_plan
@@ -1049,8 +1091,11 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Path] = None,
                 diff: Optional[PlanDiff] = None) -> Path:
-    """A self-contained HTML page of one cycle: the text review, tables (every change,
-    the near term first), and the overlay picture embedded as data."""
+    """Write a self-contained HTML page of one cycle.
+
+    The text review, tables (every change, the near term first), and the overlay picture embedded
+    as data.
+    """
     e = html.escape
     diff = diff if diff is not None else changes(cycles, c)
     parts = [f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>Planning cycle '

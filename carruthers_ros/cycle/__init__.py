@@ -11,6 +11,8 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""One planning cycle of the scheduler node: the typed request, the cycle itself (heuristic
-or DRL, plan stability, the validator's check) and the child process it runs in. No rclpy.
+"""One planning cycle of the scheduler node.
+
+The typed request, the cycle itself (heuristic or DRL, plan stability, the validator's check)
+and the child process it runs in. No rclpy.
 """

@@ -121,9 +121,12 @@ def freeze_of(scenario, request: CycleRequest) -> int:
 
 def _replan(scenario, request: CycleRequest, progress: Progress,
             candidates: List[Dict[str, Any]]):
-    """Repair the approved plan; if that is infeasible (or, with ``reoptimise_gain``, worse by
-    more than that), plan everything after the freeze anew. Returns (result, changes, the
-    index of the chosen one among the heuristic candidates, or None)."""
+    """Repair the approved plan, else plan everything after the freeze anew.
+
+    Anew when the repair is infeasible (or, with ``reoptimise_gain``, worse by more than that).
+    Returns (result, changes, the index of the chosen one among the heuristic candidates, or
+    None).
+    """
     settings = request.settings
     chosen: List[int] = []
     freeze_s = freeze_of(scenario, request)
@@ -182,8 +185,11 @@ def _violations(scenario, result) -> int:
 
 def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
                candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
-    """One planner's plan from the kept blocks (DRL: rollouts, falling back to the heuristic
-    repair when no policy fits or no rollout is feasible)."""
+    """One planner's plan from the kept blocks.
+
+    DRL: rollouts, falling back to the heuristic repair when no policy fits or no rollout is
+    feasible.
+    """
     if settings.planner == 'drl':
         # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
         from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
@@ -206,8 +212,10 @@ def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
 
 def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
                       candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
-    """The heuristic repair; every variant it tried goes to ``candidates``, the index of the one
-    it returns to ``chosen``."""
+    """Run the heuristic repair.
+
+    Every variant it tried goes to ``candidates``, the index of the one it returns to ``chosen``.
+    """
     tables = MaskTables(scenario)
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=int(settings.seed))
     planner = HeuristicPlanner(scenario, settings.heuristic, cost=cost, tables=tables,
@@ -222,8 +230,10 @@ def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
 
 
 def kept_blocks(scenario, placements, previous, window_s: int = 0) -> int:
-    """How many of the previous plan's (block id, start s) blocks a candidate keeps: the same
-    block starting within ``window_s`` of its previous start (0: exactly), each matched once.
+    """How many of the previous plan's (block id, start s) blocks a candidate keeps.
+
+    The same block starting within ``window_s`` of its previous start (0: exactly), each matched
+    once.
 
     A block moved by minutes is still the block operators briefed (its target, its images);
     one moved by a day is not. Per block id the two start lists are sorted and matched
@@ -255,8 +265,9 @@ def kept_blocks(scenario, placements, previous, window_s: int = 0) -> int:
 
 def prefer_stable(scenario, result: Any, previous, tolerance: float,
                   window_s: int = 0) -> Any:
-    """Plan stability: among the feasible candidates whose J is within ``tolerance`` (relative)
-    of the best, the one that keeps the most blocks of the previous approved plan.
+    """Plan stability: prefer the candidate keeping the most blocks of the previous approved plan.
+
+    Among the feasible candidates whose J is within ``tolerance`` (relative) of the best.
 
     Operators re-brief a plan block by block, so a replan after a small blackout change should
     move what the change forces, not reshuffle the month for a J difference below the
@@ -298,8 +309,11 @@ def prefer_stable(scenario, result: Any, previous, tolerance: float,
 
 
 def candidate_record(index: int, result: Any, seed: int = -1) -> Dict[str, Any]:
-    """A planner result (heuristic PlanResult or a rollout EpisodeResult) as a plain
-    CandidateResult dict: what the audit trail keeps of every candidate."""
+    """Return a planner result as a plain CandidateResult dict.
+
+    The result is a heuristic PlanResult or a rollout EpisodeResult; the dict is what the audit
+    trail keeps of every candidate.
+    """
     report = getattr(result, 'report', None)
     if report is not None:
         violations = list(report.violations)

@@ -93,7 +93,10 @@ class PlannerSettings:
     ray_address: str = ''
 
     def check(self) -> 'PlannerSettings':
-        """These settings, or ValueError naming every value a planning cycle cannot use."""
+        """Return these settings, or raise ValueError.
+
+        The ValueError names every value a planning cycle cannot use.
+        """
         bad = []
         if self.planner not in PLANNERS:
             bad.append(f'planner {self.planner!r} is not one of {", ".join(PLANNERS)}')

@@ -11,6 +11,8 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The DRL scheduler: the Gymnasium environment over the mission model, MaskablePPO training,
-the Monte Carlo rollout and the trained policies shipped with the package.
+"""The DRL scheduler.
+
+The Gymnasium environment over the mission model, MaskablePPO training, the Monte Carlo
+rollout and the trained policies shipped with the package.
 """

@@ -130,7 +130,10 @@ def check_address(address: str, timeout_s: float = 3.0) -> None:
 
 
 def resolve_address(address: Optional[str]) -> str:
-    """The address to join: ``address``, else ``RAY_ADDRESS``, else '' (a local instance)."""
+    """Return the address to join: ``address``, else ``RAY_ADDRESS``, else ''.
+
+    '': a local instance.
+    """
     return (address if address is not None else os.environ.get('RAY_ADDRESS', '')).strip()
 
 

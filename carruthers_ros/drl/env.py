@@ -164,7 +164,7 @@ def load_training_config(path: Union[str, Path, None] = None) -> Dict[str, Any]:
 
 
 def deep_merge(base: Mapping[str, Any], over: Optional[Mapping[str, Any]]) -> Dict[str, Any]:
-    """``base`` with ``over``'s keys replaced recursively (neither is modified)."""
+    """Return ``base`` with ``over``'s keys replaced recursively (neither is modified)."""
     out = copy.deepcopy(dict(base))
     for key, value in (over or {}).items():
         if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
@@ -176,12 +176,12 @@ def deep_merge(base: Mapping[str, Any], over: Optional[Mapping[str, Any]]) -> Di
 
 def env_config(overrides: Optional[Mapping[str, Any]] = None,
                path: Union[str, Path, None] = None) -> Dict[str, Any]:
-    """The ``env`` section of the training config with ``overrides`` applied."""
+    """Return the ``env`` section of the training config with ``overrides`` applied."""
     return deep_merge(load_training_config(path)['env'], overrides)
 
 
 def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
-    """The paper's J' reward factor: (hi - lo) (1 - cos(pi theta^2)) / 2 + lo, 1 -> 30."""
+    """Return the paper's J' reward factor: (hi - lo) (1 - cos(pi theta^2)) / 2 + lo, 1 -> 30."""
     return (hi - lo) * (1.0 - math.cos(math.pi * theta * theta)) / 2.0 + lo
 
 
@@ -194,7 +194,7 @@ _COSTS: Dict[Tuple[int, int], Tuple[Scenario, Any]] = {}
 def shared_problem(horizon: Optional[str] = None, start_utc: Optional[str] = None,
                    end_utc: Optional[str] = None, max_stars: Optional[int] = None
                    ) -> Tuple[Scenario, MaskTables]:
-    """The scenario and its MaskTables, built once per process (the tables take seconds).
+    """Return the scenario and its MaskTables, built once per process (the tables take seconds).
 
     Build it before forking workers and they share it copy-on-write.
     """
@@ -219,7 +219,7 @@ def register_problem(scenario: Scenario, tables: Optional[MaskTables] = None) ->
 
 
 def prepared_problem(key: str) -> Tuple[Scenario, MaskTables]:
-    """The (scenario, tables) registered under ``key`` by `register_problem`."""
+    """Return the (scenario, tables) registered under ``key`` by `register_problem`."""
     try:
         return _PROBLEMS[key]
     except KeyError:
@@ -229,7 +229,7 @@ def prepared_problem(key: str) -> Tuple[Scenario, MaskTables]:
 
 
 def shared_cost(scenario: Scenario, seed: int = 0):
-    """The mission's ScienceCost for ``scenario``, one per process and seed."""
+    """Return the mission's ScienceCost for ``scenario``, one per process and seed."""
     key = (id(scenario), int(seed))
     if key not in _COSTS:
         # The scenario is kept with its cost: alive, its id cannot be reused by another one.
@@ -247,7 +247,10 @@ def n_ground_truths(cost) -> int:
 
 
 def observations_of(cost, images, instrument) -> Any:
-    """The cost's observations of a list of images (method if it has one, else the module's)."""
+    """Return the cost's observations of a list of images.
+
+    Its method if it has one, else the module's.
+    """
     if hasattr(cost, 'observations_from_images'):
         return cost.observations_from_images(images)
     return observations_from_images(images, instrument)
@@ -459,7 +462,10 @@ class ScheduleEnv(gym.Env):
             raise ValueError('training config env section: ' + '; '.join(bad))
 
     def _init_guard(self, scenario: Scenario, t: MaskTables) -> None:
-        """What the required-sequence guard reads: SCI-3's last start per day, SCI-4's chances."""
+        """Set up what the required-sequence guard reads.
+
+        SCI-3's last start per day, SCI-4's chances.
+        """
         g = self.cfg['guard']
         self.guard_sci3 = bool(g['sci3']) and self.masking
         self.guard_sci5 = bool(g['sci5']) and self.masking
@@ -482,8 +488,9 @@ class ScheduleEnv(gym.Env):
         self.cal_first = self.scenario.blocks[self.cal_block].first_image_offset
 
     def _guard(self, allowed: np.ndarray) -> Tuple[np.ndarray, bool]:
-        """The required-sequence guard (ours, beyond the paper's mask): SCI-3, -4, -5 by
-        construction.
+        """Apply the required-sequence guard (ours, beyond the paper's mask).
+
+        SCI-3, -4, -5 by construction.
 
         The paper leaves SCI-3/4/5 to rewards, so a stochastic rollout can still miss them
         (measured: 12 % of one-month rollouts, all two-month ones on cal:andromeda). The
@@ -546,7 +553,7 @@ class ScheduleEnv(gym.Env):
         return names
 
     def observation_names(self) -> List[str]:
-        """What each observation entry is, in order."""
+        """Return what each observation entry is, in order."""
         return list(self._names)
 
     def action_names(self) -> List[str]:
@@ -558,7 +565,7 @@ class ScheduleEnv(gym.Env):
         return self._action_mask.copy()
 
     def _offered(self, allowed: np.ndarray) -> np.ndarray:
-        """The builder's mask less the stars at their visit cap (``star_visits``, ours).
+        """Return the builder's mask less the stars at their visit cap (``star_visits``, ours).
 
         Not a constraint of the paper, so the validator does not check it: a policy choice
         that a new star is worth more than a repeat (docs/drl.md).
@@ -795,7 +802,7 @@ class ScheduleEnv(gym.Env):
         return -self.pot_scale * (math.log(a) if self.pot_criterion == 'log_a' else a)
 
     def _shaping(self) -> float:
-        """gamma Phi(s') - Phi(s) for the step just taken (Phi of the state after it)."""
+        """Return gamma Phi(s') - Phi(s) for the step just taken (Phi of the state after it)."""
         phi = self._potential()
         reward = self.pot_gamma * phi - self._phi
         self._phi = phi
@@ -830,7 +837,7 @@ class ScheduleEnv(gym.Env):
         return self._j_empty[key]
 
     def _evaluate(self) -> float:
-        """The paper's partial validation J' (improvement-based after the first)."""
+        """Return the paper's partial validation J' (improvement-based after the first)."""
         if self.cost is None:
             return 0.0
         p = self.partial
@@ -895,11 +902,11 @@ class ScheduleEnv(gym.Env):
 
     # ---------------------------------------------------------------- results
     def star_observations(self) -> Dict[Tuple[str, str], List[Tuple[str, int]]]:
-        """The cost's observations of the stars executed so far: combo -> [(target, s)]."""
+        """Return the cost's observations of the stars executed so far: combo -> [(target, s)]."""
         return {k: list(v.items()) for k, v in self._star_secs.items()}
 
     def schedule(self) -> Schedule:
-        """The schedule built so far (images and blackouts)."""
+        """Return the schedule built so far (images and blackouts)."""
         return self.builder.schedule()
 
     def placements(self) -> List[Tuple[int, int]]:

@@ -150,8 +150,10 @@ class CloneResult:
 def build_model(spec: ProblemSpec, profile: str = 'small', seed: int = 0,
                 env_overrides: Optional[Mapping[str, Any]] = None,
                 config_path: Union[str, Path, None] = None, cost: Any = None):
-    """A fresh MaskablePPO as `train` builds it (profile ``ppo`` settings), on one env
-    (``cost``: the env's ScienceCost, None for the mission's)."""
+    """Build a fresh MaskablePPO as `train` builds it (profile ``ppo`` settings), on one env.
+
+    ``cost``: the env's ScienceCost, None for the mission's.
+    """
     # lazy: sb3 imports are heavy and a replay needs none of them
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.vec_env import DummyVecEnv

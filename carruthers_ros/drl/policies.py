@@ -28,8 +28,10 @@ from carruthers_ros.model.paths import find_data_file
 
 
 def shipped_policy(scenario) -> Optional[str]:
-    """The policy shipped with the package for this horizon (policies/<name>/model.zip), if
-    there is one and its actions are this scenario's block library."""
+    """Return the policy shipped with the package for this horizon (policies/<name>/model.zip).
+
+    If there is one and its actions are this scenario's block library.
+    """
     try:
         path = find_data_file(f'policies/{scenario.name}/model.zip')
     except FileNotFoundError:
@@ -42,7 +44,7 @@ def shipped_policy(scenario) -> Optional[str]:
 
 
 def policy_fingerprint(policy: str) -> Optional[str]:
-    """The scenario fingerprint a policy was trained on (its training.json), if known."""
+    """Return the scenario fingerprint a policy was trained on (its training.json), if known."""
     try:
         return json.loads((Path(policy).parent / 'training.json').read_text()).get('fingerprint')
     except (OSError, ValueError, AttributeError):
@@ -50,7 +52,7 @@ def policy_fingerprint(policy: str) -> Optional[str]:
 
 
 def trained_env(policy: str) -> Dict[str, Any]:
-    """The env settings a policy was trained with (training.json beside it), if known."""
+    """Return the env settings a policy was trained with (training.json beside it), if known."""
     meta = Path(policy).parent / 'training.json'
     try:
         return dict(json.loads(meta.read_text()).get('env_overrides') or {})
@@ -59,7 +61,10 @@ def trained_env(policy: str) -> Dict[str, Any]:
 
 
 def check_policy(policy: str, scenario) -> None:
-    """A policy fits a scenario only if its action space is the scenario's block library."""
+    """Check that a policy fits a scenario.
+
+    A policy fits a scenario only if its action space is the scenario's block library.
+    """
     # Lazy: stable_baselines3 imports torch, which a caller that only asks for a
     # fingerprint should not pay for.
     from stable_baselines3.common.save_util import load_from_zip_file

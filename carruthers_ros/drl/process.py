@@ -26,7 +26,7 @@ import torch
 
 
 def use_policy_settings() -> None:
-    """torch settings for running a masked policy; idempotent, for the whole process.
+    """Apply torch settings for running a masked policy; idempotent, for the whole process.
 
     sb3-contrib's MaskableCategorical builds a new distribution on every masking, and
     torch re-validates its arguments each time by default: a large share of a rollout's

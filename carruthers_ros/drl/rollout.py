@@ -86,11 +86,17 @@ class RolloutResult:
         return sum(e.feasible for e in self.episodes) / max(1, len(self.episodes))
 
     def chosen(self) -> EpisodeResult:
-        """The plan: the best feasible episode, else the least bad (fewest violations, then J)."""
+        """Return the plan: the best feasible episode, else the least bad.
+
+        Least bad: fewest violations, then J.
+        """
         return self.best or min(self.episodes, key=lambda e: (e.violations, e.cost))
 
     def plan_result(self, scenario, method: str = 'DRL') -> PlanResult:
-        """The chosen episode as the result type every planner returns (validated again)."""
+        """Return the chosen episode as the result type every planner returns.
+
+        It is validated again.
+        """
         chosen = self.chosen()
         schedule = schedule_of(scenario, chosen.placements)
         return PlanResult(method=method, schedule=schedule, placements=chosen.placements,
@@ -188,14 +194,14 @@ def _run_one(job: Tuple[int, int, bool, Optional[KeptPlan]]) -> EpisodeResult:
 
 
 def run_episodes(args, jobs) -> List[EpisodeResult]:
-    """A share of a rollout's episodes in one process (a Ray task on a cluster's worker)."""
+    """Run a share of a rollout's episodes in one process (a Ray task on a cluster's worker)."""
     torch.set_num_threads(1)
     runner = EpisodeRunner(*args)
     return [runner.run(*job) for job in jobs]
 
 
 def _on_ray(args, jobs, connection, done: Callable[[EpisodeResult], None]) -> int:
-    """The episodes as Ray tasks, one per cluster CPU at most; ``done`` as each share ends."""
+    """Run the episodes as Ray tasks, one per cluster CPU at most; ``done`` as each share ends."""
     import ray
     n_tasks = max(1, min(len(jobs), int(connection.cpus) or 1))
     shares = [jobs[i::n_tasks] for i in range(n_tasks)]     # seeds interleaved over tasks
@@ -328,7 +334,7 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
 
 
 def _progress(total: int, enabled: bool):
-    """A callback advancing a tqdm bar (feasible count and best J in its postfix)."""
+    """Return a callback advancing a tqdm bar (feasible count and best J in its postfix)."""
     if not enabled:
         return lambda result: None
     from tqdm import tqdm

@@ -132,7 +132,10 @@ class SweepConfig:
                 for v in self.variants for b in self.budgets for s in self.seeds]
 
     def identity(self, run: SweepRun) -> Dict[str, Any]:
-        """What makes a run's result valid: a stored result with another identity is stale."""
+        """Return what makes a run's result valid.
+
+        A stored result with another identity is stale.
+        """
         return {'key': run.key, 'seed': run.seed, 'budget': run.budget,
                 'env_overrides': run.env_overrides, 'profile': self.profile,
                 'profile_overrides': self.profile_overrides, 'jprime': self.jprime,
@@ -240,7 +243,7 @@ def load_sweep(path: Union[str, Path]) -> SweepConfig:
 
 
 def parse_sweep(data: Any, where: Union[str, Path] = 'sweep.yaml') -> SweepConfig:
-    """A sweep from its parsed YAML (the ``sweep:`` mapping, or the mapping itself)."""
+    """Build a sweep from its parsed YAML (the ``sweep:`` mapping, or the mapping itself)."""
     where = Path(where)
     if isinstance(data, dict) and set(data) == {'sweep'}:
         data = data['sweep']
@@ -373,7 +376,7 @@ def _mark(folder: Path, state: str, phase: str, count_attempt: bool = False) -> 
 
 
 def train_run(config: SweepConfig, run: SweepRun) -> Dict[str, Any]:
-    """A run's training (a Ray task, or called directly): resumes from what ``out`` holds."""
+    """Train a run (a Ray task, or called directly): resumes from what ``out`` holds."""
     folder = run.folder(config.storage)
     status = _mark(folder, 'running', 'training', count_attempt=True)
     result = train(config.problem, profile=config.profile, out=folder,
@@ -411,7 +414,10 @@ def held_out(scenario, episodes, select_seeds: Sequence[int],
 
 
 def score_run(config: SweepConfig, run: SweepRun, trained: Mapping[str, Any]) -> Dict[str, Any]:
-    """A run's rollout and held-out score (a Ray task after `train_run`); writes result.json."""
+    """Score a run: its rollout and held-out score; writes result.json.
+
+    A Ray task after `train_run`.
+    """
     folder = run.folder(config.storage)
     status = _mark(folder, 'running', 'scoring')
     meta = json.loads((folder / 'training.json').read_text())
@@ -443,7 +449,10 @@ def score_run(config: SweepConfig, run: SweepRun, trained: Mapping[str, Any]) ->
 
 
 def stored_result(config: SweepConfig, run: SweepRun) -> Optional[RunResult]:
-    """The run's result.json if it is there and belongs to this run; ValueError if stale."""
+    """Return the run's result.json if it is there and belongs to this run.
+
+    ValueError if stale.
+    """
     path = run.folder(config.storage) / RESULT
     try:
         data = json.loads(path.read_text())
@@ -475,7 +484,7 @@ class SweepReport:
         return [r for r in self.results if r.state != 'done']
 
     def table(self) -> str:
-        """The summary table (markdown), one row per run."""
+        """Return the markdown summary table, one row per run."""
         lines = ['| run | seed | variant | budget | state | steps | train s | feasible | '
                  'held-out J | stars | attempts | node |',
                  '|---|---|---|---|---|---|---|---|---|---|---|---|']
@@ -614,7 +623,7 @@ def _ray_runs(config: SweepConfig, todo: List[SweepRun], results: Dict[str, RunR
 
 def _report_start(config: SweepConfig, run: SweepRun, seen: Dict[str, Tuple[str, int]],
                   i: int, n: int, out: Callable[[str], None], ended: bool = False) -> None:
-    """A 'running' line when status.json shows a new phase or attempt of ``run``."""
+    """Report a 'running' line when status.json shows a new phase or attempt of ``run``."""
     status = read_status(run.folder(config.storage))
     mark = (str(status.get('phase', '')), int(status.get('attempts', 0)))
     if not mark[1] or mark == seen.get(run.key):
@@ -640,7 +649,7 @@ def task_nodes(prefix: str = '') -> List[Dict[str, Any]]:
 
 
 def main_table(report: SweepReport, stream=None) -> None:
-    """The sweep's last words: a line of totals and the summary table (stdout)."""
+    """Print the sweep's last words: a line of totals and the summary table (stdout)."""
     stream = stream if stream is not None else sys.stdout
     print(f'\nsweep {report.config.name}: {len(report.results)} runs on {report.where} in '
           f'{report.wall_s:.0f} s, {len(report.failed)} failed, {len(report.skipped)} '

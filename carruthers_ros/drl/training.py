@@ -112,11 +112,11 @@ class ProblemSpec:
 
     @classmethod
     def of(cls, scenario, tables=None) -> 'ProblemSpec':
-        """A spec for an already built scenario (registered in this process)."""
+        """Return a spec for an already built scenario (registered in this process)."""
         return cls(prepared=register_problem(scenario, tables), scenario=scenario)
 
     def as_dict(self) -> Dict[str, Any]:
-        """The spec's identity (what training.json records)."""
+        """Return the spec's identity (what training.json records)."""
         return {'horizon': self.horizon, 'start_utc': self.start_utc, 'end_utc': self.end_utc,
                 'max_stars': self.max_stars, 'prepared': self.prepared}
 
@@ -458,7 +458,10 @@ class TrainResult:
 
 
 def _intact_zip(path: Path) -> bool:
-    """A checkpoint written to the end (a kill while SB3 writes one leaves a torn zip)."""
+    """Check for a checkpoint written to the end.
+
+    A kill while SB3 writes one leaves a torn zip.
+    """
     try:
         with zipfile.ZipFile(path) as z:
             return z.testzip() is None
@@ -467,7 +470,7 @@ def _intact_zip(path: Path) -> bool:
 
 
 def latest_checkpoint(out: Union[str, Path], intact_only: bool = False) -> Optional[Path]:
-    """The newest ``checkpoints/model_<n>_steps.zip`` under ``out``, or None.
+    """Return the newest ``checkpoints/model_<n>_steps.zip`` under ``out``, or None.
 
     With ``intact_only`` a torn or damaged checkpoint is skipped (with a warning on
     stderr) in favour of the previous one.
@@ -487,8 +490,11 @@ def latest_checkpoint(out: Union[str, Path], intact_only: bool = False) -> Optio
 
 
 def _resume_source(out: Path):
-    """(model, VecNormalize stats or None) to resume from: the newer of model.zip and the
-    newest checkpoint (model.zip is written when a run ends or is interrupted)."""
+    """Return (model, VecNormalize stats or None) to resume from.
+
+    The newer of model.zip and the newest checkpoint (model.zip is written when a run ends or is
+    interrupted).
+    """
     ckpt = latest_checkpoint(out, intact_only=True)
     ckpt_steps = int(re.findall(r'\d+', ckpt.name)[0]) if ckpt else -1
     final, final_steps = out / 'model.zip', -1
@@ -527,7 +533,7 @@ def _sha256_of(relative: Union[str, Path]) -> str:
 
 
 def _git_commit() -> str:
-    """The source checkout's commit, if this runs from one (provenance of a policy)."""
+    """Return the source checkout's commit, if this runs from one (provenance of a policy)."""
     import subprocess
     try:
         out = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True,

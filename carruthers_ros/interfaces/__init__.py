@@ -11,6 +11,8 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Where the mission model meets ROS 2: topic names, QoS profiles, message conversions,
-message <-> JSON, and the authentication of blackout updates.
+"""Where the mission model meets ROS 2.
+
+Topic names, QoS profiles, message conversions, message <-> JSON, and the authentication of
+blackout updates.
 """

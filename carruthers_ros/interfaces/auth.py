@@ -49,7 +49,9 @@ class AuthError(ValueError):
 
 
 def canonical_content(fields: Mapping[str, Any]) -> bytes:
-    """The bytes a signature covers: every field but `signature`, as sorted compact JSON.
+    """Return the bytes a signature covers.
+
+    Every field but `signature`, as sorted compact JSON.
 
     Floats never appear in an update (times are sec/nanosec integers), so the JSON form
     is exact; NaN or infinity would be a malformed update anyway.
@@ -84,7 +86,7 @@ def check_private(path: Path) -> None:
 
 
 def load_keys(path) -> Dict[str, bytes]:
-    """operator id -> key bytes, after the permission check."""
+    """Load the keys: operator id -> key bytes, after the permission check."""
     return load_key_file(path)[0]
 
 
@@ -127,7 +129,7 @@ def _operator_keys(path: Path, data: Any) -> Dict[str, bytes]:
 
 def write_key_file(path, operators: Mapping[str, str],
                    teams: Optional[Mapping[str, Sequence[str]]] = None) -> Path:
-    """A new key file readable by its owner only (for tests, demos and key rotation)."""
+    """Write a new key file readable by its owner only (for tests, demos and key rotation)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)

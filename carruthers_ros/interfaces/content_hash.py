@@ -50,7 +50,7 @@ def _field(value: Any, name: str) -> Any:
 
 
 def _ns(stamp: Any) -> int:
-    """A builtin_interfaces/Time (message or dict) as integer nanoseconds."""
+    """Return a builtin_interfaces/Time (message or dict) as integer nanoseconds."""
     return int(_field(stamp, 'sec')) * 1_000_000_000 + int(_field(stamp, 'nanosec'))
 
 
@@ -63,7 +63,7 @@ def _image(image: Any) -> Dict[str, Any]:
 
 
 def schedule_content(schedule: Any) -> Dict[str, Any]:
-    """The canonical content of a schedule (see the module text): a plain dict."""
+    """Return the canonical content of a schedule (see the module text): a plain dict."""
     blocks: List[Dict[str, Any]] = []
     for block in _field(schedule, 'blocks'):
         blocks.append({'id': str(_field(block, 'id')), 'kind': str(_field(block, 'kind')),
@@ -76,7 +76,7 @@ def schedule_content(schedule: Any) -> Dict[str, Any]:
 
 
 def canonical_json(schedule: Any) -> bytes:
-    """The bytes the hash is taken over."""
+    """Return the bytes the hash is taken over."""
     return json.dumps(schedule_content(schedule), sort_keys=True, separators=(',', ':'),
                       ensure_ascii=True).encode('ascii')
 

@@ -33,7 +33,10 @@ if TYPE_CHECKING:  # only for annotations: blackout_set_to_msg imports it when r
 
 
 def iso_utc(t: Time) -> str:
-    """A message time as ISO 8601 UTC to the second, the form configs and parameters take."""
+    """Return a message time as ISO 8601 UTC to the second.
+
+    The form configs and parameters take.
+    """
     return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc).strftime(
         '%Y-%m-%dT%H:%M:%SZ')
 
@@ -103,7 +106,10 @@ def blackout_set_from_msg(scenario, msg):
 
 
 def blackout_change_from_msg(scenario, msg):
-    """A BlackoutUpdate message as a model BlackoutChange; ValueError says what is malformed."""
+    """Return a BlackoutUpdate message as a model BlackoutChange.
+
+    ValueError says what is malformed.
+    """
     if len(msg.shift_ids) != len(msg.shift_by_s):
         raise ValueError(f'{len(msg.shift_ids)} shift ids but {len(msg.shift_by_s)} shift amounts')
     add = []
@@ -120,7 +126,9 @@ def blackout_change_from_msg(scenario, msg):
 # ------------------------------------------------------------------ schedules
 
 def placements_from_msg(scenario, msg) -> List[Tuple[int, int]]:
-    """The (block index, start s) of a Schedule message, checked against the block library.
+    """Return the (block index, start s) of a Schedule message.
+
+    Checked against the block library.
 
     The images must be exactly the library block's images at that start: a validator judges
     the images, and a message whose images disagree with its block ids is malformed.

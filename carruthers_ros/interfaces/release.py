@@ -89,7 +89,7 @@ class ReleaseBook:
         return self.plan is not None and all(t in self.signed for t in self.required_teams)
 
     def approve(self, plan: ApprovedPlan) -> List[Mapping[str, Any]]:
-        """A newly approved schedule: returns the earlier sign-offs it makes void."""
+        """Take a newly approved schedule; return the earlier sign-offs it makes void."""
         if self.plan is not None and plan.schedule_id == self.plan.schedule_id \
                 and plan.content_sha256 == self.plan.content_sha256:
             return []                     # the same approval again (a latched re-delivery)

@@ -102,7 +102,7 @@ def check_windows(windows: Sequence[Blackout], rules: BlackoutRules) -> None:
 
 def apply_change(current: BlackoutSet, change: BlackoutChange,
                  rules: BlackoutRules) -> BlackoutSet:
-    """The next revision, or BlackoutUpdateError; `current` is never modified."""
+    """Return the next revision, or raise BlackoutUpdateError; `current` is never modified."""
     if change.base_revision != current.revision:
         raise BlackoutUpdateError(
             f'stale update: made against revision {change.base_revision}, '

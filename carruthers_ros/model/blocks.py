@@ -63,7 +63,7 @@ class ActivityBlock:
         return min(i.offset for i in self.images)
 
     def place(self, start: int) -> List[Image]:
-        """The block's images when it starts at `start` (seconds from t0)."""
+        """Return the block's images when it starts at `start` (seconds from t0)."""
         return [Image(start + t.offset, t.duration, t.channel, t.filter, self.target)
                 for t in self.images]
 
@@ -79,7 +79,7 @@ class ActivityBlock:
         return out
 
     def sequence(self) -> StaticSequence:
-        """The block's images as a static sequence, offsets from its first image."""
+        """Return the block's images as a static sequence, offsets from its first image."""
         first = self.first_image_offset
         return StaticSequence(self.block_id, self.target, tuple(
             ImageTemplate(i.offset - first, i.duration, i.channel, i.filter)
@@ -154,7 +154,7 @@ def with_darks(steps: List[Tuple[str, int]], dark: str, limits: Limits) -> List[
 def star_block(target: str, required: Mapping[Tuple[str, str], int],
                wheel: Mapping[str, Mapping[str, int]], blocked: Mapping[str, str],
                limits: Limits = Limits()) -> ActivityBlock:
-    """The stellar block of one star from its SCI-2 integration times.
+    """Build the stellar block of one star from its SCI-2 integration times.
 
     required: (channel, filter) -> seconds for SNR 40; wheel: channel -> {filter: position}.
     Exposures are split to <= 60 min, filters visited in wheel order from the dark
@@ -172,7 +172,7 @@ def star_block(target: str, required: Mapping[Tuple[str, str], int],
 
 def static_block(block_id: str, kind: str, sequence: StaticSequence,
                  limits: Limits = Limits()) -> ActivityBlock:
-    """A block around a mission-defined sequence (SCI-3/4/5): lead-in, then the sequence."""
+    """Build a block around a mission-defined sequence (SCI-3/4/5): lead-in, then the sequence."""
     return ActivityBlock(block_id, kind, sequence.target, tuple(
         ImageTemplate(limits.slew_gap + i.offset, i.duration, i.channel, i.filter)
         for i in sequence.images))
@@ -180,7 +180,7 @@ def static_block(block_id: str, kind: str, sequence: StaticSequence,
 
 def sequence_from_steps(name: str, target: str, steps: Mapping[str, Sequence],
                         limits: Limits = Limits()) -> StaticSequence:
-    """A static sequence from config steps: {channel: [[filter, seconds], ...]}.
+    """Build a static sequence from config steps: {channel: [[filter, seconds], ...]}.
 
     'both' applies one list to each channel. Filter changes get INST-5's 30 s gap,
     which is then part of the sequence (SCI-3/4 contiguity is judged on the offsets).

@@ -139,8 +139,10 @@ class MaskTables:
         self._static(scenario)
 
     def _static(self, scenario: Scenario) -> None:
-        """Per (start cell, block): POWER-1, INST-2, INST-8, POWER-6, SCI-3 shape, POWER-2
-        flags."""
+        """Fill the static tables per (start cell, block).
+
+        POWER-1, INST-2, INST-8, POWER-6, SCI-3 shape, POWER-2 flags.
+        """
         n, step = self.n_cells, self.step
         total = n + self.pad + 1
         blackout = np.zeros(total - 1, dtype=bool)
@@ -277,7 +279,7 @@ class ScheduleBuilder:
                 else self.tables.n_cells + self.tables.pad)
 
     def due_pin(self) -> Optional[int]:
-        """The kept block to execute now, if one starts at this cell and may run.
+        """Return the kept block to execute now, if one starts at this cell and may run.
 
         Kept blocks the clock has passed, or that the mask forbids at their start, are
         dropped (``self.dropped`` says why), so a planner calls this at every decision.
@@ -301,9 +303,11 @@ class ScheduleBuilder:
         return None
 
     def yield_pins(self, until_cell: int, reason: str) -> bool:
-        """Drop the kept blocks starting before ``until_cell``, to make room for a required
-        sequence; refused (False, nothing dropped) when one of them is frozen or is itself a
-        required sequence."""
+        """Drop the kept blocks starting before ``until_cell``.
+
+        To make room for a required sequence. Refused (False, nothing dropped) when one of them is
+        frozen or is itself a required sequence.
+        """
         k = self.next_pin
         while k < len(self.pin_cells) and self.pin_cells[k] < until_cell:
             if (self.pin_cells[k] < self.freeze_cell
@@ -315,9 +319,11 @@ class ScheduleBuilder:
         return True
 
     def required_due(self, mask: np.ndarray) -> List[int]:
-        """Required sequences due now that ``mask`` allows and no kept block will serve: the
-        calibration (SCI-5: 21 h of Earth imaging, no kept one before 24 h), the day's Earth
-        sequence (SCI-3: none done or kept today), a SCI-4 target not done nor kept."""
+        """Return the required sequences due now that ``mask`` allows and no kept block will serve.
+
+        The calibration (SCI-5: 21 h of Earth imaging, no kept one before 24 h), the day's Earth
+        sequence (SCI-3: none done or kept today), a SCI-4 target not done nor kept.
+        """
         t = self.tables
         c = self.cell
         limits = self.scenario.rules.limits
@@ -344,9 +350,12 @@ class ScheduleBuilder:
 
     def make_room(self, candidates: Sequence[int], before_cell: Optional[int] = None
                   ) -> Optional[int]:
-        """The first of ``candidates`` (required sequences due now) that only kept stars are in
-        the way of: those stars are dropped and the sequence returned, to run now. Never drops
-        a frozen block or another required sequence; None when none can run."""
+        """Return the first of ``candidates`` that only kept stars are in the way of.
+
+        ``candidates`` are required sequences due now. Those stars are dropped and the sequence
+        returned, to run now. Never drops a frozen block or another required sequence; None when
+        none can run.
+        """
         t = self.tables
         for r in candidates:
             end = self.cell + int(t.end[r])
@@ -358,7 +367,7 @@ class ScheduleBuilder:
         return None
 
     def paper_mask(self) -> np.ndarray:
-        """The paper's dynamic mask now, without the kept blocks' restrictions."""
+        """Return the paper's dynamic mask now, without the kept blocks' restrictions."""
         return self._base_mask()
 
     def drop_pin(self, reason: str) -> None:
@@ -417,8 +426,10 @@ class ScheduleBuilder:
             self.earth_open[channel] = None
 
     def earth_imaging(self, at: Optional[int] = None) -> Dict[str, int]:
-        """Seconds of Earth imaging per channel since the last SCI-5 sequence, up to now (or
-        up to ``at`` s, with nothing executed in between)."""
+        """Seconds of Earth imaging per channel since the last SCI-5 sequence, up to now.
+
+        Or up to ``at`` s, with nothing executed in between.
+        """
         at = self.time if at is None else at
         return {c: self.earth_closed[c] + (max(0, at - self.earth_open[c])
                                            if self.earth_open[c] is not None else 0)
@@ -442,7 +453,7 @@ class ScheduleBuilder:
         return ok
 
     def _base_mask(self) -> np.ndarray:
-        """The paper's dynamic mask at the current cell."""
+        """Return the paper's dynamic mask at the current cell."""
         t = self.tables
         c = self.cell
         if c >= t.n_cells:
@@ -540,7 +551,7 @@ class ScheduleBuilder:
         return placement
 
     def wait(self, cells: int = 1) -> None:
-        """The do-nothing action: hold for `cells` grid steps (never past a kept block)."""
+        """Take the do-nothing action: hold for `cells` grid steps (never past a kept block)."""
         target = min(self.cell + max(1, cells), self.tables.n_cells)
         if self.cell < self._next_pin_cell() < target:
             target = self._next_pin_cell()

@@ -211,7 +211,7 @@ def retrieve(L: np.ndarray, S: np.ndarray, sigma: np.ndarray, prior: np.ndarray,
 
 def ground_truth_curve(gt: GroundTruth, flt: Filter, wl: np.ndarray, p: np.ndarray,
                        span_nm: Optional[Tuple[float, float]] = None) -> np.ndarray:
-    """The degraded responsivity g(lambda) of profile `gt` for filter `flt` on `wl`.
+    """Return the degraded responsivity g(lambda) of profile `gt` for filter `flt` on `wl`.
 
     span_nm: the detector's wavelength range for red_loss (default: the filter's grid).
     """
@@ -420,7 +420,7 @@ class ScienceCost:
 
     def observations_from_images(self, images: Iterable[Image]
                                  ) -> Dict[Combo, List[Tuple[str, int]]]:
-        """The module function with this cost's instrument (dark frames dropped)."""
+        """Call the module function with this cost's instrument (dark frames dropped)."""
         return observations_from_images(images, self.instrument)
 
     def window(self, channel: str, filter: str) -> np.ndarray:
@@ -440,7 +440,7 @@ class ScienceCost:
             raise ValueError(f'unknown star target {target!r}') from None
 
     def _rows(self, observations: Observations) -> Dict[int, Tuple[np.ndarray, np.ndarray]]:
-        """combo index -> (star indices, summed seconds), one row per star.
+        """Return the mapping combo index -> (star indices, summed seconds), one row per star.
 
         Repeats of a star on a filter are summed: Poisson counts add, and the
         star's spectral error is common to them, so separate rows would only
@@ -495,7 +495,7 @@ class ScienceCost:
     # ---------------------------------------------------------------- retrieval
 
     def _simulate(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray):
-        """Counts of every trial and the L the retrieval uses.
+        """Simulate the counts of every trial and the L the retrieval uses.
 
         Returns (S (m, T, G'), L_retrieval (m, n) or (T, m, n), sigma^2 (m,) or (T, m)).
         """
@@ -523,7 +523,10 @@ class ScienceCost:
 
     def _errors(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray,
                 full: bool = False) -> np.ndarray:
-        """Retrieved minus prior, (T, n_out, G'), on Lambda_f (or the whole window if full)."""
+        """Return retrieved minus prior, (T, n_out, G').
+
+        On Lambda_f (or the whole window if full).
+        """
         S, L, sigma2 = self._simulate(c, idx, secs, gsel)
         m, T, G = S.shape
         rows = np.arange(c.p.size) if full else c.crit
@@ -548,7 +551,10 @@ class ScienceCost:
         return delta[:, rows, :]
 
     def _terms(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray) -> np.ndarray:
-        """mean + std_weight * std of |r_hat - g| / g, (G', |Lambda_f|), capped at the penalty."""
+        """Return mean + std_weight * std of |r_hat - g| / g, (G', |Lambda_f|).
+
+        Capped at the penalty.
+        """
         cfg = self.config
         delta = self._errors(c, idx, secs, gsel)                       # (T, k, G')
         truth = c.truths[gsel][:, c.crit].T                            # (k, G')
@@ -559,7 +565,10 @@ class ScienceCost:
 
     def _table(self, observations: Observations, gsel: np.ndarray,
                observed_only: bool, rows=None) -> Dict[int, np.ndarray]:
-        """combo index -> (G', |Lambda_f|) terms; unobserved combos get the penalty."""
+        """Return the mapping combo index -> (G', |Lambda_f|) terms.
+
+        Unobserved combos get the penalty.
+        """
         if rows is None:
             rows = self._rows(observations)
         penalty = self.config.unobserved_penalty
@@ -590,7 +599,7 @@ class ScienceCost:
         return out
 
     def J_partial(self, observations: Observations, ground_truth_index: int) -> float:
-        """The paper's J': one ground truth, only combinations with at least one star."""
+        """Return the paper's J': one ground truth, only combinations with at least one star."""
         G = len(self.config.ground_truths)
         if not 0 <= int(ground_truth_index) < G:
             raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
@@ -600,7 +609,10 @@ class ScienceCost:
     # ------------------------------------------------- dense form (the DRL env's J')
 
     def dense_index(self, channel: str, filter: str, target: str) -> Optional[Tuple[int, int]]:
-        """(combination row, star column) of a `dense_seconds` array; None for the blank."""
+        """Return the (combination row, star column) of a `dense_seconds` array.
+
+        None for the blank.
+        """
         if (channel, filter) in self._blocked:
             return None
         return self._combo(channel, filter).index, self._star(target)
@@ -656,7 +668,10 @@ class ScienceCost:
         return scipy.linalg.cho_solve(scipy.linalg.cho_factor(R), np.eye(R.shape[0]))
 
     def _fisher_scale(self, c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
-        """a with Fisher = a F_k F_k^T: t^2 / sigma^2(t), F_k the star's rate row."""
+        """Return the scale a with Fisher = a F_k F_k^T.
+
+        a = t^2 / sigma^2(t), F_k the star's rate row.
+        """
         counts = seconds * c.pred_rate[k]
         return seconds ** 2 / self._sigma2(c, k, counts, c.background * seconds)
 

@@ -11,8 +11,11 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""SHA-256 digests of texts and files, in one place: the provenance hashes of the audit trail
-(configs, policies, training configs) are all written the same way, as 64 hex digits."""
+"""SHA-256 digests of texts and files, in one place.
+
+The provenance hashes of the audit trail (configs, policies, training configs) are all written
+the same way, as 64 hex digits.
+"""
 
 from __future__ import annotations
 

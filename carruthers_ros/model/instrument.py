@@ -105,15 +105,15 @@ class Instrument:
         raise KeyError(f'no channel {name!r}')
 
     def open_combinations(self) -> List[Tuple[Channel, Filter]]:
-        """The open (channel, filter) pairs, channel then wheel order."""
+        """Return the open (channel, filter) pairs, channel then wheel order."""
         return [(c, f) for c in self.channels for f in c.open_filters]
 
     def filter_names(self) -> Dict[str, Tuple[str, ...]]:
-        """channel -> wheel positions, as MissionRules.filters."""
+        """Return the mapping channel -> wheel positions, as MissionRules.filters."""
         return {c.name: tuple(f.name for f in c.filters) for c in self.channels}
 
     def blocked_names(self) -> Dict[str, str]:
-        """channel -> dark position, as MissionRules.blocked_filter."""
+        """Return the mapping channel -> dark position, as MissionRules.blocked_filter."""
         return {c.name: c.blocked_filter.name for c in self.channels}
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 def find_data_file(relative: str) -> Path:
-    """A package data file: the source tree first, then installed share dirs.
+    """Find a package data file: the source tree first, then installed share dirs.
 
     An install (colcon layout) puts config/ and data/ under
     <prefix>/share/carruthers_ros; AMENT_PREFIX_PATH is walked by hand so the

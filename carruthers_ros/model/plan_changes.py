@@ -40,7 +40,9 @@ ApprovedBlock = Tuple[str, int]      # (block id, start s from t0)
 
 def kept_plan_of(scenario, approved: Sequence[ApprovedBlock], freeze_s: int
                  ) -> Tuple[KeptPlan, List[str]]:
-    """The builder's KeptPlan of an approved plan; also the ids the scenario does not know.
+    """Return the builder's KeptPlan of an approved plan.
+
+    Also the ids the scenario does not know.
 
     An id missing from the scenario's block library (a library change) cannot be kept.
     """

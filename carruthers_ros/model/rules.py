@@ -11,9 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The mission rules a schedule is judged by: the paper's constants and the
-statically defined image sequences (SCI-3 Earth, SCI-4 calibration targets,
-SCI-5 calibration). Pure data; every planner, mask and validator reads it.
+"""The mission rules a schedule is judged by.
+
+The paper's constants and the statically defined image sequences (SCI-3 Earth, SCI-4
+calibration targets, SCI-5 calibration). Pure data; every planner, mask and validator reads it.
 """
 
 from __future__ import annotations

@@ -79,7 +79,7 @@ class Scenario:
         raise KeyError(f'no activity block {block_id!r} in scenario {self.name}')
 
     def with_blackouts(self, blackouts: BlackoutSet) -> 'Scenario':
-        """The same scenario planned against another blackout revision."""
+        """Return the same scenario planned against another blackout revision."""
         check_windows(blackouts.windows, self.blackout_rules)
         return dataclasses.replace(self, blackouts=blackouts)
 

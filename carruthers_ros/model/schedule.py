@@ -75,7 +75,7 @@ class Schedule:
 
 
 def schedule_of(scenario, placements: Sequence[Tuple[int, int]]) -> Schedule:
-    """The image-level schedule of (block index, start s) placements in a scenario.
+    """Return the image-level schedule of (block index, start s) placements in a scenario.
 
     Each block's images, tagged with the block, and the scenario's blackout windows: what the
     validator judges and J scores, whichever planner placed the blocks.

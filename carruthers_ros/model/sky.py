@@ -497,7 +497,7 @@ def build_regime_table(t0_utc: str, t_end_utc: str,
                        step: int = 30,
                        cache_dir: Union[str, os.PathLike, None] = None
                        ) -> PowerRegimeTable:
-    """PowerRegimeTable for `targets` over [t0, t_end) on a `step`-second grid.
+    """Build the PowerRegimeTable for `targets` over [t0, t_end) on a `step`-second grid.
 
     targets: name -> spec, spec one of {'kind': 'earth'},
     {'kind': 'fixed', 'ra_deg', 'dec_deg'} (ICRS), {'kind': 'body', 'body'}.
@@ -544,7 +544,7 @@ def visible_targets(table: PowerRegimeTable, min_seconds: int = 3 * 3600) -> Lis
 
 
 def earth_target() -> Dict[str, Dict[str, Any]]:
-    """The Earth target spec under the schedule's name for it."""
+    """Return the Earth target spec under the schedule's name for it."""
     return {EARTH: {'kind': 'earth'}}
 
 

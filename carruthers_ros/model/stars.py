@@ -114,7 +114,7 @@ class Star:
 
 
 def target_name(hip: int) -> str:
-    """The schedule's target string for a Hipparcos star."""
+    """Return the schedule's target string for a Hipparcos star."""
     return f'star:HIP{int(hip)}'
 
 
@@ -149,8 +149,11 @@ def load_stars(path: Optional[os.PathLike] = None) -> List[Star]:
 # --------------------------------------------------------------------------
 
 def v_from_hp(hp_mag, b_v):
-    """Johnson V from Hipparcos Hp: leading terms of the Hp-V transformation
-    (Harmanec 1998); good to ~0.03 mag for the hot stars kept here."""
+    """Johnson V from Hipparcos Hp.
+
+    Leading terms of the Hp-V transformation (Harmanec 1998); good to ~0.03 mag for the hot stars
+    kept here.
+    """
     b_v = np.asarray(b_v, dtype=float)
     return np.asarray(hp_mag, dtype=float) - 0.2964 * b_v + 0.1102 * b_v ** 2
 
@@ -162,8 +165,10 @@ def teff_from_intrinsic_colour(bv0):
 
 
 def intrinsic_colour_from_spectral_type(spectral_type: str) -> Optional[float]:
-    """(B-V)_0 of an O9-A0 MK type such as 'B0.5V' (luminosity class ignored;
-    earlier than O9 clamps to O9); None if the type is not O, B or A."""
+    """(B-V)_0 of an O9-A0 MK type such as 'B0.5V'; None if the type is not O, B or A.
+
+    Luminosity class ignored; earlier than O9 clamps to O9.
+    """
     m = re.match(r'\s*([OBA])(\d+(?:\.\d+)?)', spectral_type or '')
     if not m:
         return None
@@ -263,7 +268,7 @@ Combos = Dict[Tuple[str, str], np.ndarray]   # (channel, filter) -> one value pe
 
 
 def count_rates(stars: Sequence[Star], instrument: 'Instrument') -> Combos:
-    """Detected stellar counts/s per star for every open (channel, filter)."""
+    """Return the detected stellar counts/s per star for every open (channel, filter)."""
     rates: Combos = {}
     cache: Dict[Tuple[float, ...], np.ndarray] = {}
     for ch, flt in instrument.open_combinations():
@@ -290,7 +295,7 @@ def required_seconds(signal_rate, background_rate, snr: float, step: int) -> np.
 
 
 def integration_table(stars: Sequence[Star], instrument: 'Instrument') -> Combos:
-    """Required seconds per star (array in star order) for each open combo."""
+    """Return the required seconds per star (array in star order) for each open combo."""
     rates = count_rates(stars, instrument)
     out = {}
     for ch, flt in instrument.open_combinations():

@@ -128,13 +128,13 @@ class ValidationReport:
         return out
 
     def rows(self) -> List[Dict[str, object]]:
-        """The report as table rows (for a review tool or a CSV writer)."""
+        """Return the report as table rows, for a review tool or a CSV writer."""
         return [dict(constraint=v.constraint, time=v.time, amount=v.amount,
                      images=list(v.images), windows=list(v.windows), message=v.message)
                 for v in self.violations]
 
     def summary(self, limit: int = 25) -> str:
-        """A readable multi-line summary; at most ``limit`` violation lines."""
+        """Return a readable multi-line summary; at most ``limit`` violation lines."""
         n = len(self.checks_run)
         how = f'{n} checks run, {self.readings} readings'
         if self.ok:
@@ -252,7 +252,7 @@ class _RegimeRuns:
         self._cache: Dict[int, Tuple[np.ndarray, ...]] = {}
 
     def runs(self, t: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(start_s, end_s, regime, cum[4, n_runs + 1]) for target row t."""
+        """Return (start_s, end_s, regime, cum[4, n_runs + 1]) for target row t."""
         got = self._cache.get(t)
         if got is None:
             row = np.asarray(self._raw[t])
@@ -744,7 +744,7 @@ def _inst6(ctx: _Context) -> Iterator[Violation]:
 
 @_check('INST-7')
 def _inst7(ctx: _Context) -> Iterator[Violation]:
-    """Combined block: for images j then i on one channel, s_c(i) - s_j >= 600.
+    """Check the combined block: for images j then i on one channel, s_c(i) - s_j >= 600.
 
     The equation's disjunction reduces to this for j before i (s_c(j) <= s_i, so the other
     term is <= 0). Only consecutive image pairs are checked: for non-consecutive pairs s_j is
@@ -1097,7 +1097,9 @@ def _power6(ctx: _Context) -> Iterator[Violation]:
 
 @_check('SCI-1')
 def _sci1(ctx: _Context) -> Iterator[Violation]:
-    """A dark image (blocked filter, d >= 5 min) overlaps every 3 h span of imaging, per channel.
+    """Check, per channel, that a dark image overlaps every 3 h span of imaging.
+
+    A dark image: blocked filter, d >= 5 min.
 
     As written: for images i, j on one channel with s_i < e_j and e_j - s_i >= 3 h, some image
     m with f_m = blocked and d_m >= 5 min has Omega(s_i, e_j, s_m, e_m) > 0. The span is wall
@@ -1174,7 +1176,7 @@ def _sci2(ctx: _Context) -> Iterator[Violation]:
 
 @_check('SCI-3')
 def _sci3(ctx: _Context) -> Iterator[Violation]:
-    """The Earth sequence occurs at least once, wholly, inside every full day.
+    """Check that the Earth sequence occurs at least once, wholly, inside every full day.
 
     Reading: days [k*day, (k+1)*day] lying wholly inside [0, t_f] (a partial last day cannot be
     required to hold a sequence it might not fit); matching as in _Context.match.

@@ -18,8 +18,10 @@ from typing import Callable, Iterable, Optional, Tuple, Type
 
 
 def read_only(description: str = ''):
-    """The descriptor of a parameter fixed at start: `ros2 param set` is refused with a
-    reason, rather than reported as set and never applied."""
+    """Return the descriptor of a parameter fixed at start.
+
+    `ros2 param set` is refused with a reason, rather than reported as set and never applied.
+    """
     from rcl_interfaces.msg import ParameterDescriptor     # lazy: the package imports no ROS
     return ParameterDescriptor(description=description, read_only=True)
 
@@ -40,7 +42,7 @@ def shutdown_or_raise(name: str, exc: BaseException) -> None:
 def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads: int = 1,
                bad_input: Tuple[Type[BaseException], ...] = (ValueError,),
                bad_input_exit: int = 2, context_args: Optional[list] = None) -> None:
-    """The body of every node executable's main(): init, make the nodes, spin, shut down.
+    """Run the body of every node executable's main(): init, make the nodes, spin, shut down.
 
     `make_nodes` yields the nodes (one for most executables, the whole set for bringup); each
     is added to the executor as it comes, so a failure half-way still destroys the ones made.

@@ -83,7 +83,7 @@ def type_name(msg_class) -> str:
 
 
 def route_of(topic: str, data: bytes) -> Dict[str, Any]:
-    """What the recorder needs to know of a message to file it: its cycle and meaning."""
+    """Return what the recorder needs to know of a message to file it: its cycle and meaning."""
     if topic == PLANNING_CYCLE:
         m = deserialize_message(data, PlanningCycle)
         route = {'cycle': int(m.planning_cycle_id), 'event': m.event,
@@ -140,8 +140,11 @@ def _duration(d) -> Dict[str, int]:
 
 
 def qos_to_dict(q: QoSProfile, designed: Optional[QoSProfile] = None) -> Dict[str, Any]:
-    """A QoS profile in rosbag2's metadata form. DDS discovery does not carry history and
-    depth (they come back 'unknown', 0); the node set's designed values fill them in."""
+    """Return a QoS profile in rosbag2's metadata form.
+
+    DDS discovery does not carry history and depth (they come back 'unknown', 0); the node set's
+    designed values fill them in.
+    """
     history, depth = q.history, q.depth
     if designed is not None and history in (HistoryPolicy.UNKNOWN, HistoryPolicy.SYSTEM_DEFAULT):
         history, depth = designed.history, designed.depth

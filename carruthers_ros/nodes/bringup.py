@@ -11,9 +11,10 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The whole node set in one process: constraint inputs, scheduler, two validators, the
-release authority (two-team sign-off) and the audit recorder (every planning cycle to MCAP
-under out/audit/, docs/audit.md).
+"""The whole node set in one process.
+
+Constraint inputs, scheduler, two validators, the release authority (two-team sign-off) and
+the audit recorder (every planning cycle to MCAP under out/audit/, docs/audit.md).
 
     ros2 run carruthers_ros bringup [--ros-args --params-file my_nodes.yaml]
 
@@ -32,7 +33,7 @@ from carruthers_ros.nodes.validator_node import ValidatorNode
 
 
 def node_args(argv):
-    """argv with the default parameters file unless the caller passed one."""
+    """Return argv with the default parameters file unless the caller passed one."""
     argv = list(argv)
     if '--params-file' not in argv:
         extra = ['--params-file', str(find_data_file('config/nodes.yaml'))]

@@ -166,13 +166,16 @@ class ConstraintInputNode(Node):
         self.judge(msg)
 
     def on_apply(self, request, response):
-        """The ApplyBlackoutUpdate service: judge the update and answer at once."""
+        """Serve the ApplyBlackoutUpdate service: judge the update and answer at once."""
         response.result = self.judge(request.update)
         return response
 
     def judge(self, msg: BlackoutUpdate) -> BlackoutUpdateResult:
-        """Authenticate, check and apply one update; the result goes on the result topic (the
-        audit trail's record) whichever way the update came."""
+        """Authenticate, check and apply one update.
+
+        The result goes on the result topic (the audit trail's record) whichever way the update
+        came.
+        """
         result = BlackoutUpdateResult(update_id=msg.update_id)
         result.header.stamp = self.get_clock().now().to_msg()
         try:

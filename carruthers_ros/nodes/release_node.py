@@ -123,7 +123,7 @@ class ReleaseNode(Node):
         return response
 
     def decide(self, signoff, verdict: str, accepted: bool, reason: str):
-        """The audit trail's record of a sign-off's judgement."""
+        """Publish the audit trail's record of a sign-off's judgement."""
         msg = SignOffDecision(verdict=verdict, accepted=accepted, reason=reason, **{
             k: signoff[k] for k in ('operator_id', 'team', 'schedule_id', 'content_sha256',
                                     'sequence', 'signature')})
@@ -142,7 +142,7 @@ class ReleaseNode(Node):
         self.get_logger().info(f'released {plan.schedule_id} for uplink: {path}')
 
     def write_product(self, msg: ReleasedSchedule) -> Path:
-        """The uplink product: <cycle>_<revision>_<hash12>.json and .cdr, written whole."""
+        """Write the uplink product: <cycle>_<revision>_<hash12>.json and .cdr, written whole."""
         self.uplink_dir.mkdir(parents=True, exist_ok=True)
         stem = self.uplink_dir / (f'{msg.schedule_id.replace("/", "_")}_'
                                   f'{msg.content_sha256[:12]}')

@@ -83,7 +83,7 @@ class CycleLedger:
             self.cond.notify_all()
 
     def cycle_for(self, revision: int) -> Optional[int]:
-        """The first cycle that plans `revision` or a later one (None: none started yet)."""
+        """Return the first cycle that plans `revision` or a later one (None: none started yet)."""
         return min((c for c, r in self.revisions.items() if r >= revision), default=None)
 
 
@@ -106,7 +106,7 @@ class ReplanServer:
         self.server.destroy()
 
     def apply(self, update) -> Tuple[bool, str, int]:
-        """The constraint node's judgement of the update: (accepted, reason, revision)."""
+        """Return the constraint node's judgement of the update: (accepted, reason, revision)."""
         if not self.apply_client.wait_for_service(timeout_sec=10.0):
             return False, (f'no constraint input node answers {APPLY_BLACKOUT_UPDATE} '
                            '(is it running, on this ROS_DOMAIN_ID?)'), 0

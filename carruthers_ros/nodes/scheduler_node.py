@@ -185,7 +185,10 @@ class SchedulerNode(Node):
         return SetParametersResult(successful=True)
 
     def cycle_request(self, cs: ConstraintSet, bs: BlackoutSet) -> CycleRequest:
-        """The request of the next cycle: the inputs as the model reads them, and the settings."""
+        """Return the request of the next cycle.
+
+        The inputs as the model reads them, and the settings.
+        """
         t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
         stamp = self.get_clock().now()           # mission time: wall, or /clock (use_sim_time)
         self.mission_time = stamp.to_msg()
@@ -205,7 +208,10 @@ class SchedulerNode(Node):
             previous_cost=float(self.approved.cost) if previous else None)
 
     def approved_windows(self, t0: float):
-        """The blackout windows the approved plan was planned against (if this node saw them)."""
+        """Return the blackout windows the approved plan was planned against.
+
+        Empty if this node did not see them.
+        """
         windows = self.revisions.get(int(self.approved.blackout_revision), ())
         return tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)), int(w.duration_s),
                       w.reason, w.id) for w in windows)
@@ -218,7 +224,7 @@ class SchedulerNode(Node):
         self.approved = msg                           # what a replan should disturb least
 
     def previous_blocks(self, cs: ConstraintSet):
-        """The approved plan's (block id, start s from t0), if it is for this horizon."""
+        """Return the approved plan's (block id, start s from t0), if it is for this horizon."""
         a = self.approved
         if a is None or (a.horizon_start.sec, a.horizon_end.sec) != (cs.horizon_start.sec,
                                                                       cs.horizon_end.sec):
@@ -233,7 +239,10 @@ class SchedulerNode(Node):
         self.request_cycle()
 
     def request_cycle(self):
-        """New inputs: stop the cycle in flight now, start the next once the inputs settle."""
+        """Handle new inputs.
+
+        Stop the cycle in flight now, start the next once the inputs settle.
+        """
         if self.worker.cancel() and self.running:
             revision = self.blackout_set.revision if self.blackout_set else 0
             self.status('cancelled', 0.0, f'superseded by blackout revision {revision}',
@@ -244,7 +253,7 @@ class SchedulerNode(Node):
         self.pending_since = time.monotonic()
 
     def discovery_settled(self) -> bool:
-        """Has the set of readers of the cycle record stopped changing (or waited enough)?"""
+        """Whether the set of readers of the cycle record stopped changing (or waited enough)."""
         now = time.monotonic()
         count = self.cycle_publisher.get_subscription_count()
         if count != self._subscribers[0]:
@@ -254,7 +263,9 @@ class SchedulerNode(Node):
 
     def hold(self, revision: int) -> None:
         """Leave blackout revision `revision` (and older) unplanned: a cancelled replan goal.
-        Called from the action's thread; poll() acts on it. A newer revision plans again."""
+
+        Called from the action's thread; poll() acts on it. A newer revision plans again.
+        """
         self.held_revision = max(self.held_revision, int(revision))
 
     def release_held(self) -> None:

@@ -11,6 +11,8 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The planners that need no training: the paper's heuristics and CP-SAT, and the result
-type every planner returns. They import the mission model and nothing else of the project.
+"""The planners that need no training.
+
+The paper's heuristics and CP-SAT, and the result type every planner returns. They import the
+mission model and nothing else of the project.
 """

@@ -228,7 +228,7 @@ def proxy_gains(cost, scenario: Scenario, star_blocks: Sequence[int], max_visits
 
 
 def _rank_one(f: np.ndarray) -> np.ndarray:
-    """u with u u^T = f for a rank-one PSD matrix."""
+    """Return u with u u^T = f for a rank-one PSD matrix."""
     k = int(np.argmax(np.diag(f)))
     d = f[k, k]
     return f[:, k] / np.sqrt(d) if d > 0 else np.zeros(f.shape[0])
@@ -335,7 +335,7 @@ class CpsatPlanner:
         return [p for p in placements if p not in fixed]
 
     def _judge(self, kept: Optional[KeptPlan]) -> None:
-        """The kept blocks the repair model fixes, and those it drops, with the reasons.
+        """Find the kept blocks the repair model fixes, and those it drops, with the reasons.
 
         Which kept blocks survive a change is the schedule builder's judgement, and the
         heuristic repair is where it is made: a block the new blackouts rule out, one the
@@ -378,8 +378,9 @@ class CpsatPlanner:
                       f', J = {judged.cost:.4f}, {time.perf_counter() - started:.1f} s)')
 
     def _repair_slot(self) -> int:
-        """The finest of ``repair_slots`` that keeps the freed time within
-        ``repair_max_slots`` slots (the coarsest where none does).
+        """Return the finest of ``repair_slots`` that keeps the freed time within a slot budget.
+
+        The budget is ``repair_max_slots`` slots; the coarsest where none does.
 
         The freed time counts the 30 s cells after the freeze where some block may start and
         end before the next fixed block: the short idle between kept blocks is not freed.
@@ -403,8 +404,10 @@ class CpsatPlanner:
         return slot_s
 
     def grid_hint(self) -> PlanResult:
-        """The A-optimal heuristic on the slot grid (baseline rule without a cost); in a
-        repair, one pass of it around the fixed blocks (new blocks on the grid only)."""
+        """Run the A-optimal heuristic on the slot grid (baseline rule without a cost).
+
+        In a repair, one pass of it around the fixed blocks (new blocks on the grid only).
+        """
         started = time.perf_counter()
         rule = 'a_optimal' if self.cost is not None else 'baseline'
         result = grid_heuristic(self.scenario, self.cost, rule, tables=self.tables,
@@ -420,7 +423,10 @@ class CpsatPlanner:
         return result
 
     def _rebuild_with_grid_hint(self) -> None:
-        """A given hint the model cannot complete: keep its slots as candidates, hint the grid."""
+        """Handle a given hint the model cannot complete.
+
+        Keep its slots as candidates, hint the grid.
+        """
         started = time.perf_counter()
         self.extra_slots = list(self.hint_slots)
         self.hint_placements = self._unfixed(_placements_of(self.grid_hint()))
@@ -448,8 +454,10 @@ class CpsatPlanner:
                              if not t.static_ok[:, b].any()]
 
     def _fixed_geometry(self) -> None:
-        """Cells of the fixed blocks (a repair): footprint, first image, kinds, POWER-2 flags
-        (their pointing spans need the free slots: `_fixed_spans`)."""
+        """Cells of the fixed blocks (a repair): footprint, first image, kinds, POWER-2 flags.
+
+        Their pointing spans need the free slots: `_fixed_spans`.
+        """
         t = self.tables
         self.f_block = np.array([b for b, _ in self.fixed], dtype=np.int64)
         self.f_start = np.array([s // t.step for _, s in self.fixed], dtype=np.int64)
@@ -463,11 +471,13 @@ class CpsatPlanner:
         self.f_last_r1 = t.last_r1[c, b] if len(b) else np.zeros(0, dtype=bool)
 
     def _fixed_spans(self, free: np.ndarray) -> None:
-        """A fixed block's span runs, like a candidate's, to where the next block can start
-        plus its lead-in: the next fixed block's start, else the first slot after it where
-        any candidate may start (in frozen time none may: the hold lasts), and no later than
-        the next blackout's start. The hold of both readings when the next block follows as
-        soon as it can."""
+        """Set the fixed blocks' spans.
+
+        A fixed block's span runs, like a candidate's, to where the next block can start plus its
+        lead-in: the next fixed block's start, else the first slot after it where any candidate may
+        start (in frozen time none may: the hold lasts), and no later than the next blackout's
+        start. The hold of both readings when the next block follows as soon as it can.
+        """
         t, G = self.tables, self.G
         if not len(self.f_block):
             return
@@ -484,10 +494,12 @@ class CpsatPlanner:
         self.f_span_b = np.minimum(np.minimum(follow + t.tail, blackout), t.n_cells)
 
     def _free_slots(self) -> np.ndarray:
-        """(n_slots, n_blocks): where a new block may start. Everywhere ``static_ok`` holds
-        for a plan from scratch; in a repair, only in the time the fixed blocks leave free,
-        after the freeze, no second Earth sequence on a day that keeps its own, no kept
-        SCI-4 target again."""
+        """(n_slots, n_blocks): where a new block may start.
+
+        Everywhere ``static_ok`` holds for a plan from scratch; in a repair, only in the time the
+        fixed blocks leave free, after the freeze, no second Earth sequence on a day that keeps its
+        own, no kept SCI-4 target again.
+        """
         t, G = self.tables, self.G
         ok = t.static_ok[::G].copy()
         if self.kept is None:
@@ -799,12 +811,15 @@ class CpsatPlanner:
 
     # POWER-2: chains of negative blocks with no positive event in between last <= 8 h.
     def _power2(self) -> None:
-        """Chain state slot by slot: ``o`` (a chain is open after the slot) and ``cs`` (the
-        cell of its first negative image). In a slot, a blackout comes first (it started
-        before or at the boundary), then a candidate's first image at the boundary, then a
-        fixed block's first image inside the slot (never both: they would overlap). A fixed
-        block follows the builder: negative unless each image has Regime-1 time, and a
-        negative one whose last image has Regime-1 time closes its chain."""
+        """Model POWER-2's chain state slot by slot.
+
+        ``o`` (a chain is open after the slot) and ``cs`` (the cell of its first negative image).
+        In a slot, a blackout comes first (it started before or at the boundary), then a
+        candidate's first image at the boundary, then a fixed block's first image inside the slot
+        (never both: they would overlap). A fixed block follows the builder: negative unless each
+        image has Regime-1 time, and a negative one whose last image has Regime-1 time closes its
+        chain.
+        """
         t, lim, m, x, G = self.tables, self.limits, self.model, self.x, self.G
         neg = np.flatnonzero(~self.c_positive)
         f_neg = np.flatnonzero(~self.f_positive)
@@ -850,7 +865,7 @@ class CpsatPlanner:
             open_prev, cs_prev = o, cs
 
     def _fixed_chain(self, k: int, o, cs, limit: int):
-        """The chain state after fixed block k's first image, given the state before it."""
+        """Return the chain state after fixed block k's first image, given the state before it."""
         m = self.model
         if self.f_positive[k]:
             return 0, cs
@@ -884,7 +899,7 @@ class CpsatPlanner:
 
     # SCI-5: Earth-hold flags and a resetting accumulator of Earth imaging seconds.
     def _sci5(self) -> None:
-        """The Earth-hold flags and the accumulator, slot by slot.
+        """Build the Earth-hold flags and the accumulator, slot by slot.
 
         Events at a slot's boundary (a candidate's first image, a blackout starting there)
         set the slot's flag h. Events inside a slot are constants, *marks*: a blackout
@@ -981,7 +996,7 @@ class CpsatPlanner:
         return total + sum(c * v for v, c in terms.items()) if terms else total
 
     def _fixed_calibration(self, k: int, pre) -> None:
-        """A fixed calibration: the Earth imaging before it lies in [21 h, 24 h]."""
+        """Constrain a fixed calibration: the Earth imaging before it lies in [21 h, 24 h]."""
         lim, m = self.limits, self.model
         if isinstance(pre, int):
             if not lim.earth_cal_min <= pre <= lim.earth_cal_max:
@@ -1037,7 +1052,7 @@ class CpsatPlanner:
 
     # ------------------------------------------------------------------- solve
     def proxy_of(self, placements: Placements) -> float:
-        """The proxy objective (A-gain units) of placements, as the model scores them."""
+        """Return the proxy objective (A-gain units) of placements, as the model scores them."""
         if not len(self.gain):
             return 0.0
         row = {b: n for n, b in enumerate(self.obj_stars)}
@@ -1237,8 +1252,10 @@ class CpsatPlanner:
                            unobservable=list(self.unobservable), time_limit_s=time_limit_s)
 
     def _better_hint(self, placements: Placements, report, cost: float):
-        """A repair's completed hint (placements, schedule, report, J) where it passes the
-        validator and the solution does not, or has a higher J; else None.
+        """Return a repair's completed hint (placements, schedule, report, J), or None.
+
+        The hint where it passes the validator and the solution does not, or has a higher J; else
+        None.
 
         The proxy is linear around the hint, so a solution it prefers can score a worse J
         (docs/cpsat.md); a repair is never worse than the heuristic repair it started from.
@@ -1331,14 +1348,14 @@ class CpsatPlanner:
         return cuts
 
     def _chosen(self, placements: Placements) -> set:
-        """The candidates of placements (the fixed blocks are none)."""
+        """Return the candidates of placements (the fixed blocks are none)."""
         slot_s = self.config.slot_s
         return {self.index[(b, s // slot_s)] for b, s in placements
                 if s % slot_s == 0 and (b, s // slot_s) in self.index}
 
     def _placements(self, value: Callable[[object], bool], only_stars: bool = False
                     ) -> List[Tuple[int, int]]:
-        """The chosen candidates and the fixed blocks (a repair), in time order."""
+        """Return the chosen candidates and the fixed blocks (a repair), in time order."""
         slot_s = self.config.slot_s
         idx = self.star_cand if only_stars else range(self.n_cand)
         out = [(int(self.cb[i]), int(self.ck[i]) * slot_s) for i in idx if value(self.x[i])]
@@ -1356,8 +1373,11 @@ class CpsatPlanner:
 
 def _split_spans(t: MaskTables, regime: int, size: int, blocks: np.ndarray, a: np.ndarray,
                  b: np.ndarray) -> List[Tuple[int, int, int]]:
-    """(index, budget block, cells) of each span's regime-``regime`` cells in each fixed
-    budget block of ``size`` cells it touches (a span is shorter than a day: at most two)."""
+    """Split each span's regime-``regime`` cells over the fixed budget blocks it touches.
+
+    Returns (index, budget block, cells) for each fixed budget block of ``size`` cells a span
+    touches (a span is shorter than a day: at most two).
+    """
     if not len(blocks):
         return []
     rows = t.target_index[blocks]
@@ -1376,7 +1396,10 @@ def _neg(v):
 
 
 def _conj(m, a, b):
-    """a and b, for literals or 0/1 constants (a new literal only where both are literals)."""
+    """Return a and b, for literals or 0/1 constants.
+
+    A new literal only where both are literals.
+    """
     if _zero(a) or _zero(b):
         return 0
     if _one(a):
@@ -1390,7 +1413,7 @@ def _conj(m, a, b):
 
 
 def _disj(m, a, b):
-    """a or b, for literals or 0/1 constants."""
+    """Return a or b, for literals or 0/1 constants."""
     if _one(a) or _one(b):
         return 1
     if _zero(a):
@@ -1405,7 +1428,7 @@ def _disj(m, a, b):
 
 
 def _at_least(m, value, lowest: int, enforce: List[object]) -> None:
-    """value >= lowest (value an IntVar or an int) where every literal of ``enforce`` holds."""
+    """Add value >= lowest (value an IntVar or an int) where every literal of ``enforce`` holds."""
     if isinstance(value, int):
         if value < lowest:
             m.AddBoolOr([lit.Not() for lit in enforce])    # empty: the model is infeasible
@@ -1436,7 +1459,7 @@ def _not(lit):
 
 
 def _and_not(m, a, b):
-    """A new literal o = a and not b."""
+    """Return a new literal o = a and not b."""
     o = m.NewBoolVar('')
     m.AddImplication(o, a)
     m.AddImplication(o, b.Not())
@@ -1567,7 +1590,9 @@ def grid_heuristic(scenario: Scenario, cost, rule: str = 'a_optimal',
                    tables: Optional[MaskTables] = None, slot_s: int = 600, variants: int = 1,
                    seed: int = 0, star_budget: Optional[StarBudget] = None,
                    fixed: Optional[KeptPlan] = None) -> PlanResult:
-    """A heuristic schedule whose blocks all start on the slot grid: a hint CP-SAT can keep.
+    """Plan a heuristic schedule whose blocks all start on the slot grid.
+
+    A hint CP-SAT can keep.
 
     The heuristic planner runs unchanged, with its schedule builder swapped for one that
     only decides on slot boundaries (waiting to the next one), so the mask still keeps

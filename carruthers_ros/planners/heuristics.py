@@ -87,7 +87,10 @@ class StarSelector:
         return self.scenario.blocks[block].target, self._integration[block]
 
     def choose(self, candidates: Sequence[int], per_s: Optional[np.ndarray] = None) -> int:
-        """The rule's choice; with ``per_s`` (star seconds per candidate) score per second."""
+        """Return the rule's choice.
+
+        With ``per_s`` (star seconds per candidate) score per second.
+        """
         if self.state is None:
             return int(candidates[int(self.rng.integers(len(candidates)))])
         self._flush()
@@ -207,13 +210,13 @@ class HeuristicPlanner:
     def _make_room(self, builder: ScheduleBuilder, next_res: Optional[int],
                    earth_delay: np.ndarray, sci4_order: List[int], cal_trigger: int
                    ) -> Optional[int]:
-        """A required sequence due now that only kept stars are in the way of (they go)."""
+        """Return a required sequence due now that only kept stars are in the way of (they go)."""
         return builder.make_room(self._required(builder, builder.paper_mask(), earth_delay,
                                                 sci4_order, cal_trigger), next_res)
 
     def _required(self, builder: ScheduleBuilder, mask: np.ndarray, earth_delay: np.ndarray,
                   sci4_order: List[int], cal_trigger: int) -> List[int]:
-        """The required sequences (SCI-5, SCI-3, SCI-4) due now, the most urgent first."""
+        """Return the required sequences (SCI-5, SCI-3, SCI-4) due now, the most urgent first."""
         t = self.tables
         c = builder.cell
         ahead_cells = builder.pin_cells[builder.next_pin:]
@@ -246,7 +249,7 @@ class HeuristicPlanner:
 
     def _star(self, builder: ScheduleBuilder, selector: StarSelector, mask: np.ndarray
               ) -> Optional[int]:
-        """The star block to fill the time with, if the mask allows one."""
+        """Return the star block to fill the time with, if the mask allows one."""
         t = self.tables
         c = builder.cell
         stars = self.star_blocks[mask[self.star_blocks]]
@@ -330,8 +333,10 @@ class HeuristicPlanner:
         return best
 
     def _unsafe_blocks(self, result: PlanResult) -> set:
-        """(block, start) of the placed blocks a POWER or INST violation names: safety first,
-        so a repair gives them up even when frozen."""
+        """(block, start) of the placed blocks a POWER or INST violation names.
+
+        Safety first, so a repair gives them up even when frozen.
+        """
         images = result.schedule.images
         named = [(images[i].block_id, images[i].start) for v in result.report.violations
                  if v.constraint.startswith(('POWER', 'INST')) for i in v.images]
@@ -341,8 +346,11 @@ class HeuristicPlanner:
 
     def _release_spans(self, result: PlanResult, freeze_s: int, near_s: int
                        ) -> List[Tuple[int, int]]:
-        """Where a failed repair gives up kept blocks: around each violation, and for a
-        missing SCI-4 target the span of its first possible start after the freeze."""
+        """Where a failed repair gives up kept blocks.
+
+        Around each violation, and for a missing SCI-4 target the span of its first possible start
+        after the freeze.
+        """
         t = self.tables
         spans = [(v.time - near_s, v.time + near_s) for v in result.report.violations
                  if v.constraint != 'SCI-4']

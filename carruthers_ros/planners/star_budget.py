@@ -110,7 +110,10 @@ class StarBudget:
 
 
 def star_seconds(block: ActivityBlock) -> int:
-    """A block's star time: first image to last image end (0 for a block that is no star)."""
+    """Return a block's star time: first image to last image end.
+
+    0 for a block that is no star.
+    """
     return block.duration - block.first_image_offset if block.kind == STAR else 0
 
 

@@ -11,6 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The command-line programs (plan, drl, blackout_update), the operator's client of the node
-set, and the readiness demo `make run` starts.
+"""The command-line programs (plan, drl, blackout_update) and other tools.
+
+The operator's client of the node set, and the readiness demo `make run` starts.
 """

@@ -135,7 +135,7 @@ EXIT_OK, EXIT_REJECTED, EXIT_USAGE, EXIT_NOT_APPROVED, EXIT_NO_ANSWER = 0, 1, 2,
 
 
 def signed_yaml(update, form: str) -> str:
-    """The update as YAML: the message itself (topic) or a request/goal holding it."""
+    """Return the update as YAML: the message itself (topic) or a request/goal holding it."""
     fields = message_to_dict(update)
     return yaml.safe_dump(fields if form == 'topic' else {'update': fields}, sort_keys=False)
 

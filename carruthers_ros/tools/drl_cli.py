@@ -120,7 +120,7 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
 
 
 def _env_file(path: Optional[str]) -> Dict[str, Any]:
-    """The env overrides of a --env-config YAML file (none without one)."""
+    """Return the env overrides of a --env-config YAML file (none without one)."""
     if not path:
         return {}
     with open(path, encoding='utf-8') as f:

@@ -88,9 +88,11 @@ class OperatorClient:
         self.thread.start()
 
     def mission_clock(self, start_s: float, rate: float = 1.0) -> None:
-        """Publish /clock from ``start_s`` (seconds since the epoch), advancing at ``rate``:
-        mission time for nodes run with use_sim_time (the demo and the tests). Called again,
-        it sets the clock anew."""
+        """Publish /clock from ``start_s`` (seconds since the epoch), advancing at ``rate``.
+
+        Mission time for nodes run with use_sim_time (the demo and the tests). Called again, it
+        sets the clock anew.
+        """
         self._clock_base = (float(start_s), float(rate), time.monotonic())
         if getattr(self, '_clock_publisher', None) is None:
             from rosgraph_msgs.msg import Clock    # lazy: only a simulated mission needs it
@@ -163,7 +165,10 @@ class OperatorClient:
                          timeout, f'an approved schedule for blackout revision {revision}')
 
     def released_for(self, schedule_id: str, timeout: float) -> ReleasedSchedule:
-        """The released schedule of this id ("<cycle>/<revision>"), once both teams signed."""
+        """Return the released schedule of this id, once both teams signed.
+
+        Ids are "<cycle>/<revision>".
+        """
         return self.wait(lambda: next((r for r in reversed(self.released)
                                        if r.schedule_id == schedule_id), None),
                          timeout, f'the release of schedule {schedule_id}')
@@ -172,8 +177,10 @@ class OperatorClient:
                     operator_id: Optional[str] = None,
                     update_id: Optional[str] = None, sign: bool = True, **change
                     ) -> BlackoutUpdate:
-        """A BlackoutUpdate against the current revision (unless given), signed with the
-        client's key if it has one (see `make_update`)."""
+        """Make a BlackoutUpdate against the current revision (unless given).
+
+        Signed with the client's key if it has one (see `make_update`).
+        """
         if base_revision is None:
             base_revision = self.current_blackouts().revision
         return make_update(operator_id=operator_id or self.operator_id,
@@ -198,14 +205,17 @@ class OperatorClient:
                          f'the result of update {msg.update_id}')
 
     def _done(self, future, timeout: float, what: str):
-        """The future's result, once the spinning thread completes it."""
+        """Return the future's result, once the spinning thread completes it."""
         self.wait(future.done, timeout, what)
         if future.exception() is not None:
             raise future.exception()
         return future.result()
 
     def apply_update(self, msg: BlackoutUpdate, timeout: float = 30.0) -> BlackoutUpdateResult:
-        """The ApplyBlackoutUpdate service: the update's judgement, at once (no replan wait)."""
+        """Call the ApplyBlackoutUpdate service: the update's judgement, at once.
+
+        No replan wait.
+        """
         if not self.apply_client.wait_for_service(timeout_sec=timeout):
             raise TimeoutError(f'no constraint input node answers {APPLY_BLACKOUT_UPDATE}')
         future = self.apply_client.call_async(ApplyBlackoutUpdate.Request(update=msg))
@@ -249,7 +259,7 @@ class OperatorClient:
 def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, update_id: str,
                 add: Sequence[Blackout] = (), remove: Sequence[str] = (),
                 shift: Sequence[Tuple[str, int]] = (), reason: str = '') -> BlackoutUpdate:
-    """A BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None)."""
+    """Make a BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None)."""
     msg = BlackoutUpdate(update_id=update_id, base_revision=int(base_revision), add=list(add),
                          remove=list(remove), shift_ids=[s[0] for s in shift],
                          shift_by_s=[int(s[1]) for s in shift], operator_id=operator_id,
@@ -264,7 +274,7 @@ def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, u
 
 
 def block_changes(before: Schedule, after: Schedule) -> Dict[str, List[str]]:
-    """What changed between two schedules: blocks added, removed and moved (by block id)."""
+    """Find what changed between two schedules: blocks added, removed and moved (by block id)."""
     def starts(s):
         out: Dict[str, List[int]] = {}
         for b in s.blocks:

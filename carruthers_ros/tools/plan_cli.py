@@ -95,7 +95,7 @@ def scenario_summary(scenario: Scenario) -> str:
 
 
 def table_row(scenario: Scenario, result: PlanResult) -> Dict[str, object]:
-    """The paper's columns for one schedule."""
+    """Return the paper's columns for one schedule."""
     stars = set()
     star_time = 0
     for b, start in result.placements:
@@ -134,7 +134,7 @@ def format_table(scenario: Scenario, rows: Sequence[Dict[str, object]]) -> str:
 def run_heuristics(scenario: Scenario, methods: Sequence[str] = RULES, variants: int = 3,
                    seed: int = 0, progress: Optional[Callable[[str], None]] = None
                    ) -> List[PlanResult]:
-    """The best instance of each heuristic, each validated and scored with the full J."""
+    """Return the best instance of each heuristic, each validated and scored with the full J."""
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
     tables = MaskTables(scenario)
     results = []
@@ -148,8 +148,11 @@ def run_heuristics(scenario: Scenario, methods: Sequence[str] = RULES, variants:
 def run_cpsat(scenario: Scenario, time_limit_s: float, seed: int = 0,
               progress: Optional[Callable[[str], None]] = None,
               kept: Optional[KeptPlan] = None) -> PlanResult:
-    """CP-SAT's plan from scratch, or with ``kept`` its repair; a repair that is not
-    validator-clean falls back to the heuristic repair that judged its kept blocks."""
+    """CP-SAT's plan from scratch, or with ``kept`` its repair.
+
+    A repair that is not validator-clean falls back to the heuristic repair that judged its kept
+    blocks.
+    """
     # lazy: CP-SAT needs OR-Tools, which planning with the heuristics does not
     from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner, plan_cpsat
     cost = ScienceCost(scenario.instrument, scenario.stars, seed=seed)
@@ -170,7 +173,7 @@ def run_cpsat(scenario: Scenario, time_limit_s: float, seed: int = 0,
 
 
 def read_approved(path: Path, scenario: Scenario) -> ApprovedPlan:
-    """An approved plan this tool wrote, checked against the scenario's horizon.
+    """Read an approved plan this tool wrote, checked against the scenario's horizon.
 
     ValueError with the reason when the file is not such a plan or is for another horizon.
     """
@@ -241,7 +244,7 @@ def replan(scenario: Scenario, approved: ApprovedPlan, now_s: int, methods: Sequ
 
 
 def schedule_json(scenario: Scenario, result: PlanResult) -> Dict[str, object]:
-    """The model form: blocks with their UTC start, then every image."""
+    """Return the model form: blocks with their UTC start, then every image."""
     from datetime import timedelta
     blocks = []
     for b, start in result.placements:

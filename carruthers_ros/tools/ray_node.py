@@ -11,11 +11,11 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Ray's own ``ray`` command, with a loopback node address kept as given (docs/scale.md).
+r"""Ray's own ``ray`` command, with a loopback node address kept as given (docs/scale.md).
 
-    python -m carruthers_ros.tools.ray_node start --head --node-ip-address=127.0.0.1 \\
+    python -m carruthers_ros.tools.ray_node start --head --node-ip-address=127.0.0.1 \
         --port=6380 --block
-    python -m carruthers_ros.tools.ray_node start --address=127.0.0.1:6380 \\
+    python -m carruthers_ros.tools.ray_node start --address=127.0.0.1:6380 \
         --node-ip-address=127.0.0.1 --block
 
 Every argument is Ray's (``ray start --help``). The one difference: Ray 2.60 replaces a

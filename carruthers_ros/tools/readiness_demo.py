@@ -197,8 +197,10 @@ def iso(seconds: float) -> str:
 
 
 def _split(first, second, first_blackouts, second_blackouts, freeze_s: int) -> bool:
-    """Print what the replan kept, by frozen / near the change / elsewhere; True when it
-    meets the replanning targets (frozen identical, >= 95 % kept elsewhere)."""
+    """Print what the replan kept, by frozen / near the change / elsewhere.
+
+    True when it meets the replanning targets (frozen identical, >= 95 % kept elsewhere).
+    """
     # lazy: model.scenario loads astropy, which only this summary at the end needs
     from carruthers_ros.model.plan_changes import changed_windows, compare_plans
     # lazy: as above
@@ -233,8 +235,10 @@ def _report(schedule, seconds, label='approved'):
 
 
 def _release(operator, schedule, keys: Path, out: Path) -> bool:
-    """Both demo operators sign the replanned schedule with the `signoff` command; True when
-    it is released and its uplink product holds the hash they signed."""
+    """Both demo operators sign the replanned schedule with the `signoff` command.
+
+    True when it is released and its uplink product holds the hash they signed.
+    """
     digest = schedule_content_hash(schedule)
     schedule_id = f'{schedule.planning_cycle_id}/{schedule.blackout_revision}'
     print(f'[5/5] release for uplink: schedule {schedule_id}, content {digest[:16]}..., '
@@ -262,8 +266,10 @@ def _release(operator, schedule, keys: Path, out: Path) -> bool:
 
 
 def _review(out: Path) -> bool:
-    """The review of the last cycle: its listing, the overlay of the old and the new plan,
-    the full diff and the HTML report, under out/."""
+    """Write the review of the last cycle under out/.
+
+    Its listing, the overlay of the old and the new plan, the full diff and the HTML report.
+    """
     from carruthers_ros.audit import review       # lazy: mcap, matplotlib, only at the end
     listing = out / 'review.txt'
     with open(listing, 'w') as f, contextlib.redirect_stdout(f):

@@ -11,9 +11,9 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Sign the approved schedule for release to the spacecraft, after showing what it is.
+r"""Sign the approved schedule for release to the spacecraft, after showing what it is.
 
-    ros2 run carruthers_ros signoff --keys ~/.config/carruthers_ros/operator_keys.yaml \\
+    ros2 run carruthers_ros signoff --keys ~/.config/carruthers_ros/operator_keys.yaml \
         --operator flight-director --team mission_ops
 
 Shows the approved schedule as the release authority has it (id, content hash, J, blocks,
@@ -47,7 +47,7 @@ EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 4
 
 
 def describe(status: ReleaseStatus) -> str:
-    """What the operator is asked to sign, in lines."""
+    """Describe what the operator is asked to sign, in lines."""
     if not status.schedule_id:
         return f'no approved schedule yet ({status.message})'
     cost = 'n/a' if math.isnan(status.cost) else f'{status.cost:.3f}'
@@ -64,7 +64,7 @@ def describe(status: ReleaseStatus) -> str:
 
 def make_signoff(operator: str, team: str, key: bytes, schedule_id: str,
                  content_sha256: str) -> SignOff:
-    """A SignOff stamped now, numbered, and signed with the operator's key."""
+    """Make a SignOff stamped now, numbered, and signed with the operator's key."""
     msg = SignOff(operator_id=operator, team=team, schedule_id=schedule_id,
                   content_sha256=content_sha256)
     now = time.time_ns()
