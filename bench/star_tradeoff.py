@@ -61,6 +61,7 @@ from bench.paired_j import interval, parse_seeds  # noqa: E402
 
 OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
 REFERENCE = 'a_optimal_b1.00_none'
+TOP_J = 12.15                # the picture's top: the few points above it sit on its edge
 DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, policies/one_month
 
 
@@ -256,9 +257,9 @@ def do_render(opt) -> None:
     if floor:
         lines += [f'Floor (every candidate star at 10x its SCI-2 time, {floor["stars"]} stars): '
                   f'J {floor["J_mean"]:.3f}.', '']
-    lines += ['| schedule | budget | pacing | held-out J | J - A-optimal | 95 % interval | '
-              '% time on stars | # stars | feasible | J seed 0 |',
-              '|---|---|---|---|---|---|---|---|---|---|']
+    lines += ['| schedule | budget | pacing | visits | held-out J | J - A-optimal | '
+              '95 % interval | % time on stars | # stars | feasible | J seed 0 |',
+              '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in pts:
         if ref is not None and r is not ref and r['seeds'] == ref['seeds']:
             d = np.asarray(r['J']) - np.asarray(ref['J'])
@@ -268,9 +269,24 @@ def do_render(opt) -> None:
         feas = (f'{r["feasible_episodes"]}/{r["episodes"]} episodes; chosen '
                 f'{"yes" if r["feasible"] else "NO"}' if r['planner'] == 'drl'
                 else ('yes' if r['feasible'] else 'NO ' + ','.join(r['violations'])))
+        visits = (r.get('visits') or (r.get('env_overrides') or {}).get('star_visits')
+                  or '-')
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
-                     f'{r["J_mean"]:.3f} | {diff} | {ci} | {r["pct_time_on_stars"]:.1f} | '
+                     f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | {r["pct_time_on_stars"]:.1f} | '
                      f'{r["stars"]} | {feas} | {r.get("J_seed0", float("nan")):.3f} |')
+    best = best_other(pts)
+    if best is not None:
+        x0 = 0.85 * best['pct_time_on_stars']
+        lines += ['', f'**Target** (issue #17): held-out J at most the best other planner\'s, '
+                  f'{best["J_mean"]:.3f} ({best["label"]}), at most 0.85x its time on stars, '
+                  f'{x0:.1f} %. DRL points against it, paired:', '',
+                  '| DRL point | J - best other | 95 % interval | % time on stars | meets it |',
+                  '|---|---|---|---|---|']
+        for r in (r for r in pts if r['planner'] == 'drl'):
+            d = np.asarray(r['J']) - np.asarray(best['J'])
+            meets = r['J_mean'] <= best['J_mean'] and r['pct_time_on_stars'] <= x0
+            lines.append(f'| {r["label"]} | {d.mean():+.3f} | ±{interval(d):.3f} | '
+                         f'{r["pct_time_on_stars"]:.1f} | {"yes" if meets else "no"} |')
     ablation = by.get(DRL_ABLATION)
     drl = [r for r in pts if r['planner'] == 'drl' and r is not ablation]
     if ablation is not None and drl:
@@ -292,6 +308,12 @@ def do_render(opt) -> None:
     print(f'wrote {md.relative_to(ROOT)} and {png.relative_to(ROOT)} ({len(pts)} points)')
 
 
+def best_other(pts: List[Dict]) -> Dict:
+    """The feasible point of a planner other than the DRL with the lowest held-out J."""
+    others = [r for r in pts if r['planner'] != 'drl' and r['feasible']]
+    return min(others, key=lambda r: r['J_mean']) if others else None
+
+
 def _seeds_text(r: Dict) -> str:
     s = r.get('seeds') or []
     return f'{s[0]}-{s[-1]} ({len(s)})' if s and s == list(range(s[0], s[-1] + 1)) else str(s)
@@ -301,14 +323,15 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(12, 5.5), dpi=110)
+    fig, ax = plt.subplots(figsize=(12, 8), dpi=110)
     styles = {'a_optimal': ('tab:blue', 'A-optimal'), 'd_optimal': ('tab:orange', 'D-optimal'),
               'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
     for planner, (color, name) in styles.items():
         for pacing, ls in (('linear', '-'), ('none', '--'), (None, '-')):
             sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing
-                   and r.get('rank', 'gain') == 'gain']
-            full = [r for r in pts if r['planner'] == planner and r.get('budget') == 1.0]
+                   and r.get('rank', 'gain') == 'gain' and not r.get('visits')]
+            full = [r for r in pts if r['planner'] == planner and r.get('budget') == 1.0
+                    and not r.get('visits')]
             if not sel:
                 continue
             if pacing == 'linear':
@@ -322,6 +345,23 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
             bad = [r for r in sel if not r['feasible']]
             ax.plot([r['pct_time_on_stars'] for r in bad], [r['J_mean'] for r in bad], 'x',
                     color='black', ms=8, linestyle='none')
+        # The visit caps without a budget: one curve from one visit a star to no cap.
+        capped = [r for r in pts if r['planner'] == planner and r.get('visits')
+                  and r.get('budget') == 1.0]
+        if capped:
+            sel = sorted(capped + [r for r in pts if r['planner'] == planner
+                                   and r.get('budget') == 1.0 and not r.get('visits')],
+                         key=lambda r: r['pct_time_on_stars'])
+            ax.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], ':',
+                    marker='D', color=color, ms=5, label=f'{name} (at most 1, 2, ... visits '
+                    'a star; no budget)')
+            for r in capped:
+                ax.annotate(f'v{r["visits"]}', (r['pct_time_on_stars'], r['J_mean']),
+                            textcoords='offset points', xytext=(4, -9), fontsize=6,
+                            color=color)
+            bad = [r for r in capped if not r['feasible']]
+            ax.plot([r['pct_time_on_stars'] for r in bad], [r['J_mean'] for r in bad], 'x',
+                    color='black', ms=8, linestyle='none')
     per_s = [r for r in pts if r.get('rank') == 'gain_per_s']
     if per_s:
         ax.plot([r['pct_time_on_stars'] for r in per_s], [r['J_mean'] for r in per_s], 's',
@@ -329,10 +369,12 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                 label='A-optimal (linear pacing, gain per second)')
     drl = sorted((r for r in pts if r['planner'] == 'drl'), key=lambda r: r['label'])
     key = []                                     # numbered: the labels crowd at 68-72 %
+    top = TOP_J                                  # points above it sit on the top edge
     for n, r in enumerate(drl, 1):
-        ax.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=12, color='tab:red',
-                linestyle='none')
-        ax.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), textcoords='offset points',
+        y = min(r['J_mean'], top)
+        ax.plot(r['pct_time_on_stars'], y, marker='*' if y == r['J_mean'] else '^', ms=12,
+                color='tab:red', linestyle='none')
+        ax.annotate(str(n), (r['pct_time_on_stars'], y), textcoords='offset points',
                     xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
         key.append(f'{n:2d}  {r["label"].replace("DRL ", "")}  '
                    f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
@@ -361,23 +403,25 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
         ins.grid(alpha=0.3)
         ax.indicate_inset_zoom(ins, edgecolor='gray')
     if key:
-        fig.text(0.66, 0.93, 'DRL points (J, % on stars)\n' + '\n'.join(key), fontsize=6.5,
-                 va='top', ha='left', family='monospace', color='tab:red')
+        fig.text(0.66, 0.93, f'DRL points (J, % on stars; a triangle: J above {top:.2f})\n'
+                 + '\n'.join(key), fontsize=6.5, va='top', ha='left', family='monospace',
+                 color='tab:red')
     if drl:
         ax.plot([], [], marker='*', ms=10, color='tab:red', linestyle='none',
                 label='DRL (best of 50 on selection seeds)')
     if any(not r['feasible'] for r in pts):
         ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
-    ref = [r for r in pts if r['planner'] == 'a_optimal' and r.get('budget') == 1.0]
-    if ref:                                      # issue #17's must-show: J <= A-optimal's at
-        x0 = 0.85 * ref[0]['pct_time_on_stars']  # <= 0.85x its time on stars
-        lo = floor['J_mean'] if floor else ref[0]['J_mean'] - 0.2
-        ax.fill_between([ax.get_xlim()[0], x0], lo, ref[0]['J_mean'], color='tab:green',
-                        alpha=0.08, lw=0, label=f'target: J <= {ref[0]["J_mean"]:.3f} at '
-                        f'<= {x0:.1f} % (0.85x A-optimal)')
+    best = best_other(pts)
+    if best is not None:                         # issue #17's must-show: J <= the best other
+        x0 = 0.85 * best['pct_time_on_stars']    # planner's at <= 0.85x its time on stars
+        lo = floor['J_mean'] if floor else best['J_mean'] - 0.2
+        ax.fill_between([ax.get_xlim()[0], x0], lo, best['J_mean'], color='tab:green',
+                        alpha=0.08, lw=0, label=f'target: J <= {best["J_mean"]:.3f} at '
+                        f'<= {x0:.1f} % (0.85x {best["key"]})')
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
+    ax.set_ylim(top=TOP_J + 0.03)
     ax.set_xlabel('% of the horizon on stars (first image to last image end per block)')
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
     ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
