@@ -272,7 +272,8 @@ def do_render(opt) -> None:
         visits = (r.get('visits') or (r.get('env_overrides') or {}).get('star_visits')
                   or '-')
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
-                     f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | {r["pct_time_on_stars"]:.1f} | '
+                     f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | '
+                     f'{r["pct_time_on_stars"]:.1f} | '
                      f'{r["stars"]} | {feas} | {r.get("J_seed0", float("nan")):.3f} |')
     best = best_other(pts)
     if best is not None:
