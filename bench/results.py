@@ -33,6 +33,12 @@ step not run yet is shown as such. Steps, in order:
 5. throughput: environment steps/s with masks, training and rollout figures, validator
    and J timings;
 6. pictures: training curves and the best schedule's timeline.
+
+``--ray [ADDRESS]`` first trains every DRL training that needs no other step's output
+(the per-horizon runs, the extra seeds, the cost pool, the reward variants, the ablation,
+the retrain on the shifted scenario, the long run once its base is trained) as Ray tasks:
+on a local Ray on this machine's cores, or on the cluster at ADDRESS (or ``RAY_ADDRESS``);
+the steps then run as always and find those trainings finished (docs/scale.md).
 """
 
 from __future__ import annotations
@@ -47,11 +53,14 @@ import statistics
 import subprocess
 import sys
 import time
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+# A profile may also set 'training_profile' (the profile of config/training.yaml every DRL
+# training uses; default 'small') and 'problems' (horizon -> explicit ProblemSpec bounds,
+# e.g. {'start_utc': ..., 'end_utc': ...}, instead of the named horizon): for tests.
 PROFILES: Dict[str, Dict[str, Any]] = {
     'quick': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 1,
@@ -118,6 +127,7 @@ class Bench:
         runs.mkdir(parents=True, exist_ok=True)
         self._scenarios: Dict[str, Any] = {}
         self.after_step = None
+        self.pretrained: set = set()            # run folders `pretrain` trained this time
 
     # ------------------------------------------------------------ caching
     def cached(self, key: str, fn):
@@ -138,9 +148,17 @@ class Bench:
         path = self.runs / f'{key}.json'
         return json.loads(path.read_text()) if path.exists() else None
 
+    @property
+    def training_profile(self) -> str:
+        return self.p.get('training_profile', 'small')
+
+    def spec(self, horizon: str):
+        """The horizon's ProblemSpec (the named horizon, unless the profile's 'problems' say)."""
+        from carruthers_ros.drl.training import ProblemSpec
+        return ProblemSpec(horizon=horizon, **self.p.get('problems', {}).get(horizon, {}))
+
     def problem(self, horizon: str):
-        from carruthers_ros.drl.env import shared_problem
-        return shared_problem(horizon)
+        return self.spec(horizon).problem()
 
     def shifted(self, horizon: str):
         """The readiness test: the maneuver blackout moved by three days (as `make run`)."""
@@ -218,23 +236,18 @@ class Bench:
             from carruthers_ros.tools.plan_cli import table_row
             from carruthers_ros.drl.rollout import rollout
             from carruthers_ros.model.schedule import schedule_of
-            from carruthers_ros.drl.training import ProblemSpec, train
-            if shifted:
-                (scenario, tables), _, _ = self.shifted(horizon)
-                spec = ProblemSpec.of(scenario, tables)
-            else:
-                spec = ProblemSpec(horizon=horizon)
-                scenario, tables = spec.problem()
+            from carruthers_ros.drl.training import train
+            spec = self.drl_spec(horizon, shifted)
+            scenario, tables = spec.problem()
             out = self.runs / key
             meta = out / 'training.json'
-            done = meta.exists() and json.loads(meta.read_text())['result']['timesteps'] >= steps
-            if done and not self.fresh:
+            done = _trained_steps(out) >= steps
+            if done and (not self.fresh or key in self.pretrained):
                 trained = json.loads(meta.read_text())['result']
                 log(f'{key}: reusing the finished training in {out}')
             else:
-                t = train(spec, profile='small', out=out, total_timesteps=steps, seed=seed,
-                          masking=masking, init_model=init_model, env_overrides=env_overrides,
-                          resume=init_model is None and not self.fresh,
+                t = train(spec, **self.train_kwargs(key, steps, seed, masking, init_model,
+                                                    env_overrides),
                           progress_bar=sys.stderr.isatty(), verbose=0)
                 trained = {'timesteps': t.timesteps, 'new_timesteps': t.new_timesteps,
                            'wall_s': t.wall_s, 'steps_per_s': t.steps_per_s}
@@ -269,6 +282,24 @@ class Bench:
                     'placements': [list(p) for p in chosen.placements],
                     'fingerprint': scenario.fingerprint(), 'run_dir': str(out)}
         return self.cached(key, run)
+
+    def drl_spec(self, horizon: str, shifted: bool = False):
+        """The ProblemSpec a DRL step trains and rolls out on (``shifted``: the readiness
+        test's scenario, carried in the spec itself, so a Ray worker can build it too)."""
+        from carruthers_ros.drl.training import ProblemSpec
+        if shifted:
+            (scenario, tables), _, _ = self.shifted(horizon)
+            return ProblemSpec.of(scenario, tables)
+        return self.spec(horizon)
+
+    def train_kwargs(self, key: str, steps: int, seed: int = 0, masking: bool = True,
+                     init_model: Optional[str] = None,
+                     env_overrides: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+        """`train`'s arguments (but the spec and its progress output) for the DRL step ``key``:
+        `drl` and `pretrain` both train with these."""
+        return dict(profile=self.training_profile, out=self.runs / key, total_timesteps=steps,
+                    seed=seed, masking=masking, init_model=init_model,
+                    env_overrides=env_overrides, resume=init_model is None and not self.fresh)
 
     def agility(self, base: Dict[str, Any], retrain: bool) -> Dict[str, Any]:
         """The readiness test replanned: as is, warm start, heuristic; ``retrain``: from
@@ -360,9 +391,8 @@ class Bench:
 
         def run():
             from carruthers_ros.drl.rollout import rollout
-            from carruthers_ros.drl.training import ProblemSpec
             out = pathlib.Path(done['run_dir'])
-            spec = ProblemSpec(horizon=horizon)
+            spec = self.spec(horizon)
             scenario, _ = spec.problem()
             env_over = json.loads((out / 'training.json').read_text()).get('env_overrides')
             # The same rollout seeds as the step itself: the same 50 schedules.
@@ -478,6 +508,131 @@ class Bench:
                               f'J = {base["row"]["cost"]:.3f}')
             made.append(path.name)
         return made
+
+
+def _trained_steps(run: pathlib.Path) -> int:
+    """The timesteps a run folder's training.json says it has trained (-1: none there)."""
+    meta = run / 'training.json'
+    return int(json.loads(meta.read_text())['result']['timesteps']) if meta.exists() else -1
+
+
+# ------------------------------------------------------- trainings on Ray (--ray)
+
+def training_jobs(bench: Bench) -> Tuple[List[Any], List[str]]:
+    """The page's DRL trainings that need no other step's output, in the page's order.
+
+    Each is a `sweep.TrainJob` with the arguments `Bench.drl` gives `train` for that step
+    (`Bench.train_kwargs`; on the shifted scenario too, carried in the spec). The long run
+    waits for its base run's training and starts from a copy of its folder, as
+    `Bench.longer` does. Left out: the agility warm start (it starts from the trained base
+    model) and every training that is done already (the step's result is there, or the run
+    folder has trained its steps); the second list says why, a line each.
+    """
+    from carruthers_ros.drl.sweep import TrainJob
+    from carruthers_ros.drl.training import profile_config, resolve_workers
+    p = bench.p
+    cfg = profile_config(bench.training_profile)
+    cpus = float(max(1, resolve_workers(cfg.get('n_workers', 'auto'), int(cfg['n_envs']))))
+    # (key, horizon, steps, Bench.drl's other arguments): the trainings of main(), in order.
+    steps: List[Tuple[str, str, int, Dict[str, Any]]] = []
+    for horizon in p['horizons']:
+        if horizon == 'one_month':
+            steps.append(('drl_one_month_s0', horizon, p['drl_steps'][horizon], {}))
+    steps += [(f'drl_{h}_s0', h, p['drl_steps'][h], {}) for h in p['horizons']
+              if h != 'one_month']
+    steps.append(('ablation_one_month', 'one_month', p['ablation_steps'], {'masking': False}))
+    if 'one_month' in p['horizons']:
+        steps.append(('agility_retrain', 'one_month', p['retrain_steps'],
+                      {'seed': 1, 'shifted': True}))
+    steps += [(f'drl_one_month_s{s}', 'one_month', p['drl_steps']['one_month'], {'seed': s})
+              for s in p['extra_seeds']]
+    if p.get('cost_pool'):
+        steps.append(('drl_one_month_pool', 'one_month', p['drl_steps']['one_month'],
+                      {'env_overrides': {'cost_seeds': list(p['cost_pool'])}}))
+    steps += [(key, 'one_month', p['drl_steps']['one_month'], {'env_overrides': over})
+              for key, (_, over, _) in REWARD_VARIANTS.items()]
+
+    jobs: List[Any] = []
+    left_out: List[str] = []
+
+    def finished(key: str, wanted: int) -> bool:
+        if bench.fresh:
+            return False
+        if (bench.runs / f'{key}.json').exists():
+            left_out.append(f'{key}: the step is done already, nothing to train')
+            return True
+        trained = _trained_steps(bench.runs / key)
+        if trained >= wanted:
+            left_out.append(f'{key}: trained earlier ({trained:,} steps), nothing to train')
+            return True
+        return False
+
+    def job(key: str, horizon: str, wanted: int, seed: int = 0, masking: bool = True,
+            shifted: bool = False, env_overrides: Optional[Dict[str, Any]] = None,
+            **extra: Any) -> Any:
+        kwargs = bench.train_kwargs(key, wanted, seed, masking, None, env_overrides)
+        out = str(kwargs.pop('out'))
+        return TrainJob(key, bench.drl_spec(horizon, shifted), out, kwargs, num_cpus=cpus,
+                        **extra)
+
+    for key, horizon, wanted, over in steps:
+        if not finished(key, wanted):
+            jobs.append(job(key, horizon, wanted, **over))
+    for horizon, wanted in p.get('long_steps', {}).items():
+        key, base = f'drl_{horizon}_long', f'drl_{horizon}_s0'
+        if finished(key, wanted):
+            continue
+        extra: Dict[str, Any] = {}
+        if not (bench.runs / f'{key}.json').exists() and not (bench.runs / key).exists():
+            # Bench.longer: a copy of the base run's folder, resumed from its checkpoint.
+            before = tuple(j.key for j in jobs if j.key == base)
+            if not before and not (bench.runs / base / 'model.zip').exists():
+                left_out.append(f'{key}: {bench.runs / base} has no finished training to go '
+                                'on from (and it is not trained here), left to its step')
+                continue
+            extra = {'after': before, 'copy_from': str(bench.runs / base)}
+        jobs.append(job(key, horizon, wanted, **extra))
+    return jobs, left_out
+
+
+def pretrain(bench: Bench, address: Optional[str] = None, *, num_cpus: Optional[int] = None,
+             temp_dir: Optional[str] = None) -> Dict[str, Any]:
+    """`training_jobs` as Ray tasks (`sweep.run_trainings`), before the page's steps run.
+
+    The steps then find these trainings finished and only roll them out. A training that
+    failed on Ray is reported here, and its step trains it (resuming from what the task
+    left) as it would without ``--ray``. Writes ``<runs>/pretrain.json`` when it trained.
+
+    :raises ClusterUnreachable: ``address`` does not answer.
+    """
+    from carruthers_ros.drl.sweep import run_trainings
+    jobs, left_out = training_jobs(bench)
+    for line in left_out:
+        log(f'[train] {line}')
+    # A local Ray's workers import this checkout, whatever the working directory.
+    paths = os.environ.get('PYTHONPATH', '').split(os.pathsep)
+    if str(ROOT) not in paths:
+        os.environ['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [x for x in paths if x])
+    started = time.perf_counter()
+    results, where = run_trainings(jobs, address, num_cpus=num_cpus, temp_dir=temp_dir,
+                                   out=log)
+    wall = time.perf_counter() - started
+    done = sorted(k for k, r in results.items() if r['state'] == 'done')
+    failed = [k for k, r in results.items() if r['state'] != 'done']
+    bench.pretrained.update(done)
+    for key in failed:
+        log(f'[train] {key} failed on Ray ({results[key]["error"]}); its step trains it here')
+    train_s = sum(results[k]['wall_s'] for k in done)
+    summary = {'where': where, 'wall_s': wall, 'trainings_wall_s': train_s,
+               'jobs': {j.key: dict(results.get(j.key, {}), out=j.out,
+                                    train_kwargs=j.train_kwargs, after=list(j.after),
+                                    copy_from=j.copy_from) for j in jobs},
+               'left_out': left_out}
+    if jobs:                   # the last pretrain that trained anything stays on file
+        (bench.runs / 'pretrain.json').write_text(json.dumps(summary, indent=1, default=str))
+        log(f'[train] {len(done)} of {len(jobs)} trainings done on {where} in {wall:.0f} s '
+            f'(the trainings {train_s:.0f} s together), {len(failed)} failed')
+    return summary
 
 
 def _training_wall(run: pathlib.Path) -> float:
@@ -845,7 +1000,16 @@ def main(argv=None) -> int:
                         'docs/RESULTS-quick.md (quick)')
     parser.add_argument('--fresh', action='store_true', help='redo every step')
     parser.add_argument('--page-only', action='store_true', help='only rewrite the page')
+    parser.add_argument('--ray', nargs='?', const='', default=None, metavar='ADDRESS',
+                        help='first train the independent DRL trainings as Ray tasks: on the '
+                        'cluster at ADDRESS (or RAY_ADDRESS), else on a local Ray on this '
+                        "machine's cores (docs/scale.md); --runs must be a folder every node "
+                        'sees')
+    parser.add_argument('--pretrain-only', action='store_true',
+                        help='with --ray: only those trainings, then stop')
     options = parser.parse_args(argv)
+    if options.pretrain_only and options.ray is None:
+        parser.error('--pretrain-only needs --ray')
     runs = (pathlib.Path(options.runs) if options.runs
             else ROOT / 'runs' / 'bench' / options.profile)
     bench = Bench(options.profile, runs.resolve(), options.fresh)
@@ -854,6 +1018,20 @@ def main(argv=None) -> int:
         'RESULTS.md' if options.profile == 'full' else f'RESULTS-{options.profile}.md')
     started = time.perf_counter()
     bench.after_step = lambda: write_page(bench, page, bench.pictures(page.parent))
+    if options.ray is not None and not options.page_only:
+        from carruthers_ros.drl.cluster import ClusterUnreachable, check_address, resolve_address
+        try:
+            address = resolve_address(options.ray or None)
+            if address:
+                check_address(address)              # within seconds, before anything is built
+            pretrain(bench, options.ray or None)
+        except ClusterUnreachable as exc:
+            print(f'results: {exc}', file=sys.stderr)
+            return 2
+        if options.pretrain_only:
+            log(f'trainings done in {time.perf_counter() - started:.0f} s; the page is not '
+                'written (--pretrain-only)')
+            return 0
     if not options.page_only:
         # Cheapest and most asked-for first; the long trainings last (each resumable).
         p = bench.p

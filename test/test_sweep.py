@@ -19,6 +19,7 @@ rewards, so a training takes a fraction of a second and a run a few seconds.
 """
 
 import hashlib
+import importlib.util
 import json
 import os
 import shutil
@@ -261,3 +262,99 @@ def test_a_run_that_raises_fails_alone_and_the_sweep_goes_on(tmp_path, ray_tmp):
     assert states['broken'].state == 'failed' and 'explode' in states['broken'].error
     assert states['broken'].attempts == 1, 'an exception that is not an OSError is not retried'
     assert any('failed' in ln and 'broken' in ln for ln in lines)
+
+
+# ------------------------------------------- bench/results.py --ray (slow, Ray)
+
+FOUR_DAYS = {'start_utc': '2025-11-10T00:00:00Z', 'end_utc': '2025-11-14T00:00:00Z'}
+
+
+def _results_module():
+    spec = importlib.util.spec_from_file_location('bench_results_on_ray',
+                                                  ROOT / 'bench' / 'results.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+def test_the_results_page_trains_its_independent_trainings_on_ray_and_its_steps_reuse_them(
+        tmp_path, monkeypatch, ray_tmp):
+    results = _results_module()
+    # A page profile of 128-step smoke trainings on four days; the page's one-month steps
+    # (ablation, reward variants) run on the same four days. Horizons without one_month:
+    # no agility steps (the shifted maneuver is not in four days).
+    monkeypatch.setitem(results.PROFILES, 'tiny', {
+        'horizons': ['two_month'], 'training_profile': 'smoke',
+        'problems': {'one_month': FOUR_DAYS, 'two_month': FOUR_DAYS},
+        'drl_steps': {'one_month': 128, 'two_month': 128}, 'episodes': 2, 'extra_seeds': [],
+        'ablation_steps': 128, 'cost_pool': [], 'long_steps': {'two_month': 256}})
+    over = {'reward': {'sci5_done': 0.0}}
+    monkeypatch.setattr(results, 'REWARD_VARIANTS', {
+        'drl_one_month_no_sci5_reward': ('no SCI-5 reward', over, ''),
+        'drl_one_month_broken': ('broken', {'invalid_action': 'explode'}, '')})
+    on_ray = results.Bench('tiny', tmp_path / 'ray', fresh=False)
+    jobs, _ = results.training_jobs(on_ray)
+    assert [j.key for j in jobs] == ['drl_two_month_s0', 'ablation_one_month',
+                                     'drl_one_month_no_sci5_reward', 'drl_one_month_broken',
+                                     'drl_two_month_long']
+    assert jobs[-1].after == ('drl_two_month_s0',), 'the long run goes on from its base run'
+    assert jobs[1].train_kwargs == dict(
+        profile='smoke', total_timesteps=128, seed=0, masking=False, init_model=None,
+        env_overrides=None, resume=True)
+
+    summary = results.pretrain(on_ray, num_cpus=2, temp_dir=ray_tmp())
+    states = {k: r['state'] for k, r in summary['jobs'].items()}
+    assert states == {j.key: 'failed' if j.key == 'drl_one_month_broken' else 'done'
+                      for j in jobs}, summary
+    assert 'explode' in summary['jobs']['drl_one_month_broken']['error']
+    assert all(r['node'] not in ('', 'local') for r in summary['jobs'].values()
+               if r['state'] == 'done'), 'each training ran as a Ray task'
+    assert on_ray.pretrained == set(states) - {'drl_one_month_broken'}
+    assert json.loads((tmp_path / 'ray' / 'pretrain.json').read_text())['jobs'].keys() == \
+        set(states)
+
+    # The same steps without Ray, one after the other: their own trainings, same seeds.
+    from carruthers_ros.drl import training
+    real_train, trained = training.train, []
+
+    def counting_train(spec, **kwargs):
+        trained.append(Path(kwargs['out']).name)
+        return real_train(spec, **kwargs)
+    monkeypatch.setattr(training, 'train', counting_train)
+
+    def steps(bench):
+        return {'drl_two_month_s0': bench.drl('drl_two_month_s0', 'two_month', 128),
+                'ablation_one_month': bench.drl('ablation_one_month', 'one_month', 128,
+                                                masking=False),
+                'drl_one_month_no_sci5_reward': bench.drl(
+                    'drl_one_month_no_sci5_reward', 'one_month', 128, env_overrides=over),
+                'drl_two_month_long': bench.longer('two_month', 256)}
+    alone = results.Bench('tiny', tmp_path / 'seq', fresh=False)
+    reference = steps(alone)
+    assert sorted(trained) == sorted(reference), 'each step trained, without Ray'
+
+    # The page's steps after the Ray trainings: each reuses its training, none trains again.
+    trained.clear()
+    stamps = {k: (tmp_path / 'ray' / k / 'model.zip').stat().st_mtime_ns for k in reference}
+    after_ray = steps(on_ray)
+    assert trained == [], f'a step trained again: {trained}'
+    assert {k: (tmp_path / 'ray' / k / 'model.zip').stat().st_mtime_ns
+            for k in reference} == stamps
+    for key, ref in reference.items():
+        got = after_ray[key]
+        assert got['training']['timesteps'] == ref['training']['timesteps'], key
+        assert _policy_digest(tmp_path / 'ray' / key) == _policy_digest(tmp_path / 'seq' / key)
+        assert got['row']['cost'] == ref['row']['cost'] and got['feasible'] == ref['feasible']
+        assert got['placements'] == ref['placements'], key
+        meta_ray, meta_seq = (json.loads((tmp_path / side / key / 'training.json').read_text())
+                              for side in ('ray', 'seq'))
+        for field_ in ('spec', 'seed', 'masking', 'env_overrides', 'profile_config'):
+            assert meta_ray[field_] == meta_seq[field_], (key, field_)
+    assert after_ray['drl_two_month_long']['training']['timesteps'] == 256
+
+    # The training that failed on Ray: its step trains it here, and fails as it would alone.
+    with pytest.raises(ValueError, match='explode'):
+        on_ray.drl('drl_one_month_broken', 'one_month', 128,
+                   env_overrides={'invalid_action': 'explode'})
+    assert trained == ['drl_one_month_broken']

@@ -30,6 +30,10 @@ A worker that dies mid-task (killed, out of memory, its node lost) is retried by
 (``max_retries``); the retried training resumes from the run's newest checkpoint. An
 ``OSError`` inside a task (a storage hiccup) is retried the same way; any other
 exception fails that run, and the rest of the sweep goes on.
+
+`run_trainings` runs a plain list of trainings (`TrainJob`: `train`'s arguments and the
+run folder, e.g. bench/results.py's page trainings) the same way: one Ray task each, the
+same retries and status.json, a line per job as it starts and ends.
 """
 
 from __future__ import annotations
@@ -491,8 +495,8 @@ class SweepReport:
         return '\n'.join(lines)
 
 
-def _line(i: int, n: int, state: str, run: SweepRun, detail: str = '') -> str:
-    return f'[sweep] {i}/{n} {state:<8} {run.key}' + (f': {detail}' if detail else '')
+def _line(i: int, n: int, state: str, key: str, detail: str = '', tag: str = 'sweep') -> str:
+    return f'[{tag}] {i}/{n} {state:<8} {key}' + (f': {detail}' if detail else '')
 
 
 def _done_detail(r: RunResult) -> str:
@@ -536,19 +540,19 @@ def run_sweep(config: SweepConfig, address: Optional[str] = None, *,
         if done is not None:
             results[run.key] = done
             skipped.append(run.key)
-            out(_line(len(results), n, 'done', run, 'finished earlier, skipped'))
+            out(_line(len(results), n, 'done', run.key, 'finished earlier, skipped'))
         else:
             todo.append(run)
     where = 'this process, one run after another' if todo else 'nothing left to run'
     if sequential:
         for run in todo:
-            out(_line(len(results), n, 'running', run))
+            out(_line(len(results), n, 'running', run.key))
             try:
                 results[run.key] = RunResult(**score_run(config, run, train_run(config, run)))
-                out(_line(len(results), n, 'done', run, _done_detail(results[run.key])))
+                out(_line(len(results), n, 'done', run.key, _done_detail(results[run.key])))
             except Exception as exc:     # a failed run is reported; the others go on
                 results[run.key] = _failed(config, run, f'{type(exc).__name__}: {exc}')
-                out(_line(len(results), n, 'failed', run, results[run.key].error))
+                out(_line(len(results), n, 'failed', run.key, results[run.key].error))
     elif todo:
         connection = connect(address, num_cpus=num_cpus, temp_dir=temp_dir)
         where = connection.where
@@ -588,44 +592,192 @@ def _ray_runs(config: SweepConfig, todo: List[SweepRun], results: Dict[str, RunR
     retry = dict(max_retries=config.max_retries, retry_exceptions=[OSError])
     train_task, score_task = ray.remote(train_run), ray.remote(score_run)
     cfg_ref = ray.put(config)
-    pending: Dict[Any, SweepRun] = {}
+    pending: Dict[Any, Tuple[str, Path]] = {}
+    by_key = {run.key: run for run in todo}
     for run in todo:
         trained = train_task.options(name=f'train:{run.key}', num_cpus=config.num_cpus,
                                      **retry).remote(cfg_ref, run)
         scored = score_task.options(name=f'score:{run.key}', num_cpus=1,
                                     **retry).remote(cfg_ref, run, trained)
-        pending[scored] = run
+        pending[scored] = (run.key, run.folder(config.storage))
+
+    def finish(ref: Any, key: str) -> Tuple[str, str]:
+        run = by_key[key]
+        try:
+            results[key] = RunResult(**ray.get(ref))
+            return 'done', _done_detail(results[key])
+        except Exception as exc:           # RayTaskError, WorkerCrashedError: that run fails
+            results[key] = _failed(config, run, _error_text(exc))
+            return 'failed', results[key].error
+    _follow(pending, n, lambda: len(results), out, poll_s, finish)
+
+
+def _follow(pending: Dict[Any, Tuple[str, Path]], n: int, count: Callable[[], int],
+            out: Callable[[str], None], poll_s: float,
+            finish: Callable[[Any, str], Tuple[str, str]], tag: str = 'sweep') -> None:
+    """Wait for every task of ``pending`` (ref -> (key, run folder)), a line per start and end.
+
+    Starts and retries are read from each run folder's status.json; ``finish(ref, key)``
+    takes a task that ended and says (state, detail) for its line; ``count()`` is how
+    many of the ``n`` are over once it has.
+    """
+    import ray
     seen: Dict[str, Tuple[str, int]] = {}
     while pending:
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=poll_s)
-        for run in pending.values():                  # starts and retries, from status.json
-            _report_start(config, run, seen, len(results), n, out)
+        for key, folder in pending.values():          # starts and retries, from status.json
+            _report_start(key, folder, seen, count(), n, out, tag=tag)
         for ref in ready:
-            run = pending.pop(ref)
-            if run.key not in seen:                   # started and ended between two looks
-                _report_start(config, run, seen, len(results), n, out, ended=True)
-            try:
-                results[run.key] = RunResult(**ray.get(ref))
-                out(_line(len(results), n, 'done', run, _done_detail(results[run.key])))
-            except Exception as exc:       # RayTaskError, WorkerCrashedError: that run fails
-                results[run.key] = _failed(config, run, _error_text(exc))
-                out(_line(len(results), n, 'failed', run, results[run.key].error))
+            key, folder = pending.pop(ref)
+            if key not in seen:                       # started and ended between two looks
+                _report_start(key, folder, seen, count(), n, out, ended=True, tag=tag)
+            state, detail = finish(ref, key)
+            out(_line(count(), n, state, key, detail, tag))
 
 
-def _report_start(config: SweepConfig, run: SweepRun, seen: Dict[str, Tuple[str, int]],
-                  i: int, n: int, out: Callable[[str], None], ended: bool = False) -> None:
-    """A 'running' line when status.json shows a new phase or attempt of ``run``."""
-    status = read_status(run.folder(config.storage))
+def _report_start(key: str, folder: Path, seen: Dict[str, Tuple[str, int]],
+                  i: int, n: int, out: Callable[[str], None], ended: bool = False,
+                  tag: str = 'sweep') -> None:
+    """A 'running' line when status.json shows a new phase or attempt of run ``key``."""
+    status = read_status(folder)
     mark = (str(status.get('phase', '')), int(status.get('attempts', 0)))
-    if not mark[1] or mark == seen.get(run.key):
+    if not mark[1] or mark == seen.get(key):
         return
     if status.get('state') != 'running' and not ended:
         return
-    seen[run.key] = mark
+    seen[key] = mark
     retry_note = f', attempt {mark[1]}' if mark[1] > 1 else ''
     phase = 'training' if ended else mark[0]
-    out(_line(i, n, 'running', run, f'{phase} on node {str(status.get("node"))[:8]} (pid '
-                                    f'{status.get("pid")}{retry_note})'))
+    out(_line(i, n, 'running', key, f'{phase} on node {str(status.get("node"))[:8]} (pid '
+                                    f'{status.get("pid")}{retry_note})', tag))
+
+
+# ------------------------------------------------------------ plain training jobs
+
+@dataclass(frozen=True)
+class TrainJob:
+    """One training of `train` to run as a Ray task (`run_trainings`): its arguments.
+
+    :param key: the job's name (unique among the jobs of one call).
+    :param spec: the scenario (a `ProblemSpec.of` one carries its scenario to the worker).
+    :param out: the run folder, a path every node reaches.
+    :param train_kwargs: `train`'s other keyword arguments (profile, total_timesteps, seed,
+        resume, masking, env_overrides, ...); ``progress_bar`` and ``verbose`` are off.
+    :param after: keys of jobs of the same call whose training must end first.
+    :param copy_from: a finished run folder copied to ``out`` before training, when ``out``
+        does not exist yet (a training that goes on from another one's checkpoints).
+    :param num_cpus: the CPUs the task asks Ray for (the profile's env worker processes).
+    """
+
+    key: str
+    spec: ProblemSpec
+    out: str
+    train_kwargs: Dict[str, Any] = field(default_factory=dict)
+    after: Tuple[str, ...] = ()
+    copy_from: Optional[str] = None
+    num_cpus: float = 1.0
+
+
+def train_job(job: TrainJob, *waited: Any) -> Dict[str, Any]:
+    """A job's training (a Ray task, or called directly); ``waited``: ``job.after``'s results.
+
+    Writes status.json in the run folder as `train_run` does (a retried task counts its
+    attempt; with ``resume`` in its arguments it goes on from the newest checkpoint).
+    """
+    import shutil
+    folder = Path(job.out)
+    if job.copy_from and not folder.exists():
+        source = Path(job.copy_from)
+        if not (source / 'model.zip').exists():
+            raise ValueError(f'{job.key}: {source} has no finished training to go on from')
+        partial = folder.with_name(f'.{folder.name}.copy.{os.getpid()}')
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(source, partial, ignore=shutil.ignore_patterns(STATUS, RESULT))
+        os.replace(partial, folder)                  # all of the copy, or none of it
+    status = _mark(folder, 'running', 'training', count_attempt=True)
+    result = train(job.spec, out=folder, progress_bar=False, verbose=0, **job.train_kwargs)
+    _mark(folder, 'done', 'done')
+    return dict(asdict(result), key=job.key, node=status['node'],
+                attempts=status['attempts'])
+
+
+def run_trainings(jobs: Sequence[TrainJob], address: Optional[str] = None, *,
+                  num_cpus: Optional[int] = None, temp_dir: Optional[str] = None,
+                  max_retries: int = 3,
+                  out: Callable[[str], None] = lambda line: print(line, flush=True),
+                  poll_s: float = 1.0, tag: str = 'train') -> Tuple[Dict[str, Dict[str, Any]],
+                                                                    str]:
+    """Every job as a Ray task, as a sweep's trainings run; a line per job as it starts and ends.
+
+    A job waits for the jobs named in its ``after``; one whose worker dies (or that raises
+    an ``OSError``) is retried up to ``max_retries`` times, any other exception fails that
+    job alone (and the jobs after it). Ray is joined (``address``, else ``RAY_ADDRESS``) or
+    started on this machine (``num_cpus``, ``temp_dir``) through `connect`, and left again.
+
+    :return: (key -> `train`'s result with ``state`` 'done', node and attempts, or
+        ``state`` 'failed' and ``error``; where they ran, in words).
+    :raises ClusterUnreachable: ``address`` does not answer.
+    """
+    keys = [job.key for job in jobs]
+    if len(set(keys)) != len(keys):
+        raise ValueError(f'run_trainings: a job key is used twice: {keys}')
+    results: Dict[str, Dict[str, Any]] = {}
+    if not jobs:
+        return results, 'nothing to run'
+    connection = connect(address, num_cpus=num_cpus, temp_dir=temp_dir)
+    try:
+        import ray
+        task = ray.remote(train_job)
+        retry = dict(max_retries=max_retries, retry_exceptions=[OSError])
+        refs: Dict[str, Any] = {}
+        pending: Dict[Any, Tuple[str, Path]] = {}
+        by_key = {job.key: job for job in jobs}
+        for job in jobs:
+            waits = [refs[k] for k in job.after if k in refs]
+            refs[job.key] = task.options(name=f'{tag}:{job.key}', num_cpus=job.num_cpus,
+                                         **retry).remote(job, *waits)
+            pending[refs[job.key]] = (job.key, Path(job.out))
+        out(f'[{tag}] {len(jobs)} training(s) on {connection.where}')
+
+        def finish(ref: Any, key: str) -> Tuple[str, str]:
+            try:
+                results[key] = dict(ray.get(ref), state='done')
+                r = results[key]
+                return 'done', (f'{r["timesteps"]} steps ({r["new_timesteps"]} new) in '
+                                f'{r["wall_s"]:.1f} s, node {str(r["node"])[:8]}, '
+                                f'attempt {r["attempts"]}')
+            except Exception as exc:       # RayTaskError, WorkerCrashedError: that job fails
+                before = [k for k in by_key[key].after
+                          if results.get(k, {}).get('state') == 'failed'
+                          or (k in refs and _raises(refs[k]))]
+                error = (f'not run: {", ".join(before)} failed first' if before
+                         else _error_text(exc))
+                status = read_status(Path(by_key[key].out))
+                if status.get('state') == 'running':
+                    try:
+                        _mark(Path(by_key[key].out), 'failed', status.get('phase', '?'))
+                    except OSError:
+                        pass
+                results[key] = {'state': 'failed', 'error': error,
+                                'attempts': int(status.get('attempts', 0))}
+                return 'failed', error
+        _follow(pending, len(jobs), lambda: len(results), out, poll_s, finish, tag)
+        return results, connection.where
+    finally:
+        disconnect(connection)
+
+
+def _raises(ref: Any) -> bool:
+    """Whether a finished task's result is an error (False while it runs)."""
+    import ray
+    ready, _ = ray.wait([ref], timeout=0)
+    if not ready:
+        return False
+    try:
+        ray.get(ref)
+    except Exception:
+        return True
+    return False
 
 
 def task_nodes(prefix: str = '') -> List[Dict[str, Any]]:
@@ -648,6 +800,6 @@ def main_table(report: SweepReport, stream=None) -> None:
     print(report.table(), file=stream, flush=True)
 
 
-__all__ = ['RunResult', 'SweepConfig', 'SweepConfigError', 'SweepReport', 'SweepRun', 'Variant',
-           'held_out', 'load_sweep', 'parse_sweep', 'run_sweep', 'score_run', 'stored_result',
-           'task_nodes', 'train_run']
+__all__ = ['RunResult', 'SweepConfig', 'SweepConfigError', 'SweepReport', 'SweepRun', 'TrainJob',
+           'Variant', 'held_out', 'load_sweep', 'parse_sweep', 'run_sweep', 'run_trainings',
+           'score_run', 'stored_result', 'task_nodes', 'train_job', 'train_run']
