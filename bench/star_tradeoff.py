@@ -310,7 +310,7 @@ def do_render(opt) -> None:
 
 
 def best_other(pts: List[Dict]) -> Dict:
-    """The feasible point of a planner other than the DRL with the lowest held-out J."""
+    """Return the feasible non-DRL point with the lowest held-out J."""
     others = [r for r in pts if r['planner'] != 'drl' and r['feasible']]
     return min(others, key=lambda r: r['J_mean']) if others else None
 
