@@ -699,6 +699,48 @@ def _kept(bench: Bench, base: Optional[Dict[str, Any]], run: Dict[str, Any]) -> 
             f'{kept_blocks(scenario, run["placements"], previous, 3600)} of {len(previous)}')
 
 
+def star_time_section(horizons: List[str]) -> List[str]:
+    """Return the page's section on held-out J against time on stars (issue #17).
+
+    The points are bench/star_tradeoff.py's (runs/bench/tradeoff/*.json, each with its own
+    command and commit), scored on noise seeds 1-40: not this page's profile.
+    """
+    from bench.paired_j import interval
+    from bench.star_tradeoff import best_other, load_points
+    lines = ['## Held-out J against time on stars (issue #17)', '',
+             'From `bench/star_tradeoff.py` (its own runs and commands, listed in '
+             '[bench/star_tradeoff.md](../bench/star_tradeoff.md) with the picture): every '
+             'planner with star-time budgets and visit caps, the DRL levers, held-out J over '
+             'noise seeds 1-40, the DRL\'s schedule chosen on selection seeds 100-109. The '
+             'target: J at most the best other planner\'s, at most 0.85x its time on stars.', '']
+    for horizon in horizons:
+        pts = load_points(horizon)
+        best = best_other(pts)
+        drl = [r for r in pts if r['planner'] == 'drl' and r['feasible']]
+        if best is None or not drl:
+            lines += [f'{horizon.replace("_", " ")}: not measured.', '']
+            continue
+        x0 = 0.85 * best['pct_time_on_stars']
+        within = [r for r in drl if r['pct_time_on_stars'] <= x0]
+        rows = [('best other planner', best),
+                ('DRL, lowest J', min(drl, key=lambda r: r['J_mean']))]
+        if within:
+            rows.append((f'DRL, lowest J at <= {x0:.1f} % on stars',
+                         min(within, key=lambda r: r['J_mean'])))
+        met = any(r['J_mean'] <= best['J_mean'] for r in within)
+        lines += [f'{horizon.replace("_", " ")}: target J <= {best["J_mean"]:.3f} at <= '
+                  f'{x0:.1f} % on stars: **{"met" if met else "not met"}**.', '',
+                  '| point | schedule | held-out J | J - best other (95 %) | % time on stars '
+                  '| # stars |', '|---|---|---|---|---|---|']
+        for name, r in rows:
+            d = [a - b for a, b in zip(r['J'], best['J'])]
+            diff = '—' if r is best else f'{statistics.mean(d):+.3f} ± {interval(d):.3f}'
+            lines.append(f'| {name} | {r["label"]} | {r["J_mean"]:.3f} | {diff} | '
+                         f'{r["pct_time_on_stars"]:.1f} | {r["stars"]} |')
+        lines.append('')
+    return lines
+
+
 def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
     p = bench.p
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
@@ -959,6 +1001,8 @@ def write_page(bench: Bench, path: pathlib.Path, pictures: List[str]) -> None:
         lines.append('')
     else:
         lines += ['not run', '']
+
+    lines += star_time_section(p['horizons'])
 
     # 5. throughput
     t = bench.load('throughput')

@@ -311,7 +311,7 @@ def do_render(opt) -> None:
 
 def best_other(pts: List[Dict]) -> Dict:
     """Return the feasible non-DRL point with the lowest held-out J."""
-    others = [r for r in pts if r['planner'] != 'drl' and r['feasible']]
+    others = [r for r in pts if r['planner'] not in ('drl', 'floor') and r.get('feasible')]
     return min(others, key=lambda r: r['J_mean']) if others else None
 
 
