@@ -65,6 +65,11 @@ TOP_J = 12.15                # the picture's top: the few points above it sit on
 DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, policies/one_month
 
 
+def horizon_key(key: str, horizon: str) -> str:
+    """A point's file name: the one-month keys as they were, other horizons suffixed."""
+    return key if horizon == 'one_month' else f'{key}_{horizon}'
+
+
 def _commit() -> str:
     try:
         return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, text=True,
@@ -85,10 +90,15 @@ class Scorer:
         self.costs = [ScienceCost(self.scenario.instrument, self.scenario.stars, seed=s)
                       for s in self.seeds]
 
+    def done(self, key: str) -> bool:
+        """Whether the point ``key`` of this horizon is written already."""
+        return (OUT / f'{horizon_key(key, self.horizon)}.json').exists()
+
     def point(self, key: str, planner: str, label: str, placements, extra: Dict) -> Dict:
         from carruthers_ros.model.schedule import schedule_of
         from carruthers_ros.model.validator import validate_readings
         from carruthers_ros.planners.star_budget import star_seconds
+        key = horizon_key(key, self.horizon)
         sc = self.scenario
         placements = [(int(b), int(s)) for b, s in placements]
         schedule = schedule_of(sc, placements)
@@ -127,7 +137,7 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                     key = (f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
                                                           f'_{opt.rank}')
                            + (f'_v{visits}' if visits else ''))
-                    if opt.skip_done and (OUT / f'{key}.json').exists():
+                    if opt.skip_done and scorer.done(key):
                         continue
                     budget = StarBudget(f, pacing, base.slack, opt.rank, visits)
                     started = time.perf_counter()
@@ -151,7 +161,7 @@ def do_cpsat(opt, scorer: Scorer) -> None:
     for f in [float(x) for x in opt.budgets.split(',')]:
         for visits in [int(v) for v in opt.visits.split(',')]:
             key = f'cpsat_b{f:.2f}' + (f'_v{visits}' if visits else '')
-            if opt.skip_done and (OUT / f'{key}.json').exists():
+            if opt.skip_done and scorer.done(key):
                 continue
             r = plan_cpsat(scorer.scenario, cost0, time_limit_s=opt.cpsat_s,
                            workers=opt.workers, tables=scorer.tables,
@@ -223,12 +233,13 @@ def do_floor(opt, scorer: Scorer) -> None:
         if (ch, flt) in combos and s > 0:
             obs.setdefault((ch, flt), []).append((target, 10 * int(s)))
     J = [c.J(obs) for c in scorer.costs]
-    row = {'key': 'floor', 'planner': 'floor', 'label': 'every candidate star at 10x SCI-2',
+    key = horizon_key('floor', scorer.horizon)
+    row = {'key': key, 'planner': 'floor', 'label': 'every candidate star at 10x SCI-2',
            'horizon': scorer.horizon, 'seeds': scorer.seeds, 'J': J,
            'J_mean': float(np.mean(J)), 'stars': len({t for t, _, _ in req}),
            'commit': _commit(), 'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / 'floor.json').write_text(json.dumps(row, indent=1))
+    (OUT / f'{key}.json').write_text(json.dumps(row, indent=1))
     print(f'floor: J {row["J_mean"]:.3f} held out ({row["stars"]} stars)')
 
 
@@ -240,9 +251,9 @@ def load_points(horizon: str) -> List[Dict]:
 def do_render(opt) -> None:
     rows = load_points(opt.horizon)
     by = {r['key']: r for r in rows}
-    ref = by.get(REFERENCE)
-    floor = by.get('floor')
-    pts = [r for r in rows if r['key'] != 'floor']
+    ref = by.get(horizon_key(REFERENCE, opt.horizon))
+    floor = by.get(horizon_key('floor', opt.horizon))
+    pts = [r for r in rows if r['planner'] != 'floor']
     order = {'a_optimal': 0, 'd_optimal': 1, 'baseline': 2, 'cpsat': 3, 'drl': 4}
     pts.sort(key=lambda r: (order.get(r['planner'], 9), r.get('budget', 0) < 1,
                             r.get('pacing', ''), -r.get('budget', 0), r['key']))
@@ -288,7 +299,7 @@ def do_render(opt) -> None:
             meets = r['J_mean'] <= best['J_mean'] and r['pct_time_on_stars'] <= x0
             lines.append(f'| {r["label"]} | {d.mean():+.3f} | ±{interval(d):.3f} | '
                          f'{r["pct_time_on_stars"]:.1f} | {"yes" if meets else "no"} |')
-    ablation = by.get(DRL_ABLATION)
+    ablation = by.get(horizon_key(DRL_ABLATION, opt.horizon))
     drl = [r for r in pts if r['planner'] == 'drl' and r is not ablation]
     if ablation is not None and drl:
         lines += ['', f'DRL rows against the paper\'s J\' reward ({ablation["label"]}), '
