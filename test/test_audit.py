@@ -171,6 +171,8 @@ def run(tmp_path_factory):
             os.killpg(procs[name].pid, signal.SIGINT)
         for name in ('constraint_input_node', 'scheduler_node', 'validator'):
             procs[name].wait(timeout=30)
+        # The publishers are gone; what they sent last may still be in the recorder's DDS
+        # queue, and nothing tells a test when it is empty: a short settle window.
         time.sleep(0.5)
         os.killpg(procs['recorder_a'].pid, signal.SIGINT)
         out = procs['recorder_a'].communicate(timeout=30)[0]
@@ -357,6 +359,8 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
         # before discovery matched the watcher's reader would never reach it.
         wait_for(lambda: watcher.node.count_publishers('/carruthers/validation_report') >= 1,
                  60, "the fresh validator's report publisher")
+        # Both ends see the match; the validator's own reader of the replayed inputs may still
+        # be completing discovery (no API shows the remote side's view): a settle window.
         time.sleep(1.0)
         replay = subprocess.run(
             [sys.executable, '-m', 'carruthers_ros.audit.replay', str(run['a']),

@@ -129,7 +129,7 @@ def test_malformed_update_is_rejected_and_the_approved_plan_stays(node_set, bad,
     result = client.send_update(**bad)
     assert not result.accepted and reason in result.reason, result.reason
     assert result.revision == before.revision
-    time.sleep(1.0)
+    time.sleep(1.0)      # an absence (no new revision, no new plan) has no event to wait for
     assert client.current_blackouts().revision == before.revision
     assert len(client.approved) == approved_before            # nothing new, the old one stays
 
