@@ -66,7 +66,7 @@ DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, polici
 
 
 def horizon_key(key: str, horizon: str) -> str:
-    """A point's file name: the one-month keys as they were, other horizons suffixed."""
+    """Return a point's file name: the one-month keys as they were, other horizons suffixed."""
     return key if horizon == 'one_month' else f'{key}_{horizon}'
 
 
