@@ -871,20 +871,23 @@ def change_lines(diff: PlanDiff, full: bool = False) -> List[str]:
     return out
 
 
-def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
-               near_term_h: Optional[float] = None) -> List[str]:
+def _file_lines(c: Cycle) -> List[str]:
+    """Return the cycle's file, its kind and whether the file is intact."""
     out = [f'#{c.index} {c.path}  ({c.kind}; file {"ok" if c.scan.intact else c.scan.status})']
     if not c.scan.intact:
         out.append(f'  WARNING: {c.scan.summary_line()}')
-    if c.kind == 'foreign':
-        return out
+    return out
+
+
+def _record_lines(c: Cycle) -> List[str]:
+    """Return the cycle's ids, when it was recorded, its outcome and the files before it."""
     meta = c.record
-    out.append(f'  planning cycle {c.cycle_id}, scheduler run '
-               f'{meta.get("scheduler_run_id") or "?"}'
-               f'; recorded {meta.get("opened_utc", "?")} .. {c.end.get("closed_utc", "(open)")};'
-               f' outcome: {c.outcome}'
-               + (f': {c.end["reason"]}' if c.end.get('reason') else '')
-               + (' — UNFINISHED: no plan of this cycle in the file' if c.unfinished else ''))
+    out = [f'  planning cycle {c.cycle_id}, scheduler run '
+           f'{meta.get("scheduler_run_id") or "?"}'
+           f'; recorded {meta.get("opened_utc", "?")} .. {c.end.get("closed_utc", "(open)")};'
+           f' outcome: {c.outcome}'
+           + (f': {c.end["reason"]}' if c.end.get('reason') else '')
+           + (' — UNFINISHED: no plan of this cycle in the file' if c.unfinished else '')]
     if meta.get('previous_file') or meta.get('previous_cycle_file'):
         out.append(f'  previous file {meta.get("previous_file") or "-"}'
                    + (f', previous cycle {meta.get("previous_cycle_id")} in '
@@ -893,8 +896,13 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
         out.append('  carried from before the file opened: ' + ', '.join(
             f'{x.get("topic")} (received {bag_format.utc(int(x.get("received_ns") or 0))})'
             for x in c.carried))
+    return out
+
+
+def _inputs_lines(c: Cycle) -> List[str]:
+    """Return the constraint set and blackout revision planned on, and the blackout updates."""
     cs, bs = c.constraint_set, c.blackout_set
-    out.append('inputs:')
+    out = ['inputs:']
     if cs is not None:
         out.append(f'  constraint set revision {cs.revision}: {cs.scenario_name}, '
                    f'{_iso(cs.horizon_start)} .. {_iso(cs.horizon_end)} UTC, '
@@ -914,8 +922,14 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
         r = m.msg
         out.append(f'    -> {"accepted" if r.accepted else "REJECTED"}, revision {r.revision}'
                    f'{": " + r.reason if r.reason else ""}')
+    return out
+
+
+def _planner_lines(c: Cycle) -> List[str]:
+    """Return the planner and its settings, the policy and training config it used."""
+    meta = c.record
     st = c.started or c.finished
-    out.append('planner:')
+    out = ['planner:']
     if st is not None:
         out.append(f'  {st.planner} (heuristic {st.heuristic}, variants {st.variants}, '
                    f'rollouts {st.rollouts}, seed {st.seed}, '
@@ -927,19 +941,33 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
                    f'sha256 {meta.get("policy_sha256") or "?"}')
     if meta.get('training_config_sha256'):
         out.append(f'  training config sha256 {meta["training_config_sha256"]}')
+    return out
+
+
+def _progress_lines(c: Cycle) -> List[str]:
+    """Return the planner's status messages in order, or nothing when it sent none."""
     phases = [m.msg for m in c.statuses]
-    if phases:
-        out.append('progress:')
-        for s in phases:
-            out.append(f'  {_iso(s.header.stamp)}  {s.phase:<10} {100 * s.progress:3.0f}%  '
-                       f'{s.message}')
+    if not phases:
+        return []
+    out = ['progress:']
+    for s in phases:
+        out.append(f'  {_iso(s.header.stamp)}  {s.phase:<10} {100 * s.progress:3.0f}%  '
+                   f'{s.message}')
+    return out
+
+
+def _result_lines(c: Cycle) -> List[str]:
+    """Return what the planner finished with: plan changes, notes, and its candidates."""
     fin = c.finished
-    if fin is not None and fin.plan_changes_json:
+    if fin is None:
+        return []
+    out = []
+    if fin.plan_changes_json:
         out += _plan_changes_lines(fin)
-    if fin is not None and list(fin.notes):
+    if list(fin.notes):
         out.append('planner notes:')               # warm start, fallback, plan stability
         out += [f'  {n}' for n in fin.notes]
-    if fin is not None and fin.candidates:
+    if fin.candidates:
         out.append(f'candidates ({len(fin.candidates)}; chosen: '
                    f'{fin.chosen_candidate if fin.chosen_candidate >= 0 else "none"}):')
         for k, cand in enumerate(fin.candidates):
@@ -948,18 +976,26 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
                        f'J {_j(cand.cost):>8}  {"feasible" if cand.feasible else "infeasible"}'
                        + (f' ({cand.n_violations}: {", ".join(cand.violated_constraints)})'
                           if cand.n_violations else '') + f'  {cand.n_blocks} blocks')
-    elif fin is not None:
+    else:
         out.append(f'cycle {fin.event}: {fin.message}')
+    return out
+
+
+def _schedule_lines(c: Cycle) -> List[str]:
+    """Return the chosen schedule in one line, or why the file has none."""
     cand = c.candidate
     if cand is not None:
         images = sum(len(b.nfi_images) + len(b.wfi_images) for b in cand.blocks)
-        out.append(f'schedule: {cand.method}, J = {_j(cand.cost)}, {len(cand.blocks)} blocks, '
-                   f'{images} images, scheduler check: '
-                   f'{"feasible" if cand.feasibility == 1 else "INFEASIBLE"}')
-    else:
-        out.append('schedule: none in this file'
-                   + (f' (the cycle is {c.outcome})' if c.kind == 'cycle' else ''))
-    out.append('validation:')
+        return [f'schedule: {cand.method}, J = {_j(cand.cost)}, {len(cand.blocks)} blocks, '
+                f'{images} images, scheduler check: '
+                f'{"feasible" if cand.feasibility == 1 else "INFEASIBLE"}']
+    return ['schedule: none in this file'
+            + (f' (the cycle is {c.outcome})' if c.kind == 'cycle' else '')]
+
+
+def _validation_lines(c: Cycle) -> List[str]:
+    """Return each validator's verdict with its first violations."""
+    out = ['validation:']
     for name, r in sorted(c.reports.items()):
         out.append(f'  {name}: {"ok" if r.ok else "REJECTED"}, {len(r.checks_run)} checks, '
                    f'{len(r.violations)} violations ({r.elapsed_s:.1f} s)')
@@ -969,11 +1005,27 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
             out.append(f'    ... {len(r.violations) - 10} more')
     if not c.reports:
         out.append('  no report in this file')
+    return out
+
+
+def _approval_lines(c: Cycle) -> List[str]:
+    """Return the approval decision and each validator's verdict in it."""
     d = c.decision
-    out.append('approval: ' + (f'{"APPROVED" if d.approved else "not approved"} ({d.reason}); '
-                               + ', '.join(f'{n} {"ok" if v else "rejected"}'
-                                           for n, v in zip(d.validators, d.verdicts))
-                               if d is not None else 'no decision in this file'))
+    return ['approval: ' + (f'{"APPROVED" if d.approved else "not approved"} ({d.reason}); '
+                            + ', '.join(f'{n} {"ok" if v else "rejected"}'
+                                        for n, v in zip(d.validators, d.verdicts))
+                            if d is not None else 'no decision in this file')]
+
+
+def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
+               near_term_h: Optional[float] = None) -> List[str]:
+    """Return the review of one cycle: its record, inputs, planner, schedule and verdicts."""
+    out = _file_lines(c)
+    if c.kind == 'foreign':
+        return out
+    out += (_record_lines(c) + _inputs_lines(c) + _planner_lines(c) + _progress_lines(c)
+            + _result_lines(c) + _schedule_lines(c) + _validation_lines(c)
+            + _approval_lines(c))
     if c.kind == 'cycle':
         out += release_lines(cycles, c)
         out += change_lines(changes(cycles, c, near_term_h), full)
