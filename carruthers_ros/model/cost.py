@@ -325,6 +325,251 @@ class _Combo:
     rel_var: np.ndarray        # (n_stars,) catalog-spectrum variance of those counts, relative
 
 
+def _build_combos(instrument: Instrument, stars: Sequence[Star], cfg: CostConfig
+                  ) -> Tuple[List[_Combo], Tuple[float, float]]:
+    """Return every open combination's `_Combo`, and the FUV range all filters share."""
+    flux_cache: Dict[Tuple[float, ...], np.ndarray] = {}
+    open_combos = instrument.open_combinations()
+    # The FUV range all filters share: a star's spectral tilt pivots on it.
+    span = (min(f.wavelengths_nm[0] for _, f in open_combos),
+            max(f.wavelengths_nm[-1] for _, f in open_combos))
+    combos = []
+    for n, (ch, flt) in enumerate(open_combos):
+        key = tuple(flt.wavelengths_nm)
+        if key not in flux_cache:
+            wl = flt.wavelengths_nm
+            width = np.gradient(wl) if wl.size > 1 else np.ones(1)
+            flux_cache[key] = fuv_photon_flux(stars, wl) * width[None, :]
+        combos.append(_build_combo(n, ch.name, ch.dark_rate, flt, flux_cache[key], cfg, span))
+    return combos, span
+
+
+def _build_combo(index: int, channel: str, dark: float, flt: Filter, photons: np.ndarray,
+                 cfg: CostConfig, span: Tuple[float, float]) -> _Combo:
+    """Return one combination's window, prior, ground truths, regulariser and count rates."""
+    full_p = flt.responsivity
+    p_max = float(full_p.max())
+    keep = np.flatnonzero(full_p >= cfg.window_threshold * p_max)
+    crit_full = flt.critical_indices
+    lo = int(min(keep.min(), crit_full.min()))
+    hi = int(max(keep.max(), crit_full.max())) + 1
+    window = slice(lo, hi)
+    wl = np.array(flt.wavelengths_nm[window])
+    p = full_p[window] / p_max
+    lo_nm, hi_nm = span
+    # A star's spectral error is smooth over the whole FUV range, shared by all filters.
+    tilt = (wl - 0.5 * (lo_nm + hi_nm)) / (0.5 * (hi_nm - lo_nm))
+    truths = np.array([ground_truth_curve(g, flt, wl, p, span)
+                       for g in cfg.ground_truths])
+    background = flt.background_rate + dark
+    rate = np.ascontiguousarray(photons[:, window] * p_max)
+    pred_rate = rate @ p
+    # Linearised: a scale error s and tilt b change the counts by s + b u_k, u_k the
+    # signal-weighted mean tilt basis of star k on this filter.
+    u_k = (rate * tilt) @ p / pred_rate
+    rel_var = cfg.scale_rms ** 2 + (cfg.tilt_rms * u_k) ** 2
+    for a in (wl, p, truths, rate, pred_rate, rel_var, tilt):
+        a.flags.writeable = False
+    R = regulariser(p, cfg.gamma, cfg.ridge)
+    R.flags.writeable = False
+    return _Combo(index=index, channel=channel, filter=flt.name, window=window, wl=wl,
+                  p=p, p_max=p_max, crit=crit_full - lo, truths=truths,
+                  background=background, R=R, tilt=tilt, rate=rate,
+                  pred_rate=pred_rate, rel_var=rel_var)
+
+
+# -------------------------------------------------- the draws and the simulated retrieval
+
+class _Draws:
+    """The random draws of every trial per star: spectrum scale, tilt and counting noise.
+
+    Filled lazily, one generator per star keyed by (seed, HIP number), so a star's draws
+    do not depend on which other stars were drawn before it.
+    """
+
+    def __init__(self, cfg: CostConfig, seed: int, hips: np.ndarray, n_combos: int):
+        self._cfg = cfg
+        self._seed = seed
+        self._hips = hips
+        self._n_combos = n_combos
+        self.scale = self.tilt = self.noise = self.drawn = None
+
+    def fill(self, idx: np.ndarray) -> None:
+        """Fill the draw tables for stars not drawn yet (one generator per star)."""
+        cfg = self._cfg
+        if self.scale is None:
+            n, T, G = len(self._hips), cfg.trials, len(cfg.ground_truths)
+            # np.empty pages in lazily: memory grows with the stars actually used.
+            self.scale = np.empty((n, T))
+            self.tilt = np.empty((n, T))
+            # Combo-major: J gathers one combination's stars at a time.
+            self.noise = np.empty((self._n_combos, n, G, T))
+            self.drawn = np.zeros(n, dtype=bool)
+        T, G = cfg.trials, len(cfg.ground_truths)
+        for k in idx[~self.drawn[idx]]:
+            rng = np.random.default_rng([self._seed, int(self._hips[k])])
+            # Log-normal scale: the catalog/truth ratio has the same law either way round.
+            self.scale[k] = np.exp(cfg.scale_rms * rng.standard_normal(T))
+            self.tilt[k] = cfg.tilt_rms * rng.standard_normal(T)
+            self.noise[:, k] = rng.standard_normal((self._n_combos, G, T))
+            self.drawn[k] = True
+
+
+def _sigma2(c: _Combo, idx: np.ndarray, counts: np.ndarray, bkg: np.ndarray) -> np.ndarray:
+    """Variance the retrieval assigns a row: photons + background + catalog-spectrum error."""
+    return counts + bkg + c.rel_var[idx] * counts ** 2
+
+
+def _simulated_counts(cfg: CostConfig, c: _Combo, draws: _Draws, idx: np.ndarray,
+                      secs: np.ndarray, gsel: np.ndarray):
+    """Simulate the counts of every trial and the L the retrieval uses.
+
+    Returns (S (m, T, G'), L_retrieval (m, n) or (T, m, n), sigma^2 (m,) or (T, m)).
+    """
+    draws.fill(idx)
+    L = secs[:, None] * c.rate[idx]                                # (m, n) catalog L
+    bkg = c.background * secs                                      # (m,)
+    truths = c.truths[gsel]                                        # (G', n)
+    scale, tilt = draws.scale[idx], draws.tilt[idx]                # (m, T)
+    noise = draws.noise[c.index, idx][:, gsel].transpose(0, 2, 1)  # (m, T, G')
+    nominal = L @ truths.T                                         # (m, G') counts
+    if cfg.apply_to == 'truth':
+        # True spectrum = catalog x scale x (1 + tilt u): L_true . g is two dot products.
+        tilted = (L * c.tilt) @ truths.T
+        mu = scale[:, :, None] * (nominal[:, None, :] + tilt[:, :, None] * tilted[:, None, :])
+        L_used = L
+        sigma2 = _sigma2(c, idx, L @ c.p, bkg)                     # predicted from the prior
+    else:
+        mu = np.broadcast_to(nominal[:, None, :], noise.shape)
+        factor = scale.T[:, :, None] * (1.0 + tilt.T[:, :, None] * c.tilt)   # (T, m, n)
+        L_used = L[None] * factor
+        sigma2 = _sigma2(c, idx, L_used @ c.p, bkg)                # (T, m)
+    S = mu + np.sqrt(mu + bkg[:, None, None]) * noise
+    return S, L_used, sigma2
+
+
+def _retrieval_errors(c: _Combo, S: np.ndarray, L: np.ndarray, sigma2: np.ndarray,
+                      full: bool = False) -> np.ndarray:
+    """Return retrieved minus prior of simulated counts, (T, n_out, G').
+
+    On Lambda_f (or the whole window if full).
+    """
+    m, T, G = S.shape
+    rows = np.arange(c.p.size) if full else c.crit
+    if L.ndim == 2:
+        # One normal matrix for all trials: factor once, keep only the rows of
+        # (L^T W L + R)^-1 L^T W that reach the wavelengths J looks at.
+        w = 1.0 / sigma2
+        A = (L.T * w) @ L + c.R
+        cho = scipy.linalg.cho_factor(A, lower=True, check_finite=False)
+        X = scipy.linalg.cho_solve(cho, np.eye(c.p.size)[:, rows], check_finite=False)
+        H = (X.T @ L.T) * w                                        # (k, m)
+        Z = S - (L @ c.p)[:, None, None]
+        delta = (H @ Z.reshape(m, T * G)).reshape(rows.size, T, G)
+        return delta.transpose(1, 0, 2)
+    # Per-trial normal matrices (apply_to: retrieval).
+    sw = 1.0 / np.sqrt(sigma2)                                     # (T, m)
+    M = L * sw[:, :, None]                                         # (T, m, n)
+    A = np.matmul(M.transpose(0, 2, 1), M) + c.R
+    Z = (S.transpose(1, 0, 2) - (L @ c.p)[:, :, None]) * sw[:, :, None]   # (T, m, G)
+    rhs = np.matmul(M.transpose(0, 2, 1), Z)                       # (T, n, G)
+    delta = np.linalg.solve(A, rhs)
+    return delta[:, rows, :]
+
+
+def _error_terms(cfg: CostConfig, c: _Combo, delta: np.ndarray, gsel: np.ndarray) -> np.ndarray:
+    """Return mean + std_weight * std of |r_hat - g| / g, (G', |Lambda_f|).
+
+    delta is `_retrieval_errors` on Lambda_f. Capped at the penalty.
+    """
+    truth = c.truths[gsel][:, c.crit].T                            # (k, G')
+    rel = np.abs(c.p[c.crit][None, :, None] + delta - truth[None]) / truth[None]
+    value = rel.mean(axis=0) + cfg.std_weight * rel.std(axis=0, ddof=1)
+    # A retrieval worse than the no-star penalty is no better than none.
+    return np.minimum(value, cfg.unobserved_penalty).T
+
+
+def _check_ground_truth(ground_truth_index: int, G: int) -> None:
+    if not 0 <= int(ground_truth_index) < G:
+        raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
+
+
+def _dense_rows(seconds: np.ndarray) -> Dict[int, Tuple[np.ndarray, np.ndarray]]:
+    """Return `ScienceCost._rows` of a `dense_seconds` array: observed stars per combination."""
+    rows = {}
+    for ci in np.flatnonzero(seconds.any(axis=1)):
+        idx = np.flatnonzero(seconds[ci] > 0)
+        rows[int(ci)] = (idx, seconds[ci, idx])
+    return rows
+
+
+# ---------------------------------------------------------------- the OED side
+
+def _fisher_scale(c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
+    """Return the scale a with Fisher = a F_k F_k^T.
+
+    a = t^2 / sigma^2(t), F_k the star's rate row.
+    """
+    counts = seconds * c.pred_rate[k]
+    return seconds ** 2 / _sigma2(c, k, counts, c.background * seconds)
+
+
+def _critical_weights(c: _Combo) -> np.ndarray:
+    """A-optimality weights of a combination: 1/p^2 on Lambda_f, 0 elsewhere."""
+    w = np.zeros(c.p.size)
+    w[c.crit] = 1.0 / c.p[c.crit] ** 2
+    return w
+
+
+def _candidate_rows(cost: ScienceCost,
+                    candidates: Sequence[Tuple[str, Mapping[Combo, float]]]
+                    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return (candidate, combination, star, seconds) arrays, one entry per candidate's combo.
+
+    The blank is skipped; an unknown star or combination raises ValueError.
+    """
+    cand, combo, star, secs = [], [], [], []
+    index = cost._combo_index
+    for i, (target, integration) in enumerate(candidates):
+        k = cost._star(target)
+        for key, t in integration.items():
+            ci = index.get(key)
+            if ci is None:
+                if tuple(key) in cost._blocked:
+                    continue
+                cost._combo(*key)                                  # raises: unknown
+            cand.append(i)
+            combo.append(ci)
+            star.append(k)
+            secs.append(t)
+    return (np.asarray(cand, dtype=np.int64), np.asarray(combo, dtype=np.int64),
+            np.asarray(star, dtype=np.int64), np.asarray(secs, dtype=float))
+
+
+def _candidate_gains(combos: Sequence[_Combo], state: OEDState, n: int,
+                     rows: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                     rule: str) -> np.ndarray:
+    """Return the A or D gain of each of n candidates, rows as `_candidate_rows` gives them."""
+    cand_a, combo_a, star_a, secs_a = rows
+    keep = secs_a > 0
+    gain = np.zeros(n)
+    for c in combos:
+        sel = keep & (combo_a == c.index)
+        if not sel.any():
+            continue
+        k, t = star_a[sel], secs_a[sel]
+        a = state._fisher_increase(c, k, t)                        # (N,)
+        F = c.rate[k]                                              # (N, n)
+        Y = F @ state._cov[c.index]                                # Sigma F_k
+        q = a * np.einsum('ij,ij->i', Y, F)                        # a F^T Sigma F
+        if rule == 'D':
+            g = np.log1p(q)
+        else:
+            g = a * (Y[:, c.crit] ** 2 @ state._weights[c.index][c.crit]) / (1.0 + q)
+        np.add.at(gain, cand_a[sel], g)
+    return gain
+
+
 class ScienceCost:
     """J(I), J'(I) and the OED scores for one instrument and star catalog.
 
@@ -350,58 +595,11 @@ class ScienceCost:
         if len(self._star_index) != len(self.stars):
             raise ValueError('star catalog has duplicate targets')
         self._hips = np.array([s.hip for s in self.stars], dtype=np.int64)
-        self._scale = self._tilt = self._noise = self._drawn = None
-        self._combos: List[_Combo] = []
-        self._by_name: Dict[Combo, _Combo] = {}
         self._blocked = {(c.name, c.blocked_filter.name) for c in instrument.channels}
-        flux_cache: Dict[Tuple[float, ...], np.ndarray] = {}
-        open_combos = instrument.open_combinations()
-        # The FUV range all filters share: a star's spectral tilt pivots on it.
-        self._span = (min(f.wavelengths_nm[0] for _, f in open_combos),
-                      max(f.wavelengths_nm[-1] for _, f in open_combos))
-        for n, (ch, flt) in enumerate(open_combos):
-            key = tuple(flt.wavelengths_nm)
-            if key not in flux_cache:
-                wl = flt.wavelengths_nm
-                width = np.gradient(wl) if wl.size > 1 else np.ones(1)
-                flux_cache[key] = fuv_photon_flux(self.stars, wl) * width[None, :]
-            combo = self._build_combo(n, ch.name, ch.dark_rate, flt, flux_cache[key])
-            self._combos.append(combo)
-            self._by_name[(ch.name, flt.name)] = combo
+        self._combos, self._span = _build_combos(instrument, self.stars, config)
+        self._by_name: Dict[Combo, _Combo] = {(c.channel, c.filter): c for c in self._combos}
         self._combo_index = {k: c.index for k, c in self._by_name.items()}
-
-    def _build_combo(self, index: int, channel: str, dark: float, flt: Filter,
-                     photons: np.ndarray) -> _Combo:
-        cfg = self.config
-        full_p = flt.responsivity
-        p_max = float(full_p.max())
-        keep = np.flatnonzero(full_p >= cfg.window_threshold * p_max)
-        crit_full = flt.critical_indices
-        lo = int(min(keep.min(), crit_full.min()))
-        hi = int(max(keep.max(), crit_full.max())) + 1
-        window = slice(lo, hi)
-        wl = np.array(flt.wavelengths_nm[window])
-        p = full_p[window] / p_max
-        lo_nm, hi_nm = self._span
-        # A star's spectral error is smooth over the whole FUV range, shared by all filters.
-        tilt = (wl - 0.5 * (lo_nm + hi_nm)) / (0.5 * (hi_nm - lo_nm))
-        truths = np.array([ground_truth_curve(g, flt, wl, p, self._span)
-                           for g in cfg.ground_truths])
-        background = flt.background_rate + dark
-        rate = np.ascontiguousarray(photons[:, window] * p_max)
-        pred_rate = rate @ p
-        # Linearised: a scale error s and tilt b change the counts by s + b u_k, u_k the
-        # signal-weighted mean tilt basis of star k on this filter.
-        u_k = (rate * tilt) @ p / pred_rate
-        rel_var = cfg.scale_rms ** 2 + (cfg.tilt_rms * u_k) ** 2
-        for a in (wl, p, truths, rate, pred_rate, rel_var, tilt):
-            a.flags.writeable = False
-        R = regulariser(p, cfg.gamma, cfg.ridge)
-        R.flags.writeable = False
-        return _Combo(index=index, channel=channel, filter=flt.name, window=window, wl=wl,
-                      p=p, p_max=p_max, crit=crit_full - lo, truths=truths,
-                      background=background, R=R, tilt=tilt, rate=rate,
-                      pred_rate=pred_rate, rel_var=rel_var)
+        self._draws = _Draws(config, self.seed, self._hips, len(self._combos))
 
     # ---------------------------------------------------------------- lookup
 
@@ -465,103 +663,21 @@ class ScienceCost:
                 out[combo.index] = (idx, np.array([seconds[k] for k in idx]))
         return out
 
-    # ---------------------------------------------------------------- draws
-
-    def _draw(self, idx: np.ndarray) -> None:
-        """Fill the draw tables for stars not drawn yet (one generator per star)."""
-        cfg = self.config
-        if self._scale is None:
-            n, T, G = len(self.stars), cfg.trials, len(cfg.ground_truths)
-            # np.empty pages in lazily: memory grows with the stars actually used.
-            self._scale = np.empty((n, T))
-            self._tilt = np.empty((n, T))
-            # Combo-major: J gathers one combination's stars at a time.
-            self._noise = np.empty((len(self._combos), n, G, T))
-            self._drawn = np.zeros(n, dtype=bool)
-        T, G = cfg.trials, len(cfg.ground_truths)
-        for k in idx[~self._drawn[idx]]:
-            rng = np.random.default_rng([self.seed, int(self._hips[k])])
-            # Log-normal scale: the catalog/truth ratio has the same law either way round.
-            self._scale[k] = np.exp(cfg.scale_rms * rng.standard_normal(T))
-            self._tilt[k] = cfg.tilt_rms * rng.standard_normal(T)
-            self._noise[:, k] = rng.standard_normal((len(self._combos), G, T))
-            self._drawn[k] = True
-
-    def _sigma2(self, c: _Combo, idx: np.ndarray, counts: np.ndarray,
-                bkg: np.ndarray) -> np.ndarray:
-        """Variance the retrieval assigns a row: photons + background + catalog-spectrum error."""
-        return counts + bkg + c.rel_var[idx] * counts ** 2
-
     # ---------------------------------------------------------------- retrieval
 
-    def _simulate(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray):
-        """Simulate the counts of every trial and the L the retrieval uses.
+    @property
+    def _drawn(self) -> Optional[np.ndarray]:
+        """Which stars have their draws (None before the first): test_cost checks laziness."""
+        return self._draws.drawn
 
-        Returns (S (m, T, G'), L_retrieval (m, n) or (T, m, n), sigma^2 (m,) or (T, m)).
-        """
-        cfg = self.config
-        self._draw(idx)
-        L = secs[:, None] * c.rate[idx]                               # (m, n) catalog L
-        bkg = c.background * secs                                      # (m,)
-        truths = c.truths[gsel]                                        # (G', n)
-        scale, tilt = self._scale[idx], self._tilt[idx]                # (m, T)
-        noise = self._noise[c.index, idx][:, gsel].transpose(0, 2, 1)  # (m, T, G')
-        nominal = L @ truths.T                                         # (m, G') counts
-        if cfg.apply_to == 'truth':
-            # True spectrum = catalog x scale x (1 + tilt u): L_true . g is two dot products.
-            tilted = (L * c.tilt) @ truths.T
-            mu = scale[:, :, None] * (nominal[:, None, :] + tilt[:, :, None] * tilted[:, None, :])
-            L_used = L
-            sigma2 = self._sigma2(c, idx, L @ c.p, bkg)                # predicted from the prior
-        else:
-            mu = np.broadcast_to(nominal[:, None, :], noise.shape)
-            factor = scale.T[:, :, None] * (1.0 + tilt.T[:, :, None] * c.tilt)   # (T, m, n)
-            L_used = L[None] * factor
-            sigma2 = self._sigma2(c, idx, L_used @ c.p, bkg)           # (T, m)
-        S = mu + np.sqrt(mu + bkg[:, None, None]) * noise
-        return S, L_used, sigma2
+    def _simulate(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray):
+        """Return `_simulated_counts` with this cost's config and draws."""
+        return _simulated_counts(self.config, c, self._draws, idx, secs, gsel)
 
     def _errors(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray,
                 full: bool = False) -> np.ndarray:
-        """Return retrieved minus prior, (T, n_out, G').
-
-        On Lambda_f (or the whole window if full).
-        """
-        S, L, sigma2 = self._simulate(c, idx, secs, gsel)
-        m, T, G = S.shape
-        rows = np.arange(c.p.size) if full else c.crit
-        if L.ndim == 2:
-            # One normal matrix for all trials: factor once, keep only the rows of
-            # (L^T W L + R)^-1 L^T W that reach the wavelengths J looks at.
-            w = 1.0 / sigma2
-            A = (L.T * w) @ L + c.R
-            cho = scipy.linalg.cho_factor(A, lower=True, check_finite=False)
-            X = scipy.linalg.cho_solve(cho, np.eye(c.p.size)[:, rows], check_finite=False)
-            H = (X.T @ L.T) * w                                        # (k, m)
-            Z = S - (L @ c.p)[:, None, None]
-            delta = (H @ Z.reshape(m, T * G)).reshape(rows.size, T, G)
-            return delta.transpose(1, 0, 2)
-        # Per-trial normal matrices (apply_to: retrieval).
-        sw = 1.0 / np.sqrt(sigma2)                                     # (T, m)
-        M = L * sw[:, :, None]                                         # (T, m, n)
-        A = np.matmul(M.transpose(0, 2, 1), M) + c.R
-        Z = (S.transpose(1, 0, 2) - (L @ c.p)[:, :, None]) * sw[:, :, None]   # (T, m, G)
-        rhs = np.matmul(M.transpose(0, 2, 1), Z)                       # (T, n, G)
-        delta = np.linalg.solve(A, rhs)
-        return delta[:, rows, :]
-
-    def _terms(self, c: _Combo, idx: np.ndarray, secs: np.ndarray, gsel: np.ndarray) -> np.ndarray:
-        """Return mean + std_weight * std of |r_hat - g| / g, (G', |Lambda_f|).
-
-        Capped at the penalty.
-        """
-        cfg = self.config
-        delta = self._errors(c, idx, secs, gsel)                       # (T, k, G')
-        truth = c.truths[gsel][:, c.crit].T                            # (k, G')
-        rel = np.abs(c.p[c.crit][None, :, None] + delta - truth[None]) / truth[None]
-        value = rel.mean(axis=0) + cfg.std_weight * rel.std(axis=0, ddof=1)
-        # A retrieval worse than the no-star penalty is no better than none.
-        return np.minimum(value, cfg.unobserved_penalty).T
+        """Return retrieved minus prior, (T, n_out, G'), on Lambda_f (or the whole window)."""
+        return _retrieval_errors(c, *self._simulate(c, idx, secs, gsel), full=full)
 
     def _table(self, observations: Observations, gsel: np.ndarray,
                observed_only: bool, rows=None) -> Dict[int, np.ndarray]:
@@ -575,7 +691,8 @@ class ScienceCost:
         out: Dict[int, np.ndarray] = {}
         for c in self._combos:
             if c.index in rows:
-                out[c.index] = self._terms(c, *rows[c.index], gsel)
+                out[c.index] = _error_terms(self.config, c, self._errors(c, *rows[c.index], gsel),
+                                            gsel)
             elif not observed_only:
                 out[c.index] = np.full((gsel.size, c.crit.size), penalty)
         return out
@@ -600,9 +717,7 @@ class ScienceCost:
 
     def J_partial(self, observations: Observations, ground_truth_index: int) -> float:
         """Return the paper's J': one ground truth, only combinations with at least one star."""
-        G = len(self.config.ground_truths)
-        if not 0 <= int(ground_truth_index) < G:
-            raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
+        _check_ground_truth(ground_truth_index, len(self.config.ground_truths))
         gsel = np.array([int(ground_truth_index)])
         return float(sum(v.sum() for v in self._table(observations, gsel, True).values()))
 
@@ -627,14 +742,9 @@ class ScienceCost:
         The environment adds each star block's seconds in place and asks for J' every two
         simulated days; this skips rebuilding and parsing the observation lists.
         """
-        G = len(self.config.ground_truths)
-        if not 0 <= int(ground_truth_index) < G:
-            raise ValueError(f'ground_truth_index must be 0..{G - 1}, got {ground_truth_index}')
-        rows = {}
-        for ci in np.flatnonzero(seconds.any(axis=1)):
-            idx = np.flatnonzero(seconds[ci] > 0)
-            rows[int(ci)] = (idx, seconds[ci, idx])
+        _check_ground_truth(ground_truth_index, len(self.config.ground_truths))
         gsel = np.array([int(ground_truth_index)])
+        rows = _dense_rows(seconds)
         return float(sum(v.sum() for v in self._table({}, gsel, True, rows).values()))
 
     def retrieve_trials(self, observations: Observations, channel: str, filter: str,
@@ -667,14 +777,6 @@ class ScienceCost:
         R = self.prior_precision(channel, filter)
         return scipy.linalg.cho_solve(scipy.linalg.cho_factor(R), np.eye(R.shape[0]))
 
-    def _fisher_scale(self, c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
-        """Return the scale a with Fisher = a F_k F_k^T.
-
-        a = t^2 / sigma^2(t), F_k the star's rate row.
-        """
-        counts = seconds * c.pred_rate[k]
-        return seconds ** 2 / self._sigma2(c, k, counts, c.background * seconds)
-
     def fisher_information(self, star_target: str, channel: str, filter: str,
                            seconds: float) -> np.ndarray:
         """L_k^T L_k / sigma_k^2, sigma_k^2 as the retrieval weights the row (units of p_max^-2).
@@ -683,15 +785,12 @@ class ScienceCost:
         """
         c = self._combo(channel, filter)
         k = np.array([self._star(star_target)])
-        a = self._fisher_scale(c, k, np.array([float(seconds)]))[0]
+        a = _fisher_scale(c, k, np.array([float(seconds)]))[0]
         return a * np.outer(c.rate[k[0]], c.rate[k[0]])
 
     def critical_weights(self, channel: str, filter: str) -> np.ndarray:
         """A-optimality weights: 1/p^2 on Lambda_f, 0 elsewhere (relative variance, as J)."""
-        c = self._combo(channel, filter)
-        w = np.zeros(c.p.size)
-        w[c.crit] = 1.0 / c.p[c.crit] ** 2
-        return w
+        return _critical_weights(self._combo(channel, filter))
 
     def oed_state(self, observations: Optional[Observations] = None) -> 'OEDState':
         """Prior precision plus the Fisher information of `observations`."""
@@ -714,39 +813,8 @@ class ScienceCost:
         rule = rule.upper()
         if rule not in ('A', 'D'):
             raise ValueError(f"rule must be 'A' or 'D', got {rule!r}")
-        cand, combo, star, secs = [], [], [], []
-        index = self._combo_index
-        for i, (target, integration) in enumerate(candidates):
-            k = self._star(target)
-            for key, t in integration.items():
-                ci = index.get(key)
-                if ci is None:
-                    if tuple(key) in self._blocked:
-                        continue
-                    self._combo(*key)                                  # raises: unknown
-                cand.append(i)
-                combo.append(ci)
-                star.append(k)
-                secs.append(t)
-        cand_a, combo_a = np.asarray(cand, dtype=np.int64), np.asarray(combo, dtype=np.int64)
-        star_a, secs_a = np.asarray(star, dtype=np.int64), np.asarray(secs, dtype=float)
-        keep = secs_a > 0
-        gain = np.zeros(len(candidates))
-        for c in self._combos:
-            sel = keep & (combo_a == c.index)
-            if not sel.any():
-                continue
-            k, t = star_a[sel], secs_a[sel]
-            a = state._fisher_increase(c, k, t)                        # (N,)
-            F = c.rate[k]                                              # (N, n)
-            Y = F @ state._cov[c.index]                                # Sigma F_k
-            q = a * np.einsum('ij,ij->i', Y, F)                        # a F^T Sigma F
-            if rule == 'D':
-                g = np.log1p(q)
-            else:
-                g = a * (Y[:, c.crit] ** 2 @ state._weights[c.index][c.crit]) / (1.0 + q)
-            np.add.at(gain, cand_a[sel], g)
-        return gain
+        rows = _candidate_rows(self, candidates)
+        return _candidate_gains(self._combos, state, len(candidates), rows, rule)
 
 
 class OEDState:
@@ -770,9 +838,8 @@ class OEDState:
     def _fisher_increase(self, c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
         """Growth of a F F^T when `seconds` join what star k already has (one row per star)."""
         have = self._seconds[c.index, k]
-        cost = self._cost
-        new = cost._fisher_scale(c, k, have + seconds)
-        old = np.where(have > 0, cost._fisher_scale(c, k, np.maximum(have, 1e-300)), 0.0)
+        new = _fisher_scale(c, k, have + seconds)
+        old = np.where(have > 0, _fisher_scale(c, k, np.maximum(have, 1e-300)), 0.0)
         return new - old
 
     def _add_rows(self, ci: int, k: np.ndarray, seconds: np.ndarray) -> None:
