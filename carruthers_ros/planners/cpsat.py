@@ -497,21 +497,10 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
 
     def solve(self, time_limit_s: float = 60.0, workers: int = 2, log: bool = False
               ) -> CpsatResult:
+        """Solve in ``time_limit_s``: hint, search, hold cuts; the result judged and scored."""
         cp = self.cp
         started = time.perf_counter()
-        self.model.ClearHints()
-        hint_kind = self._set_hint()
-        if (hint_kind.startswith('placements') and self.config.hint_fallback
-                and self.hint_source in ('given', 'heuristic repair')):
-            self.progress(f'cpsat hint: {len(self.hint_slots)} placements, {hint_kind}; '
-                          'falling back to the grid heuristic')
-            self._rebuild_with_grid_hint()
-            self.model.ClearHints()
-            hint_kind = self._set_hint()
-        if hint_kind != 'none':
-            self.progress(f'cpsat hint ({self.hint_source}): {len(self.hint_slots)} '
-                          f'placements, {hint_kind}')
-        self.hint_kind = hint_kind
+        hint_kind = self._prepare_hint()
         solver = cp.CpSolver()
         p = solver.parameters
         p.max_time_in_seconds = max(1.0, float(time_limit_s) - (time.perf_counter() - started))
@@ -527,22 +516,8 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         solve_s = time.perf_counter() - started
         name = solver.StatusName(status)
         notes = list(self.notes)
-        placements: List[Tuple[int, int]] = []
-        if status in (cp.OPTIMAL, cp.FEASIBLE):
-            placements = self._placements(solver.BooleanValue)
-            proxy = solver.ObjectiveValue() / self.scale
-            bound = solver.BestObjectiveBound() / self.scale
-        elif hint_kind == 'complete' and self.completed_hint is not None:
-            # The hint's completion is a solution of the model: the search found no better
-            # one in time (on a large repair, presolve alone can take the time limit).
-            placements = list(self.completed_hint)
-            proxy, bound = self.proxy_of(placements), float('nan')
-            notes.append(f'CP-SAT\'s search found no solution ({name}) in {time_limit_s:.0f} s: '
-                         'the completed hint is the result')
-            name = 'FEASIBLE, completed hint'
-        else:
-            proxy = bound = float('nan')
-            notes.append(f'CP-SAT found no solution ({name}) in {time_limit_s:.0f} s')
+        placements, proxy, bound, name = self._first_outcome(solver, status, name, hint_kind,
+                                                             time_limit_s, notes)
         schedule = self.schedule(placements)
         report = validate_readings(schedule, self.scenario.rules)
         rounds = 0
@@ -628,22 +603,72 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         dropped: List[DroppedBlock] = []
         if self.kept is not None:
             dropped = list(self.dropped)
-            frozen = sum(1 for _, start in self.fixed if start < self.kept.freeze_s)
-            notes.append(f'repair: {len(self.fixed) - self.replacements} of '
-                         f'{len(self.kept.pins)} approved blocks fixed at their seconds '
-                         f'({frozen - self.replacements} frozen'
-                         + (f'; {self.replacements} replacements in the frozen window, fixed '
-                            'as the builder placed them' if self.replacements else '')
-                         + f'), {len(dropped)} dropped'
-                         + (f' ({_reasons(dropped)})' if dropped else '')
-                         + f'; the heuristic repair that judged them: J = '
-                         f'{self.judged.cost:.4f}; new blocks may start in '
-                         f'{self.free_s / 3600:.1f} h, on a {self.config.slot_s} s grid')
+            notes.append(self._repair_note(dropped))
         return CpsatResult(METHOD, schedule, placements, report, cost,
                            self.build_s + solve_s, 0, 0, notes, dropped=dropped, status=name,
                            proxy=proxy, bound=bound, incumbents=callback.incumbents,
                            build_s=self.build_s, solve_s=solve_s, n_candidates=self.n_cand,
                            unobservable=list(self.unobservable), time_limit_s=time_limit_s)
+
+    def _prepare_hint(self) -> str:
+        """Hint the model (`_set_hint`), from the grid heuristic where a given hint fails.
+
+        Returns the hint's kind: 'complete', 'placements only (...)' or 'none'.
+        """
+        self.model.ClearHints()
+        hint_kind = self._set_hint()
+        if (hint_kind.startswith('placements') and self.config.hint_fallback
+                and self.hint_source in ('given', 'heuristic repair')):
+            self.progress(f'cpsat hint: {len(self.hint_slots)} placements, {hint_kind}; '
+                          'falling back to the grid heuristic')
+            self._rebuild_with_grid_hint()
+            self.model.ClearHints()
+            hint_kind = self._set_hint()
+        if hint_kind != 'none':
+            self.progress(f'cpsat hint ({self.hint_source}): {len(self.hint_slots)} '
+                          f'placements, {hint_kind}')
+        self.hint_kind = hint_kind
+        return hint_kind
+
+    def _first_outcome(self, solver, status, name: str, hint_kind: str, time_limit_s: float,
+                       notes: List[str]) -> Tuple[List[Tuple[int, int]], float, float, str]:
+        """Return the first solve's (placements, proxy, bound, status name).
+
+        Its solution, else the completed hint (a solution of the model too), else nothing;
+        the notes say which.
+        """
+        cp = self.cp
+        placements: List[Tuple[int, int]] = []
+        if status in (cp.OPTIMAL, cp.FEASIBLE):
+            placements = self._placements(solver.BooleanValue)
+            proxy = solver.ObjectiveValue() / self.scale
+            bound = solver.BestObjectiveBound() / self.scale
+        elif hint_kind == 'complete' and self.completed_hint is not None:
+            # The hint's completion is a solution of the model: the search found no better
+            # one in time (on a large repair, presolve alone can take the time limit).
+            placements = list(self.completed_hint)
+            proxy, bound = self.proxy_of(placements), float('nan')
+            notes.append(f'CP-SAT\'s search found no solution ({name}) in {time_limit_s:.0f} s: '
+                         'the completed hint is the result')
+            name = 'FEASIBLE, completed hint'
+        else:
+            proxy = bound = float('nan')
+            notes.append(f'CP-SAT found no solution ({name}) in {time_limit_s:.0f} s')
+        return placements, proxy, bound, name
+
+    def _repair_note(self, dropped: List[DroppedBlock]) -> str:
+        """Return a repair's note: the approved blocks fixed, frozen, replaced and dropped."""
+        frozen = sum(1 for _, start in self.fixed if start < self.kept.freeze_s)
+        return (f'repair: {len(self.fixed) - self.replacements} of '
+                f'{len(self.kept.pins)} approved blocks fixed at their seconds '
+                f'({frozen - self.replacements} frozen'
+                + (f'; {self.replacements} replacements in the frozen window, fixed '
+                   'as the builder placed them' if self.replacements else '')
+                + f'), {len(dropped)} dropped'
+                + (f' ({_reasons(dropped)})' if dropped else '')
+                + f'; the heuristic repair that judged them: J = '
+                f'{self.judged.cost:.4f}; new blocks may start in '
+                f'{self.free_s / 3600:.1f} h, on a {self.config.slot_s} s grid')
 
     def _better_hint(self, placements: Placements, report, cost: float):
         """Return a repair's completed hint (placements, schedule, report, J), or None.
