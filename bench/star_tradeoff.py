@@ -433,7 +433,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
-    ax.set_ylim(top=TOP_J + 0.03)
+    ax.set_ylim(top=min(TOP_J, max(r['J_mean'] for r in pts)) + 0.03)
     ax.set_xlabel('% of the horizon on stars (first image to last image end per block)')
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
     ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
