@@ -38,20 +38,15 @@ def python_files():
             yield from sorted(p for p in path.rglob('*.py') if '__pycache__' not in p.parts)
 
 
-def test_flake8_reports_nothing():
-    pytest.importorskip('flake8')
-    out = subprocess.run([sys.executable, '-m', 'flake8', *FLAKE8_OPTIONS, *PATHS],
+@pytest.mark.parametrize('tool, options', [('flake8', FLAKE8_OPTIONS),
+                                           ('pydocstyle', PEP257_OPTIONS)])
+def test_linter_reports_nothing(tool, options):
+    """flake8 (syntax, pyflakes, line length) and pydocstyle (pep257) find nothing."""
+    pytest.importorskip(tool)
+    out = subprocess.run([sys.executable, '-m', tool, *options, *PATHS],
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     report = out.stdout + out.stderr
-    assert out.returncode == 0 and not report.strip(), f'flake8 found:\n{report}'
-
-
-def test_docstrings_follow_pep257():
-    pytest.importorskip('pydocstyle')
-    out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257_OPTIONS, *PATHS],
-                         cwd=ROOT, capture_output=True, text=True, timeout=300)
-    report = out.stdout + out.stderr
-    assert out.returncode == 0 and not report.strip(), f'pydocstyle found:\n{report}'
+    assert out.returncode == 0 and not report.strip(), f'{tool} found:\n{report}'
 
 
 def test_every_python_file_starts_with_the_licence_header():
