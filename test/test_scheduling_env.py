@@ -388,6 +388,31 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
 
 
 @pytest.mark.slow
+def test_a_warm_start_trains_on_in_the_env_its_policy_learned_in(problem, tmp_path):
+    """A policy trained with env levers (the shipped one: one visit a star) keeps them."""
+    from carruthers_ros.model.blackouts import BlackoutChange, apply_change
+    from carruthers_ros.cycle.drl_cycle import plan_cycle
+    from carruthers_ros.cycle.request import PlannerSettings
+    from carruthers_ros.drl.policies import trained_env
+    from carruthers_ros.drl.training import ProblemSpec, train
+    scenario, tables = problem
+    base = train(ProblemSpec.of(scenario, tables), profile='smoke', out=tmp_path / 'base',
+                 total_timesteps=128, env_overrides={'star_visits': 1}, progress_bar=False,
+                 verbose=0)
+    assert trained_env(base.model_path)['star_visits'] == 1
+    w = scenario.blackouts.windows[0]
+    moved = scenario.with_blackouts(apply_change(
+        scenario.blackouts,
+        BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
+        scenario.blackout_rules))
+    warm = plan_cycle(moved, PlannerSettings(last_policy=base.model_path, rollouts=1,
+                                             warm_start_steps=128, training_profile='smoke',
+                                             run_dir=str(tmp_path / 'warm')), lambda *a: None)
+    assert warm.policy_path == str(tmp_path / 'warm' / 'model.zip')
+    assert trained_env(warm.policy_path)['star_visits'] == 1
+
+
+@pytest.mark.slow
 def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(problem):
     from dataclasses import replace
     from carruthers_ros.cycle.planning_cycle import run_planning_cycle

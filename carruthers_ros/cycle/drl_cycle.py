@@ -116,8 +116,11 @@ def plan_cycle(scenario, settings: PlannerSettings,
 
         progress('training', 0.05, f'training {warm} steps on this scenario'
                  + (f', starting from {policy}' if policy else ', from scratch'))
+        # A warm start goes on in the env the policy learned in (its mask and rewards, e.g.
+        # the shipped policy's one visit a star), so its training.json carries them on.
         result = train(spec, profile=settings.training_profile, out=out,
                        total_timesteps=warm, seed=seed, init_model=policy or None,
+                       env_overrides=trained_env(policy) if policy else None,
                        progress_bar=False, verbose=0, callback=_Report())
         notes.append(f'warm start: {result.new_timesteps} steps in {result.wall_s:.0f} s'
                      + (f' from {policy}' if policy else ' from scratch')
