@@ -272,9 +272,11 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
         proc = subprocess.run(
             [sys.executable, '-m', 'carruthers_ros.tools.blackout_update_cli', '--keys',
              client.keys_path, '--operator', 'test-operator', '--reason', f'run {run}',
-             *change], env=ros_env_module, capture_output=True, text=True, timeout=120)
+             *change], env=ros_env_module, capture_output=True, text=True, timeout=300)
         assert 'terminate called' not in proc.stderr, proc.stderr
         codes.append(proc.returncode)
+        if proc.returncode not in (0, 1):
+            print(f'run {run}: exit {proc.returncode}: {proc.stderr[-1500:]}')
     assert codes == [1, 0] * 10, codes
     client.approved_for(client.current_blackouts().revision, CYCLE)
 

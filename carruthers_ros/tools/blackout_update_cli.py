@@ -80,6 +80,9 @@ def main(argv=None) -> int:
     parser.add_argument('--update-id', default=None, help='update id (default: generated)')
     parser.add_argument('--timeout', type=float, default=600.0,
                         help='seconds to wait for the approval decision (default 600)')
+    parser.add_argument('--connect-timeout', type=float, default=60.0,
+                        help='seconds to wait for the node set to answer: the latched '
+                             'blackout set, the action server, the goal taken (default 60)')
     options = parser.parse_args(argv)
     key = None
     if not options.unsigned:
@@ -115,13 +118,18 @@ def main(argv=None) -> int:
     client = None
     try:
         client = OperatorClient('blackout_update', operator_id=options.operator, key=key)
+        wait = options.connect_timeout
+        if change['base_revision'] is None:
+            # A new process discovers the node set first: on a loaded machine that can take
+            # tens of seconds, so this wait has its own (generous) bound.
+            change['base_revision'] = client.current_blackouts(wait).revision
         update = client.make_update(**change)
         if options.sign_only:
             print(signed_yaml(update, options.form), end='')
             return EXIT_OK
         if options.apply_only:
-            return _judged(client.apply_update(update))
-        return _replan(client, update, options.timeout)
+            return _judged(client.apply_update(update, wait))
+        return _replan(client, update, options.timeout, wait)
     except TimeoutError as exc:
         print(f'blackout_update: {exc}', file=sys.stderr)
         return EXIT_NO_ANSWER
@@ -148,14 +156,14 @@ def _judged(result) -> int:
     return EXIT_REJECTED
 
 
-def _replan(client: OperatorClient, update, timeout: float) -> int:
+def _replan(client: OperatorClient, update, timeout: float, connect_timeout: float) -> int:
     """Follow the Replan goal to its end; Ctrl-C cancels it."""
     def feedback(status):
         best = '' if math.isnan(status.best_cost) else f', best J {status.best_cost:.3f}'
         print(f'  cycle {status.planning_cycle_id} {status.phase} {100 * status.progress:.0f}%'
               f'{best}: {status.message}', flush=True)
 
-    handle = client.send_replan(update, on_feedback=feedback)
+    handle = client.send_replan(update, on_feedback=feedback, timeout=connect_timeout)
     try:
         end, result = client.replan_result(handle, timeout)
     except KeyboardInterrupt:
