@@ -345,11 +345,20 @@ def test_grouped_vec_env_matches_dummy(problem):
         grouped.close()
 
 
+def _first_window_moved(scenario):
+    """The scenario after a blackout update: its first window two hours later."""
+    from carruthers_ros.model.blackouts import BlackoutChange, apply_change
+    w = scenario.blackouts.windows[0]
+    return scenario.with_blackouts(apply_change(
+        scenario.blackouts,
+        BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
+        scenario.blackout_rules))
+
+
 @pytest.mark.slow
 def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     """The scheduler node's DRL cycle: train on a prepared scenario, then reuse the policy;
     after a blackout change the previous cycle's policy is warm-started, never restarted."""
-    from carruthers_ros.model.blackouts import BlackoutChange, apply_change
     from carruthers_ros.cycle.drl_cycle import plan_cycle
     from carruthers_ros.cycle.request import PlannerSettings
     from carruthers_ros.drl.policies import policy_fingerprint
@@ -370,11 +379,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     assert again.policy_path == first.policy_path and len(again.episodes) == 1
     assert any('no retraining' in n for n in again.notes), again.notes
     # A blackout update: the previous policy is trained further on the new revision.
-    w = scenario.blackouts.windows[0]
-    moved = scenario.with_blackouts(apply_change(
-        scenario.blackouts,
-        BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
-        scenario.blackout_rules))
+    moved = _first_window_moved(scenario)
     third = plan_cycle(moved, PlannerSettings(last_policy=first.policy_path, rollouts=1,
                                               warm_start_steps=128, training_profile='smoke',
                                               run_dir=str(tmp_path / 'c3')), lambda *a: None)
@@ -390,7 +395,6 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
 @pytest.mark.slow
 def test_a_warm_start_trains_on_in_the_env_its_policy_learned_in(problem, tmp_path):
     """A policy trained with env levers (the shipped one: one visit a star) keeps them."""
-    from carruthers_ros.model.blackouts import BlackoutChange, apply_change
     from carruthers_ros.cycle.drl_cycle import plan_cycle
     from carruthers_ros.cycle.request import PlannerSettings
     from carruthers_ros.drl.policies import trained_env
@@ -400,11 +404,7 @@ def test_a_warm_start_trains_on_in_the_env_its_policy_learned_in(problem, tmp_pa
                  total_timesteps=128, env_overrides={'star_visits': 1}, progress_bar=False,
                  verbose=0)
     assert trained_env(base.model_path)['star_visits'] == 1
-    w = scenario.blackouts.windows[0]
-    moved = scenario.with_blackouts(apply_change(
-        scenario.blackouts,
-        BlackoutChange(scenario.blackouts.revision, shift=((w.window_id, 7200),)),
-        scenario.blackout_rules))
+    moved = _first_window_moved(scenario)
     warm = plan_cycle(moved, PlannerSettings(last_policy=base.model_path, rollouts=1,
                                              warm_start_steps=128, training_profile='smoke',
                                              run_dir=str(tmp_path / 'warm')), lambda *a: None)
