@@ -47,7 +47,6 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import subprocess
 import sys
 import time
 from typing import Dict, List, Sequence
@@ -57,6 +56,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.common import short_commit  # noqa: E402
 from bench.paired_j import interval, parse_seeds  # noqa: E402
 
 OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
@@ -68,14 +68,6 @@ DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, polici
 def horizon_key(key: str, horizon: str) -> str:
     """Return a point's file name: the one-month keys as they were, other horizons suffixed."""
     return key if horizon == 'one_month' else f'{key}_{horizon}'
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, text=True,
-                              capture_output=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return 'unknown'
 
 
 class Scorer:
@@ -112,7 +104,7 @@ class Scorer:
                                                        for b, _ in placements),
                'pct_time_on_stars': 100.0 * star_s / sc.horizon, 'feasible': report.ok,
                'passes': list(report.passed), 'violations': list(report.constraints),
-               'placements': placements, 'commit': _commit(),
+               'placements': placements, 'commit': short_commit(),
                'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
         row.update(extra)
         OUT.mkdir(parents=True, exist_ok=True)
@@ -237,7 +229,7 @@ def do_floor(opt, scorer: Scorer) -> None:
     row = {'key': key, 'planner': 'floor', 'label': 'every candidate star at 10x SCI-2',
            'horizon': scorer.horizon, 'seeds': scorer.seeds, 'J': J,
            'J_mean': float(np.mean(J)), 'stars': len({t for t, _, _ in req}),
-           'commit': _commit(), 'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
+           'commit': short_commit(), 'command': 'bench/star_tradeoff.py ' + ' '.join(sys.argv[1:])}
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f'{key}.json').write_text(json.dumps(row, indent=1))
     print(f'floor: J {row["J_mean"]:.3f} held out ({row["stars"]} stars)')

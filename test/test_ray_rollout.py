@@ -38,6 +38,9 @@ from carruthers_ros.drl.env import shared_problem
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, train
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bench.common import process_tree  # noqa: E402
+
 pytestmark = pytest.mark.slow
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
@@ -103,21 +106,6 @@ def head(ray_env):
         shutil.rmtree(temp, ignore_errors=True)
 
 
-def _tree(pid: int):
-    """``pid`` and every process below it."""
-    out = subprocess.run(['ps', '-e', '-o', 'pid=,ppid='], capture_output=True, text=True).stdout
-    children = {}
-    for line in out.splitlines():
-        child, parent = (int(x) for x in line.split())
-        children.setdefault(parent, []).append(child)
-    found, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        found.append(p)
-        todo += children.get(p, [])
-    return found
-
-
 def _sockets_off_loopback(pids):
     """`ss` lines of these processes' TCP sockets with an end that is not 127.0.0.1."""
     ss = subprocess.run(['ss', '-tanpH'], capture_output=True, text=True).stdout
@@ -157,7 +145,7 @@ def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env
     # Every socket of the cluster's processes is on loopback (listening and connected), and
     # each of them has the dead loopback proxy that stops the dashboard's cloud metadata
     # requests (NO_EGRESS_ENV).
-    tree = _tree(proc.pid)
+    tree = process_tree(proc.pid)
     assert not _sockets_off_loopback(tree)
     # Ray workers write their title over their environment, so the processes checked are the
     # GCS, the raylet and the dashboard process (which sends the metadata probe).
