@@ -13,8 +13,8 @@
 # limitations under the License.
 #
 # The DRL scheduler: environment (observation, reward shaping) and MaskablePPO
-# training profiles. Read by carruthers_ros/scheduling_env.py (section env),
-# carruthers_ros/training.py (profiles) and carruthers_ros/rollout.py (rollout).
+# training profiles. Read by carruthers_ros/drl/env.py (section env),
+# carruthers_ros/drl/training.py (profiles) and carruthers_ros/drl/rollout.py (rollout).
 # "paper:" marks a value the paper's DRL section states; everything else is ours.
 
 env:
@@ -49,6 +49,9 @@ env:
                                # POWER-2 chain age, SCI-5-due flag (>= 21 h of Earth imaging):
                                # the two deadlines are hard to infer from the paper's entries
     star_count_scale: 0        # per-filter star counts are divided by this (0: number of stars)
+    chances: false             # ours (issue #17): per star block, the statically possible starts
+                               # left whose span is Regime 1 throughout / at most Regime 2 / any
+    chance_grid_s: 600         # the clock grid those counts are kept on (memory: rows x stars x 3)
   reward:
     do_nothing: -0.005         # paper: "a small baseline penalty whenever do-nothing is selected"
     invalid_action: -0.1       # a masked block chosen (only reachable with invalid_action: wait)

@@ -568,3 +568,43 @@ def test_star_visits_masks_a_star_once_it_has_been_observed_that_often(problem):
     for bad in (-1, 0.5, True):
         with pytest.raises(ValueError, match='star_visits'):
             make(problem, star_visits=bad)
+
+
+def test_chances_count_the_static_starts_left_by_the_regime_of_the_span(problem):
+    """Issue #17: observation.chances, checked against the regimes read cell by cell."""
+    scenario, tables = problem
+    env = make(problem, observation={'chances': True, 'chance_grid_s': 600})
+    names = env.observation_names()
+    first = names.index(f'regime1_starts_left_{scenario.blocks[env.star_blocks[0]].block_id}')
+    assert len(names) == len(make(problem).observation_names()) + 3 * len(env.star_blocks)
+    regime = scenario.regimes.regime
+    grid = 600 // scenario.step
+    scale = np.log1p(tables.n_cells)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    checked = 0
+    previous = obs[first:]
+    while True:
+        c = env.builder.cell
+        row = -(-c // grid) * grid
+        for i in rng.choice(len(env.star_blocks), 3, replace=False):
+            b = env.star_blocks[i]
+            target = tables.target_index[b]
+            counts = [0, 0, 0]
+            for s in np.flatnonzero(tables.static_ok[row:, b]) + row:
+                worst = regime[target, s + tables.first[b]:s + tables.end[b]].max()
+                counts[0] += worst == 1
+                counts[1] += worst <= 2
+                counts[2] += 1
+            expected = np.log1p(counts) / scale
+            np.testing.assert_allclose(obs[first + 3 * i:first + 3 * i + 3], expected, atol=1e-6)
+            checked += 1
+        assert (obs[first:] <= previous + 1e-7).all(), 'chances only ever run out'
+        previous = obs[first:]
+        mask = env.action_masks()
+        obs, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
+        if done or checked > 60:
+            break
+    for bad in (0, 45, -600):
+        with pytest.raises(ValueError, match='chance_grid_s'):
+            make(problem, observation={'chances': True, 'chance_grid_s': bad})

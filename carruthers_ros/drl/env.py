@@ -50,6 +50,13 @@ mask alone, ``env.guard`` off, always allows it).
 | 2 | Earth imaging per channel since the last SCI-5 (the SCI-5 clock) | 24 h |
 | n_blocks | execution count of each block | 1 (stars, SCI-4), days (SCI-3, SCI-5) |
 | 4 (extras) | time of day, SCI-3 done today, POWER-2 chain age, SCI-5 due | 24 h, 1, 8 h, 1 |
+| 3 per star (chances) | starts left: span all Regime 1, at most Regime 2, any | log1p(cells) |
+
+The chances (ours, ``observation.chances``, off by default) say how long each star stays
+visible and at what power cost: the regime budgets bound how many distinct stars a schedule
+holds, and a star with Regime-1 starts to come need not take Regime-3 budget now. They are
+counted on a ``chance_grid_s`` grid (600 s; the next grid point at or after the clock), so
+they never count a start that has passed.
 
 The paper lists "time spent in Regime 1 over the last 24 hours"; the POWER-5
 slack (how long non-regime-1 pointing may still go on before the next 8 h
@@ -149,6 +156,8 @@ from carruthers_ros.model.scenario import Scenario, load_scenario
 from carruthers_ros.model.schedule import CHANNELS, Schedule
 
 ENV_ID = 'carruthers/ScheduleEnv-v0'
+# The regime classes of a star block's remaining chances (observation.chances).
+CHANCE_KINDS = ('regime1', 'regime12', 'any')
 
 
 # ------------------------------------------------------------------------ configuration
@@ -189,6 +198,7 @@ def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
 
 _PROBLEMS: Dict[Any, Tuple[Scenario, MaskTables]] = {}
 _COSTS: Dict[Tuple[int, int], Tuple[Scenario, Any]] = {}
+_CHANCES: Dict[Tuple[int, int], Tuple[MaskTables, np.ndarray]] = {}
 
 
 def shared_problem(horizon: Optional[str] = None, start_utc: Optional[str] = None,
@@ -226,6 +236,40 @@ def prepared_problem(key: str) -> Tuple[Scenario, MaskTables]:
         raise ValueError(f'no prepared scenario {key!r} in this process: register_problem() it '
                          'before creating environments (workers must be forked after that)'
                          ) from None
+
+
+def shared_chances(t: MaskTables, grid: int) -> np.ndarray:
+    """Return the star blocks' remaining static starts on a clock grid, once per process.
+
+    Row g, star block i (in block order), kind k (CHANCE_KINDS): how many statically
+    possible start cells at or after cell ``g * grid`` the block has whose span (first image
+    to end) is Regime 1 throughout, at most Regime 2, or any, as
+    ``log1p(count) / log1p(n_cells)``. The regime budgets (POWER-3: 8 h a day in Regime 2,
+    POWER-4: 12 h a 4-week block in Regime 3) bound how many distinct stars a schedule holds;
+    a star whose Regime-1 chances are over can only be had from them (docs/drl.md).
+    """
+    key = (id(t), int(grid))
+    if key in _CHANCES:
+        return _CHANCES[key][1]
+    n = t.n_cells
+    stars = [b for b, kind in enumerate(t.kind) if kind == STAR]
+    rows = np.minimum(np.arange(0, n + grid, grid), n)
+    table = np.zeros((len(rows), len(stars), len(CHANCE_KINDS)), dtype=np.float32)
+    starts = np.arange(n)
+    scale = math.log1p(n)
+    left = np.zeros(n + 1, dtype=np.int64)
+    for i, b in enumerate(stars):
+        target = t.target_index[b]
+        a, e = starts + t.first[b], starts + t.end[b]
+        n2 = (t.cum[2][target][e].astype(np.int32) - t.cum[2][target][a]) & 0xFFFF
+        n3 = (t.cum[3][target][e].astype(np.int32) - t.cum[3][target][a]) & 0xFFFF
+        ok = t.static_ok[:, b]
+        for k, possible in enumerate((ok & (n2 == 0) & (n3 == 0), ok & (n3 == 0), ok)):
+            left[:n] = np.cumsum(possible[::-1])[::-1]
+            table[:, i, k] = np.log1p(left[rows]) / scale
+    # The tables are kept with their chances: alive, their id cannot be reused.
+    _CHANCES[key] = (t, table)
+    return table
 
 
 def shared_cost(scenario: Scenario, seed: int = 0):
@@ -383,6 +427,14 @@ class ScheduleEnv(gym.Env):
         # Observation layout.
         obs_cfg = self.cfg['observation']
         self.extras = bool(obs_cfg['extras'])
+        self.chances = bool(obs_cfg.get('chances', False))
+        self.star_blocks = np.flatnonzero(self.is_star)
+        self.chance_grid = int(obs_cfg.get('chance_grid_s', 600))
+        if self.chance_grid <= 0 or self.chance_grid % t.step:
+            raise ValueError(f'observation.chance_grid_s={self.chance_grid} (a positive '
+                             f'multiple of the {t.step} s grid)')
+        self.chance_grid //= t.step
+        self._chance_table = shared_chances(t, self.chance_grid) if self.chances else None
         n_stars = max(1, int(self.is_star.sum()))
         self.star_scale = float(obs_cfg['star_count_scale'] or n_stars)
         self.count_cap = np.ones(self.n_blocks)
@@ -550,7 +602,12 @@ class ScheduleEnv(gym.Env):
         names += [f'count_{b.block_id}' for b in self.scenario.blocks]
         if self.extras:
             names += ['time_of_day', 'sci3_done_today', 'power2_chain_age', 'sci5_due']
+        if self.chances:
+            for n in self.star_blocks:
+                block_id = self.scenario.blocks[n].block_id
+                names += [f'{kind}_starts_left_{block_id}' for kind in CHANCE_KINDS]
         return names
+
 
     def observation_names(self) -> List[str]:
         """Return what each observation entry is, in order."""
@@ -617,6 +674,10 @@ class ScheduleEnv(gym.Env):
             o[k + 1] = float((c * t.step) // DAY in b.earth_days)
             o[k + 2] = 0.0 if b.chain_start is None else (c - b.chain_start) / b.chain_max
             o[k + 3] = float(min(earth.values()) >= self.cal_min)
+            k += 4
+        if self.chances:
+            row = self._chance_table[-(-c // self.chance_grid)]
+            o[k:k + row.size] = row.ravel()
         np.clip(o, 0.0, 1.0, out=o)
         return o.copy()
 
@@ -922,6 +983,6 @@ def register() -> None:
 
 register()
 
-__all__ = ['ENV_ID', 'ScheduleEnv', 'alpha', 'deep_merge', 'env_config', 'load_training_config',
-           'n_ground_truths', 'observations_of', 'prepared_problem', 'register',
-           'register_problem', 'shared_cost', 'shared_problem']
+__all__ = ['CHANCE_KINDS', 'ENV_ID', 'ScheduleEnv', 'alpha', 'deep_merge', 'env_config',
+           'load_training_config', 'n_ground_truths', 'observations_of', 'prepared_problem',
+           'register', 'register_problem', 'shared_chances', 'shared_cost', 'shared_problem']
