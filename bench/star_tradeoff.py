@@ -128,20 +128,24 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                 for visits in [int(v) for v in opt.visits.split(',')]:
                     key = (f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
                                                           f'_{opt.rank}')
-                           + (f'_v{visits}' if visits else ''))
+                           + (f'_v{visits}' if visits else '')
+                           + ('_save_regimes' if opt.save_regimes else ''))
                     if opt.skip_done and scorer.done(key):
                         continue
-                    budget = StarBudget(f, pacing, base.slack, opt.rank, visits)
+                    budget = StarBudget(f, pacing, base.slack, opt.rank, visits,
+                                        opt.save_regimes)
                     started = time.perf_counter()
                     r = HeuristicPlanner(scorer.scenario, rule, cost=cost0,
                                          tables=scorer.tables,
                                          star_budget=budget).plan(opt.variants)
                     scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing}'
                                  + ('' if opt.rank == 'gain' else f', {opt.rank}')
-                                 + (f', at most {visits} per star' if visits else '') + ')',
-                                 r.placements,
+                                 + (f', at most {visits} per star' if visits else '')
+                                 + (', saving regime budgets' if opt.save_regimes else '')
+                                 + ')', r.placements,
                                  {'budget': f, 'pacing': pacing, 'slack': budget.slack,
                                   'rank': opt.rank, 'visits': visits,
+                                  'save_regimes': opt.save_regimes,
                                   'variants': opt.variants,
                                   'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
 
@@ -462,6 +466,9 @@ def main(argv=None) -> int:
     parser.add_argument('--visits', default='0',
                         help='heuristics, cpsat: caps on star blocks per star, swept '
                              '(0: no cap; e.g. 0,1)')
+    parser.add_argument('--save-regimes', action='store_true',
+                        help='heuristics: defer a star block that costs Regime-2/3 budget '
+                             'while the star has a cheaper start later (StarBudget)')
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--cpsat-s', type=float, default=60.0)
     parser.add_argument('--workers', type=int, default=1)

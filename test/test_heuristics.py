@@ -207,3 +207,45 @@ def test_star_visits_config_is_read_and_checked(tmp_path):
     for bad in (-1, 1.5, True, '1'):
         with pytest.raises(ValueError, match='visits'):
             StarBudget.from_mapping({'visits': bad})
+
+
+def test_save_regimes_defers_only_stars_with_a_cheaper_start_later(small_scenario, setup):
+    """Issue #17: star_budget.save_regimes, checked against the regimes read cell by cell."""
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    planner = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                               star_budget=StarBudget(1.0, save_regimes=True))
+    regime = small_scenario.regimes.regime
+    stars = planner.star_blocks
+
+    n = tables.n_cells
+    worst, best_later = {}, {}
+    for b in stars:
+        # The worst regime of each start's span (first image to end), by a sliding window.
+        row = regime[tables.target_index[b]]
+        width = int(tables.end[b] - tables.first[b])
+        spans = np.lib.stride_tricks.sliding_window_view(row, width).max(axis=1)
+        w = np.full(n, 9)
+        w[:n - tables.end[b] + 1] = spans[tables.first[b]:tables.first[b] + n - tables.end[b] + 1]
+        w[~tables.static_ok[:, b]] = 9
+        worst[b] = w
+        # The best regime among the starts strictly after each cell.
+        after = np.minimum.accumulate(w[::-1])[::-1]
+        best_later[b] = np.append(after[1:], 9)
+
+    deferred = kept = 0
+    for c in range(0, n, 7):
+        possible = stars[tables.static_ok[c, stars]]
+        savers = set(planner._regime_savers(c, possible).tolist())
+        for b in possible:
+            now = worst[b][c]
+            cheaper = now > 1 and best_later[b][c] < now
+            assert (b not in savers) == cheaper, (c, b, now, best_later[b][c])
+            deferred += cheaper
+            kept += not cheaper
+    assert deferred and kept
+    result = planner.plan_variant(0)
+    assert set(result.report.constraints) <= {'SCI-4'}, result.report.summary()
+    assert StarBudget.from_mapping({'save_regimes': True}).save_regimes
+    with pytest.raises(ValueError, match='save_regimes'):
+        StarBudget.from_mapping({'save_regimes': 'yes'})

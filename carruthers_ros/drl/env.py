@@ -255,16 +255,10 @@ def shared_chances(t: MaskTables, grid: int) -> np.ndarray:
     stars = [b for b, kind in enumerate(t.kind) if kind == STAR]
     rows = np.minimum(np.arange(0, n + grid, grid), n)
     table = np.zeros((len(rows), len(stars), len(CHANCE_KINDS)), dtype=np.float32)
-    starts = np.arange(n)
     scale = math.log1p(n)
     left = np.zeros(n + 1, dtype=np.int64)
     for i, b in enumerate(stars):
-        target = t.target_index[b]
-        a, e = starts + t.first[b], starts + t.end[b]
-        n2 = (t.cum[2][target][e].astype(np.int32) - t.cum[2][target][a]) & 0xFFFF
-        n3 = (t.cum[3][target][e].astype(np.int32) - t.cum[3][target][a]) & 0xFFFF
-        ok = t.static_ok[:, b]
-        for k, possible in enumerate((ok & (n2 == 0) & (n3 == 0), ok & (n3 == 0), ok)):
+        for k, possible in enumerate(t.span_regime_starts(b)):
             left[:n] = np.cumsum(possible[::-1])[::-1]
             table[:, i, k] = np.log1p(left[rows]) / scale
     # The tables are kept with their chances: alive, their id cannot be reused.

@@ -203,6 +203,22 @@ class MaskTables:
         nxt[idx] = idx
         self.next_opportunity = np.minimum.accumulate(nxt[::-1])[::-1]
 
+    def span_regime_starts(self, b: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return block ``b``'s static starts by the worst regime of its span (issue #17).
+
+        Three boolean arrays over start cells: statically possible with the span (first image
+        to end) in Regime 1 throughout, at most Regime 2, and any. A span in Regime 2 takes
+        POWER-3's daily budget, one in Regime 3 POWER-4's 4-week budget: the budgets bound how
+        many distinct stars a schedule holds.
+        """
+        n, target = self.n_cells, self.target_index[b]
+        starts = np.arange(n)
+        a, e = starts + self.first[b], starts + self.end[b]
+        n2 = (self.cum[2][target][e].astype(np.int32) - self.cum[2][target][a]) & 0xFFFF
+        n3 = (self.cum[3][target][e].astype(np.int32) - self.cum[3][target][a]) & 0xFFFF
+        ok = self.static_ok[:, b]
+        return ok & (n2 == 0) & (n3 == 0), ok & (n3 == 0), ok
+
 
 class ScheduleBuilder:
     """The chronological planning state: clock, executed blocks, power bookkeeping."""

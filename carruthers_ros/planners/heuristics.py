@@ -151,6 +151,16 @@ class HeuristicPlanner:
         self.cal = self.tables.cal_block
         self._reserved_blocks: set = set()
         self.kept: Optional[KeptPlan] = None       # set by repair(): blocks a pass keeps
+        if self.star_budget.save_regimes:
+            # Per star block, its last static start with a Regime-1 span, and with one at
+            # most Regime 2 (-1: none).
+            last = np.full((2, len(blocks)), -1, dtype=np.int64)
+            for b in self.star_blocks:
+                for k, possible in enumerate(self.tables.span_regime_starts(b)[:2]):
+                    where = np.flatnonzero(possible)
+                    if len(where):
+                        last[k, b] = where[-1]
+            self.last_cheaper_start = last
 
     # ------------------------------------------------------------ one pass
     def _pass(self, variant: int, reservations: Dict[int, int]) -> ScheduleBuilder:
@@ -257,6 +267,8 @@ class HeuristicPlanner:
         if len(stars) and self.star_budget.capped:
             # A star observed `visits` times already is not offered again.
             stars = stars[builder.executed[stars] < self.star_budget.visits]
+        if len(stars) and self.star_budget.save_regimes:
+            stars = self._regime_savers(c, stars)
         if len(stars) and self.star_budget.active:
             # Time on stars: only the blocks that keep it within the (paced) budget.
             ends = (c + t.end[stars]) * t.step
@@ -281,6 +293,21 @@ class HeuristicPlanner:
         if self.star_budget.active and self.star_budget.rank == 'gain_per_s':
             return selector.choose(stars, self.star_s[stars])
         return selector.choose(stars)
+
+    def _regime_savers(self, c: int, stars: np.ndarray) -> np.ndarray:
+        """Return the stars whose block now costs no regime budget they could save.
+
+        A span touching Regime 2 is deferred while the star has a later Regime-1 start, one
+        touching Regime 3 while it has a later start at most in Regime 2 (issue #17).
+        """
+        t = self.tables
+        rows = t.target_index[stars]
+        s, e = c + t.first[stars], c + t.end[stars]
+        in2 = _diff(t.cum[2], rows, s, e) > 0
+        in3 = _diff(t.cum[3], rows, s, e) > 0
+        later1 = self.last_cheaper_start[0, stars] > c
+        later2 = self.last_cheaper_start[1, stars] > c
+        return stars[~((in2 | in3) & later1) & ~(in3 & later2)]
 
     # ------------------------------------------------------------- repair
     def _reservations(self, report: ValidationReport, builder: ScheduleBuilder,

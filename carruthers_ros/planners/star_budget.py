@@ -49,6 +49,9 @@ class StarBudget:
     :param rank: how the OED heuristics rank stars while the budget is active: 'gain' (the
         rule's own score) or 'gain_per_s' (score per second of star time).
     :param visits: the most star blocks of any one star (0: no cap).
+    :param save_regimes: defer a star block whose span is worse than Regime 1 throughout (or
+        than at most Regime 2) while the star still has a later static start that is not, so
+        the POWER-3/4 budgets go to the stars that have no cheaper chance.
     """
 
     fraction: float = 1.0
@@ -56,6 +59,7 @@ class StarBudget:
     slack: float = 0.05
     rank: str = 'gain'
     visits: int = 0
+    save_regimes: bool = False
 
     def __post_init__(self):
         if not self.fraction > 0:
@@ -68,6 +72,9 @@ class StarBudget:
             raise ValueError(f'star_budget.slack must be >= 0, got {self.slack!r}')
         if isinstance(self.visits, bool) or not isinstance(self.visits, int) or self.visits < 0:
             raise ValueError(f'star_budget.visits must be an integer >= 0, got {self.visits!r}')
+        if not isinstance(self.save_regimes, bool):
+            raise ValueError('star_budget.save_regimes must be true or false, got '
+                             f'{self.save_regimes!r}')
 
     @property
     def active(self) -> bool:
@@ -90,15 +97,17 @@ class StarBudget:
     @classmethod
     def from_mapping(cls, cfg: Optional[Mapping[str, Any]]) -> 'StarBudget':
         cfg = dict(cfg or {})
-        unknown = set(cfg) - {'fraction', 'pacing', 'slack', 'rank', 'visits'}
+        known = {'fraction', 'pacing', 'slack', 'rank', 'visits', 'save_regimes'}
+        unknown = set(cfg) - known
         if unknown:
             raise ValueError(f'star_budget: unknown keys {sorted(unknown)} '
-                             '(fraction, pacing, slack, rank, visits)')
+                             f'({", ".join(sorted(known))})')
         visits = cfg.get('visits', 0)
         if isinstance(visits, float) and visits.is_integer():
             visits = int(visits)
         return cls(float(cfg.get('fraction', 1.0)), str(cfg.get('pacing', 'none')),
-                   float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')), visits)
+                   float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')), visits,
+                   cfg.get('save_regimes', False))
 
     @classmethod
     def from_config(cls, path: Union[str, Path, None] = None) -> 'StarBudget':
