@@ -65,7 +65,6 @@ which the result is never worse than.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field, replace
@@ -75,19 +74,18 @@ import numpy as np
 
 from carruthers_ros.model.blocks import STAR
 from carruthers_ros.model.builder import TAIL, DroppedBlock, KeptPlan, MaskTables, ScheduleBuilder
-from carruthers_ros.model.cost import observations_from_images
 from carruthers_ros.model.scenario import Scenario
 from carruthers_ros.model.schedule import Schedule, schedule_of
-from carruthers_ros.model.validator import PAPER, validate_readings
 # _spread and _star_budget: importable from here as before (test_cpsat.py).
 from carruthers_ros.planners.cpsat_grid import CandidateGrid, _spread, _star_budget  # noqa: F401
+from carruthers_ros.planners.cpsat_search import (METHOD, CpsatResult, Incumbent,  # noqa: F401
+                                                  SearchAndRepair)
 from carruthers_ros.planners.cpsat_model import (HintAndCuts, PowerConstraints,
                                                 SchedulingConstraints, Sci5Constraints)
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
 from carruthers_ros.planners.star_budget import StarBudget
 
-METHOD = 'cpsat'
 Placements = Sequence[Tuple[int, int]]
 
 
@@ -130,38 +128,6 @@ class CpsatConfig:
     # give on these models within a few minutes).
     parameters: Dict[str, object] = field(default_factory=lambda: {
         'cp_model_probing_level': 0, 'symmetry_level': 0})
-
-
-@dataclass
-class Incumbent:
-    """One improving solution as the callback saw it."""
-
-    wall_s: float                      # since the solve started
-    proxy: float                       # proxy objective (A-gain units)
-    bound: float                       # solver's bound on the proxy at that time
-    J: float = float('nan')            # full J (only every j_every_s)
-
-
-@dataclass
-class CpsatResult(PlanResult):
-    """A PlanResult plus what the solver says about it."""
-
-    status: str = ''
-    proxy: float = float('nan')        # proxy objective of the returned schedule
-    bound: float = float('nan')        # solver's bound on the proxy (over the candidate model)
-    incumbents: List[Incumbent] = field(default_factory=list)
-    build_s: float = 0.0
-    solve_s: float = 0.0
-    n_candidates: int = 0
-    unobservable: List[str] = field(default_factory=list)
-    time_limit_s: float = 0.0
-
-    @property
-    def gap(self) -> float:
-        """(bound - proxy) / bound: how far the proxy could still improve on this model."""
-        if not (math.isfinite(self.bound) and math.isfinite(self.proxy)) or self.bound <= 0:
-            return float('nan')
-        return max(0.0, (self.bound - self.proxy) / self.bound)
 
 
 # --------------------------------------------------------------------------------------------
@@ -240,16 +206,16 @@ def _rank_one(f: np.ndarray) -> np.ndarray:
 
 
 class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5Constraints,
-                   HintAndCuts):
+                   HintAndCuts, SearchAndRepair):
     """Builds the CP-SAT model once; solve() runs it with a time limit (and a hint).
 
     With ``kept`` (a replan, model.builder.KeptPlan) the model is a repair: the kept blocks
     that survive the change are fixed intervals at their exact seconds, and the solver fills
     only the time they leave free (`repair`, docs/replanning.md).
 
-    The objective and the solve are here; the slot grid and the candidates are the mixin of
-    `cpsat_grid`, the model's groups of constraints, the hint's completion and the hold cuts
-    those of `cpsat_model`.
+    The model's setup and objective are here; the slot grid and the candidates are the mixin
+    of `cpsat_grid`, the model's groups of constraints, the hint's completion and the hold
+    cuts those of `cpsat_model`, the search and the repair that of `cpsat_search`.
     """
 
     def __init__(self, scenario: Scenario, cost=None, tables: Optional[MaskTables] = None,
@@ -268,11 +234,9 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         self.base_slot_s = self.config.slot_s                # a repair: _repair_slot()
         budget = StarBudget.from_config()
         if self.config.star_budget is not None:
-            budget = StarBudget(float(self.config.star_budget), budget.pacing, budget.slack,
-                                budget.rank, budget.visits)
+            budget = replace(budget, fraction=float(self.config.star_budget))
         if self.config.star_visits is not None:
-            budget = StarBudget(budget.fraction, budget.pacing, budget.slack, budget.rank,
-                                int(self.config.star_visits))
+            budget = replace(budget, visits=int(self.config.star_visits))
         self.star_budget = budget
         self.tables = tables or MaskTables(scenario)
         self.progress = progress or (lambda message: None)
@@ -495,230 +459,6 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
             total += int(self.wint[row[b], :min(v, self.wint.shape[1])].sum())
         return total / self.scale
 
-    def solve(self, time_limit_s: float = 60.0, workers: int = 2, log: bool = False
-              ) -> CpsatResult:
-        """Solve in ``time_limit_s``: hint, search, hold cuts; the result judged and scored."""
-        cp = self.cp
-        started = time.perf_counter()
-        hint_kind = self._prepare_hint()
-        solver = cp.CpSolver()
-        p = solver.parameters
-        p.max_time_in_seconds = max(1.0, float(time_limit_s) - (time.perf_counter() - started))
-        p.num_workers = int(workers)
-        p.random_seed = int(self.config.seed)
-        p.log_search_progress = bool(log)
-        for key, value in self.config.parameters.items():
-            setattr(p, key, value)
-        if hint_kind.startswith('placements'):
-            p.repair_hint = True
-        callback = _Callback(self)
-        status = solver.Solve(self.model, callback)
-        solve_s = time.perf_counter() - started
-        name = solver.StatusName(status)
-        notes = list(self.notes)
-        placements, proxy, bound, name = self._first_outcome(solver, status, name, hint_kind,
-                                                             time_limit_s, notes)
-        schedule = self.schedule(placements)
-        report = validate_readings(schedule, self.scenario.rules)
-        rounds = 0
-        full_bound = bound                          # the bound of the model without cuts
-        self.left_out.clear()
-        while (placements and any(v.only_in == PAPER for v in report.violations)
-               and rounds < self.config.paper_rounds):
-            # A repair's time limit covers its rounds too: it is a replan operators wait for.
-            left = (float(time_limit_s) - (time.perf_counter() - started)
-                    if self.kept is not None else float('inf'))
-            if left < 1.0:
-                notes.append('CP-SAT: no time left for hold cuts of the paper reading')
-                break
-            cuts = self._hold_cuts(placements, report)
-            if not cuts:
-                break
-            rounds += 1
-            self.progress(f'cpsat: the paper reading breaks {", ".join(report.constraints)}; '
-                          f'{cuts} hold cut(s), round {rounds}')
-            # The cuts are assumptions of this solve, not constraints of the model: a later
-            # solve (another hint, another time limit) starts from the model as built.
-            self.model.ClearAssumptions()
-            self.model.AddAssumptions([self.x[i].Not() for i in sorted(self.left_out)])
-            self.model.ClearHints()
-            chosen = self._chosen(placements)
-            for i, v in enumerate(self.x):
-                self.model.AddHint(v, i in chosen and i not in self.left_out)
-            # A fresh solver for each round: OR-Tools 9.15 aborted the process (CHECK
-            # heuristics.fixed_search != nullptr) re-solving with one that had solved before,
-            # on a one-month model with the cuts as assumptions (measured, reproducible).
-            settings = p
-            solver = cp.CpSolver()
-            p = solver.parameters
-            p.copy_from(settings)
-            p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s),
-                                        left)
-            p.repair_hint = True
-            # The incumbents reported are those of the solve whose solution is the result.
-            round_callback = _Callback(self)
-            status = solver.Solve(self.model, round_callback)
-            if status not in (cp.OPTIMAL, cp.FEASIBLE):
-                notes.append(f'CP-SAT found no solution with the hold cuts '
-                             f'({solver.StatusName(status)}); the solution before them stays')
-                break
-            name = solver.StatusName(status)
-            callback = round_callback
-            placements = self._placements(solver.BooleanValue)
-            proxy = solver.ObjectiveValue() / self.scale
-            bound = solver.BestObjectiveBound() / self.scale
-            schedule = self.schedule(placements)
-            report = validate_readings(schedule, self.scenario.rules)
-        self.model.ClearAssumptions()
-        grid = self.grid_result
-        own = [v for v in report.violations if v.only_in != PAPER]
-        if (placements and len(own) < len(report.violations) and grid is not None
-                and not any(v.only_in == PAPER for v in grid.report.violations)
-                and len(grid.report.violations) <= len(own)
-                and set(self.fixed) <= set(grid.placements)):
-            notes.append('CP-SAT: the solution breaks the paper reading after the hold cuts; '
-                         'the grid hint, which does not, is the result')
-            placements, schedule, report = list(grid.placements), grid.schedule, grid.report
-            proxy, bound = self.proxy_of(placements), full_bound
-            name = f'{name}, grid hint returned'
-        solve_s = time.perf_counter() - started
-        if rounds:
-            notes.append(f'CP-SAT: {rounds} round(s) of hold cuts for the paper reading; '
-                         f'passes {" and ".join(report.passed) or "neither reading"}')
-        cost = (self.cost.J(observations_from_images(schedule.images))
-                if self.cost is not None else float('nan'))
-        if report.ok is False and placements:
-            notes.append('validator disagrees with the model: ' + ', '.join(report.constraints))
-        hint = self._better_hint(placements, report, cost)
-        if hint is not None:
-            notes.append(f'CP-SAT\'s schedule (J = {cost:.4f}, '
-                         f'{"feasible" if report.ok else "infeasible"}) is no better than the '
-                         f'completed hint ({self.hint_source}, J = {hint[3]:.4f}): the hint is '
-                         'the result')
-            placements, schedule, report, cost = hint
-            proxy = self.proxy_of(placements)
-            name = f'{name}, hint returned'
-        notes.append(f'CP-SAT {name}: {self.n_cand} candidates, hint {self.hint_source} '
-                     f'({hint_kind}), build {self.build_s:.1f} s, solve {solve_s:.1f} s')
-        dropped: List[DroppedBlock] = []
-        if self.kept is not None:
-            dropped = list(self.dropped)
-            notes.append(self._repair_note(dropped))
-        return CpsatResult(METHOD, schedule, placements, report, cost,
-                           self.build_s + solve_s, 0, 0, notes, dropped=dropped, status=name,
-                           proxy=proxy, bound=bound, incumbents=callback.incumbents,
-                           build_s=self.build_s, solve_s=solve_s, n_candidates=self.n_cand,
-                           unobservable=list(self.unobservable), time_limit_s=time_limit_s)
-
-    def _prepare_hint(self) -> str:
-        """Hint the model (`_set_hint`), from the grid heuristic where a given hint fails.
-
-        Returns the hint's kind: 'complete', 'placements only (...)' or 'none'.
-        """
-        self.model.ClearHints()
-        hint_kind = self._set_hint()
-        if (hint_kind.startswith('placements') and self.config.hint_fallback
-                and self.hint_source in ('given', 'heuristic repair')):
-            self.progress(f'cpsat hint: {len(self.hint_slots)} placements, {hint_kind}; '
-                          'falling back to the grid heuristic')
-            self._rebuild_with_grid_hint()
-            self.model.ClearHints()
-            hint_kind = self._set_hint()
-        if hint_kind != 'none':
-            self.progress(f'cpsat hint ({self.hint_source}): {len(self.hint_slots)} '
-                          f'placements, {hint_kind}')
-        self.hint_kind = hint_kind
-        return hint_kind
-
-    def _first_outcome(self, solver, status, name: str, hint_kind: str, time_limit_s: float,
-                       notes: List[str]) -> Tuple[List[Tuple[int, int]], float, float, str]:
-        """Return the first solve's (placements, proxy, bound, status name).
-
-        Its solution, else the completed hint (a solution of the model too), else nothing;
-        the notes say which.
-        """
-        cp = self.cp
-        placements: List[Tuple[int, int]] = []
-        if status in (cp.OPTIMAL, cp.FEASIBLE):
-            placements = self._placements(solver.BooleanValue)
-            proxy = solver.ObjectiveValue() / self.scale
-            bound = solver.BestObjectiveBound() / self.scale
-        elif hint_kind == 'complete' and self.completed_hint is not None:
-            # The hint's completion is a solution of the model: the search found no better
-            # one in time (on a large repair, presolve alone can take the time limit).
-            placements = list(self.completed_hint)
-            proxy, bound = self.proxy_of(placements), float('nan')
-            notes.append(f'CP-SAT\'s search found no solution ({name}) in {time_limit_s:.0f} s: '
-                         'the completed hint is the result')
-            name = 'FEASIBLE, completed hint'
-        else:
-            proxy = bound = float('nan')
-            notes.append(f'CP-SAT found no solution ({name}) in {time_limit_s:.0f} s')
-        return placements, proxy, bound, name
-
-    def _repair_note(self, dropped: List[DroppedBlock]) -> str:
-        """Return a repair's note: the approved blocks fixed, frozen, replaced and dropped."""
-        frozen = sum(1 for _, start in self.fixed if start < self.kept.freeze_s)
-        return (f'repair: {len(self.fixed) - self.replacements} of '
-                f'{len(self.kept.pins)} approved blocks fixed at their seconds '
-                f'({frozen - self.replacements} frozen'
-                + (f'; {self.replacements} replacements in the frozen window, fixed '
-                   'as the builder placed them' if self.replacements else '')
-                + f'), {len(dropped)} dropped'
-                + (f' ({_reasons(dropped)})' if dropped else '')
-                + f'; the heuristic repair that judged them: J = '
-                f'{self.judged.cost:.4f}; new blocks may start in '
-                f'{self.free_s / 3600:.1f} h, on a {self.config.slot_s} s grid')
-
-    def _better_hint(self, placements: Placements, report, cost: float):
-        """Return a repair's completed hint (placements, schedule, report, J), or None.
-
-        The hint where it passes the validator and the solution does not, or has a higher J; else
-        None.
-
-        The proxy is linear around the hint, so a solution it prefers can score a worse J
-        (docs/cpsat.md); a repair is never worse than the heuristic repair it started from.
-        """
-        hint = self.completed_hint
-        if self.kept is None or hint is None or sorted(hint) == sorted(placements):
-            return None
-        schedule = self.schedule(hint)
-        verdict = validate_readings(schedule, self.scenario.rules)
-        if not verdict.ok:
-            return None
-        j = (self.cost.J(observations_from_images(schedule.images))
-             if self.cost is not None else float('nan'))
-        if report.ok and not j < cost:
-            return None
-        return list(hint), schedule, verdict, j
-
-    def repair(self, kept: KeptPlan, time_limit_s: float = 30.0, workers: int = 2,
-               log: bool = False) -> CpsatResult:
-        """Replan around the approved blocks in ``kept``: the heuristic repair's contract.
-
-        The kept blocks that survive the change (`_judge`: the builder's judgement) are
-        fixed intervals at their exact seconds, frozen ones included; the model's
-        candidates lie only in the time they leave free, on the slot grid and after the
-        freeze. The solver starts from the heuristic's repair on the grid and has
-        ``time_limit_s`` (hint completion and search). When it finds no schedule that
-        passes the validator, the result says so (not ``feasible``, the status and the
-        notes): the caller falls back, as the planning cycle does to a plan after the
-        freeze. A planner built with another (or no) kept plan builds the model anew.
-        """
-        if self.kept != kept:
-            started = time.perf_counter()
-            self.left_out.clear()
-            self._setup(kept, 'grid' if self.hint_source != 'none' else None)
-            self.build_s = time.perf_counter() - started
-        result = self.solve(time_limit_s, workers=workers, log=log)
-        result.wall_s = self.build_s + result.solve_s
-        if not result.feasible:
-            result.notes.append(
-                f'CP-SAT repair: no validator-clean schedule in {time_limit_s:g} s '
-                f'({result.status}); fall back to the heuristic repair or a plan after the '
-                'freeze')
-        return result
-
     def _chosen(self, placements: Placements) -> set:
         """Return the candidates of placements (the fixed blocks are none)."""
         slot_s = self.config.slot_s
@@ -743,53 +483,12 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         return schedule_of(self.scenario, placements)
 
 
-def _reasons(dropped: Sequence[DroppedBlock]) -> str:
-    """'n: reason' per distinct reason, most frequent first."""
-    count: Dict[str, int] = defaultdict(int)
-    for d in dropped:
-        count[d.reason] += 1
-    return '; '.join(f'{n}: {r}' for r, n in sorted(count.items(), key=lambda x: -x[1]))
-
-
 def _placements_of(hint) -> List[Tuple[int, int]]:
     if hint is None:
         return []
     if isinstance(hint, PlanResult):
         return [(int(b), int(s)) for b, s in hint.placements]
     return [(int(b), int(s)) for b, s in hint]
-
-
-class _Callback:
-    """Incumbent reporting; wraps CpSolverSolutionCallback (imported lazily)."""
-
-    def __new__(cls, planner: CpsatPlanner):
-        base = planner.cp.CpSolverSolutionCallback
-
-        class Callback(base):
-            def __init__(self):
-                base.__init__(self)
-                self.incumbents: List[Incumbent] = []
-                self.started = time.perf_counter()
-                self.last_j = -1e9
-
-            def on_solution_callback(self):
-                now = time.perf_counter() - self.started
-                proxy = self.ObjectiveValue() / planner.scale
-                bound = self.BestObjectiveBound() / planner.scale
-                inc = Incumbent(now, proxy, bound)
-                every = planner.config.j_every_s
-                if planner.cost is not None and every > 0 and now - self.last_j >= every:
-                    stars = planner._placements(self.BooleanValue, only_stars=True)
-                    images = [im for b, s in stars for im in planner.scenario.blocks[b].place(s)]
-                    inc.J = planner.cost.J(observations_from_images(images))
-                    self.last_j = now
-                self.incumbents.append(inc)
-                gap = (bound - proxy) / bound if bound > 0 else float('nan')
-                planner.progress(f'cpsat incumbent {len(self.incumbents)}: {now:.1f} s, proxy '
-                                 f'{proxy:.6g}, bound {bound:.6g} (gap {gap:.1%})'
-                                 + (f', J = {inc.J:.3f}' if math.isfinite(inc.J) else ''))
-
-        return Callback()
 
 
 # --------------------------------------------------------------------------------------------
