@@ -19,6 +19,7 @@ r"""Held-out J against time on stars, one curve per planner (issue #17).
     .venv/bin/python bench/star_tradeoff.py floor
     .venv/bin/python bench/star_tradeoff.py render     # bench/star_tradeoff.md and .png
     .venv/bin/python bench/star_tradeoff.py pair KEY_A KEY_B [KEY_C KEY_D ...]
+    .venv/bin/python bench/star_tradeoff.py regimes KEY [KEY ...]   # star blocks by regime
 
 Each point is one schedule, written as runs/bench/tradeoff/<key>.json with its placements,
 its J on every reporting noise seed (default 1-40: no planner selects on them), its star
@@ -453,10 +454,47 @@ def do_pair(keys: Sequence[str]) -> None:
               f'{rb["pct_time_on_stars"]:.1f} % on stars)')
 
 
+def do_regimes(keys: Sequence[str], horizon: str) -> None:
+    """Print each point's star blocks by the worst regime of their span, and what it missed.
+
+    The candidates' classes too: the lowest regime in which a whole star block can start
+    (MaskTables.span_regime_starts). Issue #17: the regime budgets and which stars use them.
+    """
+    from collections import Counter
+    from carruthers_ros.drl.env import shared_problem
+    sc, t = shared_problem(horizon)
+    best, at = {}, {}           # star -> lowest class of its blocks; block -> class per cell
+    for b, block in enumerate(sc.blocks):
+        if block.kind != 'star':
+            continue
+        r1, r12, ok = t.span_regime_starts(b)
+        cls = np.where(r1, 1, np.where(r12, 2, np.where(ok, 3, 0)))
+        at[b] = cls
+        have = cls[cls > 0]
+        if len(have):
+            best[block.target] = min(best.get(block.target, 9), int(have.min()))
+    print(f'{horizon}: {len(best)} candidate stars; lowest regime of a whole block: '
+          + ', '.join(f'R{k} {n}' for k, n in sorted(Counter(best.values()).items())))
+    for key in keys:
+        r = json.loads((OUT / f'{key}.json').read_text())
+        used = Counter()
+        seen = set()
+        for b, start in r['placements']:
+            if b in at:
+                used[int(at[b][start // t.step])] += 1
+                seen.add(sc.blocks[b].target)
+        missed = Counter(best[s] for s in best if s not in seen)
+        print(f'{key}: star blocks by the worst regime of their span: '
+              + ', '.join(f'R{k} {n}' for k, n in sorted(used.items()))
+              + f'; {len(seen)} stars; {sum(missed.values())} unobserved, by their lowest: '
+              + ', '.join(f'R{k} {n}' for k, n in sorted(missed.items())))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render', 'pair'))
-    parser.add_argument('keys', nargs='*', help='pair: point keys, A B [A B ...]')
+    parser.add_argument('what', choices=('heuristics', 'cpsat', 'drl', 'floor', 'render', 'pair',
+                                         'regimes'))
+    parser.add_argument('keys', nargs='*', help='pair: point keys, A B [A B ...]; regimes: keys')
     parser.add_argument('--horizon', default='one_month')
     parser.add_argument('--seeds', default='1-40', help='reporting noise seeds')
     parser.add_argument('--rules', default='a_optimal,d_optimal,baseline')
@@ -488,6 +526,9 @@ def main(argv=None) -> int:
         return 0
     if opt.what == 'pair':
         do_pair(opt.keys)
+        return 0
+    if opt.what == 'regimes':
+        do_regimes(opt.keys, opt.horizon)
         return 0
     if opt.what == 'drl' and not (opt.model and opt.label):
         parser.error('drl needs --model and --label')

@@ -51,3 +51,31 @@ def test_pair_refuses_points_scored_on_other_seeds(tmp_path, monkeypatch):
         star_tradeoff.main(['pair', 'a', 'b'])
     with pytest.raises(SystemExit, match='pair needs'):
         star_tradeoff.main(['pair', 'a'])
+
+
+def test_regimes_counts_star_blocks_by_the_worst_regime_of_their_span(
+        tmp_path, monkeypatch, capsys, small_scenario):
+    """Issue #17: `regimes` classes placed star blocks from the regime cells themselves."""
+    from carruthers_ros.drl import env
+    from carruthers_ros.model.builder import MaskTables
+    tables = MaskTables(small_scenario)
+    monkeypatch.setattr(env, 'shared_problem', lambda horizon: (small_scenario, tables))
+    monkeypatch.setattr(star_tradeoff, 'OUT', tmp_path)
+    regime = small_scenario.regimes.regime
+    placements, worst = [], []
+    for b, block in enumerate(small_scenario.blocks):
+        if block.kind != 'star' or len(placements) == 6:
+            continue
+        cells = np.flatnonzero(tables.static_ok[:, b])
+        if len(cells):
+            c = int(cells[len(cells) // 2])
+            placements.append((b, c * small_scenario.step))
+            t = tables.target_index[b]
+            worst.append(int(regime[t, c + tables.first[b]:c + tables.end[b]].max()))
+    (tmp_path / 'p.json').write_text(json.dumps({'placements': placements}))
+    assert star_tradeoff.main(['regimes', 'p']) == 0
+    out = capsys.readouterr().out
+    counts = ', '.join(f'R{k} {worst.count(k)}' for k in sorted(set(worst)))
+    assert f'p: star blocks by the worst regime of their span: {counts};' in out
+    stars = {small_scenario.blocks[b].target for b, _ in placements}
+    assert f'; {len(stars)} stars;' in out
