@@ -130,11 +130,12 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                     key = (f'{rule}_b{f:.2f}_{pacing}' + ('' if opt.rank == 'gain' else
                                                           f'_{opt.rank}')
                            + (f'_v{visits}' if visits else '')
-                           + ('_save_regimes' if opt.save_regimes else ''))
+                           + ('_save_regimes' if opt.save_regimes else '')
+                           + ('_new_first' if opt.new_first else ''))
                     if opt.skip_done and scorer.done(key):
                         continue
                     budget = StarBudget(f, pacing, base.slack, opt.rank, visits,
-                                        opt.save_regimes)
+                                        opt.save_regimes, opt.new_first)
                     started = time.perf_counter()
                     r = HeuristicPlanner(scorer.scenario, rule, cost=cost0,
                                          tables=scorer.tables,
@@ -143,10 +144,11 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                                  + ('' if opt.rank == 'gain' else f', {opt.rank}')
                                  + (f', at most {visits} per star' if visits else '')
                                  + (', saving regime budgets' if opt.save_regimes else '')
+                                 + (', new stars first' if opt.new_first else '')
                                  + ')', r.placements,
                                  {'budget': f, 'pacing': pacing, 'slack': budget.slack,
                                   'rank': opt.rank, 'visits': visits,
-                                  'save_regimes': opt.save_regimes,
+                                  'save_regimes': opt.save_regimes, 'new_first': opt.new_first,
                                   'variants': opt.variants,
                                   'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
 
@@ -507,6 +509,8 @@ def main(argv=None) -> int:
     parser.add_argument('--save-regimes', action='store_true',
                         help='heuristics: defer a star block that costs Regime-2/3 budget '
                              'while the star has a cheaper start later (StarBudget)')
+    parser.add_argument('--new-first', action='store_true',
+                        help='heuristics: a repeat only where no new star is a candidate')
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--cpsat-s', type=float, default=60.0)
     parser.add_argument('--workers', type=int, default=1)

@@ -31,6 +31,8 @@ env:
                                # seed-0 policy scored J 11.600 on seed 0, 11.953 on seeds 1-4
   star_visits: 0               # ours (issue #17): the most blocks of any one star in an episode,
                                # masked once reached; 0: no cap (the paper's mask)
+  new_stars_first: false       # ours (issue #17): a repeat is masked while a star not yet
+                               # observed is allowed
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
                                # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month

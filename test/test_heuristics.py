@@ -249,3 +249,26 @@ def test_save_regimes_defers_only_stars_with_a_cheaper_start_later(small_scenari
     assert StarBudget.from_mapping({'save_regimes': True}).save_regimes
     with pytest.raises(ValueError, match='save_regimes'):
         StarBudget.from_mapping({'save_regimes': 'yes'})
+
+
+def test_new_first_repeats_a_star_only_where_no_new_star_was_a_candidate(small_scenario, setup):
+    """Issue #17: star_budget.new_first; fewer repeats, no new violations."""
+    from collections import Counter
+    from carruthers_ros.planners.star_budget import StarBudget
+    tables, cost = setup
+    twice = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                             star_budget=StarBudget(1.0, visits=2)).plan_variant(0)
+    first = HeuristicPlanner(small_scenario, 'a_optimal', cost=cost, tables=tables,
+                             star_budget=StarBudget(1.0, visits=2, new_first=True)
+                             ).plan_variant(0)
+
+    def visits(result):
+        return Counter(small_scenario.blocks[b].target for b, _ in result.placements
+                       if small_scenario.blocks[b].kind == 'star')
+    assert max(visits(first).values()) <= 2
+    assert sum(visits(first).values()) - len(visits(first)) < \
+        sum(visits(twice).values()) - len(visits(twice)), 'fewer repeats'
+    assert set(first.report.constraints) <= set(twice.report.constraints), \
+        first.report.summary()
+    with pytest.raises(ValueError, match='new_first'):
+        StarBudget.from_mapping({'new_first': 1})

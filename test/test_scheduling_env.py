@@ -608,3 +608,37 @@ def test_chances_count_the_static_starts_left_by_the_regime_of_the_span(problem)
     for bad in (0, 45, -600):
         with pytest.raises(ValueError, match='chance_grid_s'):
             make(problem, observation={'chances': True, 'chance_grid_s': bad})
+
+
+def test_new_stars_first_masks_repeats_only_while_a_new_star_is_allowed(problem):
+    """Issue #17: env.new_stars_first (ours) on top of star_visits."""
+    env = make(problem, star_visits=2, new_stars_first=True)
+    plain = make(problem, star_visits=2)
+    rng = np.random.default_rng(5)
+    env.reset(seed=5)
+    plain.reset(seed=5)
+    repeats_offered = repeats_masked = 0
+    done = False
+    while not done:
+        mask = env.action_masks()
+        # The same state without the rule: what it leaves out is exactly the repeats, and
+        # only while a star not yet observed is allowed.
+        plain.builder, plain.is_star = env.builder, env.is_star
+        plain._refresh_mask()
+        other = plain.action_masks()
+        executed = env.builder.executed
+        new = other[:env.n_blocks] & env.is_star & (executed == 0)
+        repeat = other[:env.n_blocks] & env.is_star & (executed > 0)
+        expected = other.copy()
+        if new.any():
+            expected[:env.n_blocks] &= ~repeat
+            repeats_masked += int(repeat.sum())
+        else:
+            repeats_offered += int(repeat.sum())
+        np.testing.assert_array_equal(mask, expected)
+        stars = np.flatnonzero(mask[:env.n_blocks] & env.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        _, _, done, _, _ = env.step(a)
+    assert repeats_masked and repeats_offered
+    with pytest.raises(ValueError, match='new_stars_first'):
+        make(problem, new_stars_first='yes')

@@ -26,7 +26,8 @@ validator re-checks that in the tests. On top of it, the required-sequence guard
 make a SCI-3, SCI-4 or SCI-5 miss certain, and when one of those sequences is due
 and possible it is the only action allowed (do-nothing then masked too). With
 ``star_visits`` (ours, config ``env.star_visits``, 0 by default) a star already observed
-that many times in the episode is masked as well.
+that many times in the episode is masked as well; with ``new_stars_first`` (ours, off by
+default) a repeat is masked while some star not yet observed is allowed.
 
 ## Action Space
 
@@ -382,6 +383,7 @@ class ScheduleEnv(gym.Env):
         self.n_days = scenario.horizon // DAY                # days SCI-3 must serve (full days)
         self.masking = bool(self.cfg['masking'])
         self.star_visits = int(self.cfg.get('star_visits', 0))
+        self.new_stars_first = bool(self.cfg.get('new_stars_first', False))
         self.skip_idle = bool(self.cfg['skip_idle'])
         self.auto_wait = bool(self.cfg['auto_wait_forced']) and self.masking
         self.invalid_action = str(self.cfg['invalid_action'])
@@ -500,6 +502,8 @@ class ScheduleEnv(gym.Env):
         visits = cfg.get('star_visits', 0)
         if isinstance(visits, bool) or not isinstance(visits, int) or visits < 0:
             bad.append(f'star_visits={visits!r} (an integer >= 0; 0: no cap)')
+        if not isinstance(cfg.get('new_stars_first', False), bool):
+            bad.append(f"new_stars_first={cfg.get('new_stars_first')!r} (true | false)")
         seeds = cfg.get('cost_seeds')
         if not isinstance(seeds, (list, tuple)) or not all(
                 isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
@@ -625,6 +629,17 @@ class ScheduleEnv(gym.Env):
             return allowed
         return allowed & ~(self.is_star & (self.builder.executed >= self.star_visits))
 
+    def _new_first(self, allowed: np.ndarray) -> np.ndarray:
+        """Return ``allowed`` less the repeats while a new star is in it (``new_stars_first``).
+
+        Applied after the guard, so "a new star is allowed" means in the final mask. Issue
+        #17: at two visits repeats crowded new stars out (164 stars against 191 at one).
+        """
+        executed = self.builder.executed
+        if self.new_stars_first and (allowed & self.is_star & (executed == 0)).any():
+            return allowed & ~(self.is_star & (executed > 0))
+        return allowed
+
     def _refresh_mask(self) -> None:
         b = self.builder
         if b.done:
@@ -633,10 +648,10 @@ class ScheduleEnv(gym.Env):
             allowed = self._offered(b.mask())
             if self.guarding:
                 allowed, urgent = self._guard(allowed)
-                self._action_mask[:self.n_blocks] = allowed
+                self._action_mask[:self.n_blocks] = self._new_first(allowed)
                 self._action_mask[self.noop] = not urgent
                 return
-            self._action_mask[:self.n_blocks] = allowed
+            self._action_mask[:self.n_blocks] = self._new_first(allowed)
         else:
             self._action_mask[:self.n_blocks] = True     # the ablation: nothing is masked
         self._action_mask[self.noop] = True

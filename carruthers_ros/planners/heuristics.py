@@ -269,6 +269,8 @@ class HeuristicPlanner:
             stars = stars[builder.executed[stars] < self.star_budget.visits]
         if len(stars) and self.star_budget.save_regimes:
             stars = self._regime_savers(c, stars)
+        if self.star_budget.new_first and (builder.executed[stars] == 0).any():
+            stars = stars[builder.executed[stars] == 0]      # a repeat only without a new star
         if len(stars) and self.star_budget.active:
             # Time on stars: only the blocks that keep it within the (paced) budget.
             ends = (c + t.end[stars]) * t.step

@@ -52,6 +52,7 @@ class StarBudget:
     :param save_regimes: defer a star block whose span is worse than Regime 1 throughout (or
         than at most Regime 2) while the star still has a later static start that is not, so
         the POWER-3/4 budgets go to the stars that have no cheaper chance.
+    :param new_first: offer a repeat only where no star not yet observed is a candidate.
     """
 
     fraction: float = 1.0
@@ -60,6 +61,7 @@ class StarBudget:
     rank: str = 'gain'
     visits: int = 0
     save_regimes: bool = False
+    new_first: bool = False
 
     def __post_init__(self):
         if not self.fraction > 0:
@@ -72,9 +74,10 @@ class StarBudget:
             raise ValueError(f'star_budget.slack must be >= 0, got {self.slack!r}')
         if isinstance(self.visits, bool) or not isinstance(self.visits, int) or self.visits < 0:
             raise ValueError(f'star_budget.visits must be an integer >= 0, got {self.visits!r}')
-        if not isinstance(self.save_regimes, bool):
-            raise ValueError('star_budget.save_regimes must be true or false, got '
-                             f'{self.save_regimes!r}')
+        for name in ('save_regimes', 'new_first'):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f'star_budget.{name} must be true or false, got '
+                                 f'{getattr(self, name)!r}')
 
     @property
     def active(self) -> bool:
@@ -97,7 +100,7 @@ class StarBudget:
     @classmethod
     def from_mapping(cls, cfg: Optional[Mapping[str, Any]]) -> 'StarBudget':
         cfg = dict(cfg or {})
-        known = {'fraction', 'pacing', 'slack', 'rank', 'visits', 'save_regimes'}
+        known = {'fraction', 'pacing', 'slack', 'rank', 'visits', 'save_regimes', 'new_first'}
         unknown = set(cfg) - known
         if unknown:
             raise ValueError(f'star_budget: unknown keys {sorted(unknown)} '
@@ -107,7 +110,7 @@ class StarBudget:
             visits = int(visits)
         return cls(float(cfg.get('fraction', 1.0)), str(cfg.get('pacing', 'none')),
                    float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')), visits,
-                   cfg.get('save_regimes', False))
+                   cfg.get('save_regimes', False), cfg.get('new_first', False))
 
     @classmethod
     def from_config(cls, path: Union[str, Path, None] = None) -> 'StarBudget':
