@@ -34,7 +34,7 @@ if 'ROS_HOME' not in os.environ:
 def pytest_configure(config):
     config.addinivalue_line(
         'markers', 'slow: over about 2 s here (node sets, training, rollouts, full-horizon '
-        'planning); make test-fast runs the rest')
+        'planning, the linters); make test-fast runs the rest')
 
 
 def wait_for(predicate, timeout, what):

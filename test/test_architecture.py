@@ -170,6 +170,7 @@ def test_a_lazy_project_import_says_why():
                        '(e.g. "# lazy: loads torch"):\n' + '\n'.join(wrong))
 
 
+@pytest.mark.slow
 def test_importing_the_drl_layer_leaves_torch_settings_alone():
     """Issue #16: process-wide settings are applied by entry points, not by imports."""
     code = ('import torch, carruthers_ros.drl.training, carruthers_ros.drl.rollout, '

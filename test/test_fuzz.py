@@ -124,6 +124,7 @@ def test_fuzzed_scenario_configs_load_or_fail_clearly(path, junk):
         assert str(exc)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.text(max_size=200))
 def test_fuzzed_config_text_fails_clearly(tmp_path_factory, text):

@@ -72,6 +72,7 @@ def test_replaying_the_envs_own_schedule_is_exact(expert):
     assert np.array_equal(again.actions, ep.actions)
 
 
+@pytest.mark.slow
 def test_the_clone_fits_saves_and_loads_as_maskable_ppo(spec, expert, tmp_path):
     from sb3_contrib import MaskablePPO
     _, _, ep = expert

@@ -38,6 +38,7 @@ def python_files():
             yield from sorted(p for p in path.rglob('*.py') if '__pycache__' not in p.parts)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('tool, options', [('flake8', FLAKE8_OPTIONS),
                                            ('pydocstyle', PEP257_OPTIONS)])
 def test_linter_reports_nothing(tool, options):
