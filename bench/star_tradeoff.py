@@ -62,7 +62,7 @@ from bench.paired_j import interval, parse_seeds  # noqa: E402
 
 OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
 REFERENCE = 'a_optimal_b1.00_none'
-TOP_J = 12.15                # the picture's top: the few points above it sit on its edge
+TOP_J = 11.90                # the picture's top: the few points above it sit on its edge
 DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, policies/one_month
 
 
@@ -281,6 +281,8 @@ def do_render(opt) -> None:
                 else ('yes' if r['feasible'] else 'NO ' + ','.join(r['violations'])))
         visits = (r.get('visits') or (r.get('env_overrides') or {}).get('star_visits')
                   or '-')
+        if r.get('new_first') or (r.get('env_overrides') or {}).get('new_stars_first'):
+            visits = f'{visits}, new first'
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
                      f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | '
                      f'{r["pct_time_on_stars"]:.1f} | '
@@ -337,7 +339,23 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     fig, ax = plt.subplots(figsize=(12, 8), dpi=110)
     styles = {'a_optimal': ('tab:blue', 'A-optimal'), 'd_optimal': ('tab:orange', 'D-optimal'),
               'baseline': ('tab:gray', 'baseline'), 'cpsat': ('tab:green', 'CP-SAT')}
+    every = pts                                  # the target is the best of every point
+    variant = [r for r in pts if r.get('new_first') or r.get('save_regimes')]
+    pts = [r for r in pts if r not in variant]   # the rules' own curves first
     for planner, (color, name) in styles.items():
+        for rule, marker, what in (('new_first', 'P', 'new stars first'),
+                                   ('save_regimes', 'X', 'saving regime budgets')):
+            sel = sorted((r for r in variant if r['planner'] == planner and r.get(rule)),
+                         key=lambda r: r['pct_time_on_stars'])
+            if sel:
+                ax.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel],
+                        '-.', marker=marker, color=color, ms=7,
+                        label=f'{name}, {what} (at most v visits a star; no budget)')
+                for r in sel:
+                    ax.annotate(f'v{r.get("visits") or "-"}',
+                                (r['pct_time_on_stars'], r['J_mean']),
+                                textcoords='offset points', xytext=(4, -9), fontsize=7,
+                                color=color)
         for pacing, ls in (('linear', '-'), ('none', '--'), (None, '-')):
             sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing
                    and r.get('rank', 'gain') == 'gain' and not r.get('visits')]
@@ -391,7 +409,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                    f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
     near = [r for r in drl if 66 <= r['pct_time_on_stars'] <= 74 and r['J_mean'] < 11.7]
     if len(near) > 3:                            # the crowd at 66-74 %, enlarged
-        ins = ax.inset_axes([0.67, 0.035, 0.31, 0.28])
+        ins = ax.inset_axes([0.63, 0.60, 0.35, 0.37])   # the upper right: only triangles there
         for planner, color in (('a_optimal', 'tab:blue'), ('d_optimal', 'tab:orange'),
                                ('cpsat', 'tab:green')):
             sel = sorted((r for r in pts if r['planner'] == planner
@@ -422,20 +440,21 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                 label='DRL (best of 50 on selection seeds)')
     if any(not r['feasible'] for r in pts):
         ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
-    best = best_other(pts)
+    best = best_other(every)
     if best is not None:                         # issue #17's must-show: J <= the best other
         x0 = 0.85 * best['pct_time_on_stars']    # planner's at <= 0.85x its time on stars
         lo = floor['J_mean'] if floor else best['J_mean'] - 0.2
         ax.fill_between([ax.get_xlim()[0], x0], lo, best['J_mean'], color='tab:green',
                         alpha=0.08, lw=0, label=f'target: J <= {best["J_mean"]:.3f} at '
-                        f'<= {x0:.1f} % (0.85x {best["key"]})')
+                        f'<= {x0:.1f} %\n(0.85x {best["key"]})')
     if floor:
         ax.axhline(floor['J_mean'], color='black', lw=0.8, ls=':',
                    label=f'floor: every star at 10x SCI-2 ({floor["J_mean"]:.3f})')
     ax.set_ylim(top=min(TOP_J, max(r['J_mean'] for r in pts)) + 0.03)
     ax.set_xlabel('% of the horizon on stars (first image to last image end per block)')
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
-    ax.set_title(f'Held-out J against time on stars, {horizon.replace("_", " ")}')
+    ax.set_title('Held-out J against time on stars, '
+                 + {'one_month': 'one month', 'two_month': 'two months'}.get(horizon, horizon))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))
     fig.subplots_adjust(left=0.06, right=0.64, top=0.93, bottom=0.1)
