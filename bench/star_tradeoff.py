@@ -543,7 +543,7 @@ def main(argv=None) -> int:
     parser.add_argument('--deterministic', action='store_true',
                         help="drl: the policy's most likely actions (one episode is enough)")
     parser.add_argument('--skip-done', action='store_true', help='keep points already written')
-    opt = parser.parse_args(argv)
+    opt = parser.parse_intermixed_args(argv)    # keys may follow the options
     if opt.what == 'render':
         do_render(opt)
         return 0
