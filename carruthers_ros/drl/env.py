@@ -606,7 +606,6 @@ class ScheduleEnv(gym.Env):
                 names += [f'{kind}_starts_left_{block_id}' for kind in CHANCE_KINDS]
         return names
 
-
     def observation_names(self) -> List[str]:
         """Return what each observation entry is, in order."""
         return list(self._names)
