@@ -119,8 +119,12 @@ def do_heuristics(opt, scorer: Scorer) -> None:
     from carruthers_ros.drl.env import shared_cost
     from carruthers_ros.planners.heuristics import HeuristicPlanner
     from carruthers_ros.planners.star_budget import StarBudget
+    from carruthers_ros.model.cost import ScienceCost
     cost0 = shared_cost(scorer.scenario, 0)
     base = StarBudget.from_config()
+    sc = scorer.scenario
+    select = ([ScienceCost(sc.instrument, sc.stars, seed=s) for s in parse_seeds(opt.select)]
+              if opt.variants > 1 else [])
     for rule in opt.rules.split(','):
         for pacing in opt.pacing.split(','):
             for f in [float(x) for x in opt.budgets.split(',')]:
@@ -131,26 +135,55 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                                                           f'_{opt.rank}')
                            + (f'_v{visits}' if visits else '')
                            + ('_save_regimes' if opt.save_regimes else '')
-                           + ('_new_first' if opt.new_first else ''))
+                           + ('_new_first' if opt.new_first else '')
+                           + ('_ration3' if opt.ration_regime3 else '')
+                           + (f'_var{opt.variants}' if opt.variants > 1 else ''))
                     if opt.skip_done and scorer.done(key):
                         continue
                     budget = StarBudget(f, pacing, base.slack, opt.rank, visits,
-                                        opt.save_regimes, opt.new_first)
+                                        opt.save_regimes, opt.new_first, opt.ration_regime3,
+                                        base.ration_slack_min)
                     started = time.perf_counter()
-                    r = HeuristicPlanner(scorer.scenario, rule, cost=cost0,
-                                         tables=scorer.tables,
-                                         star_budget=budget).plan(opt.variants)
+                    planner = HeuristicPlanner(scorer.scenario, rule, cost=cost0,
+                                               tables=scorer.tables, star_budget=budget)
+                    r, chosen_on = choose_variant(planner, opt.variants, select), {}
+                    if opt.variants > 1:
+                        chosen_on = {'select_seeds': parse_seeds(opt.select),
+                                     'chosen_variant': r.variant}
                     scorer.point(key, rule, f'{rule} budget {f:.2f} ({pacing}'
                                  + ('' if opt.rank == 'gain' else f', {opt.rank}')
                                  + (f', at most {visits} per star' if visits else '')
                                  + (', saving regime budgets' if opt.save_regimes else '')
                                  + (', new stars first' if opt.new_first else '')
+                                 + (', Regime 3 rationed' if opt.ration_regime3 else '')
                                  + ')', r.placements,
                                  {'budget': f, 'pacing': pacing, 'slack': budget.slack,
                                   'rank': opt.rank, 'visits': visits,
                                   'save_regimes': opt.save_regimes, 'new_first': opt.new_first,
+                                  'ration_regime3': opt.ration_regime3,
                                   'variants': opt.variants,
-                                  'J_seed0': r.cost, 'plan_s': time.perf_counter() - started})
+                                  'J_seed0': r.cost, 'plan_s': time.perf_counter() - started,
+                                  **chosen_on})
+
+
+def choose_variant(planner, variants: int, select: Sequence):
+    """Return the planner's variant with the lowest mean J on the selection seeds.
+
+    As the DRL's rollouts are chosen (`do_drl`): the seeds are disjoint from the reporting
+    ones, so neither planner's choice reads the seeds it is scored on. A feasible variant
+    beats an infeasible one. One variant: the planner's own plan.
+    """
+    from carruthers_ros.model.schedule import schedule_of
+    if variants <= 1:
+        return planner.plan(1)
+    best, best_j = None, float('inf')
+    for v in range(variants):
+        r = planner.plan_variant(v)
+        images = schedule_of(planner.scenario, r.placements).images
+        j = float(np.mean([c.J(c.observations_from_images(images)) for c in select]))
+        if best is None or (r.feasible, -j) > (best.feasible, -best_j):
+            best, best_j = r, j
+    return best
 
 
 def do_cpsat(opt, scorer: Scorer) -> None:
@@ -205,6 +238,16 @@ def do_drl(opt, scorer: Scorer) -> None:
     if not any(e.feasible for e in res.episodes):
         print(f'drl {opt.label}: no feasible episode of {len(res.episodes)}', file=sys.stderr)
         return
+    if opt.star_cap:
+        # The choice may read the schedule itself: the rollouts over the cap are not chosen.
+        from carruthers_ros.planners.star_budget import star_seconds
+        pct = [100.0 * sum(star_seconds(sc.blocks[b]) for b, _ in e.placements) / sc.horizon
+               for e in res.episodes]
+        sel_j = [j if p <= opt.star_cap else float('inf') for j, p in zip(sel_j, pct)]
+        if not np.isfinite(sel_j).any():
+            print(f'drl {opt.label}: no feasible episode at most {opt.star_cap} % on stars',
+                  file=sys.stderr)
+            return
     k = int(np.argmin(sel_j))
     chosen = res.episodes[k]
     trained = meta.get('result') or {}
@@ -213,6 +256,7 @@ def do_drl(opt, scorer: Scorer) -> None:
         'infeasible_by': sorted({c for e in res.episodes for c in e.constraints}),
         'feasible_episodes': sum(e.feasible for e in res.episodes),
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],
+        'star_cap_pct': opt.star_cap or None,
         'select_J_all': [j if np.isfinite(j) else None for j in sel_j],
         'chosen_episode': chosen.episode, 'J_seed0': chosen.cost,
         'rollout_s': rollout_s, 'training_timesteps': (
@@ -530,6 +574,9 @@ def main(argv=None) -> int:
                              'while the star has a cheaper start later (StarBudget)')
     parser.add_argument('--new-first', action='store_true',
                         help='heuristics: a repeat only where no new star is a candidate')
+    parser.add_argument('--ration-regime3', action='store_true',
+                        help='heuristics: Regime 3 only for the stars that have no start '
+                             'outside it, near their cheapest (StarBudget)')
     parser.add_argument('--variants', type=int, default=1)
     parser.add_argument('--cpsat-s', type=float, default=60.0)
     parser.add_argument('--workers', type=int, default=1)
@@ -539,7 +586,11 @@ def main(argv=None) -> int:
                         help="drl: the run's lever file (for a checkpoint without training.json)")
     parser.add_argument('--episodes', type=int, default=50)
     parser.add_argument('--rollout-seed', type=int, default=1000)
-    parser.add_argument('--select', default='100-109', help='drl: selection noise seeds')
+    parser.add_argument('--select', default='100-109',
+                        help='selection noise seeds: the DRL chooses its rollout on them, a '
+                             'heuristic its variant (with --variants > 1)')
+    parser.add_argument('--star-cap', type=float, default=0.0,
+                        help='drl: choose only among rollouts at most this %% of time on stars')
     parser.add_argument('--deterministic', action='store_true',
                         help="drl: the policy's most likely actions (one episode is enough)")
     parser.add_argument('--skip-done', action='store_true', help='keep points already written')

@@ -28,3 +28,9 @@ star_budget:
                                # own score) | gain_per_s (score per second of star time)
   visits: 0                    # the most star blocks of any one star; 0: no cap (issue #17:
                                # 1, every star once, gave lower J at less star time)
+  save_regimes: false          # defer a star block that spends Regime-2/3 budget while the
+                               # star has a cheaper start later (did nothing, docs/drl.md)
+  new_first: false             # a repeat only where no new star is a candidate
+  ration_regime3: false        # POWER-4's Regime-3 budget only for the stars without a start
+                               # outside Regime 3, near their cheapest starts
+  ration_slack_min: 30         # minutes of Regime 3 above a star's cheapest still allowed

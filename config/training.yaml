@@ -33,6 +33,10 @@ env:
                                # masked once reached; 0: no cap (the paper's mask)
   new_stars_first: false       # ours (issue #17): a repeat is masked while a star not yet
                                # observed is allowed
+  ration_regime3: false        # ours (issue #17): POWER-4's 12 h of Regime 3 a 4-week block
+                               # only for the stars that have no start outside it, at their
+                               # cheapest starts (within ration_regime3_slack_min of Regime 3)
+  ration_regime3_slack_min: 30
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
                                # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month

@@ -110,6 +110,7 @@ def _star_time(scenario, placements):
     return sum(star_seconds(scenario.blocks[b]) for b, _ in placements)
 
 
+@pytest.mark.slow
 def test_star_budget_one_and_a_budget_that_never_binds_keep_todays_schedule(small_scenario,
                                                                             setup):
     """Issue #17: budget 1.0 (config/planners.yaml) and a loose active one change nothing."""
@@ -127,6 +128,7 @@ def test_star_budget_one_and_a_budget_that_never_binds_keep_todays_schedule(smal
     assert loose.placements == today.placements
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('pacing', ['none', 'linear'])
 def test_star_budget_is_respected_and_the_schedule_stays_feasible(small_scenario, setup,
                                                                   pacing):
@@ -162,6 +164,7 @@ def test_star_budget_config_is_read_and_checked(tmp_path):
         StarBudget.from_mapping({'fractoin': 0.6})
 
 
+@pytest.mark.slow
 def test_gain_per_second_ranking_changes_the_choice_only_under_a_budget(small_scenario, setup):
     from carruthers_ros.planners.star_budget import StarBudget
     tables, cost = setup
@@ -175,6 +178,7 @@ def test_gain_per_second_ranking_changes_the_choice_only_under_a_budget(small_sc
         StarBudget(0.5, 'linear', 0.05, 'value')
 
 
+@pytest.mark.slow
 def test_star_visits_cap_observes_each_star_at_most_that_often_and_stays_feasible(
         small_scenario, setup):
     """Issue #17: star_budget.visits; the idle it leaves ends in an Earth sequence, not a hold."""
@@ -209,6 +213,7 @@ def test_star_visits_config_is_read_and_checked(tmp_path):
             StarBudget.from_mapping({'visits': bad})
 
 
+@pytest.mark.slow
 def test_save_regimes_defers_only_stars_with_a_cheaper_start_later(small_scenario, setup):
     """Issue #17: star_budget.save_regimes, checked against the regimes read cell by cell."""
     from carruthers_ros.planners.star_budget import StarBudget
@@ -251,6 +256,7 @@ def test_save_regimes_defers_only_stars_with_a_cheaper_start_later(small_scenari
         StarBudget.from_mapping({'save_regimes': 'yes'})
 
 
+@pytest.mark.slow
 def test_new_first_repeats_a_star_only_where_no_new_star_was_a_candidate(small_scenario, setup):
     """Issue #17: star_budget.new_first; fewer repeats, no new violations."""
     from collections import Counter

@@ -56,6 +56,7 @@ SCRIPT = textwrap.dedent('''
 ''')
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case, code, says', [
     ('shutdown', 0, 'shut down while a callback ran'),
     ('failure', 1, 'a real bug'),

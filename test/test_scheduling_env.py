@@ -570,6 +570,7 @@ def test_star_visits_masks_a_star_once_it_has_been_observed_that_often(problem):
             make(problem, star_visits=bad)
 
 
+@pytest.mark.slow
 def test_chances_count_the_static_starts_left_by_the_regime_of_the_span(problem):
     """Issue #17: observation.chances, checked against the regimes read cell by cell."""
     scenario, tables = problem
@@ -642,3 +643,59 @@ def test_new_stars_first_masks_repeats_only_while_a_new_star_is_allowed(problem)
     assert repeats_masked and repeats_offered
     with pytest.raises(ValueError, match='new_stars_first'):
         make(problem, new_stars_first='yes')
+
+
+def test_regime3_rationing_keeps_regime3_for_the_stars_that_need_it(problem):
+    """Issue #17: MaskTables.regime3_rationed, checked against the regimes read cell by cell."""
+    scenario, tables = problem
+    slack = 60
+    rationed = tables.regime3_rationed(slack)
+    regime = scenario.regimes.regime
+    assert rationed.shape == tables.static_ok.shape
+    assert not (rationed & ~tables.static_ok).any(), 'rationing only takes starts away'
+    others = [b for b, kind in enumerate(tables.kind) if kind != 'star']
+    np.testing.assert_array_equal(rationed[:, others], tables.static_ok[:, others])
+    kinds = {'outside': 0, 'only_regime3': 0}
+    for b in [b for b, kind in enumerate(tables.kind) if kind == 'star']:
+        starts = np.flatnonzero(tables.static_ok[:, b])
+        if not len(starts):
+            continue
+        target = tables.target_index[b]
+        in3 = np.array([int((regime[target, s + tables.first[b]:s + tables.end[b]] == 3).sum())
+                        for s in starts])
+        kept = rationed[starts, b]
+        if (in3 == 0).any():
+            kinds['outside'] += 1
+            np.testing.assert_array_equal(kept, in3 == 0)
+        else:
+            kinds['only_regime3'] += 1
+            np.testing.assert_array_equal(kept, in3 <= in3.min() + slack)
+    assert kinds['outside'] and kinds['only_regime3'], kinds
+
+
+def test_ration_regime3_masks_exactly_the_rationed_star_starts(problem):
+    """Issue #17: env.ration_regime3 (ours): the mask less the starts rationing takes away."""
+    scenario, tables = problem
+    env = make(problem, ration_regime3=True, ration_regime3_slack_min=30)
+    plain = make(problem)
+    rationed = tables.regime3_rationed(30 * 60 // scenario.step)
+    rng = np.random.default_rng(3)
+    env.reset(seed=3)
+    plain.reset(seed=3)
+    removed = 0
+    done = False
+    while not done:
+        mask = env.action_masks()
+        plain.builder = env.builder
+        plain._refresh_mask()
+        other = plain.action_masks()
+        stars = env.is_star
+        c = env.builder.cell
+        expected = other[:env.n_blocks] & (rationed[c] | ~stars)
+        np.testing.assert_array_equal(mask[:env.n_blocks], expected)
+        removed += int((other[:env.n_blocks] & ~expected).sum())
+        _, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
+    assert removed, 'rationing never took a start away: the test proves nothing'
+    for bad in ({'ration_regime3': 'yes'}, {'ration_regime3_slack_min': -1}):
+        with pytest.raises(ValueError, match='ration_regime3'):
+            make(problem, **bad)

@@ -27,7 +27,9 @@ make a SCI-3, SCI-4 or SCI-5 miss certain, and when one of those sequences is du
 and possible it is the only action allowed (do-nothing then masked too). With
 ``star_visits`` (ours, config ``env.star_visits``, 0 by default) a star already observed
 that many times in the episode is masked as well; with ``new_stars_first`` (ours, off by
-default) a repeat is masked while some star not yet observed is allowed.
+default) a repeat is masked while some star not yet observed is allowed; with
+``ration_regime3`` (ours, off by default) a star block may enter Regime 3 only if its star
+has no start outside it, and then only near its cheapest (`MaskTables.regime3_rationed`).
 
 ## Action Space
 
@@ -200,6 +202,7 @@ def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
 _PROBLEMS: Dict[Any, Tuple[Scenario, MaskTables]] = {}
 _COSTS: Dict[Tuple[int, int], Tuple[Scenario, Any]] = {}
 _CHANCES: Dict[Tuple[int, int], Tuple[MaskTables, np.ndarray]] = {}
+_RATIONED: Dict[Tuple[int, int], Tuple[MaskTables, np.ndarray]] = {}
 
 
 def shared_problem(horizon: Optional[str] = None, start_utc: Optional[str] = None,
@@ -265,6 +268,15 @@ def shared_chances(t: MaskTables, grid: int) -> np.ndarray:
     # The tables are kept with their chances: alive, their id cannot be reused.
     _CHANCES[key] = (t, table)
     return table
+
+
+def shared_rationing(t: MaskTables, slack: int) -> np.ndarray:
+    """Return ``t.regime3_rationed(slack)`` once per process (forked workers share it)."""
+    key = (id(t), int(slack))
+    if key not in _RATIONED:
+        # The tables are kept with their rationing: alive, their id cannot be reused.
+        _RATIONED[key] = (t, t.regime3_rationed(int(slack)))
+    return _RATIONED[key][1]
 
 
 def shared_cost(scenario: Scenario, seed: int = 0):
@@ -384,6 +396,9 @@ class ScheduleEnv(gym.Env):
         self.masking = bool(self.cfg['masking'])
         self.star_visits = int(self.cfg.get('star_visits', 0))
         self.new_stars_first = bool(self.cfg.get('new_stars_first', False))
+        self._rationed = (shared_rationing(tables, int(round(
+            60 * float(self.cfg.get('ration_regime3_slack_min', 30)))) // scenario.step)
+            if self.cfg.get('ration_regime3', False) else None)
         self.skip_idle = bool(self.cfg['skip_idle'])
         self.auto_wait = bool(self.cfg['auto_wait_forced']) and self.masking
         self.invalid_action = str(self.cfg['invalid_action'])
@@ -502,8 +517,12 @@ class ScheduleEnv(gym.Env):
         visits = cfg.get('star_visits', 0)
         if isinstance(visits, bool) or not isinstance(visits, int) or visits < 0:
             bad.append(f'star_visits={visits!r} (an integer >= 0; 0: no cap)')
-        if not isinstance(cfg.get('new_stars_first', False), bool):
-            bad.append(f"new_stars_first={cfg.get('new_stars_first')!r} (true | false)")
+        for name in ('new_stars_first', 'ration_regime3'):
+            if not isinstance(cfg.get(name, False), bool):
+                bad.append(f'{name}={cfg.get(name)!r} (true | false)')
+        slack = cfg.get('ration_regime3_slack_min', 30)
+        if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not slack >= 0:
+            bad.append(f'ration_regime3_slack_min={slack!r} (minutes, >= 0)')
         seeds = cfg.get('cost_seeds')
         if not isinstance(seeds, (list, tuple)) or not all(
                 isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
@@ -621,9 +640,13 @@ class ScheduleEnv(gym.Env):
     def _offered(self, allowed: np.ndarray) -> np.ndarray:
         """Return the builder's mask less the stars at their visit cap (``star_visits``, ours).
 
+        With ``ration_regime3``, also less the star starts that rationing takes away.
+
         Not a constraint of the paper, so the validator does not check it: a policy choice
         that a new star is worth more than a repeat (docs/drl.md).
         """
+        if self._rationed is not None and self.builder.cell < self.n_cells:
+            allowed = allowed & self._rationed[self.builder.cell]
         if not self.star_visits:
             return allowed
         return allowed & ~(self.is_star & (self.builder.executed >= self.star_visits))
@@ -993,4 +1016,5 @@ register()
 
 __all__ = ['CHANCE_KINDS', 'ENV_ID', 'ScheduleEnv', 'alpha', 'deep_merge', 'env_config',
            'load_training_config', 'n_ground_truths', 'observations_of', 'prepared_problem',
-           'register', 'register_problem', 'shared_chances', 'shared_cost', 'shared_problem']
+           'register', 'register_problem', 'shared_chances', 'shared_cost', 'shared_problem',
+           'shared_rationing']

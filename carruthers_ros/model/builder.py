@@ -50,7 +50,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, ActivityBlock
+from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR, ActivityBlock
 from .rules import DAY
 from .scenario import Scenario
 from .schedule import CHANNELS, EARTH, Schedule, schedule_of
@@ -211,13 +211,36 @@ class MaskTables:
         POWER-3's daily budget, one in Regime 3 POWER-4's 4-week budget: the budgets bound how
         many distinct stars a schedule holds.
         """
-        n, target = self.n_cells, self.target_index[b]
-        starts = np.arange(n)
-        a, e = starts + self.first[b], starts + self.end[b]
-        n2 = (self.cum[2][target][e].astype(np.int32) - self.cum[2][target][a]) & 0xFFFF
-        n3 = (self.cum[3][target][e].astype(np.int32) - self.cum[3][target][a]) & 0xFFFF
+        n2, n3 = self.span_cells_in(b, 2), self.span_cells_in(b, 3)
         ok = self.static_ok[:, b]
         return ok & (n2 == 0) & (n3 == 0), ok & (n3 == 0), ok
+
+    def span_cells_in(self, b: int, k: int) -> np.ndarray:
+        """Return, per start cell, how many cells of block ``b``'s span lie in Regime ``k``."""
+        target = self.target_index[b]
+        starts = np.arange(self.n_cells)
+        a, e = starts + self.first[b], starts + self.end[b]
+        return (self.cum[k][target][e].astype(np.int32) - self.cum[k][target][a]) & 0xFFFF
+
+    def regime3_rationed(self, slack: int) -> np.ndarray:
+        """Return the (start cell, block) starts left when Regime 3 is rationed (issue #17).
+
+        POWER-4 allows 12 h of Regime-3 imaging per 4-week block, enough for a dozen of the
+        stars that can only be had in Regime 3, if nothing else spends it. A star with a
+        static start whose span stays out of Regime 3 keeps only such starts; a star without
+        one keeps the starts whose span holds at most ``slack`` cells of Regime 3 more than its
+        cheapest. Other blocks keep every start. A policy choice, not a constraint: the
+        validator does not check it.
+        """
+        out = self.static_ok.copy()
+        for b in np.flatnonzero(np.array(self.kind) == STAR):
+            ok = self.static_ok[:, b]
+            if not ok.any():
+                continue
+            n3 = self.span_cells_in(b, 3)
+            outside = ok & (n3 == 0)
+            out[:, b] = outside if outside.any() else ok & (n3 <= n3[ok].min() + slack)
+        return out
 
 
 class ScheduleBuilder:

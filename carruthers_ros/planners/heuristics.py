@@ -161,6 +161,9 @@ class HeuristicPlanner:
                     if len(where):
                         last[k, b] = where[-1]
             self.last_cheaper_start = last
+        self.rationed = (self.tables.regime3_rationed(
+            int(round(60 * self.star_budget.ration_slack_min)) // scenario.step)
+            if self.star_budget.ration_regime3 else None)
 
     # ------------------------------------------------------------ one pass
     def _pass(self, variant: int, reservations: Dict[int, int]) -> ScheduleBuilder:
@@ -269,6 +272,8 @@ class HeuristicPlanner:
             stars = stars[builder.executed[stars] < self.star_budget.visits]
         if len(stars) and self.star_budget.save_regimes:
             stars = self._regime_savers(c, stars)
+        if len(stars) and self.rationed is not None:
+            stars = stars[self.rationed[c, stars]]
         if self.star_budget.new_first and (builder.executed[stars] == 0).any():
             stars = stars[builder.executed[stars] == 0]      # a repeat only without a new star
         if len(stars) and self.star_budget.active:

@@ -53,6 +53,9 @@ class StarBudget:
         than at most Regime 2) while the star still has a later static start that is not, so
         the POWER-3/4 budgets go to the stars that have no cheaper chance.
     :param new_first: offer a repeat only where no star not yet observed is a candidate.
+    :param ration_regime3: POWER-4's Regime-3 budget only for the stars without a start
+        outside Regime 3, at starts within ``ration_slack_min`` minutes of Regime 3 of their
+        cheapest (`MaskTables.regime3_rationed`).
     """
 
     fraction: float = 1.0
@@ -62,6 +65,8 @@ class StarBudget:
     visits: int = 0
     save_regimes: bool = False
     new_first: bool = False
+    ration_regime3: bool = False
+    ration_slack_min: float = 30.0
 
     def __post_init__(self):
         if not self.fraction > 0:
@@ -74,7 +79,10 @@ class StarBudget:
             raise ValueError(f'star_budget.slack must be >= 0, got {self.slack!r}')
         if isinstance(self.visits, bool) or not isinstance(self.visits, int) or self.visits < 0:
             raise ValueError(f'star_budget.visits must be an integer >= 0, got {self.visits!r}')
-        for name in ('save_regimes', 'new_first'):
+        if not self.ration_slack_min >= 0:
+            raise ValueError('star_budget.ration_slack_min must be >= 0, got '
+                             f'{self.ration_slack_min!r}')
+        for name in ('save_regimes', 'new_first', 'ration_regime3'):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f'star_budget.{name} must be true or false, got '
                                  f'{getattr(self, name)!r}')
@@ -100,7 +108,8 @@ class StarBudget:
     @classmethod
     def from_mapping(cls, cfg: Optional[Mapping[str, Any]]) -> 'StarBudget':
         cfg = dict(cfg or {})
-        known = {'fraction', 'pacing', 'slack', 'rank', 'visits', 'save_regimes', 'new_first'}
+        known = {'fraction', 'pacing', 'slack', 'rank', 'visits', 'save_regimes', 'new_first',
+                 'ration_regime3', 'ration_slack_min'}
         unknown = set(cfg) - known
         if unknown:
             raise ValueError(f'star_budget: unknown keys {sorted(unknown)} '
@@ -110,7 +119,8 @@ class StarBudget:
             visits = int(visits)
         return cls(float(cfg.get('fraction', 1.0)), str(cfg.get('pacing', 'none')),
                    float(cfg.get('slack', 0.05)), str(cfg.get('rank', 'gain')), visits,
-                   cfg.get('save_regimes', False), cfg.get('new_first', False))
+                   cfg.get('save_regimes', False), cfg.get('new_first', False),
+                   cfg.get('ration_regime3', False), float(cfg.get('ration_slack_min', 30.0)))
 
     @classmethod
     def from_config(cls, path: Union[str, Path, None] = None) -> 'StarBudget':
