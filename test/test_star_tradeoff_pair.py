@@ -79,3 +79,40 @@ def test_regimes_counts_star_blocks_by_the_worst_regime_of_their_span(
     assert f'p: star blocks by the worst regime of their span: {counts};' in out
     stars = {small_scenario.blocks[b].target for b, _ in placements}
     assert f'; {len(stars)} stars;' in out
+
+
+
+def test_choose_variant_takes_the_lowest_selection_j_and_feasible_first(monkeypatch):
+    """Heuristic variants are chosen on the selection seeds, as the DRL's rollouts are."""
+    from types import SimpleNamespace
+
+    import carruthers_ros.model.schedule as schedule
+
+    class Cost:
+        def __init__(self, bias):
+            self.bias = bias
+
+        def observations_from_images(self, images):
+            return images
+
+        def J(self, images):
+            return images[0] + self.bias
+
+    class Planner:
+        scenario = None
+        # variant: (its J on the selection seeds before their bias, feasible)
+        table = {0: (3.0, True), 1: (1.0, False), 2: (2.0, True), 3: (2.5, True)}
+
+        def plan_variant(self, v):
+            j, ok = self.table[v]
+            return SimpleNamespace(variant=v, feasible=ok, placements=[j])
+
+        def plan(self, variants):
+            return self.plan_variant(0)
+
+    monkeypatch.setattr(schedule, 'schedule_of',
+                        lambda scenario, placements: SimpleNamespace(images=placements))
+    select = [Cost(0.0), Cost(0.1)]
+    assert star_tradeoff.choose_variant(Planner(), 4, select).variant == 2
+    assert star_tradeoff.choose_variant(Planner(), 2, select).variant == 0
+    assert star_tradeoff.choose_variant(Planner(), 1, select).variant == 0
