@@ -327,6 +327,8 @@ def do_render(opt) -> None:
                   or '-')
         if r.get('new_first') or (r.get('env_overrides') or {}).get('new_stars_first'):
             visits = f'{visits}, new first'
+        if r.get('ration_regime3') or (r.get('env_overrides') or {}).get('ration_regime3'):
+            visits = f'{visits}, Regime 3 rationed'
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
                      f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | '
                      f'{r["pct_time_on_stars"]:.1f} | '

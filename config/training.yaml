@@ -37,6 +37,8 @@ env:
                                # only for the stars that have no start outside it, at their
                                # cheapest starts (within ration_regime3_slack_min of Regime 3)
   ration_regime3_slack_min: 30
+  star_budget: null            # ours (issue #17): time on stars as a mask, as the heuristics'
+                               # star_budget counts it ({fraction, pacing, slack}; null: none)
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
                                # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month

@@ -699,3 +699,38 @@ def test_ration_regime3_masks_exactly_the_rationed_star_starts(problem):
     for bad in ({'ration_regime3': 'yes'}, {'ration_regime3_slack_min': -1}):
         with pytest.raises(ValueError, match='ration_regime3'):
             make(problem, **bad)
+
+
+def test_star_budget_masks_exactly_the_star_blocks_that_would_go_over_it(problem):
+    """Issue #17: env.star_budget (ours), time on stars as a mask, counted as StarBudget does."""
+    scenario, tables = problem
+    budget = {'fraction': 0.3, 'pacing': 'linear', 'slack': 0.02}
+    env = make(problem, star_budget=budget)
+    plain = make(problem)
+    rng = np.random.default_rng(11)
+    env.reset(seed=11)
+    plain.reset(seed=11)
+    span = np.array([b.duration - b.first_image_offset if b.kind == 'star' else 0
+                     for b in scenario.blocks])
+    used, removed = 0, 0
+    done = False
+    while not done:
+        mask = env.action_masks()
+        plain.builder = env.builder
+        plain._refresh_mask()
+        other = plain.action_masks()
+        c = env.builder.cell
+        ends = (c + tables.end) * scenario.step
+        room = np.minimum(0.3 * scenario.horizon, 0.3 * ends + 0.02 * scenario.horizon) - used
+        expected = other[:env.n_blocks] & ~(env.is_star & (span > room))
+        np.testing.assert_array_equal(mask[:env.n_blocks], expected)
+        removed += int((other[:env.n_blocks] & ~expected).sum())
+        stars = np.flatnonzero(mask[:env.n_blocks] & env.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        used += int(span[a]) if a < env.n_blocks else 0
+        _, _, done, _, _ = env.step(a)
+    assert removed, 'the budget never bound: the test proves nothing'
+    assert used <= 0.3 * scenario.horizon
+    for bad in ({'fraction': 0}, {'fraction': 0.5, 'visits': 2}, 'half'):
+        with pytest.raises(ValueError, match='star_budget'):
+            make(problem, star_budget=bad)

@@ -29,7 +29,9 @@ and possible it is the only action allowed (do-nothing then masked too). With
 that many times in the episode is masked as well; with ``new_stars_first`` (ours, off by
 default) a repeat is masked while some star not yet observed is allowed; with
 ``ration_regime3`` (ours, off by default) a star block may enter Regime 3 only if its star
-has no start outside it, and then only near its cheapest (`MaskTables.regime3_rationed`).
+has no start outside it, and then only near its cheapest (`MaskTables.regime3_rationed`). With
+``star_budget`` (ours, none by default) a star block that would take time on stars over the
+budget (`planners.star_budget.StarBudget`, as the heuristics count it) is masked.
 
 ## Action Space
 
@@ -157,6 +159,7 @@ from carruthers_ros.model.paths import find_data_file
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
 from carruthers_ros.model.schedule import CHANNELS, Schedule
+from carruthers_ros.planners.star_budget import StarBudget
 
 ENV_ID = 'carruthers/ScheduleEnv-v0'
 # The regime classes of a star block's remaining chances (observation.chances).
@@ -396,6 +399,8 @@ class ScheduleEnv(gym.Env):
         self.masking = bool(self.cfg['masking'])
         self.star_visits = int(self.cfg.get('star_visits', 0))
         self.new_stars_first = bool(self.cfg.get('new_stars_first', False))
+        budget = self.cfg.get('star_budget')
+        self.star_budget = StarBudget.from_mapping(budget) if budget else None
         self._rationed = (shared_rationing(tables, int(round(
             60 * float(self.cfg.get('ration_regime3_slack_min', 30)))) // scenario.step)
             if self.cfg.get('ration_regime3', False) else None)
@@ -520,6 +525,15 @@ class ScheduleEnv(gym.Env):
         for name in ('new_stars_first', 'ration_regime3'):
             if not isinstance(cfg.get(name, False), bool):
                 bad.append(f'{name}={cfg.get(name)!r} (true | false)')
+        budget = cfg.get('star_budget')
+        if budget:
+            if not isinstance(budget, dict) or set(budget) - {'fraction', 'pacing', 'slack'}:
+                bad.append(f'star_budget={budget!r} (fraction, pacing, slack)')
+            else:
+                try:
+                    StarBudget.from_mapping(budget)
+                except ValueError as exc:
+                    bad.append(str(exc))
         slack = cfg.get('ration_regime3_slack_min', 30)
         if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not slack >= 0:
             bad.append(f'ration_regime3_slack_min={slack!r} (minutes, >= 0)')
@@ -640,13 +654,19 @@ class ScheduleEnv(gym.Env):
     def _offered(self, allowed: np.ndarray) -> np.ndarray:
         """Return the builder's mask less the stars at their visit cap (``star_visits``, ours).
 
-        With ``ration_regime3``, also less the star starts that rationing takes away.
+        With ``ration_regime3``, also less the star starts that rationing takes away; with
+        ``star_budget``, less the star blocks that would take time on stars over it.
 
         Not a constraint of the paper, so the validator does not check it: a policy choice
         that a new star is worth more than a repeat (docs/drl.md).
         """
         if self._rationed is not None and self.builder.cell < self.n_cells:
             allowed = allowed & self._rationed[self.builder.cell]
+        if self.star_budget is not None and self.star_budget.active:
+            # Time on stars as a mask (issue #17): as the heuristics' StarBudget counts it.
+            ends = (self.builder.cell + self.tables.end) * self.step_s
+            room = self.star_budget.allowed_s(ends, self.scenario.horizon) - self._star_used_s
+            allowed = allowed & ~(self.is_star & (self.star_span_s > room))
         if not self.star_visits:
             return allowed
         return allowed & ~(self.is_star & (self.builder.executed >= self.star_visits))
@@ -721,6 +741,7 @@ class ScheduleEnv(gym.Env):
         # one row per star keeps its parsing short.
         self._star_secs: Dict[Tuple[str, str], Dict[str, int]] = {}
         self._n_star_blocks = 0
+        self._star_used_s = 0
         if self._dense_items is not None:
             self._dense = self.cost.dense_seconds()
         self._last_j: Optional[float] = None
@@ -809,6 +830,7 @@ class ScheduleEnv(gym.Env):
                 for ci, k, seconds in self._dense_items[a]:
                     self._dense[ci, k] += seconds
             self._n_star_blocks += 1
+            self._star_used_s += int(self.star_span_s[a])
             reward -= self.star_second * self.star_span_s[a]
             if self._oed_cost is not None:
                 for (ch, flt), target, seconds in self.star_items[a]:
