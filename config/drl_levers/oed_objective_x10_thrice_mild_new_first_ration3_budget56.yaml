@@ -1,0 +1,36 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+#
+# Issue #17 lever: the two-month three-visit, new-stars-first mild lever with Regime 3
+# rationed (oed_objective_x10_thrice_mild_new_first_ration3.yaml), and time on stars as a
+# mask: a star block that would take it over 56.5 % of the horizon (paced linearly, 5 %
+# slack, as the heuristics' star_budget) is masked. 56.5 % is just under 0.85x the best other
+# two-month planner's 66.8 % (A-optimal, at most 3 visits, new first).
+star_visits: 3
+new_stars_first: true
+ration_regime3: true
+ration_regime3_slack_min: 30
+star_budget:
+  fraction: 0.565
+  pacing: linear
+  slack: 0.05
+reward:
+  partial:
+    scale: 0.0
+  star_second: 1.0e-5
+  oed_potential:
+    scale: 2000.0
+    gamma: 1.0
+    criterion: log_a
+    a_cap: 1.0
