@@ -156,6 +156,8 @@ def do_heuristics(opt, scorer: Scorer) -> None:
                                  + (', saving regime budgets' if opt.save_regimes else '')
                                  + (', new stars first' if opt.new_first else '')
                                  + (', Regime 3 rationed' if opt.ration_regime3 else '')
+                                 + (f', best of {opt.variants} variants on seeds {opt.select}'
+                                    if opt.variants > 1 else '')
                                  + ')', r.placements,
                                  {'budget': f, 'pacing': pacing, 'slack': budget.slack,
                                   'rank': opt.rank, 'visits': visits,
@@ -338,7 +340,7 @@ def do_render(opt) -> None:
         x0 = 0.85 * best['pct_time_on_stars']
         lines += ['', f'**Target** (issue #17): held-out J at most the best other planner\'s, '
                   f'{best["J_mean"]:.3f} ({best["label"]}), at most 0.85x its time on stars, '
-                  f'{x0:.1f} %. DRL points against it, paired:', '',
+                  f'{x0:.2f} %. DRL points against it, paired:', '',
                   '| DRL point | J - best other | 95 % interval | % time on stars | meets it |',
                   '|---|---|---|---|---|']
         for r in (r for r in pts if r['planner'] == 'drl'):
@@ -451,32 +453,48 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                 color='tab:red', linestyle='none')
         ax.annotate(str(n), (r['pct_time_on_stars'], y), textcoords='offset points',
                     xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
-        key.append(f'{n:2d}  {r["label"].replace("DRL ", "")}  '
+        name = r['label'].replace('DRL ', '').replace('oed_objective_x10+', 'x10+')
+        key.append(f'{n:2d}  {name}  '
                    f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
-    near = [r for r in drl if 66 <= r['pct_time_on_stars'] <= 74 and r['J_mean'] < 11.7]
-    if len(near) > 3:                            # the crowd at 66-74 %, enlarged
-        ins = ax.inset_axes([0.63, 0.60, 0.35, 0.37])   # the upper right: only triangles there
+    best = best_other(every)
+    if best is not None:
+        # The target's corner, enlarged: the points that decide it crowd there.
+        x0, jb = 0.85 * best['pct_time_on_stars'], best['J_mean']
+        xlim = (x0 - 8, best['pct_time_on_stars'] + 2)
+        ylim = (jb - 0.04, jb + 0.06)
+        ins = ax.inset_axes([0.56, 0.58, 0.42, 0.40])
         for planner, color in (('a_optimal', 'tab:blue'), ('d_optimal', 'tab:orange'),
                                ('cpsat', 'tab:green')):
-            sel = sorted((r for r in pts if r['planner'] == planner
-                          and r.get('rank', 'gain') == 'gain'
-                          and (r.get('pacing') in ('linear', None)
-                               or r.get('budget') == 1.0)),
-                         key=lambda r: r['pct_time_on_stars'])   # the paced curves
-            ins.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], '-o',
+            sel = sorted((r for r in every if r['planner'] == planner
+                          and xlim[0] <= r['pct_time_on_stars'] <= xlim[1]
+                          and ylim[0] <= r['J_mean'] <= ylim[1]),
+                         key=lambda r: r['pct_time_on_stars'])
+            ins.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], 'o',
                      color=color, ms=3)
+        ins.fill_between([xlim[0], x0], ylim[0], jb, color='tab:green', alpha=0.12, lw=0)
+        ins.plot(best['pct_time_on_stars'], jb, 'o', mfc='none', mec='black', ms=9)
+        ins.annotate('best other', (best['pct_time_on_stars'], jb), fontsize=6,
+                     textcoords='offset points', xytext=(-30, -12))
         for n, r in enumerate(drl, 1):
-            if r in near:
+            if xlim[0] <= r['pct_time_on_stars'] <= xlim[1] and ylim[0] <= r['J_mean'] <= ylim[1]:
                 ins.plot(r['pct_time_on_stars'], r['J_mean'], marker='*', ms=9,
                          color='tab:red', linestyle='none')
                 ins.annotate(str(n), (r['pct_time_on_stars'], r['J_mean']), fontsize=6,
                              textcoords='offset points', xytext=(3, 3), color='tab:red')
-        lo = min(r['J_mean'] for r in near) - 0.08
-        ins.set_xlim(66, 74)
-        ins.set_ylim(lo, max(r['J_mean'] for r in near) + 0.015)
+                if r['J_mean'] <= jb and r['pct_time_on_stars'] <= x0:
+                    ins.plot(r['pct_time_on_stars'], r['J_mean'], 'o', mfc='none',
+                             mec='tab:green', ms=14, mew=2)
+        ins.set_xlim(*xlim)
+        ins.set_ylim(*ylim)
+        ins.set_title('the target corner (green: the target; ringed: a DRL point in it)',
+                      fontsize=6.5)
         ins.tick_params(labelsize=6)
         ins.grid(alpha=0.3)
         ax.indicate_inset_zoom(ins, edgecolor='gray')
+        # The list names the points near the target; the table has every one.
+        key = [k for k, r in zip(key, drl) if r['J_mean'] <= jb + 0.06]
+        key.append(f'({len(drl) - len(key)} more above J {jb + 0.06:.3f}: '
+                   'bench/star_tradeoff*.md)')
     if key:
         fig.text(0.66, 0.93, f'DRL points (J, % on stars; a triangle: J above {top:.2f})\n'
                  + '\n'.join(key), fontsize=6.5, va='top', ha='left', family='monospace',
@@ -486,7 +504,6 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                 label='DRL (best of 50 on selection seeds)')
     if any(not r['feasible'] for r in pts):
         ax.plot([], [], 'x', color='black', ms=8, linestyle='none', label='infeasible')
-    best = best_other(every)
     if best is not None:                         # issue #17's must-show: J <= the best other
         x0 = 0.85 * best['pct_time_on_stars']    # planner's at <= 0.85x its time on stars
         lo = floor['J_mean'] if floor else best['J_mean'] - 0.2
@@ -499,8 +516,15 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     ax.set_ylim(top=min(TOP_J, max(r['J_mean'] for r in pts)) + 0.03)
     ax.set_xlabel('% of the horizon on stars (first image to last image end per block)')
     ax.set_ylabel('held-out J (mean over noise seeds 1-40)')
-    ax.set_title('Held-out J against time on stars, '
-                 + {'one_month': 'one month', 'two_month': 'two months'}.get(horizon, horizon))
+    title = ('Held-out J against time on stars, '
+             + {'one_month': 'one month', 'two_month': 'two months'}.get(horizon, horizon))
+    if best is not None:
+        x0, jb = 0.85 * best['pct_time_on_stars'], best['J_mean']
+        met = [n for n, r in enumerate(drl, 1)
+               if r['J_mean'] <= jb and r['pct_time_on_stars'] <= x0]
+        title += (f': target met by DRL point {", ".join(map(str, met))}' if met
+                  else ': target not met')
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))
     fig.subplots_adjust(left=0.06, right=0.64, top=0.93, bottom=0.1)
