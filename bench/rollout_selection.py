@@ -23,7 +23,7 @@ on the first 10, 20 or all selection seeds, from the first 10, 25 or all rollout
 on star time (the choice may look at the schedule, never at the reporting seeds), and the
 best rollout by the reporting seeds themselves. That last one is no valid choice (it reads the
 seeds it is scored on); it is the headroom a better selector could at most reach.
-Output: runs/bench/tradeoff/selection/<label>[_<horizon>].json.
+Output: runs/bench/selection/<label>[_<horizon>].json.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT))
 from bench.common import short_commit  # noqa: E402
 from bench.paired_j import interval, parse_seeds  # noqa: E402
 
-OUT = ROOT / 'runs' / 'bench' / 'tradeoff' / 'selection'
+OUT = ROOT / 'runs' / 'bench' / 'selection'
 
 
 def score_rollouts(horizon: str, model: str, episodes: int, rollout_seed: int,
