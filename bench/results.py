@@ -711,8 +711,10 @@ def star_time_section(horizons: List[str]) -> List[str]:
              'From `bench/star_tradeoff.py` (its own runs and commands, listed in '
              '[bench/star_tradeoff.md](../bench/star_tradeoff.md) with the picture): every '
              'planner with star-time budgets and visit caps, the DRL levers, held-out J over '
-             'noise seeds 1-40, the DRL\'s schedule chosen on selection seeds 100-109. The '
-             'target: J at most the best other planner\'s, at most 0.85x its time on stars.', '']
+             'noise seeds 1-40, the DRL\'s schedule chosen on selection seeds 100-109 '
+             '(100-139 where a label ends in sel40; a heuristic\'s variants on them where its '
+             'label says so). The target: J at most the best other planner\'s, at most 0.85x '
+             'its time on stars.', '']
     for horizon in horizons:
         pts = load_points(horizon)
         best = best_other(pts)
@@ -727,9 +729,15 @@ def star_time_section(horizons: List[str]) -> List[str]:
         if within:
             rows.append((f'DRL, lowest J at <= {x0:.1f} % on stars',
                          min(within, key=lambda r: r['J_mean'])))
-        met = any(r['J_mean'] <= best['J_mean'] for r in within)
+        met = [r for r in within if r['J_mean'] <= best['J_mean']]
+        verdict = 'not met'
+        if met:
+            d = [a - b for a, b in zip(met[0]['J'], best['J'])]
+            # Met as the issue words it; a paired interval that spans zero makes it a tie.
+            verdict = ('met' if -statistics.mean(d) > interval(d)
+                       else 'met, but a tie in J within its 95 % interval')
         lines += [f'{horizon.replace("_", " ")}: target J <= {best["J_mean"]:.3f} at <= '
-                  f'{x0:.1f} % on stars: **{"met" if met else "not met"}**.', '',
+                  f'{x0:.2f} % on stars: **{verdict}**.', '',
                   '| point | schedule | held-out J | J - best other (95 %) | % time on stars '
                   '| # stars |', '|---|---|---|---|---|---|']
         for name, r in rows:

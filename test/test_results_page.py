@@ -74,3 +74,24 @@ def test_page_reports_seeds_and_the_cost_seed_pool(results, tmp_path):
     assert ('Over the 2 training seeds of the default one-month scenario (0, 1): 99/100 rollouts '
             'feasible; best J 11.550 to 11.700; held-out J of the chosen schedule 11.800 to '
             '11.900.') in text
+
+
+def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
+    """Issue #17's verdict: met, met but a tie within the paired interval, or not met."""
+    from bench import star_tradeoff
+
+    def point(key, planner, j, pct):
+        return {'key': key, 'planner': planner, 'label': key, 'J': list(j), 'J_mean':
+                sum(j) / len(j), 'pct_time_on_stars': pct, 'feasible': True, 'stars': 100}
+
+    best = point('a_optimal', 'a_optimal', [11.50, 11.60, 11.55, 11.45], 70.0)
+    cases = {
+        'not met': point('drl', 'drl', [11.51, 11.61, 11.56, 11.46], 55.0),
+        'met, but a tie': point('drl', 'drl', [11.49, 11.62, 11.54, 11.44], 55.0),
+        '**met**': point('drl', 'drl', [11.40, 11.50, 11.46, 11.36], 55.0),
+    }
+    for verdict, drl_point in cases.items():
+        monkeypatch.setattr(star_tradeoff, 'load_points', lambda h, p=drl_point: [best, p])
+        text = '\n'.join(results.star_time_section(['one_month']))
+        assert verdict in text, text
+        assert 'at <= 59.50 % on stars' in text
