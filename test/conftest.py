@@ -33,7 +33,7 @@ if 'ROS_HOME' not in os.environ:
 
 def pytest_configure(config):
     config.addinivalue_line(
-        'markers', 'slow: over about 2 s here (node sets, training, rollouts, full-horizon '
+        'markers', 'slow: over about 1 s here (node sets, training, rollouts, full-horizon '
         'planning, the linters); make test-fast runs the rest')
 
 

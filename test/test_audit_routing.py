@@ -396,6 +396,7 @@ def test_the_record_has_the_policy_the_cycle_finished_with(replan, capsys):
     assert 'previous file rec_1.mcap, previous cycle 1 in rec_1.mcap' in out
 
 
+@pytest.mark.slow
 def test_review_flags_the_near_term_first_and_writes_the_diff_and_the_overlay(replan, capsys,
                                                                             tmp_path):
     f, first, second = replan

@@ -77,6 +77,7 @@ def test_worker_reports_a_bad_request_as_an_error():
     assert not worker.busy
 
 
+@pytest.mark.slow
 def test_worker_cancels_a_cycle_in_flight():
     worker = PlanningWorker()
     worker.start(request(end_utc='2025-12-10T00:00:00Z', variants=5))

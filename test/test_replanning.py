@@ -185,6 +185,7 @@ def test_an_unchanged_plan_is_kept_block_for_block(small_scenario):
     assert not result.dropped
 
 
+@pytest.mark.slow
 def test_the_builder_drops_a_kept_block_a_blackout_covers_and_adds_nothing_before_the_freeze(
         small_scenario):
     tables = MaskTables(small_scenario)

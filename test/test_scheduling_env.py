@@ -645,6 +645,13 @@ def test_new_stars_first_masks_repeats_only_while_a_new_star_is_allowed(problem)
         make(problem, new_stars_first='yes')
 
 
+def allowed_without_the_rule(plain, env):
+    """Return what ``plain`` (the env without the rule under test) allows in ``env``'s state."""
+    plain.builder = env.builder
+    plain._refresh_mask()
+    return plain.action_masks()
+
+
 def test_regime3_rationing_keeps_regime3_for_the_stars_that_need_it(problem):
     """Issue #17: MaskTables.regime3_rationed, checked against the regimes read cell by cell."""
     scenario, tables = problem
@@ -660,9 +667,12 @@ def test_regime3_rationing_keeps_regime3_for_the_stars_that_need_it(problem):
         starts = np.flatnonzero(tables.static_ok[:, b])
         if not len(starts):
             continue
-        target = tables.target_index[b]
-        in3 = np.array([int((regime[target, s + tables.first[b]:s + tables.end[b]] == 3).sum())
-                        for s in starts])
+        # Regime-3 cells of each start's span (first image to end), by a sliding window.
+        row = np.concatenate((regime[tables.target_index[b]] == 3,
+                              np.zeros(tables.end[b], dtype=bool)))
+        width = int(tables.end[b] - tables.first[b])
+        windows = np.lib.stride_tricks.sliding_window_view(row, width).sum(axis=1)
+        in3 = windows[starts + tables.first[b]]
         kept = rationed[starts, b]
         if (in3 == 0).any():
             kinds['outside'] += 1
@@ -686,9 +696,7 @@ def test_ration_regime3_masks_exactly_the_rationed_star_starts(problem):
     done = False
     while not done:
         mask = env.action_masks()
-        plain.builder = env.builder
-        plain._refresh_mask()
-        other = plain.action_masks()
+        other = allowed_without_the_rule(plain, env)
         stars = env.is_star
         c = env.builder.cell
         expected = other[:env.n_blocks] & (rationed[c] | ~stars)
@@ -716,9 +724,7 @@ def test_star_budget_masks_exactly_the_star_blocks_that_would_go_over_it(problem
     done = False
     while not done:
         mask = env.action_masks()
-        plain.builder = env.builder
-        plain._refresh_mask()
-        other = plain.action_masks()
+        other = allowed_without_the_rule(plain, env)
         c = env.builder.cell
         ends = (c + tables.end) * scenario.step
         room = np.minimum(0.3 * scenario.horizon, 0.3 * ends + 0.02 * scenario.horizon) - used
