@@ -655,8 +655,8 @@ def allowed_without_the_rule(plain, env):
 def test_regime3_rationing_keeps_regime3_for_the_stars_that_need_it(problem):
     """Issue #17: MaskTables.regime3_rationed, checked against the regimes read cell by cell."""
     scenario, tables = problem
-    slack = 60
-    rationed = tables.regime3_rationed(slack)
+    slack = 60                                       # cells
+    rationed = tables.regime3_rationed(slack * scenario.step)
     regime = scenario.regimes.regime
     assert rationed.shape == tables.static_ok.shape
     assert not (rationed & ~tables.static_ok).any(), 'rationing only takes starts away'
@@ -688,7 +688,7 @@ def test_ration_regime3_masks_exactly_the_rationed_star_starts(problem):
     scenario, tables = problem
     env = make(problem, ration_regime3=True, ration_regime3_slack_min=30)
     plain = make(problem)
-    rationed = tables.regime3_rationed(30 * 60 // scenario.step)
+    rationed = tables.regime3_rationed(30 * 60)
     rng = np.random.default_rng(3)
     env.reset(seed=3)
     plain.reset(seed=3)

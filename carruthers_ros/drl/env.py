@@ -273,12 +273,12 @@ def shared_chances(t: MaskTables, grid: int) -> np.ndarray:
     return table
 
 
-def shared_rationing(t: MaskTables, slack: int) -> np.ndarray:
-    """Return ``t.regime3_rationed(slack)`` once per process (forked workers share it)."""
-    key = (id(t), int(slack))
+def shared_rationing(t: MaskTables, slack_s: float) -> np.ndarray:
+    """Return ``t.regime3_rationed(slack_s)`` once per process (forked workers share it)."""
+    key = (id(t), float(slack_s))
     if key not in _RATIONED:
         # The tables are kept with their rationing: alive, their id cannot be reused.
-        _RATIONED[key] = (t, t.regime3_rationed(int(slack)))
+        _RATIONED[key] = (t, t.regime3_rationed(slack_s))
     return _RATIONED[key][1]
 
 
@@ -401,8 +401,8 @@ class ScheduleEnv(gym.Env):
         self.new_stars_first = bool(self.cfg.get('new_stars_first', False))
         budget = self.cfg.get('star_budget')
         self.star_budget = StarBudget.from_mapping(budget) if budget else None
-        self._rationed = (shared_rationing(tables, int(round(
-            60 * float(self.cfg.get('ration_regime3_slack_min', 30)))) // scenario.step)
+        self._rationed = (shared_rationing(
+            tables, 60 * float(self.cfg.get('ration_regime3_slack_min', 30)))
             if self.cfg.get('ration_regime3', False) else None)
         self.skip_idle = bool(self.cfg['skip_idle'])
         self.auto_wait = bool(self.cfg['auto_wait_forced']) and self.masking

@@ -222,16 +222,17 @@ class MaskTables:
         a, e = starts + self.first[b], starts + self.end[b]
         return (self.cum[k][target][e].astype(np.int32) - self.cum[k][target][a]) & 0xFFFF
 
-    def regime3_rationed(self, slack: int) -> np.ndarray:
+    def regime3_rationed(self, slack_s: float) -> np.ndarray:
         """Return the (start cell, block) starts left when Regime 3 is rationed (issue #17).
 
         POWER-4 allows 12 h of Regime-3 imaging per 4-week block, enough for a dozen of the
         stars that can only be had in Regime 3, if nothing else spends it. A star with a
         static start whose span stays out of Regime 3 keeps only such starts; a star without
         one keeps the starts whose span holds at most ``slack`` cells of Regime 3 more than its
-        cheapest. Other blocks keep every start. A policy choice, not a constraint: the
-        validator does not check it.
+        cheapest, ``slack_s`` seconds in cells (rounded down). Other blocks keep every start.
+        A policy choice, not a constraint: the validator does not check it.
         """
+        slack = int(round(float(slack_s))) // self.step
         out = self.static_ok.copy()
         for b in np.flatnonzero(np.array(self.kind) == STAR):
             ok = self.static_ok[:, b]

@@ -161,9 +161,8 @@ class HeuristicPlanner:
                     if len(where):
                         last[k, b] = where[-1]
             self.last_cheaper_start = last
-        self.rationed = (self.tables.regime3_rationed(
-            int(round(60 * self.star_budget.ration_slack_min)) // scenario.step)
-            if self.star_budget.ration_regime3 else None)
+        self.rationed = (self.tables.regime3_rationed(60 * self.star_budget.ration_slack_min)
+                         if self.star_budget.ration_regime3 else None)
 
     # ------------------------------------------------------------ one pass
     def _pass(self, variant: int, reservations: Dict[int, int]) -> ScheduleBuilder:
