@@ -438,7 +438,9 @@ class HintAndCuts:
         p.fix_variables_to_their_hinted_value = True
         for key, value in self.config.parameters.items():
             setattr(p, key, value)
-        status = solver.Solve(self.model)
+        # A copy is solved: the search proper then solves a model no solver has seen (with
+        # repair_hint where only the placements are hinted; see _hold_cut_rounds on why).
+        status = solver.Solve(self.model.clone())
         if status in (cp.OPTIMAL, cp.FEASIBLE):
             values = [int(solver.Value(self.model.GetIntVarFromProtoIndex(n)))
                       for n in range(len(self.model.Proto().variables))]

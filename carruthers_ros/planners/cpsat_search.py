@@ -100,7 +100,9 @@ class SearchAndRepair:
         if hint_kind.startswith('placements'):
             p.repair_hint = True
         callback = _Callback(self)
-        status = solver.Solve(self.model, callback)
+        # Every solve gets its own copy of the model (0.2 s for one month): see
+        # _hold_cut_rounds for the OR-Tools abort that re-solving one model object risks.
+        status = solver.Solve(self.model.clone(), callback)
         notes = list(self.notes)
         placements, proxy, bound, name = self._first_outcome(
             solver, status, solver.StatusName(status), hint_kind, time_limit_s, notes)
@@ -170,26 +172,29 @@ class SearchAndRepair:
             rounds += 1
             self.progress(f'cpsat: the paper reading breaks {", ".join(out.report.constraints)}; '
                           f'{cuts} hold cut(s), round {rounds}')
-            # The cuts are assumptions of this solve, not constraints of the model: a later
-            # solve (another hint, another time limit) starts from the model as built.
-            self.model.ClearAssumptions()
-            self.model.AddAssumptions([self.x[i].Not() for i in sorted(self.left_out)])
-            self.model.ClearHints()
+            # Each round solves a copy of the model, with the cuts as its assumptions and the
+            # solution before as its hint: the model as built stays as it was for a later
+            # solve. Neither the same model object nor repair_hint again: OR-Tools 9.15 aborts
+            # the process (CHECK heuristics.fixed_search != nullptr, in a search worker's
+            # set-up) when a model that was solved with a hint is solved again with
+            # repair_hint; a fresh CpSolver does not prevent it (our CI, twice in a row; also
+            # google/or-tools#5025, fixed after 9.15). Without repair_hint the hint still
+            # steers the search, from the solution before.
+            model = self.model.clone()
+            model.AddAssumptions([self.x[i].Not() for i in sorted(self.left_out)])
+            model.ClearHints()
             chosen = self._chosen(out.placements)
             for i, v in enumerate(self.x):
-                self.model.AddHint(v, i in chosen and i not in self.left_out)
-            # A fresh solver for each round: OR-Tools 9.15 aborted the process (CHECK
-            # heuristics.fixed_search != nullptr) re-solving with one that had solved before,
-            # on a one-month model with the cuts as assumptions (measured, reproducible).
+                model.AddHint(v, i in chosen and i not in self.left_out)
             solver = cp.CpSolver()
             p = solver.parameters
             p.copy_from(settings)
             p.max_time_in_seconds = min(float(self.config.paper_round_s), float(time_limit_s),
                                         left)
-            p.repair_hint = True
+            p.repair_hint = False
             # The incumbents reported are those of the solve whose solution is the result.
             round_callback = _Callback(self)
-            status = solver.Solve(self.model, round_callback)
+            status = solver.Solve(model, round_callback)
             if status not in (cp.OPTIMAL, cp.FEASIBLE):
                 notes.append(f'CP-SAT found no solution with the hold cuts '
                              f'({solver.StatusName(status)}); the solution before them stays')
@@ -200,7 +205,6 @@ class SearchAndRepair:
             out.proxy = solver.ObjectiveValue() / self.scale
             out.bound = solver.BestObjectiveBound() / self.scale
             self._judge_outcome(out)
-        self.model.ClearAssumptions()
         return rounds
 
     def _grid_if_the_paper_reading_breaks(self, out: '_Outcome', full_bound: float,
