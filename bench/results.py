@@ -732,7 +732,8 @@ def star_time_section(horizons: List[str]) -> List[str]:
         met = [r for r in within if r['J_mean'] <= best['J_mean']]
         verdict = 'not met'
         if met:
-            d = [a - b for a, b in zip(met[0]['J'], best['J'])]
+            # The verdict is that of the point with the lowest J among those that meet it.
+            d = [a - b for a, b in zip(min(met, key=lambda r: r['J_mean'])['J'], best['J'])]
             # Met as the issue words it; a paired interval that spans zero makes it a tie.
             verdict = ('met' if -statistics.mean(d) > interval(d)
                        else 'met, but a tie in J within its 95 % interval')

@@ -95,3 +95,8 @@ def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
         text = '\n'.join(results.star_time_section(['one_month']))
         assert verdict in text, text
         assert 'at <= 59.50 % on stars' in text
+    # Two points meet it, the tie loaded first: the verdict is the lower-J point's.
+    tie, win = cases['met, but a tie'], dict(cases['**met**'], key='drl2', label='drl2')
+    monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, win])
+    text = '\n'.join(results.star_time_section(['one_month']))
+    assert '**met**' in text and 'a tie' not in text, text
