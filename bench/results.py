@@ -726,17 +726,15 @@ def star_time_section(horizons: List[str]) -> List[str]:
         within = [r for r in drl if r['pct_time_on_stars'] <= x0]
         rows = [('best other planner', best),
                 ('DRL, lowest J', min(drl, key=lambda r: r['J_mean']))]
-        if within:
-            rows.append((f'DRL, lowest J at <= {x0:.1f} % on stars',
-                         min(within, key=lambda r: r['J_mean'])))
-        met = [r for r in within if r['J_mean'] <= best['J_mean']]
         verdict = 'not met'
-        if met:
-            # The verdict is that of the point with the lowest J among those that meet it.
-            d = [a - b for a, b in zip(min(met, key=lambda r: r['J_mean'])['J'], best['J'])]
-            # Met as the issue words it; a paired interval that spans zero makes it a tie.
-            verdict = ('met' if -statistics.mean(d) > interval(d)
-                       else 'met, but a tie in J within its 95 % interval')
+        if within:
+            lowest = min(within, key=lambda r: r['J_mean'])
+            rows.append((f'DRL, lowest J at <= {x0:.1f} % on stars', lowest))
+            if lowest['J_mean'] <= best['J_mean']:
+                # Met as the issue words it; a paired interval that spans zero makes it a tie.
+                d = [a - b for a, b in zip(lowest['J'], best['J'])]
+                verdict = ('met' if -statistics.mean(d) > interval(d)
+                           else 'met, but a tie in J within its 95 % interval')
         lines += [f'{horizon.replace("_", " ")}: target J <= {best["J_mean"]:.3f} at <= '
                   f'{x0:.2f} % on stars: **{verdict}**.', '',
                   '| point | schedule | held-out J | J - best other (95 %) | % time on stars '
