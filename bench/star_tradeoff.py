@@ -49,6 +49,7 @@ import argparse
 import json
 import pathlib
 import sys
+import textwrap
 import time
 from typing import Dict, List, Sequence
 
@@ -62,6 +63,7 @@ from bench.paired_j import interval, parse_seeds  # noqa: E402
 
 OUT = ROOT / 'runs' / 'bench' / 'tradeoff'
 REFERENCE = 'a_optimal_b1.00_none'
+KEY_WIDTH = 68               # characters a line of the picture's DRL key holds (right margin)
 TOP_J = 11.90                # the picture's top: the few points above it sit on its edge
 DRL_ABLATION = 'drl_shipped_jprime_1.5M'         # the paper's J' reward, policies/one_month
 
@@ -454,8 +456,10 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
         ax.annotate(str(n), (r['pct_time_on_stars'], y), textcoords='offset points',
                     xytext=(5, 4 if n % 2 else -10), fontsize=7, color='tab:red')
         name = r['label'].replace('DRL ', '').replace('oed_objective_x10+', 'x10+')
-        key.append(f'{n:2d}  {name}  '
-                   f'{r["J_mean"]:.3f}, {r["pct_time_on_stars"]:.1f} %')
+        # The numbers first, the name wrapped under them: a long name ran off the page.
+        key.append(textwrap.fill(f'{n:2d}  {r["J_mean"]:.3f}, {r["pct_time_on_stars"]:4.1f} %  '
+                                 f'{name}', width=KEY_WIDTH, subsequent_indent=' ' * 4,
+                                 break_on_hyphens=False))
     best = best_other(every)
     if best is not None:
         # The target's corner, enlarged: the points that decide it crowd there.
