@@ -138,6 +138,7 @@ class Bench:
         started = time.perf_counter()
         value = fn()
         value['step_wall_s'] = time.perf_counter() - started
+        value['commit'] = _head_commit()        # the page names the code each result came from
         path.write_text(json.dumps(value, indent=1, default=float))
         log(f'{key}: done in {value["step_wall_s"]:.0f} s')
         if self.after_step is not None:
@@ -748,11 +749,40 @@ def star_time_section(horizons: List[str]) -> List[str]:
     return lines
 
 
+def _head_commit() -> str:
+    return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
+                          capture_output=True, text=True).stdout.strip() or 'unknown'
+
+
+def step_commits(runs: pathlib.Path) -> Dict[str, int]:
+    """Return how many step results each commit made ('unrecorded': before commits were kept)."""
+    counts: Dict[str, int] = {}
+    for path in sorted(runs.glob('*.json')):
+        try:
+            value = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue                            # a broken step result is reported where it is read
+        key = str(value.get('commit') or 'unrecorded') if isinstance(value, dict) else 'unrecorded'
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def _step_commits_text(bench: Bench, head: str) -> str:
+    """Name the commits the step results came from, where any is not the page's own."""
+    counts = step_commits(bench.runs)
+    if not counts or set(counts) == {head}:
+        return ''
+    made = ', '.join(f'`{c}` ({n})' if c != 'unrecorded' else f'unrecorded ({n})'
+                     for c, n in sorted(counts.items(), key=lambda kv: -kv[1]))
+    return (' The page was written at the commit above; its step results were made at '
+            f'commits {made} (unrecorded: before steps kept their commit), so a number below '
+            'is the code of its own commit, not necessarily of this one.')
+
+
 def _header_section(bench: Bench) -> List[str]:
     """Return the page's title, how and where it was made, and how to read its tables."""
     p = bench.p
-    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip() or 'unknown'
+    commit = _head_commit()
     # The page, its pictures and the step results are this command's own output: not a change
     # to the code.
     dirty = [line for line in subprocess.run(
@@ -771,7 +801,8 @@ def _header_section(bench: Bench) -> List[str]:
         + f', {p["episodes"]} rollout episodes; '
         f'heuristics best of {p["heuristic_variants"]} variant(s). Step results (JSON) are in '
         f'`{bench.runs.relative_to(ROOT) if bench.runs.is_relative_to(ROOT) else bench.runs}`; '
-        'a step marked "not run" had not finished when the page was written.',
+        'a step marked "not run" had not finished when the page was written.'
+        + _step_commits_text(bench, commit),
         '',
         'The scenario is our public-physics model of the mission (docs/scenario.md), not the '
         "paper's proprietary one, so J is comparable between our planners, not with the "

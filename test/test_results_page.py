@@ -100,3 +100,27 @@ def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
     monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, win])
     text = '\n'.join(results.star_time_section(['one_month']))
     assert '**met**' in text and 'a tie' not in text, text
+
+
+def test_header_names_the_commits_the_step_results_came_from(results, tmp_path, monkeypatch):
+    # --page-only rewrites the page at today's commit from older step results: the header
+    # must not pass them off as today's code.
+    runs = tmp_path / 'runs'
+    bench = results.Bench('full', runs, fresh=False)
+    (runs / 'heuristics_one_month.json').write_text(json.dumps(
+        {'rows': [row('heuristic-a-optimal', 11.6, 11.5)]}))
+    (runs / 'cpsat_one_month.json').write_text(json.dumps({'rows': [], 'commit': 'abc1234'}))
+    (runs / 'drl_one_month_s0.json').write_text(json.dumps(dict(drl(0, 11.5, 11.6),
+                                                                commit='abc1234')))
+    monkeypatch.setattr(results, '_head_commit', lambda: 'fff9999')
+    assert results.step_commits(runs) == {'unrecorded': 1, 'abc1234': 2}
+    header = '\n'.join(results._header_section(bench))
+    assert 'at commit `fff9999`' in header
+    assert ('its step results were made at commits `abc1234` (2), unrecorded (1)') in header
+    # A step computed now carries the commit it was computed at, and a page of only such
+    # steps says nothing more.
+    for path in runs.glob('*.json'):
+        path.unlink()
+    bench.cached('throughput', lambda: {'steps_per_s': 1.0})
+    assert json.loads((runs / 'throughput.json').read_text())['commit'] == 'fff9999'
+    assert 'its step results were made' not in '\n'.join(results._header_section(bench))
