@@ -58,6 +58,8 @@ from typing import Any, Dict, List, Optional, Tuple
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.common import short_commit  # noqa: E402
+
 # A profile may also set 'training_profile' (the profile of config/training.yaml every DRL
 # training uses; default 'small') and 'problems' (horizon -> explicit ProblemSpec bounds,
 # e.g. {'start_utc': ..., 'end_utc': ...}, instead of the named horizon): for tests.
@@ -138,7 +140,7 @@ class Bench:
         started = time.perf_counter()
         value = fn()
         value['step_wall_s'] = time.perf_counter() - started
-        value['commit'] = _head_commit()        # the page names the code each result came from
+        value['commit'] = short_commit()        # the page names the code each result came from
         path.write_text(json.dumps(value, indent=1, default=float))
         log(f'{key}: done in {value["step_wall_s"]:.0f} s')
         if self.after_step is not None:
@@ -749,11 +751,6 @@ def star_time_section(horizons: List[str]) -> List[str]:
     return lines
 
 
-def _head_commit() -> str:
-    return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
-                          capture_output=True, text=True).stdout.strip() or 'unknown'
-
-
 def step_commits(runs: pathlib.Path) -> Dict[str, int]:
     """Return how many step results each commit made ('unrecorded': before commits were kept)."""
     counts: Dict[str, int] = {}
@@ -782,7 +779,7 @@ def _step_commits_text(bench: Bench, head: str) -> str:
 def _header_section(bench: Bench) -> List[str]:
     """Return the page's title, how and where it was made, and how to read its tables."""
     p = bench.p
-    commit = _head_commit()
+    commit = short_commit()
     # The page, its pictures and the step results are this command's own output: not a change
     # to the code.
     dirty = [line for line in subprocess.run(

@@ -112,7 +112,7 @@ def test_header_names_the_commits_the_step_results_came_from(results, tmp_path, 
     (runs / 'cpsat_one_month.json').write_text(json.dumps({'rows': [], 'commit': 'abc1234'}))
     (runs / 'drl_one_month_s0.json').write_text(json.dumps(dict(drl(0, 11.5, 11.6),
                                                                 commit='abc1234')))
-    monkeypatch.setattr(results, '_head_commit', lambda: 'fff9999')
+    monkeypatch.setattr(results, 'short_commit', lambda: 'fff9999')
     assert results.step_commits(runs) == {'unrecorded': 1, 'abc1234': 2}
     header = '\n'.join(results._header_section(bench))
     assert 'at commit `fff9999`' in header
