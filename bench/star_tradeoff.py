@@ -196,7 +196,11 @@ def do_cpsat(opt, scorer: Scorer) -> None:
     cost0 = shared_cost(scorer.scenario, 0)
     for f in [float(x) for x in opt.budgets.split(',')]:
         for visits in [int(v) for v in opt.visits.split(',')]:
-            key = f'cpsat_b{f:.2f}' + (f'_v{visits}' if visits else '')
+            # The time limit is in the key (past the 60 s of the first points), so a longer
+            # or quieter solve is a point of its own, not an overwrite of the last one.
+            key = (f'cpsat_b{f:.2f}' + (f'_t{opt.cpsat_s:.0f}' if opt.cpsat_s != 60 else '')
+                   + (f'_w{opt.workers}' if opt.workers != 1 else '')
+                   + (f'_v{visits}' if visits else ''))
             if opt.skip_done and scorer.done(key):
                 continue
             r = plan_cpsat(scorer.scenario, cost0, time_limit_s=opt.cpsat_s,

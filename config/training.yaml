@@ -60,6 +60,10 @@ env:
     chances: false             # ours (issue #17): per star block, the statically possible starts
                                # left whose span is Regime 1 throughout / at most Regime 2 / any
     chance_grid_s: 600         # the clock grid those counts are kept on (memory: rows x stars x 3)
+    gains: false               # ours (issue #17): per star block, the drop in the OED state's
+                               # A-criterion it would bring now, over A (what greedy A-optimal
+                               # ranks by), log-scaled
+    gain_decades: 6            # 10^-gain_decades of A maps to 0, all of A to 1
   reward:
     do_nothing: -0.005         # paper: "a small baseline penalty whenever do-nothing is selected"
     invalid_action: -0.1       # a masked block chosen (only reachable with invalid_action: wait)

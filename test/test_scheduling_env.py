@@ -740,3 +740,43 @@ def test_star_budget_masks_exactly_the_star_blocks_that_would_go_over_it(problem
     for bad in ({'fraction': 0}, {'fraction': 0.5, 'visits': 2}, 'half'):
         with pytest.raises(ValueError, match='star_budget'):
             make(problem, star_budget=bad)
+
+
+def test_gains_are_each_star_blocks_drop_in_the_a_criterion_now(problem):
+    """Issue #17: observation.gains, checked against OED states re-built from scratch.
+
+    The env keeps the gains by Sherman-Morrison, combination by combination; here each one is
+    re-derived from `ScienceCost.oed_state(observations)` (Cholesky re-inversion) with and
+    without the block.
+    """
+    scenario, _ = problem
+    env = make(problem, observation={'gains': True, 'gain_decades': 6})
+    names = env.observation_names()
+    first = names.index(f'a_gain_{scenario.blocks[env.star_blocks[0]].block_id}')
+    assert len(names) == len(make(problem).observation_names()) + len(env.star_blocks)
+    cost = env._oed_cost
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    star_steps = checked = 0
+    while star_steps < 6:
+        seen = {key: sorted(per.items()) for key, per in env._star_secs.items()}
+        a_now = cost.oed_state(seen).a_value()
+        for i in rng.choice(len(env.star_blocks), 4, replace=False):
+            b = int(env.star_blocks[i])
+            more = {key: list(rows) for key, rows in seen.items()}
+            for key, target, seconds in env.star_items[b]:
+                more.setdefault(key, []).append((target, seconds))
+            rel = (a_now - cost.oed_state(more).a_value()) / a_now
+            expected = max(0.0, 1.0 + math.log10(max(rel, 1e-6)) / 6)
+            assert obs[first + i] == pytest.approx(expected, abs=1e-5), (b, rel)
+            checked += 1
+        mask = env.action_masks()
+        stars = np.flatnonzero(mask[:env.n_blocks] & env.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        star_steps += int(env.is_star[a]) if a < env.n_blocks else 0
+        obs, _, done, _, _ = env.step(a)
+        assert not done
+    assert checked >= 24
+    assert obs[first:].max() < 1.0, 'after the first stars no block is worth all of A'
+    with pytest.raises(ValueError, match='gain_decades'):
+        make(problem, observation={'gains': True, 'gain_decades': 0})

@@ -56,12 +56,22 @@ mask alone, ``env.guard`` off, always allows it).
 | n_blocks | execution count of each block | 1 (stars, SCI-4), days (SCI-3, SCI-5) |
 | 4 (extras) | time of day, SCI-3 done today, POWER-2 chain age, SCI-5 due | 24 h, 1, 8 h, 1 |
 | 3 per star (chances) | starts left: span all Regime 1, at most Regime 2, any | log1p(cells) |
+| 1 per star (gains) | the block's drop in the A-criterion now, over A | log10, gain_decades |
 
 The chances (ours, ``observation.chances``, off by default) say how long each star stays
 visible and at what power cost: the regime budgets bound how many distinct stars a schedule
 holds, and a star with Regime-1 starts to come need not take Regime-3 budget now. They are
 counted on a ``chance_grid_s`` grid (600 s; the next grid point at or after the clock), so
 they never count a start that has passed.
+
+The gains (ours, ``observation.gains``, off by default) are each star block's marginal
+information now: the drop in the noise-free OED state's A-criterion (prior plus the Fisher
+information of the stars so far, as the OED potential reads it) if the block were added next,
+relative to A, on a log scale that maps ``10**-gain_decades`` to 0 and 1 (all of A) to 1. A
+greedy A-optimal heuristic ranks by exactly this; with it and the clock the policy can weigh a
+star's gain against its time and the stars to come. After a star block, only the parts of the
+combinations it observed are recomputed (`OEDState.combo_drops`: Sherman-Morrison for all
+stars at once).
 
 The paper lists "time spent in Regime 1 over the last 24 hours"; the POWER-5
 slack (how long non-regime-1 pointing may still go on before the next 8 h
@@ -451,6 +461,10 @@ class ScheduleEnv(gym.Env):
                              f'multiple of the {t.step} s grid)')
         self.chance_grid //= t.step
         self._chance_table = shared_chances(t, self.chance_grid) if self.chances else None
+        self.gains = bool(obs_cfg.get('gains', False))
+        self.gain_decades = float(obs_cfg.get('gain_decades', 6.0))
+        if not self.gain_decades > 0:
+            raise ValueError(f'observation.gain_decades={self.gain_decades} (> 0)')
         n_stars = max(1, int(self.is_star.sum()))
         self.star_scale = float(obs_cfg['star_count_scale'] or n_stars)
         self.count_cap = np.ones(self.n_blocks)
@@ -484,9 +498,21 @@ class ScheduleEnv(gym.Env):
         self.pot_criterion = str(pot.get('criterion', 'log_a'))
         self.pot_cap = float(pot.get('a_cap', 0.0))
         self._oed_cost = None
-        if self.pot_scale:
+        if self.pot_scale or self.gains:
             self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
                               else shared_cost(scenario, cost_seed))
+        if self.gains:
+            # One drop_plan entry per (channel, filter); rows are positions in star_blocks.
+            row_of = {int(n): r for r, n in enumerate(self.star_blocks)}
+            items = [(row_of[int(n)], target, ch, flt, seconds) for n in self.star_blocks
+                     for (ch, flt), target, seconds in self.star_items[n]]
+            self._gain_plan = self._oed_cost.oed_state().drop_plan(items)
+            entry_of = {entry.combo: e for e, entry in enumerate(self._gain_plan)}
+            self._gain_entries_of = [
+                sorted({entry_of[ci] for ci in (self._cost_combo(ch, flt)
+                                                for (ch, flt), _, _ in self.star_items[n])
+                        if ci in entry_of})
+                for n in range(self.n_blocks)]
         self.builder = _Builder(scenario, tables)
         self._j_empty: Dict[int, float] = {}
         self._started = False
@@ -637,6 +663,8 @@ class ScheduleEnv(gym.Env):
             for n in self.star_blocks:
                 block_id = self.scenario.blocks[n].block_id
                 names += [f'{kind}_starts_left_{block_id}' for kind in CHANCE_KINDS]
+        if self.gains:
+            names += [f'a_gain_{self.scenario.blocks[n].block_id}' for n in self.star_blocks]
         return names
 
     def observation_names(self) -> List[str]:
@@ -729,6 +757,9 @@ class ScheduleEnv(gym.Env):
         if self.chances:
             row = self._chance_table[-(-c // self.chance_grid)]
             o[k:k + row.size] = row.ravel()
+            k += row.size
+        if self.gains:
+            o[k:k + self.star_blocks.size] = self._gain_features()
         np.clip(o, 0.0, 1.0, out=o)
         return o.copy()
 
@@ -756,7 +787,10 @@ class ScheduleEnv(gym.Env):
         self._decisions = 0
         if self._oed_cost is not None:
             self._oed = self._oed_cost.oed_state()
-            self._phi = self._potential()
+            self._phi = self._potential() if self.pot_scale else 0.0
+        if self.gains:
+            self._gain_parts = [np.zeros(e.rows.size) for e in self._gain_plan]
+            self._gain_dirty = set(range(len(self._gain_plan)))
         chosen = (options or {}).get('cost_seed')
         if chosen is not None or self.cost_pool:
             pool = sorted(self.cost_pool)
@@ -806,7 +840,7 @@ class ScheduleEnv(gym.Env):
         terminated = b.done
         if terminated:
             reward += self._finish(info)
-        if self._oed_cost is not None:
+        if self.pot_scale:
             reward += self._shaping()
         self._refresh_mask()
         self._returns += reward
@@ -835,6 +869,8 @@ class ScheduleEnv(gym.Env):
             if self._oed_cost is not None:
                 for (ch, flt), target, seconds in self.star_items[a]:
                     self._oed.add_rank_one(target, ch, flt, seconds)
+                if self.gains:
+                    self._gain_dirty.update(self._gain_entries_of[a])
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
                 reward += self.rw['sci3_done']
@@ -907,6 +943,24 @@ class ScheduleEnv(gym.Env):
             reward += self._evaluate()
             self._next_eval = (b.cell // self.eval_cells + 1) * self.eval_cells
         return reward
+
+    def _cost_combo(self, channel: str, filter: str) -> int:
+        """Return the OED cost's index of an open (channel, filter), -1 where it is blocked."""
+        try:
+            return self._oed_cost._combo(channel, filter).index
+        except ValueError:
+            return -1
+
+    def _gain_features(self) -> np.ndarray:
+        """Each star block's drop in A now over A, log-scaled (the ``gains`` entries)."""
+        for e in self._gain_dirty:
+            self._gain_parts[e] = self._oed.combo_drops(self._gain_plan[e])
+        self._gain_dirty.clear()
+        drops = np.zeros(self.star_blocks.size)
+        for entry, part in zip(self._gain_plan, self._gain_parts):
+            drops[entry.rows] += part          # a block has one item per combination: rows unique
+        rel = np.maximum(drops / self._oed.a_value(), 10.0 ** -self.gain_decades)
+        return 1.0 + np.log10(rel) / self.gain_decades
 
     def _potential(self) -> float:
         """Phi = -scale * (log) A-criterion of the OED state (noise-free), A capped at a_cap."""

@@ -35,7 +35,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import (Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple,
+                    Union)
 
 import numpy as np
 import scipy.linalg
@@ -817,6 +818,15 @@ class ScienceCost:
         return _candidate_gains(self._combos, state, len(candidates), rows, rule)
 
 
+class DropPlanEntry(NamedTuple):
+    """One combination's items of an `OEDState.drop_plan`: the caller's rows, stars, seconds."""
+
+    combo: int
+    rows: np.ndarray
+    stars: np.ndarray
+    seconds: np.ndarray
+
+
 class OEDState:
     """Per-combination information matrix (prior + Fisher of the stars so far) and its inverse."""
 
@@ -875,6 +885,44 @@ class OEDState:
         cov = self._cov[c.index]
         y = cov @ f
         self._cov[c.index] = cov - (a / (1.0 + a * float(f @ y))) * np.multiply.outer(y, y)
+
+    def drop_plan(self, items: Sequence[Tuple[int, str, str, str, float]]
+                  ) -> List[DropPlanEntry]:
+        """Group (row, star target, channel, filter, seconds) items by combination.
+
+        Rows are the caller's (one per star block); blocked combinations and empty items drop
+        out, as they do in `add`.
+        """
+        grouped: Dict[int, List[Tuple[int, int, float]]] = {}
+        for row, target, channel, filter, seconds in items:
+            if (channel, filter) in self._cost._blocked or seconds <= 0:
+                continue
+            ci = self._cost._combo(channel, filter).index
+            grouped.setdefault(ci, []).append((int(row), self._cost._star(target),
+                                               float(seconds)))
+        plan = []
+        for ci, entries in sorted(grouped.items()):
+            rows, k, seconds = (np.array(x) for x in zip(*entries))
+            plan.append(DropPlanEntry(ci, rows.astype(np.int64), k.astype(np.int64),
+                                      seconds.astype(np.float64)))
+        return plan
+
+    def combo_drops(self, entry: DropPlanEntry) -> np.ndarray:
+        """Drop in `a_value()` each item of one `drop_plan` entry would bring now, each alone.
+
+        Sherman-Morrison, one matrix product for every star of the combination at once, so
+        the DRL environment can show each star block's marginal information gain (re-scoring
+        the candidates with `ScienceCost.score_candidates` took 88 ms a call). A block's items
+        on different combinations add up exactly: their matrices are independent. Only the
+        combinations a star block observes change when it is added, so a caller that keeps
+        each entry's drops recomputes just those.
+        """
+        c = self._cost._combos[entry.combo]
+        a = self._fisher_increase(c, entry.stars, entry.seconds)
+        F = c.rate[entry.stars]
+        Y = F @ self._cov[entry.combo]
+        fy = np.einsum('ij,ij->i', F, Y)
+        return a * ((Y * Y) @ self._weights[entry.combo]) / (1.0 + a * fy)
 
     def add_observations(self, observations: Observations) -> None:
         for ci, (idx, secs) in self._cost._rows(observations).items():
