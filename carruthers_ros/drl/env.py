@@ -70,8 +70,8 @@ information of the stars so far, as the OED potential reads it) if the block wer
 relative to A, on a log scale that maps ``10**-gain_decades`` to 0 and 1 (all of A) to 1. A
 greedy A-optimal heuristic ranks by exactly this; with it and the clock the policy can weigh a
 star's gain against its time and the stars to come. After a star block, only the parts of the
-combinations it observed are recomputed (`OEDState.combo_drops`: Sherman-Morrison for all
-stars at once).
+combinations it observed are recomputed (`OEDState.drops`: Sherman-Morrison for all stars
+at once, on products kept up to date by the same rank-one step).
 
 The paper lists "time spent in Regime 1 over the last 24 hours"; the POWER-5
 slack (how long non-regime-1 pointing may still go on before the next 8 h
@@ -789,6 +789,7 @@ class ScheduleEnv(gym.Env):
             self._oed = self._oed_cost.oed_state()
             self._phi = self._potential() if self.pot_scale else 0.0
         if self.gains:
+            self._oed.track_drops(self._gain_plan)
             self._gain_parts = [np.zeros(e.rows.size) for e in self._gain_plan]
             self._gain_dirty = set(range(len(self._gain_plan)))
         chosen = (options or {}).get('cost_seed')
@@ -954,7 +955,7 @@ class ScheduleEnv(gym.Env):
     def _gain_features(self) -> np.ndarray:
         """Each star block's drop in A now over A, log-scaled (the ``gains`` entries)."""
         for e in self._gain_dirty:
-            self._gain_parts[e] = self._oed.combo_drops(self._gain_plan[e])
+            self._gain_parts[e] = self._oed.drops(e)
         self._gain_dirty.clear()
         drops = np.zeros(self.star_blocks.size)
         for entry, part in zip(self._gain_plan, self._gain_parts):

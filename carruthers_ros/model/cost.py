@@ -837,6 +837,8 @@ class OEDState:
         self._weights = [cost.critical_weights(c.channel, c.filter) for c in cost._combos]
         self._seconds = np.zeros((n_c, len(cost.stars)))              # per combo, per star
         self._cov: List[np.ndarray] = [np.empty(0)] * n_c
+        # track_drops: per tracked plan entry, its stars' rate rows F and F @ cov.
+        self._tracked: List[Tuple[DropPlanEntry, np.ndarray, np.ndarray]] = []
         for n in range(n_c):
             self._refresh(n)
 
@@ -844,6 +846,9 @@ class OEDState:
         # Re-invert from the Cholesky factor: exact, and O(n^3) ~ 0.1 ms.
         cho = scipy.linalg.cho_factor(self._info[n], lower=True)
         self._cov[n] = scipy.linalg.cho_solve(cho, np.eye(self._info[n].shape[0]))
+        for e, (entry, F, _) in enumerate(self._tracked):
+            if entry.combo == n:
+                self._tracked[e] = (entry, F, F @ self._cov[n])
 
     def _fisher_increase(self, c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
         """Growth of a F F^T when `seconds` join what star k already has (one row per star)."""
@@ -884,7 +889,11 @@ class OEDState:
         self._seconds[c.index, k[0]] += float(seconds)
         cov = self._cov[c.index]
         y = cov @ f
-        self._cov[c.index] = cov - (a / (1.0 + a * float(f @ y))) * np.multiply.outer(y, y)
+        beta = a / (1.0 + a * float(f @ y))
+        self._cov[c.index] = cov - beta * np.multiply.outer(y, y)
+        for e, (entry, F, G) in enumerate(self._tracked):
+            if entry.combo == c.index:        # F cov' = F cov - beta (F y) y^T: O(K n)
+                self._tracked[e] = (entry, F, G - beta * np.multiply.outer(F @ y, y))
 
     def drop_plan(self, items: Sequence[Tuple[int, str, str, str, float]]
                   ) -> List[DropPlanEntry]:
@@ -907,22 +916,30 @@ class OEDState:
                                       seconds.astype(np.float64)))
         return plan
 
-    def combo_drops(self, entry: DropPlanEntry) -> np.ndarray:
-        """Drop in `a_value()` each item of one `drop_plan` entry would bring now, each alone.
+    def track_drops(self, plan: Sequence[DropPlanEntry]) -> None:
+        """Keep F cov for each entry of `plan` from now on, for `drops` (the plan's order).
 
-        Sherman-Morrison, one matrix product for every star of the combination at once, so
-        the DRL environment can show each star block's marginal information gain (re-scoring
-        the candidates with `ScienceCost.score_candidates` took 88 ms a call). A block's items
-        on different combinations add up exactly: their matrices are independent. Only the
-        combinations a star block observes change when it is added, so a caller that keeps
-        each entry's drops recomputes just those.
+        `add_rank_one` then updates each product by the same rank-one step as the covariance
+        (O(K n) a combination instead of the O(K n^2) product: 2.3 ms a combination, 10 per
+        star block, halved the two-month environment's speed).
         """
-        c = self._cost._combos[entry.combo]
-        a = self._fisher_increase(c, entry.stars, entry.seconds)
-        F = c.rate[entry.stars]
-        Y = F @ self._cov[entry.combo]
-        fy = np.einsum('ij,ij->i', F, Y)
-        return a * ((Y * Y) @ self._weights[entry.combo]) / (1.0 + a * fy)
+        self._tracked = []
+        for entry in plan:
+            F = self._cost._combos[entry.combo].rate[entry.stars]
+            self._tracked.append((entry, F, F @ self._cov[entry.combo]))
+
+    def drops(self, e: int) -> np.ndarray:
+        """Drop in `a_value()` each item of tracked entry `e` would bring now, each alone.
+
+        Sherman-Morrison for every star of the combination at once, so the DRL environment
+        can show each star block's marginal information gain (re-scoring the candidates with
+        `ScienceCost.score_candidates` took 88 ms a call). A block's items on different
+        combinations add up exactly: their matrices are independent.
+        """
+        entry, F, G = self._tracked[e]
+        a = self._fisher_increase(self._cost._combos[entry.combo], entry.stars, entry.seconds)
+        fy = np.einsum('ij,ij->i', F, G)
+        return a * ((G * G) @ self._weights[entry.combo]) / (1.0 + a * fy)
 
     def add_observations(self, observations: Observations) -> None:
         for ci, (idx, secs) in self._cost._rows(observations).items():
