@@ -399,7 +399,8 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     for planner, (color, name) in styles.items():
         for rule, marker, what in (('new_first', 'P', 'new stars first'),
                                    ('save_regimes', 'X', 'saving regime budgets')):
-            sel = sorted((r for r in variant if r['planner'] == planner and r.get(rule)),
+            sel = sorted((r for r in variant if r['planner'] == planner and r.get(rule)
+                          and r.get('budget', 1.0) == 1.0),
                          key=lambda r: r['pct_time_on_stars'])
             if sel:
                 ax.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel],
@@ -410,6 +411,17 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                                 (r['pct_time_on_stars'], r['J_mean']),
                                 textcoords='offset points', xytext=(4, -9), fontsize=7,
                                 color=color)
+        # A rule's variants under a star budget: points of their own, not on the v-curve.
+        budgeted = [r for r in variant if r['planner'] == planner
+                    and r.get('budget', 1.0) < 1.0]
+        if budgeted:
+            ax.plot([r['pct_time_on_stars'] for r in budgeted],
+                    [r['J_mean'] for r in budgeted], 'p', color=color, ms=8, linestyle='none',
+                    label=f'{name}, new stars first, under a star budget (linear pacing)')
+            for r in budgeted:
+                ax.annotate(f'b{r["budget"]:.3g}', (r['pct_time_on_stars'], r['J_mean']),
+                            textcoords='offset points', xytext=(4, 4), fontsize=7,
+                            color=color)
         for pacing, ls in (('linear', '-'), ('none', '--'), (None, '-')):
             sel = [r for r in pts if r['planner'] == planner and r.get('pacing') == pacing
                    and r.get('rank', 'gain') == 'gain' and not r.get('visits')]
@@ -465,6 +477,7 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                                  f'{name}', width=KEY_WIDTH, subsequent_indent=' ' * 4,
                                  break_on_hyphens=False))
     best = best_other(every)
+    ins = None
     if best is not None:
         # The target's corner, enlarged: the points that decide it crowd there.
         x0, jb = 0.85 * best['pct_time_on_stars'], best['J_mean']
@@ -477,8 +490,10 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
                           and xlim[0] <= r['pct_time_on_stars'] <= xlim[1]
                           and ylim[0] <= r['J_mean'] <= ylim[1]),
                          key=lambda r: r['pct_time_on_stars'])
-            ins.plot([r['pct_time_on_stars'] for r in sel], [r['J_mean'] for r in sel], 'o',
-                     color=color, ms=3)
+            for ok, marker in ((True, 'o'), (False, 'x')):   # as the main plot marks them
+                part = [r for r in sel if bool(r['feasible']) == ok]
+                ins.plot([r['pct_time_on_stars'] for r in part], [r['J_mean'] for r in part],
+                         marker, color=color, ms=3 if ok else 5, linestyle='none')
         ins.fill_between([xlim[0], x0], ylim[0], jb, color='tab:green', alpha=0.12, lw=0)
         ins.plot(best['pct_time_on_stars'], jb, 'o', mfc='none', mec='black', ms=9)
         ins.annotate('best other', (best['pct_time_on_stars'], jb), fontsize=6,
@@ -536,8 +551,39 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))
     fig.subplots_adjust(left=0.06, right=0.64, top=0.93, bottom=0.1)
+    if ins is not None:
+        # Where the inset hides the fewest points, now that the limits are final: in the
+        # upper right it covered the heuristics' budget points of two months.
+        _move_to_quiet_corner(ax, ins, [(r['pct_time_on_stars'], min(r['J_mean'], top))
+                                        for r in every if r['planner'] != 'floor'])
     fig.savefig(png)
     plt.close(fig)
+
+
+# Axes fractions (x0, y0, w, h), in order of preference; the left and lower ones leave room
+# for the inset's own tick labels.
+INSET_CORNERS = ([0.56, 0.58, 0.42, 0.40], [0.56, 0.08, 0.42, 0.40], [0.56, 0.08, 0.42, 0.26],
+                 [0.08, 0.58, 0.40, 0.38], [0.08, 0.08, 0.40, 0.38])
+
+
+def _move_to_quiet_corner(ax, ins, points) -> None:
+    """Put the inset in the corner of `ax` that covers the fewest points and not its own zoom."""
+    to_axes = ax.transData + ax.transAxes.inverted()
+    frac = to_axes.transform(np.asarray(points, dtype=float).reshape(-1, 2))
+    (zx0, zx1), (zy0, zy1) = ins.get_xlim(), ins.get_ylim()
+    z = to_axes.transform([[zx0, zy0], [zx1, zy1]])
+
+    def cost(b):
+        x0, y0, w, h = b
+        inside = int(((frac[:, 0] >= x0) & (frac[:, 0] <= x0 + w)
+                      & (frac[:, 1] >= y0) & (frac[:, 1] <= y0 + h)).sum())
+        covers_zoom = not (z[1, 0] < x0 or z[0, 0] > x0 + w or z[1, 1] < y0 or z[0, 1] > y0 + h)
+        return (covers_zoom, inside)
+
+    x0, y0, w, h = min(INSET_CORNERS, key=cost)
+    p = ax.get_position()
+    ins.set_axes_locator(None)
+    ins.set_position([p.x0 + x0 * p.width, p.y0 + y0 * p.height, w * p.width, h * p.height])
 
 
 def do_pair(keys: Sequence[str]) -> None:
