@@ -34,11 +34,17 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
+def _span(seeds) -> str:
+    return f'{seeds[0]}-{seeds[-1]}' if list(seeds) == list(range(seeds[0], seeds[-1] + 1)) \
+        else ','.join(map(str, seeds))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('run_dir')
     parser.add_argument('--rollout', default=None,
-                        help='a JSON with feasible/episodes/best_J (bench step or rollout.json)')
+                        help='a JSON with feasible/episodes/best_J (bench step or rollout.json) '
+                             'or a bench/star_tradeoff.py point (runs/bench/tradeoff/*.json)')
     options = parser.parse_args(argv)
     from carruthers_ros.model.scenario import load_scenario
     run = pathlib.Path(options.run_dir)
@@ -66,7 +72,14 @@ def main(argv=None) -> int:
     if options.rollout:
         r = json.loads(pathlib.Path(options.rollout).read_text())
         feasible = r.get('feasible', None)
-        if isinstance(feasible, (int, float)) and 'episodes' in r:
+        if 'feasible_episodes' in r and 'pct_time_on_stars' in r:
+            # A bench/star_tradeoff.py point: what issue #17's page says of this policy.
+            measured = (f'{r["feasible_episodes"]}/{r["episodes"]} rollouts feasible; '
+                        f'held-out J {r["J_mean"]:.3f} at {r["pct_time_on_stars"]:.1f} % of '
+                        f'the horizon on stars (seeds {_span(r["seeds"])}, rollout chosen on '
+                        f'{_span(r["select_seeds"])}; `{r["key"]}`)')
+        elif isinstance(feasible, (int, float)) and not isinstance(feasible, bool) \
+                and 'episodes' in r:
             measured = (f'{int(feasible)}/{r["episodes"]} rollouts feasible, best J '
                         f'{r.get("best_J"):.3f}')
         elif 'feasible_rate' in r:
