@@ -507,12 +507,11 @@ class ScheduleEnv(gym.Env):
             items = [(row_of[int(n)], target, ch, flt, seconds) for n in self.star_blocks
                      for (ch, flt), target, seconds in self.star_items[n]]
             self._gain_plan = self._oed_cost.oed_state().drop_plan(items)
-            entry_of = {entry.combo: e for e, entry in enumerate(self._gain_plan)}
-            self._gain_entries_of = [
-                sorted({entry_of[ci] for ci in (self._cost_combo(ch, flt)
-                                                for (ch, flt), _, _ in self.star_items[n])
-                        if ci in entry_of})
-                for n in range(self.n_blocks)]
+            # The plan entries each star block's items fall in: what it makes stale.
+            self._gain_entries_of: List[List[int]] = [[] for _ in range(self.n_blocks)]
+            for e, entry in enumerate(self._gain_plan):
+                for r in entry.rows:
+                    self._gain_entries_of[int(self.star_blocks[r])].append(e)
         self.builder = _Builder(scenario, tables)
         self._j_empty: Dict[int, float] = {}
         self._started = False
@@ -945,15 +944,10 @@ class ScheduleEnv(gym.Env):
             self._next_eval = (b.cell // self.eval_cells + 1) * self.eval_cells
         return reward
 
-    def _cost_combo(self, channel: str, filter: str) -> int:
-        """Return the OED cost's index of an open (channel, filter), -1 where it is blocked."""
-        try:
-            return self._oed_cost._combo(channel, filter).index
-        except ValueError:
-            return -1
-
     def _gain_features(self) -> np.ndarray:
         """Each star block's drop in A now over A, log-scaled (the ``gains`` entries)."""
+        if not self._gain_dirty:            # nothing observed since: the last ones hold
+            return self._gain_cache
         for e in self._gain_dirty:
             self._gain_parts[e] = self._oed.drops(e)
         self._gain_dirty.clear()
@@ -961,7 +955,8 @@ class ScheduleEnv(gym.Env):
         for entry, part in zip(self._gain_plan, self._gain_parts):
             drops[entry.rows] += part          # a block has one item per combination: rows unique
         rel = np.maximum(drops / self._oed.a_value(), 10.0 ** -self.gain_decades)
-        return 1.0 + np.log10(rel) / self.gain_decades
+        self._gain_cache = 1.0 + np.log10(rel) / self.gain_decades
+        return self._gain_cache
 
     def _potential(self) -> float:
         """Phi = -scale * (log) A-criterion of the OED state (noise-free), A capped at a_cap."""
