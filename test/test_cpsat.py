@@ -60,6 +60,9 @@ def test_small_horizon_schedule_is_validator_clean(small_scenario, planner, solv
     assert any('cannot be met' in n for n in result.notes)
     for v in result.report.violations:
         assert v.constraint == 'SCI-4' and any(t in v.message for t in impossible), v
+    # The solver's FEASIBLE is the model's word: the status also says what the validator
+    # finds broken, here the SCI-4 targets four days cannot hold, in both readings.
+    assert result.status.endswith('breaks both readings (SCI-4)'), result.status
     kinds = [small_scenario.blocks[b].kind for b, _ in result.placements]
     assert kinds.count('earth') == 4 and kinds.count('star') > 10
     assert kinds.count('calibration_target') == 18 - len(impossible)
@@ -72,7 +75,7 @@ def test_incumbents_bound_and_gap(planner, solved):
     proxies = [i.proxy for i in result.incumbents]
     assert proxies and proxies == sorted(proxies)
     assert math.isfinite(result.incumbents[0].J)            # the first incumbent is scored
-    if result.status.endswith('grid hint returned'):
+    if 'grid hint returned' in result.status:
         # CP-SAT's solution broke the paper's reading and the hold cuts did not mend it in
         # time: the result is the grid hint, scored by the same proxy.
         assert sorted(result.placements) == sorted(planner.grid_result.placements)
@@ -216,3 +219,16 @@ def test_star_visits_cap_holds_in_the_cpsat_model(small_scenario):
     counts = Counter(small_scenario.blocks[b].target for b, _ in r.placements
                      if small_scenario.blocks[b].kind == 'star')
     assert counts and max(counts.values()) == 1, counts.most_common(3)
+
+
+def test_status_names_the_reading_a_schedule_breaks():
+    # Two months at most 3 visits a star (session 13): CP-SAT's schedule passed the mission
+    # reading and broke the paper's, and the status said only FEASIBLE.
+    from carruthers_ros.model.validator import BOTH, PAPER, Violation, ValidationReport
+    from carruthers_ros.planners.cpsat_search import _breaks
+    hold = [Violation('POWER-3', 'held too long', only_in=PAPER),
+            Violation('POWER-6', 'held before a blackout', only_in=PAPER)]
+    paper_only = ValidationReport(hold, readings=BOTH, passed=('mission',))
+    assert _breaks(paper_only) == 'breaks the paper reading (POWER-3, POWER-6)'
+    neither = ValidationReport([Violation('SCI-4', 'missing')], readings=BOTH, passed=())
+    assert _breaks(neither) == 'breaks both readings (SCI-4)'

@@ -129,6 +129,11 @@ class SearchAndRepair:
             out.placements, out.schedule, out.report, cost = hint
             out.proxy = self.proxy_of(out.placements)
             out.name = f'{out.name}, hint returned'
+        if out.report.ok is False:
+            # The solver's FEASIBLE is the model's word; where the schedule still breaks a
+            # validator reading (two months, at most 3 visits a star: the paper's, session 13),
+            # the status says so, not only the report.
+            out.name = f'{out.name}, {_breaks(out.report)}'
         notes.append(f'CP-SAT {out.name}: {self.n_cand} candidates, hint {self.hint_source} '
                      f'({hint_kind}), build {self.build_s:.1f} s, solve {solve_s:.1f} s')
         dropped: List[DroppedBlock] = []
@@ -335,6 +340,13 @@ class SearchAndRepair:
                 f'({result.status}); fall back to the heuristic repair or a plan after the '
                 'freeze')
         return result
+
+
+def _breaks(report) -> str:
+    """'breaks the paper reading (POWER-3, ...)', or the mission's, or both: what fails."""
+    readings = [r for r in ('mission', 'paper') if r not in report.passed]
+    which = 'both readings' if len(readings) != 1 else f'the {readings[0]} reading'
+    return f'breaks {which} ({", ".join(report.constraints)})'
 
 
 def _reasons(dropped: Sequence[DroppedBlock]) -> str:
