@@ -113,3 +113,37 @@ def test_a_torn_newest_checkpoint_falls_back_and_all_torn_is_a_clear_error(tmp_p
     with pytest.raises(ValueError, match='damaged'):
         train(spec, profile='smoke', out=out, resume=True, total_timesteps=4 * EVERY,
               cost=False, progress_bar=False, verbose=0)
+
+
+def test_drl_train_stopped_by_sigterm_saves_where_it_stopped(tmp_path):
+    # A background job ignores SIGINT, so SIGTERM is how it gets stopped (session 13): it
+    # must save the model and training.json at that step, as Ctrl-C does, not lose the steps
+    # since the last checkpoint.
+    out = tmp_path / 'run'
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'carruthers_ros.tools.drl_cli', 'train', '--start', START,
+         '--end', END, '--profile', 'smoke', '--timesteps', str(10 ** 7),
+         '--checkpoint-every', str(EVERY), '--no-progress', '--out', str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            if sorted((out / 'checkpoints').glob('model_*_steps.zip')):
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        time.sleep(1.0)                    # past the checkpoint, inside the next interval
+        proc.send_signal(signal.SIGTERM)   # the main process only, as `kill PID` does
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 128 + signal.SIGTERM, err[-3000:]
+    assert 'stopped by SIGTERM; saved at' in err, err[-3000:]
+    meta = json.loads((out / 'training.json').read_text())
+    steps = meta['result']['timesteps']
+    assert f'saved at {steps} steps' in err
+    assert steps >= EVERY and (out / 'model.zip').exists()
+    checkpointed = max(int(p.stem.split('_')[1])
+                       for p in (out / 'checkpoints').glob('model_*_steps.zip'))
+    assert steps >= checkpointed

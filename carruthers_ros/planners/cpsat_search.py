@@ -343,7 +343,7 @@ class SearchAndRepair:
 
 
 def _breaks(report) -> str:
-    """'breaks the paper reading (POWER-3, ...)', or the mission's, or both: what fails."""
+    """Say which validator readings fail: 'breaks the paper reading (POWER-3, ...)'."""
     readings = [r for r in ('mission', 'paper') if r not in report.passed]
     which = 'both readings' if len(readings) != 1 else f'the {readings[0]} reading'
     return f'breaks {which} ({", ".join(report.constraints)})'

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -242,6 +243,11 @@ def main(argv=None) -> int:
     if options.command == 'sweep':
         return _do_sweep(options)
     started = time.perf_counter()
+    if options.command in ('train', 'plan'):
+        # A training stopped by SIGTERM (a scheduler, `kill`, or a job started in the
+        # background, where SIGINT is ignored) saves as on Ctrl-C: the model, its stats and
+        # training.json, so --resume goes on from that step, not from the last checkpoint.
+        signal.signal(signal.SIGTERM, _interrupted_by_sigterm)
     try:
         if options.command == 'train':
             _do_train(options, _spec(options))
@@ -268,6 +274,27 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f'drl: {exc}', file=sys.stderr)
         return 2
+    except _Stopped as stop:
+        saved = Path(options.out) / 'training.json'
+        steps = (json.loads(saved.read_text())['result']['timesteps'] if saved.exists()
+                 else None)
+        print(f'drl: stopped by {stop}; '
+              + (f'saved at {steps} steps in {options.out} (--resume goes on)'
+                 if steps is not None else 'nothing saved yet'), file=sys.stderr)
+        return 128 + signal.SIGTERM
+    except KeyboardInterrupt:
+        print(f'drl: interrupted; whatever was saved is in {options.out} (--resume goes on)',
+              file=sys.stderr)
+        return 130
+
+
+class _Stopped(KeyboardInterrupt):
+    """SIGTERM, raised where the process is so that training saves as on an interrupt."""
+
+
+def _interrupted_by_sigterm(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)          # a second SIGTERM ends it at once
+    raise _Stopped('SIGTERM')
 
 
 def _do_sweep(options) -> int:
