@@ -234,7 +234,7 @@ def do_drl(opt, scorer: Scorer) -> None:
     started = time.perf_counter()
     res = rollout(ProblemSpec(scorer.horizon), str(model), episodes=opt.episodes,
                   workers=opt.workers, seed=opt.rollout_seed, deterministic=opt.deterministic,
-                  env_overrides=env_over, progress=False)
+                  env_overrides=env_over, progress=False, gain_prior=opt.gain_prior)
     rollout_s = time.perf_counter() - started
     sc = scorer.scenario
     select = [ScienceCost(sc.instrument, sc.stars, seed=s) for s in parse_seeds(opt.select)]
@@ -261,6 +261,7 @@ def do_drl(opt, scorer: Scorer) -> None:
     trained = meta.get('result') or {}
     scorer.point(f'drl_{opt.label}', 'drl', f'DRL {opt.label}', chosen.placements, {
         'model': str(model), 'episodes': len(res.episodes), 'deterministic': opt.deterministic,
+        'gain_prior': opt.gain_prior,
         'infeasible_by': sorted({c for e in res.episodes for c in e.constraints}),
         'feasible_episodes': sum(e.feasible for e in res.episodes),
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],
@@ -673,6 +674,10 @@ def main(argv=None) -> int:
                         help='drl: choose only among rollouts at most this %% of time on stars')
     parser.add_argument('--deterministic', action='store_true',
                         help="drl: the policy's most likely actions (one episode is enough)")
+    parser.add_argument('--gain-prior', type=float, default=0.0, metavar='BETA',
+                        help="drl: re-weight the policy's star choice by each star block's "
+                             "drop in the A-criterion to the power BETA (0: the paper's "
+                             'rollout)')
     parser.add_argument('--skip-done', action='store_true', help='keep points already written')
     opt = parser.parse_intermixed_args(argv)    # keys may follow the options
     if opt.what == 'render':

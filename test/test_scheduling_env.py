@@ -320,6 +320,60 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     assert plan.method == 'DRL' and plan.variant == chosen.episode
     assert plan.placements == chosen.placements and plan.cost == chosen.cost
     assert plan.feasible == chosen.feasible
+    # The A-criterion prior on the star choice: the mask still rules every action.
+    prior = rollout(spec, result.model_path, episodes=2, workers=1, cost=FakeCost(),
+                    progress=False, gain_prior=2.0)
+    for e in prior.episodes:
+        assert not any(c.startswith(('INST', 'POWER')) for c in e.constraints)
+    with pytest.raises(ValueError, match='gain_prior'):
+        rollout(spec, result.model_path, episodes=1, workers=1, cost=FakeCost(),
+                progress=False, gain_prior=-1.0)
+
+
+def test_star_gains_are_had_without_the_observation(problem):
+    # A rollout's prior on the star choice reads the drops the gains observation shows,
+    # from a policy trained without that observation: the observation must not change.
+    seen = make(problem, observation={'gains': True, 'gain_decades': 6})
+    plain = make(problem)
+    width = len(plain.observation_names())
+    with pytest.raises(RuntimeError, match='enable_star_gains'):
+        plain.reset(seed=5)
+        plain.star_gains()
+    plain.enable_star_gains()
+    first = seen.observation_names().index(
+        f'a_gain_{problem[0].blocks[seen.star_blocks[0]].block_id}')
+    obs_seen, _ = seen.reset(seed=5)
+    obs_plain, _ = plain.reset(seed=5)
+    rng = np.random.default_rng(5)
+    star_steps = 0
+    while star_steps < 4:
+        assert obs_plain.shape == (width,)
+        rel = np.maximum(plain.star_gains(), 1e-6)
+        assert obs_seen[first:] == pytest.approx(1.0 + np.log10(rel) / 6, abs=1e-6)
+        mask = plain.action_masks()
+        assert (mask == seen.action_masks()).all()
+        stars = np.flatnonzero(mask[:plain.n_blocks] & plain.is_star)
+        a = int(rng.choice(stars)) if len(stars) else int(rng.choice(np.flatnonzero(mask)))
+        star_steps += int(plain.is_star[a]) if a < plain.n_blocks else 0
+        obs_seen, *_ = seen.step(a)
+        obs_plain, *_ = plain.step(a)
+
+
+def test_star_choice_reweighted_keeps_when_and_reorders_which_star():
+    import torch
+    from carruthers_ros.drl.rollout import star_choice_reweighted
+    probs = torch.tensor([0.4, 0.3, 0.2, 0.0, 0.1])     # actions 1..3 are stars, 3 masked
+    stars, gains = np.array([1, 2, 3]), np.array([1e-4, 4e-4, 1.0])
+    same = star_choice_reweighted(probs, stars, gains, 0.0)
+    assert same.tolist() == pytest.approx(probs.tolist())
+    out = star_choice_reweighted(probs, stars, gains, 1.0)
+    assert float(out[stars].sum()) == pytest.approx(0.5)          # when: the policy's
+    assert float(out[0]) == pytest.approx(0.4) and float(out[4]) == pytest.approx(0.1)
+    assert float(out[3]) == 0.0                                   # masked stays masked
+    # which star: p_k g_k^beta, so star 2 now outweighs star 1 by 0.2*4 : 0.3*1
+    assert float(out[2] / out[1]) == pytest.approx(0.2 * 4 / 0.3)
+    sharp = star_choice_reweighted(probs, stars, gains, 50.0)
+    assert float(sharp[2]) == pytest.approx(0.5) and float(sharp[1]) < 1e-12
 
 
 @pytest.mark.slow

@@ -498,20 +498,13 @@ class ScheduleEnv(gym.Env):
         self.pot_criterion = str(pot.get('criterion', 'log_a'))
         self.pot_cap = float(pot.get('a_cap', 0.0))
         self._oed_cost = None
+        self._cost_seed = cost_seed
+        self._tracks_gains = False
         if self.pot_scale or self.gains:
             self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
                               else shared_cost(scenario, cost_seed))
         if self.gains:
-            # One drop_plan entry per (channel, filter); rows are positions in star_blocks.
-            row_of = {int(n): r for r, n in enumerate(self.star_blocks)}
-            items = [(row_of[int(n)], target, ch, flt, seconds) for n in self.star_blocks
-                     for (ch, flt), target, seconds in self.star_items[n]]
-            self._gain_plan = self._oed_cost.oed_state().drop_plan(items)
-            # The plan entries each star block's items fall in: what it makes stale.
-            self._gain_entries_of: List[List[int]] = [[] for _ in range(self.n_blocks)]
-            for e, entry in enumerate(self._gain_plan):
-                for r in entry.rows:
-                    self._gain_entries_of[int(self.star_blocks[r])].append(e)
+            self.enable_star_gains()
         self.builder = _Builder(scenario, tables)
         self._j_empty: Dict[int, float] = {}
         self._started = False
@@ -787,10 +780,11 @@ class ScheduleEnv(gym.Env):
         if self._oed_cost is not None:
             self._oed = self._oed_cost.oed_state()
             self._phi = self._potential() if self.pot_scale else 0.0
-        if self.gains:
+        if self._tracks_gains:
             self._oed.track_drops(self._gain_plan)
             self._gain_parts = [np.zeros(e.rows.size) for e in self._gain_plan]
             self._gain_dirty = set(range(len(self._gain_plan)))
+            self._gain_cache = None
         chosen = (options or {}).get('cost_seed')
         if chosen is not None or self.cost_pool:
             pool = sorted(self.cost_pool)
@@ -869,7 +863,7 @@ class ScheduleEnv(gym.Env):
             if self._oed_cost is not None:
                 for (ch, flt), target, seconds in self.star_items[a]:
                     self._oed.add_rank_one(target, ch, flt, seconds)
-                if self.gains:
+                if self._tracks_gains:
                     self._gain_dirty.update(self._gain_entries_of[a])
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
@@ -944,18 +938,54 @@ class ScheduleEnv(gym.Env):
             self._next_eval = (b.cell // self.eval_cells + 1) * self.eval_cells
         return reward
 
+    def enable_star_gains(self) -> None:
+        """Keep each star block's drop in the A-criterion through every episode from now.
+
+        The ``gains`` observation turns it on; a rollout can too, for `star_gains`, without
+        the observation changing (call it before `reset`).
+        """
+        if self._tracks_gains:
+            return
+        if self._oed_cost is None:
+            self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
+                              else shared_cost(self.scenario, self._cost_seed))
+        # One drop_plan entry per (channel, filter); rows are positions in star_blocks.
+        row_of = {int(n): r for r, n in enumerate(self.star_blocks)}
+        items = [(row_of[int(n)], target, ch, flt, seconds) for n in self.star_blocks
+                 for (ch, flt), target, seconds in self.star_items[n]]
+        self._gain_plan = self._oed_cost.oed_state().drop_plan(items)
+        # The plan entries each star block's items fall in: what it makes stale.
+        self._gain_entries_of: List[List[int]] = [[] for _ in range(self.n_blocks)]
+        for e, entry in enumerate(self._gain_plan):
+            for r in entry.rows:
+                self._gain_entries_of[int(self.star_blocks[r])].append(e)
+        self._tracks_gains = True
+
+    def star_gains(self) -> np.ndarray:
+        """Each star block's drop in the A-criterion now, over A (rows as ``star_blocks``).
+
+        The noise-free OED state's, as greedy A-optimal ranks the stars; needs
+        `enable_star_gains` (or the ``gains`` observation) before the episode's reset.
+        """
+        if not self._tracks_gains:
+            raise RuntimeError('star_gains needs enable_star_gains() before reset()')
+        if self._gain_dirty:                # a star block was observed since the last call
+            for e in self._gain_dirty:
+                self._gain_parts[e] = self._oed.drops(e)
+            self._gain_dirty.clear()
+            drops = np.zeros(self.star_blocks.size)
+            for entry, part in zip(self._gain_plan, self._gain_parts):
+                drops[entry.rows] += part      # a block has one item per combination: rows unique
+            self._gain_rel = drops / self._oed.a_value()
+            self._gain_cache = None
+        return self._gain_rel
+
     def _gain_features(self) -> np.ndarray:
         """Each star block's drop in A now over A, log-scaled (the ``gains`` entries)."""
-        if not self._gain_dirty:            # nothing observed since: the last ones hold
-            return self._gain_cache
-        for e in self._gain_dirty:
-            self._gain_parts[e] = self._oed.drops(e)
-        self._gain_dirty.clear()
-        drops = np.zeros(self.star_blocks.size)
-        for entry, part in zip(self._gain_plan, self._gain_parts):
-            drops[entry.rows] += part          # a block has one item per combination: rows unique
-        rel = np.maximum(drops / self._oed.a_value(), 10.0 ** -self.gain_decades)
-        self._gain_cache = 1.0 + np.log10(rel) / self.gain_decades
+        rel = self.star_gains()
+        if self._gain_cache is None:        # nothing observed since: the last ones hold
+            rel = np.maximum(rel, 10.0 ** -self.gain_decades)
+            self._gain_cache = 1.0 + np.log10(rel) / self.gain_decades
         return self._gain_cache
 
     def _potential(self) -> float:

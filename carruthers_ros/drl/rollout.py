@@ -29,6 +29,7 @@ leaves the rollout here, on local workers, and says so (``RolloutResult.notes``)
 from __future__ import annotations
 
 import io
+import math
 import multiprocessing as mp
 import os
 import sys
@@ -125,6 +126,28 @@ class RolloutResult:
 
 # ------------------------------------------------------------------- episode runner
 
+def star_choice_reweighted(probs: torch.Tensor, star_actions: np.ndarray, gains: np.ndarray,
+                           beta: float) -> torch.Tensor:
+    """Re-weight the star choice of the policy's action probabilities by ``gains``.
+
+    The probability of observing some star now stays the policy's; it is shared among the
+    star actions as p_k * gains_k ** beta (normalised). Masked actions (p = 0) stay masked,
+    the other actions are untouched. Returns a float64 copy.
+    """
+    out = probs.detach().double().clone()
+    stars = torch.as_tensor(np.asarray(star_actions), dtype=torch.long)
+    p_star = out[stars]
+    total = float(p_star.sum())
+    if total <= 0.0 or beta == 0.0:
+        return out
+    gain = torch.as_tensor(np.maximum(np.asarray(gains, dtype=np.float64), 1e-300))
+    # In log space: the drops span many decades and beta may be large.
+    logw = torch.log(p_star.clamp_min(1e-300)) + float(beta) * torch.log(gain)
+    logw[p_star <= 0.0] = -math.inf
+    out[stars] = total * torch.softmax(logw, dim=0)
+    return out
+
+
 class EpisodeRunner:
     """A loaded policy and one environment: runs, validates and scores episodes.
 
@@ -132,11 +155,16 @@ class EpisodeRunner:
     :param model_path: a MaskablePPO (or, with ``masking=False``, PPO) zip, or its bytes.
     :param env_overrides: the ``env`` config the policy was trained with.
     :param cost: the ScienceCost scoring J (None: the mission's, seeded ``cost_seed``).
+    :param gain_prior: 0 (the paper's rollout): sample the policy as it is. beta > 0: the
+        policy's probability of observing some star now is kept, and shared among the star
+        blocks as p_k * g_k ** beta, g_k each block's drop in the A-criterion now (the
+        greedy A-optimal ranking, `SchedulingEnv.star_gains`): the policy decides when,
+        the prior re-weights which star (issue #17, session 14).
     """
 
     def __init__(self, spec: ProblemSpec, model_path: str,
                  env_overrides: Optional[Mapping[str, Any]] = None, cost: Any = None,
-                 cost_seed: int = 0, masking: bool = True):
+                 cost_seed: int = 0, masking: bool = True, gain_prior: float = 0.0):
         from sb3_contrib import MaskablePPO
         from stable_baselines3 import PPO
         use_policy_settings()
@@ -149,6 +177,27 @@ class EpisodeRunner:
         self.masking = masking
         source = io.BytesIO(model_path) if isinstance(model_path, bytes) else model_path
         self.model = (MaskablePPO if masking else PPO).load(source, device='cpu')
+        self.gain_prior = float(gain_prior)
+        if not (self.gain_prior >= 0.0 and math.isfinite(self.gain_prior)):
+            raise ValueError(f'gain_prior={gain_prior!r} (a finite number >= 0)')
+        if self.gain_prior and not masking:
+            raise ValueError('gain_prior needs the masked policy (MaskablePPO)')
+        if self.gain_prior:
+            self.env.unwrapped.enable_star_gains()
+
+    def _act(self, obs, deterministic: bool) -> int:
+        """Return the policy's action, its star choice re-weighted by the A-criterion drops."""
+        env = self.env.unwrapped
+        mask = env.action_masks()
+        policy = self.model.policy
+        with torch.no_grad():
+            obs_t, _ = policy.obs_to_tensor(obs)
+            probs = policy.get_distribution(obs_t, action_masks=mask).distribution.probs[0]
+        probs = star_choice_reweighted(probs, env.star_blocks, env.star_gains(),
+                                       self.gain_prior)
+        if deterministic:
+            return int(torch.argmax(probs))
+        return int(torch.multinomial(probs / probs.sum(), 1))
 
     def run(self, episode: int, seed: int, deterministic: bool = False,
             kept: Optional[KeptPlan] = None) -> EpisodeResult:
@@ -159,7 +208,9 @@ class EpisodeRunner:
         obs, _ = env.reset(seed=seed, options={'kept_plan': kept} if kept else None)
         total, info = 0.0, {}
         while True:
-            if self.masking:
+            if self.gain_prior:
+                action = self._act(obs, deterministic)
+            elif self.masking:
                 # predict() masks only when handed the masks (sb3-contrib pitfall).
                 action, _ = model.predict(obs, action_masks=env.action_masks(),
                                           deterministic=deterministic)
@@ -250,7 +301,8 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
             start_method: Optional[str] = None,
             on_episode: Optional[Callable[[EpisodeResult, int, int], None]] = None,
             kept: Optional[KeptPlan] = None, ray_address: str = '',
-            on_note: Optional[Callable[[str], None]] = None) -> RolloutResult:
+            on_note: Optional[Callable[[str], None]] = None,
+            gain_prior: float = 0.0) -> RolloutResult:
     """Run ``episodes`` episodes of the policy and keep the best feasible schedule.
 
     :param workers: processes ('auto': one per core; 1: in this process).
@@ -265,6 +317,8 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     :param ray_address: a Ray cluster ('host:port'): the episodes run there ('': here).
         One that does not answer: the rollout runs here and ``on_note`` is told why.
     :param on_note: where a note on where the rollout ran goes (default: stderr).
+    :param gain_prior: beta of `EpisodeRunner`'s A-criterion prior on the star choice (0:
+        none, the paper's rollout).
     :return: every episode and the best feasible one (None if none is feasible).
     """
     started = time.perf_counter()
@@ -276,7 +330,7 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     if cost is None:
         shared_cost(scenario, cost_seed)
     jobs = [(k, seed + k, deterministic, kept) for k in range(n)]
-    args = (spec, str(model_path), env_overrides, cost, cost_seed, masking)
+    args = (spec, str(model_path), env_overrides, cost, cost_seed, masking, gain_prior)
     tick = _progress(n, progress)
 
     def bar(result: Optional[EpisodeResult]) -> None:
@@ -353,4 +407,4 @@ def _progress(total: int, enabled: bool):
     return update
 
 
-__all__ = ['EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'rollout']
+__all__ = ['EpisodeResult', 'EpisodeRunner', 'RolloutResult', 'rollout', 'star_choice_reweighted']
