@@ -39,6 +39,19 @@ def _span(seeds) -> str:
         else ','.join(map(str, seeds))
 
 
+def _commands(meta) -> str:
+    """Each training segment's command (training.json ``segments``), in order, for the row.
+
+    A run from before segments were recorded has only its last command (``argv``).
+    """
+    segments = meta.get('segments') or []
+    if not segments:
+        return f'`{" ".join(meta.get("argv") or []) or "(not recorded)"}`'
+    return '; '.join(f'{s["timesteps_from"]:,} -> {s["timesteps_to"]:,}: '
+                     f'`{" ".join(s.get("argv") or []) or "(not recorded)"}`'
+                     for s in segments)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('run_dir')
@@ -84,7 +97,7 @@ def main(argv=None) -> int:
                         f'{r.get("best_J"):.3f}')
         elif 'feasible_rate' in r:
             measured = f'{r["feasible_rate"] * 100:.0f} % of {r["episodes"]} rollouts feasible'
-    command = ' '.join(meta.get('argv') or []) or '(not recorded)'
+    command = _commands(meta)
     readme = ROOT / 'policies' / 'README.md'
     rows = {}
     if readme.exists():
@@ -95,7 +108,7 @@ def main(argv=None) -> int:
                      f'`{result["profile"]}`, seed {meta["seed"]}, {wall:.0f} s at '
                      f'{result["timesteps"] / wall:.0f} steps/s'
                      + (f' ({segments} segments: resumed from a checkpoint)' if segments > 1
-                        else '') + f' | `{command}` | '
+                        else '') + f' | {command} | '
                      f'`{(meta.get("commit") or "")[:10]}` | '
                      f'`{(meta.get("training_config_sha256") or "")[:12]}` | '
                      f'`{meta["fingerprint"]}` | `{sha[:12]}` | {measured} |')

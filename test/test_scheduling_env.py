@@ -17,6 +17,7 @@ The science cost is a small fake with ScienceCost's interface (the real J is
 tested in test_cost.py and takes longer); everything else is the mission model.
 """
 
+import json
 import math
 import time
 
@@ -308,6 +309,14 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     again = train(spec, profile='smoke', out=tmp_path, cost=FakeCost(), progress_bar=False,
                   verbose=0, resume=True, total_timesteps=384)
     assert again.resumed_from and again.timesteps >= 384
+    # training.json keeps every segment, each with its own command and env settings: a
+    # policy trained in phases with different lever files says what each phase was.
+    segments = json.loads((tmp_path / 'training.json').read_text())['segments']
+    assert [s['timesteps_to'] for s in segments] == [result.timesteps, again.timesteps]
+    assert segments[0]['timesteps_from'] == 0 and segments[0]['resumed_from'] is None
+    assert segments[1]['timesteps_from'] <= result.timesteps
+    assert segments[1]['resumed_from'] == again.resumed_from
+    assert all(s['argv'] and 'env_overrides' in s for s in segments)
     ro = rollout(spec, result.model_path, episodes=2, workers=1, cost=FakeCost(),
                  progress=False)
     assert len(ro.episodes) == 2

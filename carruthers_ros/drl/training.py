@@ -558,6 +558,29 @@ def log_formats() -> List[str]:
     return formats
 
 
+def _segments_before(out: Path, source: Optional[Path]) -> List[Dict[str, Any]]:
+    """Return the segments training.json in ``out`` recorded, when this run resumes it.
+
+    A training.json from before segments were recorded gives its one (last) segment.
+    """
+    path = out / 'training.json'
+    if source is None or not path.exists():
+        return []
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    if isinstance(old.get('segments'), list):
+        return list(old['segments'])
+    result = old.get('result') or {}
+    done = int(result.get('timesteps') or 0)
+    return [{'argv': list(old.get('argv') or []),
+             'timesteps_from': done - int(result.get('new_timesteps') or 0),
+             'timesteps_to': done, 'wall_s': result.get('wall_s'),
+             'env_overrides': old.get('env_overrides'),
+             'resumed_from': result.get('resumed_from'), 'commit': old.get('commit')}]
+
+
 def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
           out: Union[str, Path] = 'runs/drl', total_timesteps: Optional[int] = None,
           seed: int = 0, resume: bool = False, masking: bool = True,
@@ -669,7 +692,14 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
         result = TrainResult(str(model_path), int(model.num_timesteps), new, wall,
                              new / wall if wall > 0 else 0.0, profile, resumed_from)
         scenario = spec.problem()[0]
+        # Every segment of a run (a resume is one more), each with its own command and env
+        # settings: a policy trained in phases, each with its own lever file, says so.
+        this_segment = {'argv': list(sys.argv), 'timesteps_from': before,
+                        'timesteps_to': int(model.num_timesteps), 'wall_s': wall,
+                        'env_overrides': env_config(env_over), 'resumed_from': resumed_from,
+                        'commit': _git_commit()}
         meta = {'result': asdict(result), 'spec': spec.as_dict(), 'scenario': scenario.name,
+                'segments': _segments_before(out, source) + [this_segment],
                 'fingerprint': scenario.fingerprint(), 'seed': seed, 'masking': masking,
                 # The whole effective env section, so a rollout rebuilds this exact env
                 # even if config/training.yaml changes later.
