@@ -338,6 +338,8 @@ def do_render(opt) -> None:
             visits = f'{visits}, new first'
         if r.get('ration_regime3') or (r.get('env_overrides') or {}).get('ration_regime3'):
             visits = f'{visits}, Regime 3 rationed'
+        if r.get('gain_prior'):
+            visits = f'{visits}, star choice x A-drop^{r["gain_prior"]:g} at rollout'
         lines.append(f'| {r["label"]} | {r.get("budget", "-")} | {r.get("pacing", "-")} | '
                      f'{visits} | {r["J_mean"]:.3f} | {diff} | {ci} | '
                      f'{r["pct_time_on_stars"]:.1f} | '
