@@ -470,6 +470,8 @@ def test_validator_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, pa
 
 @pytest.mark.parametrize('param, reason', [('planner:=bogus_planner', 'bogus_planner'),
                                            ('rollouts:=0', 'rollouts must be >= 1'),
+                                           ('rollout_gain_prior:=-1.0',
+                                            'rollout_gain_prior must be a finite number >= 0'),
                                            ('policy_path:=/no/such.zip', 'is not a file')])
 def test_scheduler_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
     proc = node('scheduler_node', param, env=ros_env_module)

@@ -441,6 +441,13 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
                                                  run_dir=str(tmp_path / 'c2')), lambda *a: None)
     assert again.policy_path == first.policy_path and len(again.episodes) == 1
     assert any('no retraining' in n for n in again.notes), again.notes
+    # The rollout's A-criterion prior on the star choice, from the settings, said in notes.
+    prior = plan_cycle(scenario, PlannerSettings(last_policy=first.policy_path, rollouts=1,
+                                                 rollout_gain_prior=2.0), lambda *a: None)
+    assert any('to the power 2 (rollout_gain_prior)' in n for n in prior.notes), prior.notes
+    assert not any(c.startswith(('INST', 'POWER')) for c in prior.episodes[0].constraints)
+    with pytest.raises(ValueError, match='rollout_gain_prior'):
+        PlannerSettings(rollout_gain_prior=float('nan')).check()
     # A blackout update: the previous policy is trained further on the new revision.
     moved = _first_window_moved(scenario)
     third = plan_cycle(moved, PlannerSettings(last_policy=first.policy_path, rollouts=1,

@@ -130,7 +130,12 @@ def plan_cycle(scenario, settings: PlannerSettings,
         notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
                      f'{fingerprint}; used as is (warm_start_steps = 0)')
     episodes = int(settings.rollouts or 50)
-    progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes')
+    beta = float(settings.rollout_gain_prior)
+    progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes'
+             + (f', the star choice weighted by A-drop^{beta:g}' if beta else ''))
+    if beta:
+        notes.append(f'rollout: the policy\'s star choice weighted by each star block\'s drop '
+                     f'in the A-criterion to the power {beta:g} (rollout_gain_prior)')
 
     best = [float('nan')]
 
@@ -147,7 +152,8 @@ def plan_cycle(scenario, settings: PlannerSettings,
 
     ro = rollout(spec, policy, episodes, 'auto', 1000 + seed, progress=False,
                  env_overrides=trained_env(policy), on_episode=tick, kept=kept,
-                 ray_address=str(settings.ray_address or ''), on_note=note)
+                 ray_address=str(settings.ray_address or ''), on_note=note,
+                 gain_prior=beta)
     chosen = ro.chosen()
     notes.append(ro.summary())
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,

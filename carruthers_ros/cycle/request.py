@@ -20,6 +20,7 @@ classes hold plain, picklable values only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
@@ -71,6 +72,9 @@ class PlannerSettings:
     :param ray_address: drl: spread the Monte Carlo rollout over this Ray cluster
         ('host:port'; empty: local worker processes). One that does not answer: the rollout
         runs locally and the status says so (docs/scale.md).
+    :param rollout_gain_prior: drl: beta of the rollout's prior on the policy's star choice,
+        each star block weighted by its drop in the A-criterion to this power (0: the
+        paper's rollout; `carruthers_ros.drl.rollout.EpisodeRunner`, docs/drl.md).
     """
 
     planner: str = 'heuristic'
@@ -91,6 +95,7 @@ class PlannerSettings:
     uplink_lead_s: int = 86400
     reoptimise_gain: float = 0.0
     ray_address: str = ''
+    rollout_gain_prior: float = 0.0
 
     def check(self) -> 'PlannerSettings':
         """Return these settings, or raise ValueError.
@@ -111,6 +116,9 @@ class PlannerSettings:
             value = float(getattr(self, name))
             if not 0.0 <= value < 1.0:
                 bad.append(f'{name} must be a share in [0, 1), got {value}')
+        beta = float(self.rollout_gain_prior)
+        if not (math.isfinite(beta) and beta >= 0.0):
+            bad.append(f'rollout_gain_prior must be a finite number >= 0, got {beta}')
         if self.ray_address:
             try:
                 split_address(self.ray_address)
