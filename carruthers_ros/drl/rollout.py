@@ -323,6 +323,9 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     """
     started = time.perf_counter()
     n = int(episodes)
+    if not (math.isfinite(float(gain_prior)) and float(gain_prior) >= 0.0):
+        # Here, not only in the runner: a worker's initializer that raises hangs its pool.
+        raise ValueError(f'gain_prior={gain_prior!r} (a finite number >= 0)')
     if workers in (None, 'auto'):
         workers = os.cpu_count() or 1
     workers = max(1, min(int(workers), n))

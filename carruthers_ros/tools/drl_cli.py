@@ -118,6 +118,9 @@ def _add_rollout(p: argparse.ArgumentParser) -> None:
     p.add_argument('--deterministic', action='store_true', help='greedy actions (paper: sampled)')
     p.add_argument('--ray-address', default='', metavar='HOST:PORT',
                    help='spread the episodes over this Ray cluster (unreachable: run here)')
+    p.add_argument('--gain-prior', type=float, default=0.0, metavar='BETA',
+                   help="weight the policy's star choice by each star block's drop in the "
+                        "A-criterion to the power BETA (0: the paper's rollout)")
 
 
 def _env_file(path: Optional[str]) -> Dict[str, Any]:
@@ -162,13 +165,15 @@ def _do_rollout(options, spec: ProblemSpec, model: Path, out: Path,
     seed = options.rollout_seed if options.rollout_seed is not None else int(cfg['seed'])
     result = rollout(spec, str(model), episodes, workers, seed, options.deterministic,
                      env_overrides=env_overrides, masking=not options.no_mask,
-                     progress=not options.no_progress, ray_address=options.ray_address)
+                     progress=not options.no_progress, ray_address=options.ray_address,
+                     gain_prior=options.gain_prior)
     print(result.summary(), flush=True)
     scenario, _ = spec.problem()
     out.mkdir(parents=True, exist_ok=True)
     (out / 'rollout.json').write_text(json.dumps({
         'model': str(model), 'scenario': scenario.name, 'fingerprint': scenario.fingerprint(),
         'episodes': episodes, 'seed': seed, 'workers': result.workers,
+        'gain_prior': options.gain_prior,
         'wall_s': result.wall_s, 'feasible_rate': result.feasible_rate,
         'best_episode': result.best.episode if result.best else None,
         'rows': [{'episode': e.episode, 'seed': e.seed, 'feasible': e.feasible, 'cost': e.cost,
