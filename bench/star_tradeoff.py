@@ -389,6 +389,9 @@ def _seeds_text(r: Dict) -> str:
     return f'{s[0]}-{s[-1]} ({len(s)})' if s and s == list(range(s[0], s[-1] + 1)) else str(s)
 
 
+LISTED = 16            # DRL points named beside the picture (two lines each at most)
+
+
 def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
@@ -518,9 +521,14 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
         ins.grid(alpha=0.3)
         ax.indicate_inset_zoom(ins, edgecolor='gray')
         # The list names the points near the target; the table has every one.
-        key = [k for k, r in zip(key, drl) if r['J_mean'] <= jb + 0.06]
-        key.append(f'({len(drl) - len(key)} more above J {jb + 0.06:.3f}: '
-                   'bench/star_tradeoff*.md)')
+        near = [(k, r) for k, r in zip(key, drl) if r['J_mean'] <= jb + 0.06]
+        # As many as fit above the legend (two months: 30 near points ran into it): the
+        # lowest J, in their numbered order.
+        keep = {id(r) for _, r in sorted(near, key=lambda kr: kr[1]['J_mean'])[:LISTED]}
+        key = [k for k, r in near if id(r) in keep]
+        key.append(f'({len(drl) - len(key)} more, above J '
+                   f'{max((r["J_mean"] for _, r in near if id(r) in keep), default=jb):.3f}'
+                   ': bench/star_tradeoff*.md)')
     if key:
         fig.text(0.66, 0.93, f'DRL points (J, % on stars; a triangle: J above {top:.2f})\n'
                  + '\n'.join(key), fontsize=6.5, va='top', ha='left', family='monospace',
