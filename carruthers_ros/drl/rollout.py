@@ -148,6 +148,14 @@ def star_choice_reweighted(probs: torch.Tensor, star_actions: np.ndarray, gains:
     return out
 
 
+def _checked_gain_prior(beta) -> float:
+    """``beta`` as a float, or ValueError unless it is finite and >= 0."""
+    value = float(beta)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f'gain_prior={beta!r} (a finite number >= 0)')
+    return value
+
+
 class EpisodeRunner:
     """A loaded policy and one environment: runs, validates and scores episodes.
 
@@ -177,9 +185,7 @@ class EpisodeRunner:
         self.masking = masking
         source = io.BytesIO(model_path) if isinstance(model_path, bytes) else model_path
         self.model = (MaskablePPO if masking else PPO).load(source, device='cpu')
-        self.gain_prior = float(gain_prior)
-        if not (self.gain_prior >= 0.0 and math.isfinite(self.gain_prior)):
-            raise ValueError(f'gain_prior={gain_prior!r} (a finite number >= 0)')
+        self.gain_prior = _checked_gain_prior(gain_prior)
         if self.gain_prior and not masking:
             raise ValueError('gain_prior needs the masked policy (MaskablePPO)')
         if self.gain_prior:
@@ -323,9 +329,8 @@ def rollout(spec: ProblemSpec, model_path: str, episodes: int = 50, workers: Any
     """
     started = time.perf_counter()
     n = int(episodes)
-    if not (math.isfinite(float(gain_prior)) and float(gain_prior) >= 0.0):
-        # Here, not only in the runner: a worker's initializer that raises hangs its pool.
-        raise ValueError(f'gain_prior={gain_prior!r} (a finite number >= 0)')
+    # Here, not only in the runner: a worker's initializer that raises hangs its pool.
+    _checked_gain_prior(gain_prior)
     if workers in (None, 'auto'):
         workers = os.cpu_count() or 1
     workers = max(1, min(int(workers), n))

@@ -29,7 +29,7 @@ from typing import Any, Dict, List, Sequence, Tuple
 
 from carruthers_ros.model.builder import DroppedBlock, KeptPlan
 from carruthers_ros.model.cost import observations_from_images
-from carruthers_ros.model.validator import PAPER, validate_readings
+from carruthers_ros.model.validator import MISSION, PAPER, validate_readings
 from carruthers_ros.planners.result import PlanResult
 
 METHOD = 'cpsat'
@@ -344,7 +344,7 @@ class SearchAndRepair:
 
 def _breaks(report) -> str:
     """Say which validator readings fail: 'breaks the paper reading (POWER-3, ...)'."""
-    readings = [r for r in ('mission', 'paper') if r not in report.passed]
+    readings = [r for r in (MISSION, PAPER) if r not in report.passed]
     which = 'both readings' if len(readings) != 1 else f'the {readings[0]} reading'
     return f'breaks {which} ({", ".join(report.constraints)})'
 
