@@ -213,6 +213,7 @@ def do_cpsat(opt, scorer: Scorer) -> None:
 
 
 def do_drl(opt, scorer: Scorer) -> None:
+    from carruthers_ros.drl.env import env_config
     from carruthers_ros.drl.rollout import rollout
     from carruthers_ros.drl.training import ProblemSpec
     from carruthers_ros.model.cost import ScienceCost
@@ -262,6 +263,9 @@ def do_drl(opt, scorer: Scorer) -> None:
     scorer.point(f'drl_{opt.label}', 'drl', f'DRL {opt.label}', chosen.placements, {
         'model': str(model), 'episodes': len(res.episodes), 'deterministic': opt.deterministic,
         'gain_prior': opt.gain_prior,
+        # The mask's reading of the held pointing (config/training.yaml env unless the
+        # levers say): points before session 15 had the mission reading's 600 s only.
+        'hold_to_next_event': bool(env_config(env_over).get('hold_to_next_event', False)),
         'infeasible_by': sorted({c for e in res.episodes for c in e.constraints}),
         'feasible_episodes': sum(e.feasible for e in res.episodes),
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],

@@ -37,6 +37,11 @@ env:
                                # only for the stars that have no start outside it, at their
                                # cheapest starts (within ration_regime3_slack_min of Regime 3)
   ration_regime3_slack_min: 30
+  hold_to_next_event: true     # the mask charges a star's held pointing to the next event,
+                               # as the paper's reading of s_c(i) does (no 600 s cap), and
+                               # do-nothing is masked while it would idle on a star outside
+                               # Regime 1 past that charge: schedules hold in both readings.
+                               # false: the mission reading's 600 s only (sessions 1-14)
   star_budget: null            # ours (issue #17): time on stars as a mask, as the heuristics'
                                # star_budget counts it ({fraction, pacing, slack}; null: none)
   guard:                       # ours, beyond the paper's mask: the required sequences by

@@ -27,7 +27,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from carruthers_ros.drl import env as se
-from carruthers_ros.model.validator import validate
+from carruthers_ros.model.validator import PAPER, validate
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 
@@ -80,9 +80,13 @@ def random_episode(env, seed, policy=None):
         raw = super(se._Builder, env.builder).mask()
         assert not (mask[:-1] & ~raw).any(), 'the guard only ever removes choices'
         if not env.guarding:
-            assert mask[env.noop], 'without the guard do-nothing is always allowed'
+            assert mask[env.noop] or env.builder.idle_holds_star(), \
+                'without the guard do-nothing is allowed but on a star held past its charge'
         elif not mask[env.noop]:
-            assert mask[:-1].any(), 'do-nothing is masked only for a due required sequence'
+            assert mask[:-1].any(), ('do-nothing is masked only for a due required sequence '
+                                     'or a star held past its charge')
+        if env.masking and env.builder.idle_holds_star() and mask[:-1].any():
+            assert not mask[env.noop], 'idling on a star outside Regime 1 past its charge'
         a = policy(env, rng) if policy else int(rng.choice(np.flatnonzero(mask)))
         assert mask[a]
         obs, r, term, trunc, info = env.step(a)
@@ -105,7 +109,9 @@ def required_first(env, rng):
     if sci4:
         return int(sci4[0])
     stars = np.flatnonzero(mask[:env.n_blocks] & env.is_star)
-    return int(rng.choice(stars)) if len(stars) and rng.random() < 0.7 else env.noop
+    if len(stars) and (rng.random() < 0.7 or not mask[env.noop]):
+        return int(rng.choice(stars))
+    return env.noop if mask[env.noop] else int(rng.choice(np.flatnonzero(mask)))
 
 
 def test_check_env(problem):
@@ -136,9 +142,14 @@ def test_mask_matches_builder_and_schedules_pass_inst_power(problem, seed):
     env = make(problem)
     policy = required_first if seed == 2 else None
     _, _, info = random_episode(env, seed, policy)
+    assert env.builder.hold_to_next_event              # config/training.yaml's default
     report = validate(env.schedule(), problem[0].rules)
     hard = [v for v in report.violations if v.constraint.startswith(('INST', 'POWER'))]
     assert not hard, report.summary()
+    # The paper's reading too: the mask charges a star's held pointing to the next image.
+    paper = validate(env.schedule(), problem[0].rules, readings=PAPER)
+    assert not [v for v in paper.violations if v.constraint.startswith(('INST', 'POWER'))], \
+        paper.summary()
     # The env's SCI-3/4/5 bookkeeping (its rewards) agrees with the validator.
     by = report.by_constraint()
     summary = info['episode_summary']

@@ -33,13 +33,22 @@ has no start outside it, and then only near its cheapest (`MaskTables.regime3_ra
 ``star_budget`` (ours, none by default) a star block that would take time on stars over the
 budget (`planners.star_budget.StarBudget`, as the heuristics count it) is masked.
 
+With ``hold_to_next_event`` (ours, on by default since session 15) the mask also keeps the
+paper's reading of the held pointing, where a channel idle after a star holds it until the
+next image with no 600 s cap (docs/validator.md, "Readings"): the builder charges a star's
+hold to where an Earth sequence, a blackout or the horizon's end surely ends it, hands back
+what a sooner image cuts off, and do-nothing is masked while it would idle on a star outside
+Regime 1 past that charge with a block allowed. Without it, 1-3 of 50 rollouts broke POWER-3,
+-4, -5 or -6 in the paper's reading (the mission reading held in all).
+
 ## Action Space
 
 ``Discrete(n_blocks + 1)``: action k < n_blocks executes ``scenario.blocks[k]``
 (the stars in catalog order, the 18 SCI-4 calibration targets, ``earth`` (SCI-3),
 ``calibration`` (SCI-5)); action n_blocks is do-nothing (30 s), always allowed
-except while the guard makes a due required sequence the only choice (the paper's
-mask alone, ``env.guard`` off, always allows it).
+except while the guard makes a due required sequence the only choice, or it would idle on
+a held star past its charge (``hold_to_next_event``); the paper's mask alone (``env.guard``
+and ``hold_to_next_event`` off) always allows it.
 `action_names()` lists them.
 
 ## Observation Space
@@ -505,7 +514,8 @@ class ScheduleEnv(gym.Env):
                               else shared_cost(scenario, cost_seed))
         if self.gains:
             self.enable_star_gains()
-        self.builder = _Builder(scenario, tables)
+        self.builder = _Builder(
+            scenario, tables, hold_to_next_event=bool(self.cfg.get('hold_to_next_event', False)))
         self._j_empty: Dict[int, float] = {}
         self._started = False
 
@@ -540,7 +550,7 @@ class ScheduleEnv(gym.Env):
         visits = cfg.get('star_visits', 0)
         if isinstance(visits, bool) or not isinstance(visits, int) or visits < 0:
             bad.append(f'star_visits={visits!r} (an integer >= 0; 0: no cap)')
-        for name in ('new_stars_first', 'ration_regime3'):
+        for name in ('new_stars_first', 'ration_regime3', 'hold_to_next_event'):
             if not isinstance(cfg.get(name, False), bool):
                 bad.append(f'{name}={cfg.get(name)!r} (true | false)')
         budget = cfg.get('star_budget')
@@ -710,10 +720,14 @@ class ScheduleEnv(gym.Env):
             allowed = self._offered(b.mask())
             if self.guarding:
                 allowed, urgent = self._guard(allowed)
-                self._action_mask[:self.n_blocks] = self._new_first(allowed)
-                self._action_mask[self.noop] = not urgent
-                return
+            else:
+                urgent = False
             self._action_mask[:self.n_blocks] = self._new_first(allowed)
+            # The paper's reading holds a star's pointing to the next event: idling on one
+            # outside Regime 1 past its charged span spends budget, so a block ends the hold.
+            held = b.idle_holds_star() and bool(self._action_mask[:self.n_blocks].any())
+            self._action_mask[self.noop] = not (urgent or held)
+            return
         else:
             self._action_mask[:self.n_blocks] = True     # the ablation: nothing is masked
         self._action_mask[self.noop] = True

@@ -32,6 +32,16 @@ a span with any non-Regime-1 cell counts as non-Regime-1 throughout (POWER-5);
 a block breaks a POWER-2 chain only if each of its images has Regime-1 time.
 Conservative means stricter than the validator, never looser.
 
+The paper's reading of the held pointing (``hold_to_next_event``, docs/validator.md): s_c(i)
+is the next event's start, with no 600 s cap, so an idle spell after a star image keeps the
+star's regime time running. With the option on, a block's span runs to the first cell at
+which the hold surely ends (an Earth sequence can start, a blackout starts, or the horizon
+ends: `MaskTables.hold_ends`) when that is later than the 600 s tail; when the next event
+comes sooner, the charge for the time it cut off is handed back, and idle time past the
+charged span is charged as it passes. The schedules then hold in both readings where the
+clock does not idle on a star with a block that could end the hold allowed (the
+environment masks do-nothing there).
+
 Replanning (KeptPlan): a builder can be given the approved blocks to keep. Each is
 executed at its approved start when the mask still allows it there (else it is dropped,
 with the reason); no new block may run into a kept one, and before the freeze (mission
@@ -154,6 +164,7 @@ class MaskTables:
             blackout[s:e] = True
             guard[max(0, s - g):s] = True
             guard[e:e + g] = True
+        self._guard_cells = guard
         cum_blackout = np.zeros(total, dtype=np.int32)
         np.cumsum(blackout, out=cum_blackout[1:])
         regime = scenario.regimes.regime
@@ -203,6 +214,59 @@ class MaskTables:
         nxt[idx] = idx
         self.next_opportunity = np.minimum.accumulate(nxt[::-1])[::-1]
 
+    def hold_ends(self) -> np.ndarray:
+        """Return, per cell x in [0, n_cells], the first cell >= x at which a hold surely ends.
+
+        A channel idle after a star image holds the star (the paper's reading) until its next
+        event; one surely comes where the Earth sequence is statically possible (Regime 1,
+        any budget allows it), where a blackout starts, or at the horizon's end.
+        """
+        if getattr(self, '_hold_ends', None) is None:
+            n = self.n_cells
+            ends = np.full(n + 1, n, dtype=np.int64)
+            ends[np.flatnonzero(self.static_ok[:, self.earth_block])] = \
+                np.flatnonzero(self.static_ok[:, self.earth_block])
+            for w in self.blackouts:
+                s = w.start // self.step
+                if 0 <= s < n:
+                    ends[s] = s
+            self._hold_ends = np.minimum.accumulate(ends[::-1])[::-1]
+        return self._hold_ends
+
+    def held_span_end(self, start_cell, blocks=None) -> np.ndarray:
+        """Return the end cell of each block's pointing span when started at ``start_cell``.
+
+        The 600 s tail, or on to where the hold surely ends (`hold_ends`) when later: the
+        paper's reading. An Earth-pointed block holds Earth, which costs nothing: its tail.
+        """
+        end = self.end if blocks is None else self.end[blocks]
+        earth = self.is_earth_target if blocks is None else self.is_earth_target[blocks]
+        stop = start_cell + end
+        ends = self.hold_ends()[np.minimum(stop, self.n_cells)]
+        return np.where(earth, stop + self.tail, np.maximum(stop + self.tail, ends))
+
+    def held_static_ok(self) -> np.ndarray:
+        """Return ``static_ok`` with POWER-6 also judged on the held span (`held_span_end`).
+
+        The pointing held inside a blackout's 8 h guard window must be Regime 1 too.
+        """
+        if getattr(self, '_held_static_ok', None) is None:
+            n, total = self.n_cells, self.n_cells + self.pad + 1
+            regime = self.scenario.regimes.regime
+            starts = np.arange(n)
+            out = self.static_ok.copy()
+            for b in np.flatnonzero(~self.is_earth_target):
+                row = np.zeros(total - 1, dtype=bool)
+                row[:n] = regime[self.target_index[b]] != 1
+                row[n:] = True
+                bad = np.zeros(total, dtype=np.int32)
+                np.cumsum(self._guard_cells & row, out=bad[1:])
+                a = np.minimum(starts + self.end[b] + self.tail, total - 1)
+                e = np.minimum(self.held_span_end(starts, b), total - 1)
+                out[:, b] &= bad[e] == bad[a]
+            self._held_static_ok = out
+        return self._held_static_ok
+
     def span_regime_starts(self, b: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return block ``b``'s static starts by the worst regime of its span (issue #17).
 
@@ -248,10 +312,12 @@ class ScheduleBuilder:
     """The chronological planning state: clock, executed blocks, power bookkeeping."""
 
     def __init__(self, scenario: Scenario, tables: Optional[MaskTables] = None,
-                 kept: Optional[KeptPlan] = None):
+                 kept: Optional[KeptPlan] = None, hold_to_next_event: bool = False):
         self.scenario = scenario
         self.tables = tables or MaskTables(scenario)
         self.kept = kept
+        # The paper's reading of the held pointing in the mask too (module docstring).
+        self.hold_to_next_event = bool(hold_to_next_event)
         limits = scenario.rules.limits
         step = scenario.step
         self.r2_max = limits.regime2_per_day // step
@@ -273,6 +339,13 @@ class ScheduleBuilder:
         self.last_qual_end = self.recovery         # see _power5_ok: a virtual stretch before t0
         self.next_blackout = 0
         self.pointing_end = 0                      # end of the last block's pointing span
+        # hold_to_next_event: the star the channels hold since the last block (its regime
+        # row, None: Earth or a blackout since), where its tail ends, and the cell up to which
+        # its held pointing is charged.
+        self.hold_row: Optional[int] = None
+        self.hold_tail_end = 0
+        self.charged_until = 0
+        self._guard_cum_row: Optional[int] = None
         self.last_r1_image_end = 0                 # for the observation's recovery metric
         # SCI-5: cumulative Earth imaging per channel since the last calibration sequence.
         self.earth_closed = {c: 0 for c in CHANNELS}
@@ -455,6 +528,8 @@ class ScheduleBuilder:
         while (self.next_blackout < len(t.blackouts)
                and t.blackouts[self.next_blackout].start < self.time):
             w = t.blackouts[self.next_blackout]
+            self._extend_hold(w.start // t.step)        # a blackout ends the hold
+            self.hold_row = None
             self.chain_start = None                     # a Regime-1 event (POWER-2)
             for c in CHANNELS:
                 self._close_earth(c, w.start)
@@ -498,22 +573,37 @@ class ScheduleBuilder:
         c = self.cell
         if c >= t.n_cells:
             return np.zeros(t.n_blocks, dtype=bool)
-        ok = t.static_ok[c].copy()
+        held = self.hold_to_next_event
+        ok = (t.held_static_ok() if held else t.static_ok)[c].copy()
         ok &= ~(t.is_sci4 & (self.executed > 0))                        # SCI-4: exactly once
         rows = t.target_index
         span_s = c + t.first
-        span_e = c + t.end + t.tail
-        # POWER-3 and POWER-4: the part of the span in the current day / 4-week block.
+        span_e = t.held_span_end(c) if held else c + t.end + t.tail
+        # POWER-3 and POWER-4: the part of the span in the current day / 4-week block, and
+        # with hold_to_next_event what the held star's charge changes by when the block's
+        # first image ends the hold (`_hold_change`).
         day_end = (c // t.day + 1) * t.day
+        period_end = (c // t.period + 1) * t.period
+        hold = self._hold_change(span_s, day_end, period_end) if held else None
+        # A block that adds nothing to a budget is not refused by it (an idle hold charged
+        # as it passed may have overspent one; Earth must still be able to end the hold).
         a = np.minimum(span_s, day_end)
         b = np.minimum(span_e, day_end)
-        ok &= self.used2[c // t.day] + _diff(t.cum[2], rows, a, b) <= self.r2_max
-        period_end = (c // t.period + 1) * t.period
+        add = _diff(t.cum[2], rows, a, b)
+        more = add + (hold[0] if hold else 0)
+        ok &= (add == 0) | (self.used2[c // t.day] + more <= self.r2_max)
         a = np.minimum(span_s, period_end)
         b = np.minimum(span_e, period_end)
-        ok &= self.used3[c // t.period] + _diff(t.cum[3], rows, a, b) <= self.r3_max
+        add = _diff(t.cum[3], rows, a, b)
+        more = add + (hold[1] if hold else 0)
+        ok &= (add == 0) | (self.used3[c // t.period] + more <= self.r3_max)
+        if hold:
+            ok &= hold[2]                              # POWER-6 on the held star's extension
+            span_s = np.where(hold[3], self.charged_until, span_s)
         # POWER-5: non-Regime-1 pointing only while a new 8 h stretch can still start in time.
         non_r1 = _diff(t.cum[1], rows, span_s, span_e) < (span_e - span_s)
+        if hold:
+            non_r1 |= hold[3]
         ok &= ~non_r1 | self._power5_ok(span_s, span_e)
         # POWER-2: a chain of events with no Regime-1 time spans at most 8 h.
         chain = np.full(t.n_blocks, self.chain_start) if self.chain_start is not None else span_s
@@ -546,13 +636,13 @@ class ScheduleBuilder:
             self.next_pin += 1
         block = self.scenario.blocks[b]
         row = t.target_index[b]
-        span_s, span_e = c + t.first[b], c + t.end[b] + t.tail
-        for cum, used, size in ((t.cum[2], self.used2, t.day), (t.cum[3], self.used3, t.period)):
-            k = span_s // size
-            while k * size < span_e:
-                a, e = max(span_s, k * size), min(span_e, (k + 1) * size)
-                used[k] += int(_diff(cum, np.array([row]), np.array([a]), np.array([e]))[0])
-                k += 1
+        span_s = c + t.first[b]
+        if self.hold_to_next_event:
+            self._settle_hold(span_s)
+            span_e = int(t.held_span_end(c, b))
+        else:
+            span_e = c + t.end[b] + t.tail
+        self._charge(row, span_s, span_e)
         r1 = int(_diff(t.cum[1], np.array([row]), np.array([span_s]), np.array([span_e]))[0])
         if r1 < span_e - span_s:                                            # POWER-5 state
             if span_s - self.run_start >= self.recovery:
@@ -586,9 +676,107 @@ class ScheduleBuilder:
         placement = Placement(int(b), int(start))
         self.placements.append(placement)
         self.pointing_end = span_e
+        self.hold_row = None if block.target == EARTH else int(row)
+        self.hold_tail_end = c + t.end[b] + t.tail
+        self.charged_until = span_e
         self.cell = c + t.end[b]
         self._process_blackouts()
         return placement
+
+    # ------------------------------------------------------ the held pointing
+    def _charge(self, row: int, a: int, e: int, sign: int = 1) -> None:
+        """Add (or, with sign -1, take back) target ``row``'s Regime-2/3 cells in [a, e)."""
+        t = self.tables
+        for cum, used, size in ((t.cum[2], self.used2, t.day), (t.cum[3], self.used3, t.period)):
+            k = a // size
+            while k * size < e:
+                x, y = max(a, k * size), min(e, (k + 1) * size)
+                used[k] += sign * int(_diff(cum, np.array([row]), np.array([x]),
+                                            np.array([y]))[0])
+                k += 1
+
+    def _hold_change(self, first: np.ndarray, day_end: int, period_end: int
+                     ) -> Optional[Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """Return what starting each block now does to the held star's charge (paper reading).
+
+        The hold ends at the block's first image (cells ``first``): before the charged span's
+        end, the charge for the time cut off is handed back; after it, the time in between is
+        charged too. Returns, per block, the Regime-2 cells in the current day and the
+        Regime-3 cells in the current 4-week block the charge changes by, whether that
+        extension keeps POWER-6 (Regime 1 inside a blackout's guard window), and whether it
+        points outside Regime 1 (POWER-5); None with no star held.
+        """
+        if self.hold_row is None:
+            return None
+        t, cu, te = self.tables, self.charged_until, self.hold_tail_end
+        rows = np.full(len(first), self.hold_row)
+        upto = np.maximum(first, cu)                   # extension [cu, upto)
+        cut = np.minimum(np.maximum(first, te), cu)    # hand-back [cut, cu)
+        change = []
+        for cum, end in ((t.cum[2], day_end), (t.cum[3], period_end)):
+            ext = _diff(cum, rows, np.minimum(cu, end), np.minimum(upto, end))
+            back = _diff(cum, rows, np.minimum(cut, end), min(cu, end))
+            change.append(ext.astype(np.int64) - back)
+        guard = self._held_guard_cum()
+        top = len(guard) - 1
+        keeps6 = guard[np.minimum(upto, top)] == guard[min(cu, top)]
+        off_r1 = _diff(t.cum[1], rows, np.full(len(first), cu), upto) < (upto - cu)
+        return change[0], change[1], keeps6, off_r1
+
+    def _held_guard_cum(self) -> np.ndarray:
+        """Cumulative cells of the held star outside Regime 1 inside blackout guard windows."""
+        if self._guard_cum_row != self.hold_row:
+            t = self.tables
+            n = t.n_cells
+            row = np.ones(len(t._guard_cells), dtype=bool)
+            row[:n] = self.scenario.regimes.regime[self.hold_row] != 1
+            self._guard_cum = np.concatenate(([0], np.cumsum(t._guard_cells & row)))
+            self._guard_cum_row = self.hold_row
+        return self._guard_cum
+
+    def _settle_hold(self, first: int) -> None:
+        """End the hold at an image at cell ``first``: charge up to it, or hand back past it."""
+        if self.hold_row is None:
+            return
+        if first >= self.charged_until:
+            self._extend_hold(first)
+            return
+        cut = max(first, self.hold_tail_end)
+        if cut < self.charged_until:
+            self._charge(self.hold_row, cut, self.charged_until, -1)
+            if self.run_start == self.charged_until:        # POWER-5: Regime 1 from the cut
+                self.run_start = cut
+            self.charged_until = cut
+
+    def _extend_hold(self, to: int) -> None:
+        """Charge the held star's pointing up to cell ``to`` (idle past its charged span)."""
+        if not self.hold_to_next_event or self.hold_row is None or to <= self.charged_until:
+            return
+        t, row = self.tables, np.array([self.hold_row])
+        a = self.charged_until
+        self._charge(self.hold_row, a, to)
+        if int(_diff(t.cum[1], row, np.array([a]), np.array([to]))[0]) < to - a:
+            if a - self.run_start >= self.recovery:                  # POWER-5 state
+                self.last_qual_end = a
+            self.run_start = to
+        self.charged_until = to
+
+    def idle_holds_star(self) -> bool:
+        """Whether waiting a cell now holds a star outside Regime 1 past what is charged for it.
+
+        With ``hold_to_next_event`` only: the paper's reading counts that time (POWER-3..6)
+        where the mask's span did not, so a planner should end the hold with a block instead.
+        """
+        t = self.tables
+        if not self.hold_to_next_event or self.hold_row is None or self.cell >= t.n_cells:
+            return False
+        # A block started after the wait has its first image `first` cells later still.
+        cu = self.charged_until
+        upto = self.cell + 1 + int(t.first.min())
+        if upto <= cu:
+            return False
+        row = np.array([self.hold_row])
+        return int(_diff(t.cum[1], row, np.array([cu]), np.array([upto]))[0]) < upto - cu
 
     def wait(self, cells: int = 1) -> None:
         """Take the do-nothing action: hold for `cells` grid steps (never past a kept block)."""
@@ -597,6 +785,7 @@ class ScheduleBuilder:
             target = self._next_pin_cell()
         self.cell = target
         self._process_blackouts()
+        self._extend_hold(self.cell)
 
     def skip_to_opportunity(self) -> int:
         """Fast-forward over cells where no block is possible at all; returns cells skipped."""
@@ -610,6 +799,7 @@ class ScheduleBuilder:
         if skipped:
             self.cell = target
             self._process_blackouts()
+            self._extend_hold(self.cell)
         return skipped
 
     # --------------------------------------------------------------- results
