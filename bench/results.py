@@ -717,11 +717,16 @@ def star_time_section(horizons: List[str]) -> List[str]:
              'noise seeds 1-40, the DRL\'s schedule chosen on selection seeds 100-109 '
              '(100-139 where a label ends in sel40; a heuristic\'s variants on them where its '
              'label says so). The target: J at most the best other planner\'s, at most 0.85x '
-             'its time on stars.', '']
+             'its time on stars. A DRL point counts only when every one of its rollouts '
+             'passes all 19 checks in both readings (the issue\'s 100 % of the rollouts). '
+             'Every DRL point trains with the training profile `small`, what `--profile full` '
+             'trains with; its steps are in the table (the full profile: 1.5 M, 50 '
+             'rollouts).', '']
     for horizon in horizons:
         pts = load_points(horizon)
         best = best_other(pts)
-        drl = [r for r in pts if r['planner'] == 'drl' and r['feasible']]
+        drl = [r for r in pts if r['planner'] == 'drl' and r['feasible']
+               and r.get('feasible_episodes', 0) == r.get('episodes', -1)]
         if best is None or not drl:
             lines += [f'{horizon.replace("_", " ")}: not measured.', '']
             continue
@@ -741,12 +746,16 @@ def star_time_section(horizons: List[str]) -> List[str]:
         lines += [f'{horizon.replace("_", " ")}: target J <= {best["J_mean"]:.3f} at <= '
                   f'{x0:.2f} % on stars: **{verdict}**.', '',
                   '| point | schedule | held-out J | J - best other (95 %) | % time on stars '
-                  '| # stars |', '|---|---|---|---|---|---|']
+                  '| # stars | training steps | rollouts feasible (both readings) |',
+                  '|---|---|---|---|---|---|---|---|']
         for name, r in rows:
             d = [a - b for a, b in zip(r['J'], best['J'])]
             diff = '—' if r is best else f'{statistics.mean(d):+.3f} ± {interval(d):.3f}'
+            ran = (f'{r["feasible_episodes"]}/{r["episodes"]}' if 'episodes' in r else '—')
+            steps = r.get('training_timesteps')
+            steps = f'{steps:,}' if isinstance(steps, int) else (steps or '—')
             lines.append(f'| {name} | {r["label"]} | {r["J_mean"]:.3f} | {diff} | '
-                         f'{r["pct_time_on_stars"]:.1f} | {r["stars"]} |')
+                         f'{r["pct_time_on_stars"]:.1f} | {r["stars"]} | {steps} | {ran} |')
         lines.append('')
     return lines
 

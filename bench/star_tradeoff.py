@@ -558,10 +558,12 @@ def _plot(pts: List[Dict], floor, png: pathlib.Path, horizon: str) -> None:
              + {'one_month': 'one month', 'two_month': 'two months'}.get(horizon, horizon))
     if best is not None:
         x0, jb = 0.85 * best['pct_time_on_stars'], best['J_mean']
+        # Every rollout feasible too (the 100 %), as the results page counts them.
         met = [n for n, r in enumerate(drl, 1)
-               if r['J_mean'] <= jb and r['pct_time_on_stars'] <= x0]
-        title += (f': target met by DRL point {", ".join(map(str, met))}' if met
-                  else ': target not met')
+               if r['J_mean'] <= jb and r['pct_time_on_stars'] <= x0
+               and r.get('feasible_episodes', 0) == r.get('episodes', -1)]
+        title += (f': target met by DRL point {", ".join(map(str, met))} (every rollout '
+                  'feasible)' if met else ': target not met')
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc='lower left', bbox_to_anchor=(1.02, 0.0))

@@ -82,7 +82,8 @@ def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
 
     def point(key, planner, j, pct):
         return {'key': key, 'planner': planner, 'label': key, 'J': list(j), 'J_mean':
-                sum(j) / len(j), 'pct_time_on_stars': pct, 'feasible': True, 'stars': 100}
+                sum(j) / len(j), 'pct_time_on_stars': pct, 'feasible': True, 'stars': 100,
+                **({'episodes': 50, 'feasible_episodes': 50} if planner == 'drl' else {})}
 
     best = point('a_optimal', 'a_optimal', [11.50, 11.60, 11.55, 11.45], 70.0)
     cases = {
@@ -100,6 +101,12 @@ def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
     monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, win])
     text = '\n'.join(results.star_time_section(['one_month']))
     assert '**met**' in text and 'a tie' not in text, text
+    assert '| 50/50 |' in text
+    # The winner with one rollout of its 50 infeasible does not count (100 % of rollouts).
+    partial = dict(win, feasible_episodes=49)
+    monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, partial])
+    text = '\n'.join(results.star_time_section(['one_month']))
+    assert 'a tie' in text and 'drl2' not in text, text
 
 
 def test_header_names_the_commits_the_step_results_came_from(results, tmp_path, monkeypatch):
