@@ -22,7 +22,8 @@ skipped when that result exists, so a long full profile can be stopped and start
 step not run yet is shown as such. Steps, in order:
 
 1. heuristics and CP-SAT per horizon (the paper's Tables 1 and 2, plus wall time);
-2. DRL per horizon: MaskablePPO training (profile ``small``), then the Monte Carlo
+2. DRL per horizon: MaskablePPO training (training profile ``small``; ``fast`` in the
+   quick profile), then the Monte Carlo
    rollout (the best feasible of N episodes is the DRL's row);
 3. agility: the readiness test's maneuver blackout shifted by three days, replanned by
    (a) the trained policy as is, (b) a warm start from it, (c) a full retrain from scratch,
@@ -64,12 +65,16 @@ from bench.common import short_commit  # noqa: E402
 # training uses; default 'small') and 'problems' (horizon -> explicit ProblemSpec bounds,
 # e.g. {'start_utc': ..., 'end_utc': ...}, instead of the named horizon): for tests.
 PROFILES: Dict[str, Dict[str, Any]] = {
+    # quick: every step of the page, reduced, in under 15 minutes on 2 cores. Measured from
+    # scratch at becd46c with profile small and 40k-step trainings: 1,067 s, over the bound
+    # (the held-pointing mask costs the env about a fifth of its speed), hence the training
+    # profile fast (fewer, larger minibatches) and 30k steps.
     'quick': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 1,
-        'cpsat_s': {'one_month': 15, 'two_month': 0},
-        'drl_steps': {'one_month': 40_000, 'two_month': 20_000}, 'episodes': 10,
-        'extra_seeds': [1], 'warm_steps': 10_000, 'retrain_steps': 40_000,
-        'ablation_steps': 40_000, 'cost_pool': [10, 11], 'long_steps': {'two_month': 40_000},
+        'cpsat_s': {'one_month': 15, 'two_month': 0}, 'training_profile': 'fast',
+        'drl_steps': {'one_month': 30_000, 'two_month': 20_000}, 'episodes': 10,
+        'extra_seeds': [1], 'warm_steps': 10_000, 'retrain_steps': 30_000,
+        'ablation_steps': 30_000, 'cost_pool': [10, 11], 'long_steps': {'two_month': 30_000},
     },
     'full': {
         'horizons': ['one_month', 'two_month'], 'heuristic_variants': 3,
@@ -802,7 +807,7 @@ def _header_section(bench: Bench) -> List[str]:
         f'`{commit}`{" (with uncommitted changes)" if dirty else ""}, '
         f'{time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}, on {os.cpu_count()} cores '
         f'({platform.processor() or platform.machine()}), Python {platform.python_version()}. '
-        f'Profile `{bench.name}`: DRL training steps '
+        f'Profile `{bench.name}`: DRL training profile `{bench.training_profile}`, steps '
         + ', '.join(f'{v:,} ({k})' for k, v in p['drl_steps'].items())
         + f', {p["episodes"]} rollout episodes; '
         f'heuristics best of {p["heuristic_variants"]} variant(s). Step results (JSON) are in '
@@ -1132,7 +1137,8 @@ def _throughput_section(bench: Bench) -> List[str]:
         speeds = [(f'seed {r["seed"]}' + (', pool' if r.get('cost_seeds') else ''),
                    r['training']['steps_per_s'])
                   for r in map(bench.load, seed_runs(bench.p) + ['drl_one_month_pool']) if r]
-        lines.append('| training steps/s end to end (2 cores, profile small), one month | '
+        lines.append(f'| training steps/s end to end (2 cores, profile '
+                     f'{bench.training_profile}), one month | '
                      + '; '.join(f'{v:,.0f} ({k})' for k, v in speeds) + ' | ≥ 1,000 |')
         lines.append(f'| rollout: {d1["episodes"]} episodes, one month '
                      f'({d1["rollout_workers"]} worker(s)) | {d1["rollout_wall_s"]:.1f} s | |')

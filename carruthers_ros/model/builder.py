@@ -345,7 +345,6 @@ class ScheduleBuilder:
         self.hold_row: Optional[int] = None
         self.hold_tail_end = 0
         self.charged_until = 0
-        self._guard_cum_row: Optional[int] = None
         self.last_r1_image_end = 0                 # for the observation's recovery metric
         # SCI-5: cumulative Earth imaging per channel since the last calibration sequence.
         self.earth_closed = {c: 0 for c in CHANNELS}
@@ -704,7 +703,8 @@ class ScheduleBuilder:
         charged too. Returns, per block, the Regime-2 cells in the current day and the
         Regime-3 cells in the current 4-week block the charge changes by, whether that
         extension keeps POWER-6 (Regime 1 inside a blackout's guard window), and whether it
-        points outside Regime 1 (POWER-5); None with no star held.
+        points outside Regime 1 (POWER-5); None when nothing changes (no star held, or the
+        tail charged covers the hold to every block's first image).
         """
         if self.hold_row is None:
             return None
@@ -712,27 +712,33 @@ class ScheduleBuilder:
         rows = np.full(len(first), self.hold_row)
         upto = np.maximum(first, cu)                   # extension [cu, upto)
         cut = np.minimum(np.maximum(first, te), cu)    # hand-back [cut, cu)
+        if (upto == cu).all() and (cut == cu).all():
+            return None                                # the usual case: the tail covers it
         change = []
         for cum, end in ((t.cum[2], day_end), (t.cum[3], period_end)):
             ext = _diff(cum, rows, np.minimum(cu, end), np.minimum(upto, end))
             back = _diff(cum, rows, np.minimum(cut, end), min(cu, end))
             change.append(ext.astype(np.int64) - back)
-        guard = self._held_guard_cum()
-        top = len(guard) - 1
-        keeps6 = guard[np.minimum(upto, top)] == guard[min(cu, top)]
+        keeps6 = self._held_guard_cells(cu, upto) == 0
         off_r1 = _diff(t.cum[1], rows, np.full(len(first), cu), upto) < (upto - cu)
         return change[0], change[1], keeps6, off_r1
 
-    def _held_guard_cum(self) -> np.ndarray:
-        """Cumulative cells of the held star outside Regime 1 inside blackout guard windows."""
-        if self._guard_cum_row != self.hold_row:
-            t = self.tables
-            n = t.n_cells
-            row = np.ones(len(t._guard_cells), dtype=bool)
-            row[:n] = self.scenario.regimes.regime[self.hold_row] != 1
-            self._guard_cum = np.concatenate(([0], np.cumsum(t._guard_cells & row)))
-            self._guard_cum_row = self.hold_row
-        return self._guard_cum
+    def _held_guard_cells(self, a: int, upto: np.ndarray) -> np.ndarray:
+        """Return, per block, the held star's cells outside Regime 1 in guard windows in [a, upto).
+
+        Past the horizon counts as outside Regime 1, as in the static POWER-6 table.
+        """
+        t = self.tables
+        hi = int(upto.max())
+        if hi <= a:
+            return np.zeros(len(upto), dtype=np.int64)
+        n = t.n_cells
+        bad = t._guard_cells[a:hi].copy()
+        inside = min(hi, n) - a
+        if inside > 0:
+            bad[:inside] &= self.scenario.regimes.regime[self.hold_row, a:a + inside] != 1
+        cum = np.concatenate(([0], np.cumsum(bad)))
+        return cum[upto - a]
 
     def _settle_hold(self, first: int) -> None:
         """End the hold at an image at cell ``first``: charge up to it, or hand back past it."""
