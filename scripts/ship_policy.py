@@ -90,7 +90,11 @@ def main(argv=None) -> int:
             measured = (f'{r["feasible_episodes"]}/{r["episodes"]} rollouts feasible; '
                         f'held-out J {r["J_mean"]:.3f} at {r["pct_time_on_stars"]:.1f} % of '
                         f'the horizon on stars (seeds {_span(r["seeds"])}, rollout chosen on '
-                        f'{_span(r["select_seeds"])}; `{r["key"]}`)')
+                        f'{_span(r["select_seeds"])}'
+                        + (f', rollout gain prior beta {r["gain_prior"]:g}'
+                           if r.get('gain_prior') else '')
+                        + (', held pointing in the mask' if r.get('hold_to_next_event')
+                           else '') + f'; `{r["key"]}`)')
         elif isinstance(feasible, (int, float)) and not isinstance(feasible, bool) \
                 and 'episodes' in r:
             measured = (f'{int(feasible)}/{r["episodes"]} rollouts feasible, best J '
