@@ -48,8 +48,10 @@ scheduler_node:
                                  # its J is lower by more than this share (0: keep the plan)
     ray_address: ''              # e.g. 10.0.0.5:6379: the rollout's episodes on that Ray cluster;
                                  # unreachable: rolled out here, said on the status topic
-    rollout_gain_prior: 0.0      # > 0: the rollout weights the policy's star choice by each star
-                                 # block's drop in the A-criterion to this power (docs/drl.md)
+    rollout_gain_prior: 30.0     # the rollout weights the policy's star choice by each star
+                                 # block's drop in the A-criterion to this power: issue #17's
+                                 # best held-out J on both horizons (docs/drl.md); 0: the paper's
+                                 # rollout
     # With repair off: plan from scratch and choose among the candidates.
     stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
                                  # 0.5 % of the best J (J of one schedule spreads by 1.8 % between

@@ -214,3 +214,20 @@ def test_an_image_before_the_charged_end_hands_the_hold_back(small_scenario, tab
         b = power_hungry_policy(builder, mask, rng)
         builder.wait() if b is None else builder.execute(b)
     pytest.fail('no forced hold cut short by a block in this scenario')
+
+
+def test_a_replan_keeps_the_mission_readings_mask(small_scenario, tables):
+    # With kept blocks the held pointing is not in the mask (docs/drl.md, session 15): the
+    # same idling policy then never meets a star held past its charge.
+    from carruthers_ros.model.builder import KeptPlan
+    builder = ScheduleBuilder(small_scenario, tables, kept=KeptPlan(()),
+                              hold_to_next_event=True)
+    rng = np.random.default_rng(0)
+    while not builder.done:
+        builder.skip_to_opportunity()
+        if builder.done:
+            break
+        assert not builder.idle_holds_star()
+        b = idling_power_hungry_policy(builder, builder.mask(), rng)
+        builder.wait(int(rng.integers(1, 120))) if b is None else builder.execute(b)
+    assert builder.charged_until == 0 and builder.hold_row is None

@@ -39,7 +39,8 @@ next image with no 600 s cap (docs/validator.md, "Readings"): the builder charge
 hold to where an Earth sequence, a blackout or the horizon's end surely ends it, hands back
 what a sooner image cuts off, and do-nothing is masked while it would idle on a star outside
 Regime 1 past that charge with a block allowed. Without it, 1-3 of 50 rollouts broke POWER-3,
--4, -5 or -6 in the paper's reading (the mission reading held in all).
+-4, -5 or -6 in the paper's reading (the mission reading held in all). Not in a replan from
+kept blocks (`ScheduleBuilder`: there the mission reading's mask).
 
 ## Action Space
 

@@ -345,6 +345,10 @@ class ScheduleBuilder:
         self.hold_row: Optional[int] = None
         self.hold_tail_end = 0
         self.charged_until = 0
+        # Not in a replan: there the mask keeps the mission reading. Measured on the readiness
+        # test's repair (shipped one-month policy): with the held pointing every rollout broke
+        # SCI-5, the freed maneuver time filled with Earth imaging before a kept calibration.
+        self._held = self.hold_to_next_event and self.kept is None
         self.last_r1_image_end = 0                 # for the observation's recovery metric
         # SCI-5: cumulative Earth imaging per channel since the last calibration sequence.
         self.earth_closed = {c: 0 for c in CHANNELS}
@@ -572,7 +576,7 @@ class ScheduleBuilder:
         c = self.cell
         if c >= t.n_cells:
             return np.zeros(t.n_blocks, dtype=bool)
-        held = self.hold_to_next_event
+        held = self._held
         ok = (t.held_static_ok() if held else t.static_ok)[c].copy()
         ok &= ~(t.is_sci4 & (self.executed > 0))                        # SCI-4: exactly once
         rows = t.target_index
@@ -636,7 +640,7 @@ class ScheduleBuilder:
         block = self.scenario.blocks[b]
         row = t.target_index[b]
         span_s = c + t.first[b]
-        if self.hold_to_next_event:
+        if self._held:
             self._settle_hold(span_s)
             span_e = int(t.held_span_end(c, b))
         else:
@@ -675,9 +679,10 @@ class ScheduleBuilder:
         placement = Placement(int(b), int(start))
         self.placements.append(placement)
         self.pointing_end = span_e
-        self.hold_row = None if block.target == EARTH else int(row)
-        self.hold_tail_end = c + t.end[b] + t.tail
-        self.charged_until = span_e
+        if self._held:
+            self.hold_row = None if block.target == EARTH else int(row)
+            self.hold_tail_end = c + t.end[b] + t.tail
+            self.charged_until = span_e
         self.cell = c + t.end[b]
         self._process_blackouts()
         return placement
@@ -756,7 +761,7 @@ class ScheduleBuilder:
 
     def _extend_hold(self, to: int) -> None:
         """Charge the held star's pointing up to cell ``to`` (idle past its charged span)."""
-        if not self.hold_to_next_event or self.hold_row is None or to <= self.charged_until:
+        if not self._held or self.hold_row is None or to <= self.charged_until:
             return
         t, row = self.tables, np.array([self.hold_row])
         a = self.charged_until
@@ -774,7 +779,7 @@ class ScheduleBuilder:
         where the mask's span did not, so a planner should end the hold with a block instead.
         """
         t = self.tables
-        if not self.hold_to_next_event or self.hold_row is None or self.cell >= t.n_cells:
+        if not self._held or self.hold_row is None or self.cell >= t.n_cells:
             return False
         # A block started after the wait has its first image `first` cells later still.
         cu = self.charged_until

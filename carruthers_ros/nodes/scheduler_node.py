@@ -165,9 +165,10 @@ class SchedulerNode(Node):
                 'drl: spread the Monte Carlo rollout over this Ray cluster (host:port; empty: '
                 'local workers); unreachable: local rollout, said on the status topic')),
             rollout_gain_prior=float(declare(
-                'rollout_gain_prior', 0.0,
+                'rollout_gain_prior', 30.0,
                 'drl: weight the policy\'s star choice in the rollout by each star block\'s '
-                'drop in the A-criterion to this power (0: the paper\'s rollout)')))
+                'drop in the A-criterion to this power (30: issue #17\'s best held-out J; '
+                '0: the paper\'s rollout)')))
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """Check a `ros2 param set`; apply it from the next planning cycle, or refuse it."""
