@@ -167,7 +167,6 @@ class MaskTables:
         self._guard_cells = guard
         cum_blackout = np.zeros(total, dtype=np.int32)
         np.cumsum(blackout, out=cum_blackout[1:])
-        regime = scenario.regimes.regime
         starts = np.arange(n)
         self.static_ok = np.zeros((n, self.n_blocks), dtype=bool)
         self.all_r1 = np.zeros((n, self.n_blocks), dtype=bool)
@@ -192,11 +191,7 @@ class MaskTables:
                     if k == len(images) - 1:
                         last_r1 &= r1
             # POWER-6: the pointing span inside a guard window must be Regime 1 throughout.
-            bad = np.zeros(total, dtype=np.int32)
-            row = np.zeros(total - 1, dtype=bool)
-            row[:n] = regime[t] != 1
-            row[n:] = True
-            np.cumsum(guard & row, out=bad[1:])
+            bad = self._guard_outside_r1(t)
             a = np.minimum(starts + self.first[b], total - 1)
             e = np.minimum(starts + self.end[b] + self.tail, total - 1)
             ok &= bad[e] == bad[a]
@@ -214,6 +209,18 @@ class MaskTables:
         nxt[idx] = idx
         self.next_opportunity = np.minimum.accumulate(nxt[::-1])[::-1]
 
+    def _guard_outside_r1(self, target: int) -> np.ndarray:
+        """Cumulative cells of ``target`` outside Regime 1 inside blackout guard windows.
+
+        Past the horizon counts as outside (POWER-6's static tables).
+        """
+        n = self.n_cells
+        row = np.ones(len(self._guard_cells), dtype=bool)
+        row[:n] = self.scenario.regimes.regime[target] != 1
+        bad = np.zeros(len(row) + 1, dtype=np.int32)
+        np.cumsum(self._guard_cells & row, out=bad[1:])
+        return bad
+
     def hold_ends(self) -> np.ndarray:
         """Return, per cell x in [0, n_cells], the first cell >= x at which a hold surely ends.
 
@@ -224,8 +231,8 @@ class MaskTables:
         if getattr(self, '_hold_ends', None) is None:
             n = self.n_cells
             ends = np.full(n + 1, n, dtype=np.int64)
-            ends[np.flatnonzero(self.static_ok[:, self.earth_block])] = \
-                np.flatnonzero(self.static_ok[:, self.earth_block])
+            earth = np.flatnonzero(self.static_ok[:, self.earth_block])
+            ends[earth] = earth
             for w in self.blackouts:
                 s = w.start // self.step
                 if 0 <= s < n:
@@ -252,15 +259,10 @@ class MaskTables:
         """
         if getattr(self, '_held_static_ok', None) is None:
             n, total = self.n_cells, self.n_cells + self.pad + 1
-            regime = self.scenario.regimes.regime
             starts = np.arange(n)
             out = self.static_ok.copy()
             for b in np.flatnonzero(~self.is_earth_target):
-                row = np.zeros(total - 1, dtype=bool)
-                row[:n] = regime[self.target_index[b]] != 1
-                row[n:] = True
-                bad = np.zeros(total, dtype=np.int32)
-                np.cumsum(self._guard_cells & row, out=bad[1:])
+                bad = self._guard_outside_r1(self.target_index[b])
                 a = np.minimum(starts + self.end[b] + self.tail, total - 1)
                 e = np.minimum(self.held_span_end(starts, b), total - 1)
                 out[:, b] &= bad[e] == bad[a]
