@@ -743,6 +743,12 @@ def star_time_section(horizons: List[str]) -> List[str]:
         if within:
             lowest = min(within, key=lambda r: r['J_mean'])
             rows.append((f'DRL, lowest J at <= {x0:.1f} % on stars', lowest))
+        # Where we lose: the paper's rollout alone (no A-criterion prior on the star choice).
+        plain = [r for r in (within or drl) if not r.get('gain_prior')]
+        if plain:
+            rows.append(('DRL, the paper\'s rollout (no gain prior), lowest J'
+                         + (f' at <= {x0:.1f} % on stars' if within else ''),
+                         min(plain, key=lambda r: r['J_mean'])))
             if lowest['J_mean'] <= best['J_mean']:
                 # Met as the issue words it; a paired interval that spans zero makes it a tie.
                 d = [a - b for a, b in zip(lowest['J'], best['J'])]

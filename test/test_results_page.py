@@ -102,6 +102,12 @@ def test_star_time_section_says_met_tie_or_not_met(results, monkeypatch):
     text = '\n'.join(results.star_time_section(['one_month']))
     assert '**met**' in text and 'a tie' not in text, text
     assert '| 50/50 |' in text
+    # Where the DRL loses stays on the page: the paper's rollout without the gain prior.
+    prior = dict(win, gain_prior=30.0)
+    monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, prior])
+    text = '\n'.join(results.star_time_section(['one_month']))
+    assert "| DRL, the paper's rollout (no gain prior), lowest J at <= 59.5 % on stars | drl |" \
+        in text, text
     # The winner with one rollout of its 50 infeasible does not count (100 % of rollouts).
     partial = dict(win, feasible_episodes=49)
     monkeypatch.setattr(star_tradeoff, 'load_points', lambda h: [best, tie, partial])
