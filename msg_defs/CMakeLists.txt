@@ -29,6 +29,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SignOffDecision.msg"
   "msg/ReleaseStatus.msg"
   "msg/ReleasedSchedule.msg"
+  "msg/OperatorRequest.msg"
   "srv/ApplyBlackoutUpdate.srv"
   "srv/SignSchedule.srv"
   "action/Replan.action"

@@ -28,6 +28,8 @@ VALIDATION_REPORT = '/carruthers/validation_report'
 # The audit trail's own records: the scheduler's per-cycle record and the approver's decision.
 PLANNING_CYCLE = '/carruthers/planning_cycle'
 APPROVAL_DECISION = '/carruthers/approval_decision'
+# Every operator request as received (who, what, signature) and its verdict: OperatorRequest.
+OPERATOR_REQUEST = '/carruthers/operator_request'
 
 # Requests with an answer: the replan action (goal: a signed update; feedback: the planning
 # status; result: the approval decision) on the scheduler, and the service that only applies

@@ -19,6 +19,10 @@ int64[] shift_by_s
 string operator_id
 # Why (free text, recorded in the audit trail).
 string reason
+# The operator's consent to move or add blocks inside the frozen (already uplinked) near-term
+# window. Without it a replan only removes, there, the blocks the new blackouts rule out; with
+# it the repair may change the frozen day, which then needs a new uplink.
+bool change_frozen
 # Per-operator sequence number, strictly increasing: a replayed update is rejected.
 uint64 sequence
 # HMAC-SHA256 (hex) over the canonical content of every other field, with the operator's key.

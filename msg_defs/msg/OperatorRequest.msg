@@ -1,0 +1,28 @@
+# The audit trail's record of one operator request, as received, and its verdict: a blackout
+# update on the topic, a replan goal, an apply-update service call, a sign-off. Who asked, for
+# what (every field of the request), with which signature, and what was decided.
+
+# Kinds of request.
+string KIND_BLACKOUT_UPDATE=blackout_update
+string KIND_REPLAN_GOAL=replan_goal
+string KIND_APPLY_UPDATE=apply_update
+string KIND_SIGNOFF=signoff
+
+# stamp: when the request was judged.
+std_msgs/Header header
+# One of the KIND_* constants.
+string kind
+# The request's own id (BlackoutUpdate.update_id; "<schedule id>" for a sign-off): a request
+# sent again with the same id and content is answered with its first verdict and changes nothing.
+string request_id
+# Who asked (the operator id that names the signing key) and the signature as received.
+string operator_id
+string signature
+# Every field of the request, as sorted JSON (what the signature covers, plus the signature).
+string fields_json
+# The verdict: accepted, or refused with the reason; a repeat of an earlier request says so.
+bool accepted
+bool duplicate
+string reason
+# The blackout revision in force after judging it (0 where the request does not touch it).
+uint64 revision
