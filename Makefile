@@ -1,5 +1,5 @@
 # carruthers_ros: the two commands of the README, and the setup they share.
-.PHONY: setup run test test-fast clean
+.PHONY: setup run test test-fast lint clean
 
 setup:
 	@bash scripts/setup.sh
@@ -18,3 +18,8 @@ test-fast: setup
 
 clean:
 	rm -rf .venv build setup_env.sh
+
+# flake8 and pydocstyle with setup.cfg's options (test/test_lint.py runs the same in the suite).
+lint: setup
+	@bash scripts/with_env.sh python -m flake8 carruthers_ros bench scripts test launch setup.py
+	@bash scripts/with_env.sh python -m pydocstyle --config=setup.cfg carruthers_ros bench scripts test launch setup.py

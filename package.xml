@@ -8,8 +8,16 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- launch/carruthers_launch.py (a real ROS 2 install; the PyPI wheels have no launch). -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>carruthers_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -26,11 +34,15 @@
   <exec_depend>python3-dust-extinction-pip</exec_depend>
   <!-- The CP-SAT planner (planners/cpsat.py). -->
   <exec_depend>python3-ortools-pip</exec_depend>
+  <!-- Rollouts and training sweeps past one machine (drl/cluster.py, drl/sweep.py). -->
+  <exec_depend>python3-ray-pip</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-flake8</test_depend>
+  <test_depend>python3-pydocstyle</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -13,8 +13,8 @@
 # limitations under the License.
 """Test-session environment: DDS on loopback, a domain id and ROS_HOME of this run's own.
 
-Also the `slow` marker (`make test-fast` leaves those tests out) and `wait_for`, the one
-way a test waits for a condition.
+Also `wait_for`, the one way a test waits for a condition (the `slow` marker, which
+`make test-fast` leaves out, is declared in setup.cfg).
 """
 
 import os
@@ -29,12 +29,6 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 if 'ROS_HOME' not in os.environ:
     os.environ['ROS_HOME'] = tempfile.mkdtemp(prefix='carruthers-test-ros-home-')
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')
-
-
-def pytest_configure(config):
-    config.addinivalue_line(
-        'markers', 'slow: over about 1 s here (node sets, training, rollouts, full-horizon '
-        'planning, the linters); make test-fast runs the rest')
 
 
 def wait_for(predicate, timeout, what):

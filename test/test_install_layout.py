@@ -68,3 +68,41 @@ def test_executable_runs_from_its_ros2_run_path(ros_env):
                          timeout=60)
     assert out.returncode == 0, out.stderr
     assert '--count' in out.stdout
+
+
+# Imports that are not ROS packages but need an exec_depend all the same (rosdep keys).
+PYPI_EXEC_DEPENDS = {'ray': 'python3-ray-pip', 'ortools': 'python3-ortools-pip',
+                     'torch': 'python3-torch', 'mcap': 'python3-mcap-pip',
+                     'mcap_ros2': 'python3-mcap-ros2-support-pip',
+                     'gymnasium': 'python3-gymnasium-pip',
+                     'stable_baselines3': 'python3-stable-baselines3-pip',
+                     'sb3_contrib': 'python3-sb3-contrib-pip', 'tqdm': 'python3-tqdm'}
+# Imported by the launch file only, on a real ROS 2 install (the wheels have neither).
+LAUNCH_PACKAGES = {'launch', 'launch_ros'}
+
+
+def imported_top_levels():
+    """Every top-level module imported anywhere in the package and the launch file."""
+    names = set()
+    for path in [*(ROOT / 'carruthers_ros').rglob('*.py'), *(ROOT / 'launch').glob('*.py')]:
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                names |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                names.add(node.module.split('.')[0])
+    return names
+
+
+def test_package_xml_lists_every_ros_package_and_heavy_dependency_it_imports():
+    """`rosdep install` on a real install gets everything the code imports."""
+    import xml.etree.ElementTree as ET
+    declared = {e.text for e in ET.parse(ROOT / 'package.xml').getroot().iter('exec_depend')}
+    ros_packages = set(get_packages_with_prefixes()) | LAUNCH_PACKAGES
+    needed = set()
+    for name in imported_top_levels() - {'carruthers_ros'}:
+        if name in ros_packages:
+            needed.add(name)
+        elif name in PYPI_EXEC_DEPENDS:
+            needed.add(PYPI_EXEC_DEPENDS[name])
+    missing = sorted(needed - declared)
+    assert not missing, f'package.xml has no exec_depend for: {", ".join(missing)}'

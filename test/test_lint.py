@@ -21,11 +21,9 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PATHS = ['carruthers_ros', 'bench', 'scripts', 'test', 'launch', 'setup.py']
-FLAKE8_OPTIONS = ['--max-line-length', '99', '--select', 'E9,F,E501']
-# ament_pep257's convention (as ros2/examples run it): pep257, with missing docstrings allowed
-# (D100-D107) and D404 (a first word 'This') ignored.
-PEP257_OPTIONS = ['--convention=pep257',
-                  '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D404']
+# Both linters read their options from setup.cfg ([flake8], [pydocstyle]), as `make lint` does.
+FLAKE8_OPTIONS: list = []
+PEP257_OPTIONS = ['--config=setup.cfg']
 HEADER = '# Copyright 2026 The carruthers_ros authors'
 
 
