@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The paper's evaluation on this machine, written to docs/RESULTS.md (issue 8).
+"""The paper's evaluation on this machine, written to docs/RESULTS.md.
 
     .venv/bin/python bench/results.py --profile quick    # the whole page, reduced, < 15 min
     .venv/bin/python bench/results.py --profile full     # the reported figures (hours)
@@ -708,14 +708,14 @@ def _kept(bench: Bench, base: Optional[Dict[str, Any]], run: Dict[str, Any]) -> 
 
 
 def star_time_section(horizons: List[str]) -> List[str]:
-    """Return the page's section on held-out J against time on stars (issue #17).
+    """Return the page's section on held-out J against time on stars.
 
     The points are bench/star_tradeoff.py's (runs/bench/tradeoff/*.json, each with its own
     command and commit), scored on noise seeds 1-40: not this page's profile.
     """
     from bench.paired_j import interval
     from bench.star_tradeoff import best_other, load_points
-    lines = ['## Held-out J against time on stars (issue #17)', '',
+    lines = ['## Held-out J against time on stars', '',
              'From `bench/star_tradeoff.py` (its own runs and commands, listed in '
              '[bench/star_tradeoff.md](../bench/star_tradeoff.md) with the picture): every '
              'planner with star-time budgets and visit caps, the DRL levers, held-out J over '
@@ -723,7 +723,7 @@ def star_time_section(horizons: List[str]) -> List[str]:
              '(100-139 where a label ends in sel40; a heuristic\'s variants on them where its '
              'label says so). The target: J at most the best other planner\'s, at most 0.85x '
              'its time on stars. A DRL point counts only when every one of its rollouts '
-             'passes all 19 checks in both readings (the issue\'s 100 % of the rollouts). '
+             'passes all 19 checks in both readings (100 % of the rollouts). '
              'Every DRL point trains with the training profile `small`, what `--profile full` '
              'trains with; its steps are in the table (the full profile: 1.5 M, 50 '
              'rollouts).', '']
@@ -750,7 +750,7 @@ def star_time_section(horizons: List[str]) -> List[str]:
                          + (f' at <= {x0:.1f} % on stars' if within else ''),
                          min(plain, key=lambda r: r['J_mean'])))
             if lowest['J_mean'] <= best['J_mean']:
-                # Met as the issue words it; a paired interval that spans zero makes it a tie.
+                # Met as the target words it; a paired interval that spans zero makes it a tie.
                 d = [a - b for a, b in zip(lowest['J'], best['J'])]
                 verdict = ('met' if -statistics.mean(d) > interval(d)
                            else 'met, but a tie in J within its 95 % interval')
@@ -969,7 +969,7 @@ def _feasibility_section(bench: Bench) -> List[str]:
     p = bench.p
     lines = ['## Strict feasibility of the DRL rollouts', '',
              'Share of the rollout episodes whose schedule passes all 19 checks (every hard '
-             'constraint and SCI-3/4/5). The required-sequence guard (docs/drl.md) is on.', '',
+             'constraint and SCI-3/4/5). The required-sequence guard (docs/drl/env.md) is on.', '',
              '| run | horizon | blackouts | seed | training steps | feasible | best J | '
              'median J | failed checks |', '|---|---|---|---|---|---|---|---|---|']
     runs = [(f'drl_{h}_s0', h, 'default') for h in p['horizons']]
