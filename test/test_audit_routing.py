@@ -555,7 +555,8 @@ def test_sign_off_verdicts_and_the_release_are_matched_by_hash(replan, capsys):
                 log_time=1_800_000_100 * S)
         writer.finish()
     code, out, err = _review(capsys, f.bag.path, 3)
-    assert code == 0, err
+    # Written here, not by the recorder: flagged as not the recording's (exit 2), still read.
+    assert code == 2 and 'rec_4.mcap: not a file of this recording' in err, err
     assert 'sign-off: NOT RELEASED; accepted so far: alice for mission_ops' in out
     assert 'accepted alice (mission_ops): alice accepted  [rec_4.mcap]' in out
     assert 'refused carol (science_ops): carol refused' in out

@@ -94,6 +94,11 @@ def _check_readers(path, directory):
     output, _ = bag_reader.recover(path, directory / 'out.recovered.mcap')
     again = bag_reader.scan(output)
     assert again.intact and len(again.messages) <= len(found.messages)
+    # Never over an existing file (the one just written), nor over the damaged one itself.
+    for target in (output, path):
+        with pytest.raises(bag_reader.RecoveryRefused):
+            bag_reader.recover(path, target)
+    assert bag_reader.scan(output).sha256 == again.sha256
     return found
 
 

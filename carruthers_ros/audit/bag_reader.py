@@ -14,8 +14,10 @@
 """The audit trail's reading side.
 
 `scan` reads an MCAP file record by record, checking every CRC, and keeps what is intact of a
-truncated or corrupt one; `recover` writes that to a new file; `latest_message` finds a topic's
-newest message in a directory of recordings.
+truncated or corrupt one; `recover` writes that to a new file; `check_bag` holds a bag
+directory's files against its metadata.yaml (a listed file missing, one not listed, one the
+audit recorder did not write); `latest_message` finds a topic's newest message in a directory
+of recordings.
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import struct
+import tempfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
-from carruthers_ros.audit.bag_format import PROFILE, RECOVERY_METADATA, utc
+from carruthers_ros.audit.bag_format import LIBRARY, PROFILE, RECOVERY_METADATA, utc
 
 
 # ------------------------------------------------------------------ reading, checking, recovering
@@ -268,58 +272,190 @@ def _keep(out: Scan, record) -> None:
         out.messages.append(record)
 
 
-def recover(path, output=None) -> Tuple[Path, Scan]:
+class RecoveryRefused(ValueError):
+    """A recovery that would lose or overwrite something; the message says what and why."""
+
+
+def recovery_target(path, output=None, overwrite: bool = False) -> Tuple[Path, Path]:
+    """Return (source, output) of a recovery, or raise RecoveryRefused saying why not.
+
+    The source must be an existing file; the output (default <name>.recovered.mcap beside it)
+    may never be the source, and may exist only with `overwrite`.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise RecoveryRefused(f'{path}: no such file: nothing to recover')
+    if not path.is_file():
+        raise RecoveryRefused(f'{path}: not a file (recover one MCAP file of the recording)')
+    output = Path(output) if output else path.with_name(path.stem + '.recovered.mcap')
+    if output.exists() and (output.resolve() == path.resolve() or os.path.samefile(output, path)):
+        raise RecoveryRefused(f'{output}: the output is the damaged file itself; recovery '
+                              'writes a new file and keeps the original (give another -o)')
+    if output.is_dir():
+        raise RecoveryRefused(f'{output}: is a directory (give the output file\'s name)')
+    if output.exists() and not overwrite:
+        raise RecoveryRefused(f'{output}: exists; not overwritten (--force replaces it)')
+    return path, output
+
+
+def recover(path, output=None, overwrite: bool = False) -> Tuple[Path, Scan]:
     """Write what is intact of an MCAP file to a new, properly closed one.
 
     By default <name>.recovered.mcap beside it. Returns its path and the scan of the source.
+    Never writes over the source, nor over any existing file unless `overwrite`
+    (RecoveryRefused says why); the output appears whole or not at all.
     """
     from mcap.writer import CompressionType, Writer
+    path, output = recovery_target(path, output, overwrite)
     found = scan(path)
-    path = Path(path)
-    output = Path(output) if output else path.with_name(path.stem + '.recovered.mcap')
     usable = [m for m in found.messages if m.channel_id in found.channels]
-    with open(output, 'wb') as stream:
-        writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
-        header = found.header
-        writer.start(profile=header.profile if header else PROFILE,
-                     library=(header.library if header else '') + ' (recovered by carruthers_ros)')
-        for m in found.metadata:
-            writer.add_metadata(m.name, dict(m.metadata))
-        lost = found.messages_lost
-        # What the source was (its hash names exactly the damaged bytes recovered from) and
-        # what of it was lost.
-        writer.add_metadata(RECOVERY_METADATA, {
-            'source': str(path), 'source_sha256': found.sha256,
-            'source_size': str(found.size), 'status': found.status,
-            'problems': json.dumps(found.problems),
-            'messages_recovered': str(len(usable)),
-            'messages_without_channel': str(len(found.messages) - len(usable)),
-            'messages_lost': str(lost) if lost is not None else
-            'unknown (no Statistics record survived)',
-            'chunks_recovered': str(found.chunks), 'chunks_lost': str(found.chunks_lost),
-            'bytes_unread': str(sum(int(x.get('bytes', 0)) for x in found.lost)),
-            'lost': json.dumps(found.lost)})
-        schema_ids = {}
-        for sid, s in sorted(found.schemas.items()):
-            schema_ids[sid] = writer.register_schema(s.name, s.encoding, s.data)
-        channel_ids = {}
-        for cid, c in sorted(found.channels.items()):
-            channel_ids[cid] = writer.register_channel(c.topic, c.message_encoding,
-                                                       schema_ids.get(c.schema_id, 0),
-                                                       dict(c.metadata))
-        for m in usable:
-            writer.add_message(channel_ids[m.channel_id], log_time=m.log_time, data=m.data,
-                               publish_time=m.publish_time, sequence=m.sequence)
-        writer.finish()
+    fd, tmp = tempfile.mkstemp(prefix=f'.{output.name}.', suffix='.part', dir=output.parent)
+    try:
+        with os.fdopen(fd, 'wb') as stream:
+            _write_recovered(stream, path, found, usable, Writer, CompressionType)
+        if overwrite:
+            os.replace(tmp, output)
+        else:
+            _place_new(tmp, output)
+    except FileExistsError:
+        os.unlink(tmp)
+        raise RecoveryRefused(f'{output}: exists; not overwritten (--force replaces it)') \
+            from None
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
     return output, found
+
+
+def _place_new(tmp: str, output: Path) -> None:
+    """Move a finished file to `output`, which must not exist (FileExistsError if it does)."""
+    try:
+        # Linked, not renamed: a file that appeared at `output` meanwhile is kept.
+        os.link(tmp, output)
+    except FileExistsError:
+        raise
+    except OSError:                 # a file system without hard links
+        if output.exists():
+            raise FileExistsError(str(output)) from None
+        os.replace(tmp, output)
+        return
+    os.unlink(tmp)
+
+
+def _write_recovered(stream, path: Path, found: Scan, usable, Writer, CompressionType) -> None:
+    writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
+    header = found.header
+    writer.start(profile=header.profile if header else PROFILE,
+                 library=(header.library if header else '') + ' (recovered by carruthers_ros)')
+    for m in found.metadata:
+        writer.add_metadata(m.name, dict(m.metadata))
+    lost = found.messages_lost
+    # What the source was (its hash names exactly the damaged bytes recovered from) and
+    # what of it was lost.
+    writer.add_metadata(RECOVERY_METADATA, {
+        'source': str(path), 'source_sha256': found.sha256,
+        'source_size': str(found.size), 'status': found.status,
+        'problems': json.dumps(found.problems),
+        'messages_recovered': str(len(usable)),
+        'messages_without_channel': str(len(found.messages) - len(usable)),
+        'messages_lost': str(lost) if lost is not None else
+        'unknown (no Statistics record survived)',
+        'chunks_recovered': str(found.chunks), 'chunks_lost': str(found.chunks_lost),
+        'bytes_unread': str(sum(int(x.get('bytes', 0)) for x in found.lost)),
+        'lost': json.dumps(found.lost)})
+    schema_ids = {}
+    for sid, s in sorted(found.schemas.items()):
+        schema_ids[sid] = writer.register_schema(s.name, s.encoding, s.data)
+    channel_ids = {}
+    for cid, c in sorted(found.channels.items()):
+        channel_ids[cid] = writer.register_channel(c.topic, c.message_encoding,
+                                                   schema_ids.get(c.schema_id, 0),
+                                                   dict(c.metadata))
+    for m in usable:
+        writer.add_message(channel_ids[m.channel_id], log_time=m.log_time, data=m.data,
+                           publish_time=m.publish_time, sequence=m.sequence)
+    writer.finish()
+
+
+# ------------------------------------------------------------------ the bag directory
+
+@dataclass
+class BagProblem:
+    """One thing wrong with a bag directory as a whole (not inside one file)."""
+
+    # 'damaged': part of the recording is missing or its list is unreadable (review exit 1);
+    # 'foreign': a file that is not this recording's (exit 2).
+    severity: str
+    text: str
+
+
+def written_by_recorder(found: Scan) -> bool:
+    """Whether the audit recorder wrote the file (its header names it; a recovered copy too)."""
+    return found.header is not None and LIBRARY in str(found.header.library or '')
+
+
+def check_bag(directory, scans: Dict[str, Scan]) -> List[BagProblem]:
+    """Hold a bag directory's MCAP files (name -> scan) against its metadata.yaml.
+
+    The recorder writes metadata.yaml when a file opens and when it closes: it lists every
+    closed file (relative_file_paths, with each file's message count) and names the ones being
+    written (custom_data carruthers_ros.in_progress). Wrong: no or an unreadable metadata.yaml,
+    a listed file missing or holding another number of messages, a file it does not name, a
+    file the recorder did not write. Recovered copies (*.recovered.mcap) are not the
+    recording's files and are not checked.
+    """
+    import yaml
+    directory = Path(directory)
+    out: List[BagProblem] = []
+    names = {n: s for n, s in scans.items() if not n.endswith('.recovered.mcap')}
+    for name, found in sorted(names.items()):
+        if found.status != 'foreign' and found.header is not None \
+                and not written_by_recorder(found):
+            out.append(BagProblem('foreign', f'{directory / name}: not written by the audit '
+                                  f'recorder (its MCAP header names {found.header.library!r})'))
+    meta_path = directory / 'metadata.yaml'
+    if not meta_path.exists():
+        out.append(BagProblem('damaged', f'{meta_path}: missing, so the files present cannot '
+                              'be checked against the list of the recording\'s files'))
+        return out
+    try:
+        info = yaml.safe_load(meta_path.read_text())
+        bag = info['rosbag2_bagfile_information']
+        listed = [str(p) for p in bag['relative_file_paths']]
+        counts = {str(f['path']): int(f['message_count']) for f in bag.get('files') or ()}
+        custom = bag.get('custom_data') or {}
+        if not isinstance(custom, dict):
+            raise TypeError('custom_data is not a mapping')
+        in_progress = [n for n in str(custom.get('carruthers_ros.in_progress') or '').split(',')
+                       if n]
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError,
+            AttributeError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        out.append(BagProblem('damaged', f'{meta_path}: unreadable ({type(exc).__name__}: '
+                              f'{why}), so the files present cannot be checked against the '
+                              'list of the recording\'s files'))
+        return out
+    for name in listed:
+        if name not in names:
+            out.append(BagProblem('damaged', f'{directory / name}: listed in metadata.yaml but '
+                                  'missing: that part of the recording is lost'))
+        elif name in counts and names[name].intact and counts[name] != len(names[name].messages):
+            out.append(BagProblem('damaged', f'{directory / name}: holds '
+                                  f'{len(names[name].messages)} messages, metadata.yaml says '
+                                  f'{counts[name]} (the file was replaced or changed)'))
+    for name in sorted(set(names) - set(listed) - set(in_progress)):
+        out.append(BagProblem('foreign', f'{directory / name}: not a file of this recording '
+                              '(metadata.yaml neither lists it nor names it as being written)'))
+    return out
 
 
 def latest_message(directory, topic: str) -> Optional[bytes]:
     """Return the serialized bytes of the newest message on `topic`, or None.
 
-    Searched for anywhere in a directory of recordings (bag directories or MCAP files). Damaged
-    files give what is intact: this is how a restarted node gets back what it had published
-    before it died.
+    Searched for anywhere in a directory of recordings (bag directories or MCAP files) the audit
+    recorder wrote; files it did not write are passed over. Damaged files give what is intact:
+    this is how a restarted node gets back what it had published before it died.
     """
     root = Path(directory).expanduser()
     if not root.exists():
@@ -332,6 +468,8 @@ def latest_message(directory, topic: str) -> Optional[bytes]:
             found = scan(path)
         except (OSError, ValueError):
             continue
+        if not written_by_recorder(found):
+            continue            # not the audit trail's: another program's file left there
         wanted = {cid for cid, ch in found.channels.items() if ch.topic == topic}
         for record in found.messages:
             if record.channel_id in wanted and (best is None or record.log_time >= best[0]):

@@ -25,9 +25,16 @@ Messages are decoded with the definitions stored in the recording itself, so an 
 recording reads even after the message definitions changed. Truncated or damaged
 files are reported as such and what is intact of them is used.
 
-Exit status: 0 every file read is intact; 1 a file is truncated or corrupt (what is
-intact is still shown; stderr says what is wrong); 2 a file is not an MCAP file at
-all, or PATH is no recording.
+A bag directory is also held against its metadata.yaml: a file it lists that is missing,
+or one it does not list (or that the audit recorder did not write), is reported. Recovery
+writes a new file and never over the damaged one, nor over any existing file without
+--force.
+
+Exit status: 0 every file read is intact; 1 part of the recording is damaged (a file
+truncated or corrupt, a listed file missing, metadata.yaml unreadable: what is intact is
+still shown; stderr says what is wrong); 2 a file is not an MCAP file, or not one of this
+recording, or PATH is no recording, or bad usage (--recover refused); 3 an output file
+(--png, --timeline, --html, --diff) could not be written.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ import base64
 import html
 import json
 import math
+import os
 import sys
 from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
@@ -335,8 +343,32 @@ def _in_progress(directory: Path) -> List[str]:
         names = (info['rosbag2_bagfile_information'].get('custom_data') or {}).get(
             'carruthers_ros.in_progress', '')
         return [n for n in str(names or '').split(',') if n]
-    except (OSError, KeyError, TypeError, AttributeError, yaml.YAMLError):
-        return []
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, yaml.YAMLError):
+        return []     # check_bag reports an unreadable metadata.yaml
+
+
+def integrity(path, cycles: Sequence[Cycle]) -> Tuple[int, List[str]]:
+    """Return the exit status the recording calls for, and one line per problem.
+
+    The files' own damage (see `damage`), then, for a bag directory, its files held against
+    its metadata.yaml (bag_reader.check_bag); for one file, whether the recorder wrote it.
+    """
+    status, lines = damage(cycles)
+    if not cycles:
+        return status, lines
+    if Path(path).is_file():
+        found = cycles[0].scan
+        if found.status != 'foreign' and found.header is not None \
+                and not bag_reader.written_by_recorder(found):
+            status = 2
+            lines.append(f'{cycles[0].path}: not written by the audit recorder (its MCAP '
+                         f'header names {found.header.library!r})')
+        return status, lines
+    directory = cycles[0].path.parent
+    for problem in bag_reader.check_bag(directory, {c.path.name: c.scan for c in cycles}):
+        status = max(status, 2 if problem.severity == 'foreign' else 1)
+        lines.append(problem.text)
+    return status, lines
 
 
 def damage(cycles: Sequence[Cycle]) -> Tuple[int, List[str]]:
@@ -1224,10 +1256,15 @@ def pick(cycles: Sequence[Cycle], which: str) -> Cycle:
     return cycles[k - 1]
 
 
+EXIT_OK, EXIT_DAMAGED, EXIT_FOREIGN, EXIT_OUTPUT = 0, 1, 2, 3
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='review', description=__doc__.splitlines()[0],
-                                     epilog='exit status: 0 intact; 1 a file is truncated or '
-                                     'corrupt; 2 a file is not MCAP, or PATH is no recording')
+                                     epilog='exit status: 0 intact; 1 part of the recording is '
+                                     'damaged or missing; 2 a file is not MCAP or not this '
+                                     'recording\'s, PATH is no recording, or bad usage; 3 an '
+                                     'output could not be written')
     parser.add_argument('path', help='a recording (bag directory), one of its files, or out/audit')
     parser.add_argument('cycle', nargs='?', help='# of the cycle in the list, or "last"')
     parser.add_argument('--png', help='write the old and the new plan, overlaid on one '
@@ -1246,60 +1283,120 @@ def main(argv=None) -> int:
     parser.add_argument('--recover', action='store_true',
                         help='write what is intact of PATH (an MCAP file) to a new file')
     parser.add_argument('-o', '--output', help='--recover: output file '
-                        '(default: <name>.recovered.mcap beside it)')
+                        '(default: <name>.recovered.mcap beside it; never PATH itself)')
+    parser.add_argument('--force', action='store_true',
+                        help='--recover: replace the output file if it exists')
     options = parser.parse_args(argv)
+    if options.recover:
+        return _recover(options)
+    outputs = [p for p in (options.png, options.timeline, options.html, options.diff) if p]
+    if options.cycle is None and outputs:
+        parser.error('--png/--html/--diff/--timeline need a cycle (its # from the '
+                     'list, or "last")')
+    for out in outputs:
+        why = _unwritable(Path(out))
+        if why:
+            print(f'review: cannot write {out}: {why}; nothing written', file=sys.stderr)
+            return EXIT_OUTPUT
     try:
-        if options.recover:
-            out, found = bag_reader.recover(options.path, options.output)
-            print(f'{options.path}: {found.summary_line()}')
-            print(f'wrote {out}: {len(found.messages)} messages')
-            return 0 if found.messages or found.intact else 1
         cycles = read_recording(options.path)
     except FileNotFoundError as exc:
         print(f'review: {exc}', file=sys.stderr)
-        return 2
-    status, problems = damage(cycles)
+        return EXIT_FOREIGN
+    status, problems = integrity(options.path, cycles)
     try:
         if options.cycle is None:
-            if options.png or options.html or options.diff or options.timeline:
-                parser.error('--png/--html/--diff/--timeline need a cycle (its # from the '
-                             'list, or "last")')
             print('\n'.join(list_lines(cycles)))
             return status
         c = pick(cycles, options.cycle)
         print('\n'.join(show_lines(cycles, c, options.full, options.near_term_h)))
         if c.kind == 'foreign':
             return status
-        diff = changes(cycles, c, options.near_term_h)
-        if options.diff:
-            Path(options.diff).write_text(json.dumps(diff.as_dict(), indent=1) + '\n')
-            print(f'diff: {options.diff} ({len(diff.blocks)} block and '
-                  f'{len(diff.blackouts or [])} blackout changes)')
-        png = Path(options.png) if options.png else None
-        if options.html and png is None:
-            png = Path(options.html).with_suffix('.png')
-        if png is not None:
-            try:
-                overlay(cycles, c, png, diff)
-                print(f'overlay: {png}')
-            except (ValueError, KeyError) as exc:
-                print(f'review: no overlay picture: {exc}', file=sys.stderr)
-                status = max(status, 1)
-                png = None
-        if options.timeline:
-            try:
-                timeline(c, Path(options.timeline))
-                print(f'timeline: {options.timeline}')
-            except (ValueError, KeyError) as exc:
-                print(f'review: no timeline: {exc}', file=sys.stderr)
-                status = max(status, 1)
-        if options.html:
-            print(f'report: {html_report(cycles, c, Path(options.html), png, diff)}')
-        return status
+        return max(status, _write_outputs(options, cycles, c))
     finally:
         # After the listing, so the reason is the last thing an operator sees.
         for line in problems:
             print(f'review: {line}', file=sys.stderr)
+
+
+def _recover(options) -> int:
+    """--recover: write what is intact of PATH to a new file; refuse what would lose data."""
+    try:
+        out, found = bag_reader.recover(options.path, options.output, overwrite=options.force)
+    except bag_reader.RecoveryRefused as exc:
+        print(f'review: not recovered: {exc}', file=sys.stderr)
+        return EXIT_FOREIGN
+    except OSError as exc:
+        print(f'review: not recovered: cannot write {exc.filename or options.output}: '
+              f'{exc.strerror or exc}; nothing written', file=sys.stderr)
+        return EXIT_OUTPUT
+    print(f'{options.path}: {found.summary_line()}')
+    print(f'wrote {out}: {len(found.messages)} messages')
+    return EXIT_OK if found.messages or found.intact else EXIT_DAMAGED
+
+
+def _unwritable(path: Path) -> str:
+    """Why a file cannot be written at `path` ('' if it can), found before writing anything."""
+    if path.is_dir():
+        return 'it is a directory'
+    parent = path.parent if str(path.parent) else Path('.')
+    if not parent.exists():
+        return f'no such directory {parent}'
+    if not parent.is_dir():
+        return f'{parent} is not a directory'
+    if path.exists() and not os.access(path, os.W_OK):
+        return 'permission denied'
+    if not path.exists() and not os.access(parent, os.W_OK | os.X_OK):
+        return f'permission denied in {parent}'
+    return ''
+
+
+def _write_outputs(options, cycles: Sequence[Cycle], c: Cycle) -> int:
+    """Write the files asked for; return 1 where a picture could not be drawn, 3 not written."""
+    status = EXIT_OK
+    diff = changes(cycles, c, options.near_term_h)
+
+    def failed(what: str, path, exc: OSError) -> None:
+        nonlocal status
+        print(f'review: cannot write {path} ({what}): {exc.strerror or exc}', file=sys.stderr)
+        status = max(status, EXIT_OUTPUT)
+
+    if options.diff:
+        try:
+            Path(options.diff).write_text(json.dumps(diff.as_dict(), indent=1) + '\n')
+            print(f'diff: {options.diff} ({len(diff.blocks)} block and '
+                  f'{len(diff.blackouts or [])} blackout changes)')
+        except OSError as exc:
+            failed('the diff', options.diff, exc)
+    png = Path(options.png) if options.png else None
+    if options.html and png is None:
+        png = Path(options.html).with_suffix('.png')
+    if png is not None:
+        try:
+            overlay(cycles, c, png, diff)
+            print(f'overlay: {png}')
+        except (ValueError, KeyError) as exc:
+            print(f'review: no overlay picture: {exc}', file=sys.stderr)
+            status = max(status, EXIT_DAMAGED)
+            png = None
+        except OSError as exc:
+            failed('the overlay picture', png, exc)
+            png = None
+    if options.timeline:
+        try:
+            timeline(c, Path(options.timeline))
+            print(f'timeline: {options.timeline}')
+        except (ValueError, KeyError) as exc:
+            print(f'review: no timeline: {exc}', file=sys.stderr)
+            status = max(status, EXIT_DAMAGED)
+        except OSError as exc:
+            failed('the timeline', options.timeline, exc)
+    if options.html:
+        try:
+            print(f'report: {html_report(cycles, c, Path(options.html), png, diff)}')
+        except OSError as exc:
+            failed('the report', options.html, exc)
+    return status
 
 
 if __name__ == '__main__':
