@@ -31,7 +31,8 @@ from carruthers_interfaces.srv import ApplyBlackoutUpdate
 from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys
 from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
 from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
-from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change, check_windows
+from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, check_ranges,
+                                            check_windows)
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.model.digests import sha256_text
 from carruthers_ros.model.scenario import load_config, load_scenario
@@ -179,10 +180,13 @@ class ConstraintInputNode(Node):
         result = BlackoutUpdateResult(update_id=msg.update_id)
         result.header.stamp = self.get_clock().now().to_msg()
         try:
+            change = blackout_change_from_msg(self.scenario, msg)
+            # Before the signature: a value out of range (one a too narrow field cut) is
+            # reported as that, not as a forgery.
+            check_ranges(change, self.scenario.blackout_rules)
             if self.verifier is not None:
                 now = self.get_clock().now().nanoseconds * 1e-9
                 self.verifier.verify(message_to_dict(msg), now)
-            change = blackout_change_from_msg(self.scenario, msg)
             self.blackouts = apply_change(self.blackouts, change, self.scenario.blackout_rules)
         except (AuthError, BlackoutUpdateError, ValueError, OverflowError) as exc:
             result.accepted = False

@@ -17,7 +17,13 @@
         --operator flight-director --shift sk-20251126T1600 259200 --reason "maneuver moved"
 
 The operator never writes a signature by hand: the tool signs the update with the
-operator's key (the key file must be private, mode 0600), stamps it, and numbers it. By
+operator's key (the key file must be private, mode 0600; default keygen's,
+~/.config/carruthers_ros/operator_keys.yaml), stamps it, and numbers it. It signs only an
+update that can be applied: the arguments are checked first (whole seconds, a positive
+duration, times the message fields can hold), then the update against the blackout set in
+force and the horizon and planning grid of the constraint set, as the constraint node will
+check it. With `--sign-only --base-revision` (no DDS) the check is of what is known offline:
+the arguments and the scenario configuration's planning grid. By
 default it sends the update as a goal of the scheduler's Replan action and prints the
 planning status as it comes; Ctrl-C cancels the goal (and the cycle; the update stays
 applied). `--apply-only` uses the ApplyBlackoutUpdate service instead and returns once
@@ -26,8 +32,10 @@ the update is judged. `--sign-only` prints the signed update as YAML, for `ros2 
 `--base-revision` is given.
 
 Exit status: 0 approved (with --apply-only: accepted; --sign-only: printed); 1 the update was
-rejected; 3 accepted, but its replan was not approved (rejected, failed or cancelled);
-4 no answer in time (an accepted update stays applied, its replan goes on); 2 bad usage or keys.
+rejected (by the constraint node, or before signing by the same check: then nothing is signed
+or sent); 3 accepted, but its replan was not approved (rejected, failed or cancelled);
+4 no answer in time (an accepted update stays applied, its replan goes on); 2 bad usage, a bad
+argument or keys.
 """
 
 import argparse
@@ -39,25 +47,153 @@ from datetime import datetime, timezone
 import rclpy
 import yaml
 
-from carruthers_interfaces.msg import Blackout
+from carruthers_interfaces.msg import Blackout, ConstraintSet
 from builtin_interfaces.msg import Time
 
 from carruthers_ros.interfaces.auth import AuthError, load_keys
 from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.interfaces.qos import LATCHED
+from carruthers_ros.interfaces.topics import CONSTRAINT_SET
+from carruthers_ros.model.blackouts import (BlackoutChange, BlackoutRules, BlackoutSet,
+                                            BlackoutUpdateError, apply_change, check_ranges)
+from carruthers_ros.model.scenario import ScenarioError, load_config
+from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.tools.operator_client import OperatorClient, make_update
+from carruthers_ros.tools.operator_keygen import DEFAULT_KEYS
+
+# What the message fields can hold (a value outside is cut to its low bits on the wire).
+DURATION_MAX_S = 2 ** 32 - 1            # Blackout.duration_s: uint32
+SHIFT_MAX_S = 2 ** 63 - 1               # BlackoutUpdate.shift_by_s: int64
+TIME_MAX_S = 2 ** 31 - 1                # builtin_interfaces/Time.sec: int32
+
+
+class BadArgument(ValueError):
+    """A command-line value the update cannot carry; the message says which and why."""
 
 
 def _time(text: str) -> Time:
-    t = datetime.fromisoformat(text.replace('Z', '+00:00'))
+    try:
+        t = datetime.fromisoformat(text.replace('Z', '+00:00'))
+    except ValueError:
+        raise BadArgument(f'START_UTC {text!r} is not an ISO-8601 time '
+                          '(e.g. 2025-11-20T00:00:00Z)') from None
     if t.tzinfo is None:
         t = t.replace(tzinfo=timezone.utc)
-    return Time(sec=int(t.timestamp()), nanosec=0)
+    if t.microsecond:
+        raise BadArgument(f'START_UTC {text!r}: give whole seconds')
+    sec = int(t.timestamp())
+    if not 0 <= sec <= TIME_MAX_S:
+        raise BadArgument(f'START_UTC {text!r} is out of range (1970-01-01 to 2038-01-19 UTC: '
+                          'the message time holds int32 seconds)')
+    return Time(sec=sec, nanosec=0)
+
+
+def _seconds(text: str, what: str) -> int:
+    try:
+        return int(text, 10)
+    except ValueError:
+        raise BadArgument(f'{what} {text!r} is not a whole number of seconds') from None
+
+
+def parse_change(shift, remove, add):
+    """Return the arguments as (shift pairs, window ids to remove, Blackout messages).
+
+    BadArgument says what cannot be sent: a value the message cannot hold, an empty id, a
+    window named twice, nothing to change.
+    """
+    pairs = []
+    for window_id, text in shift:
+        by = _seconds(text, f'--shift {window_id}: SECONDS')
+        if abs(by) > SHIFT_MAX_S:
+            raise BadArgument(f'--shift {window_id}: {by} s is out of range (the message holds '
+                              f'int64 seconds)')
+        pairs.append((window_id, by))
+    windows = []
+    for window_id, start, text, reason in add:
+        duration = _seconds(text, f'--add {window_id}: DURATION_S')
+        if duration <= 0:
+            raise BadArgument(f'--add {window_id}: DURATION_S {duration} must be positive '
+                              '(a window lasts at least one second)')
+        if duration > DURATION_MAX_S:
+            raise BadArgument(f'--add {window_id}: DURATION_S {duration} is out of range (at '
+                              f'most {DURATION_MAX_S} s: the message holds uint32 seconds)')
+        windows.append(Blackout(id=window_id, start=_time(start), duration_s=duration,
+                                reason=reason))
+    named = [w for w, _ in pairs] + list(remove) + [w.id for w in windows]
+    if any(not w.strip() for w in named):
+        raise BadArgument('a window id is empty')
+    twice = sorted({w for w in named if named.count(w) > 1})
+    if twice:
+        raise BadArgument(f'window {", ".join(twice)} is named more than once (shift, remove '
+                          'and add each name a window once)')
+    if not named:
+        raise BadArgument('nothing to change: give --shift, --remove or --add')
+    return pairs, list(remove), windows
+
+
+def _model_change(update, t0: int) -> BlackoutChange:
+    add = tuple(ModelBlackout(int(w.start.sec) - t0, int(w.duration_s), w.reason, w.id)
+                for w in update.add)
+    return BlackoutChange(base_revision=int(update.base_revision), add=add,
+                          remove=tuple(update.remove),
+                          shift=tuple(zip(update.shift_ids, (int(s) for s in update.shift_by_s))),
+                          reason=update.reason, operator_id=update.operator_id)
+
+
+def _rules(config, horizon: int) -> BlackoutRules:
+    blackouts = config.get('blackouts') if isinstance(config.get('blackouts'), dict) else {}
+    return BlackoutRules(horizon=horizon, step=int(config.get('step_s', 30)),
+                         allow_overlap=bool(blackouts.get('allow_overlap', False)))
+
+
+def check_update(update, blackouts, constraints) -> None:
+    """Raise BlackoutUpdateError where the constraint node would reject the update.
+
+    The same rules: against the blackout set in force (its revision and windows) and the
+    constraint set's horizon, planning grid and overlap rule. Everything but the signature.
+    """
+    t0 = int(constraints.horizon_start.sec)
+    horizon = int(constraints.horizon_end.sec) - t0
+    try:
+        config = yaml.safe_load(constraints.config_yaml) or {}
+    except yaml.YAMLError:
+        config = {}
+    rules = _rules(config if isinstance(config, dict) else {}, horizon)
+    current = BlackoutSet(int(blackouts.revision), tuple(
+        ModelBlackout(int(w.start.sec) - t0, int(w.duration_s), w.reason, w.id)
+        for w in blackouts.windows), blackouts.reason)
+    change = _model_change(update, t0)
+    check_ranges(change, rules)
+    apply_change(current, change, rules)
+
+
+def check_offline(update) -> int:
+    """Check what is known without the node set: the scenario configuration's grid.
+
+    Returns the grid step. Raises BlackoutUpdateError.
+    """
+    try:
+        step = _rules(load_config(), 1).step
+    except ScenarioError:
+        step = 30
+    for w in update.add:
+        if w.start.sec % step or w.duration_s % step:
+            raise BlackoutUpdateError(
+                f'window {w.id}: start and duration must be multiples of {step} s (the '
+                f'planning grid), got duration {w.duration_s} s')
+    for window_id, by in zip(update.shift_ids, update.shift_by_s):
+        if by % step:
+            raise BlackoutUpdateError(
+                f'shift of {window_id!r} by {by} s is not a multiple of {step} s')
+    return step
 
 
 def main(argv=None) -> int:
     argv = rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:]
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--keys', help='operator key file (YAML, mode 0600)')
+    parser.add_argument('--keys', default=DEFAULT_KEYS,
+                        help=f'operator key file (YAML, mode 0600; default {DEFAULT_KEYS}, '
+                        "where keygen writes it)")
     parser.add_argument('--operator', required=True, help='operator id (names the key)')
     parser.add_argument('--shift', nargs=2, action='append', default=[],
                         metavar=('WINDOW_ID', 'SECONDS'), help='shift a window (repeatable)')
@@ -84,45 +220,69 @@ def main(argv=None) -> int:
                         help='seconds to wait for the node set to answer: the latched '
                              'blackout set, the action server, the goal taken (default 60)')
     options = parser.parse_args(argv)
+    try:
+        shift, remove, add = parse_change(options.shift, options.remove, options.add)
+        if options.base_revision is not None and options.base_revision < 0:
+            raise BadArgument(f'--base-revision {options.base_revision}: revisions start at 1')
+        if not (options.timeout >= 0 and options.connect_timeout >= 0):
+            raise BadArgument('--timeout and --connect-timeout are seconds, >= 0')
+    except BadArgument as exc:
+        print(f'blackout_update: {exc}; nothing signed or sent', file=sys.stderr)
+        return EXIT_USAGE
     key = None
     if not options.unsigned:
-        if not options.keys:
-            parser.error('--keys is required unless --unsigned')
         try:
             keys = load_keys(options.keys)
         except AuthError as exc:
-            print(f'blackout_update: {exc}', file=sys.stderr)
+            default = ' (the default: give --keys, or create it with keygen)' \
+                if options.keys == DEFAULT_KEYS else ''
+            print(f'blackout_update: {exc}{default}', file=sys.stderr)
             return EXIT_USAGE
         if options.operator not in keys:
             print(f'blackout_update: no key for operator {options.operator!r} in {options.keys}',
                   file=sys.stderr)
             return EXIT_USAGE
         key = keys[options.operator]
-    try:
-        shift = [(w, int(s)) for w, s in options.shift]
-        add = [Blackout(id=w, start=_time(start), duration_s=int(d), reason=r)
-               for w, start, d, r in options.add]
-    except ValueError as exc:
-        print(f'blackout_update: {exc}', file=sys.stderr)
-        return EXIT_USAGE
-    change = dict(base_revision=options.base_revision, add=add, remove=options.remove,
+    change = dict(base_revision=options.base_revision, add=add, remove=remove,
                   shift=shift, reason=options.reason, update_id=options.update_id)
 
     if options.sign_only and options.base_revision is not None:
         # No node, no DDS: an update signed on one machine, published from another.
-        update = make_update(operator_id=options.operator, key=key, **dict(
+        unsigned = make_update(operator_id=options.operator, key=None, **dict(
             change, update_id=options.update_id or f'{options.operator}-{time.time_ns()}'))
+        try:
+            step = check_offline(unsigned)
+        except BlackoutUpdateError as exc:
+            print(f'blackout_update: REJECTED before signing: {exc}; nothing signed',
+                  file=sys.stderr)
+            return EXIT_REJECTED
+        print(f'blackout_update: checked offline (the arguments and the {step} s planning '
+              f'grid); the constraint node checks it against revision {options.base_revision} '
+              'when it arrives', file=sys.stderr)
+        update = make_update(operator_id=options.operator, key=key, **dict(
+            change, update_id=unsigned.update_id))
         print(signed_yaml(update, options.form), end='')
         return EXIT_OK
     rclpy.init()
     client = None
     try:
         client = OperatorClient('blackout_update', operator_id=options.operator, key=key)
+        constraints = []
+        client.node.create_subscription(ConstraintSet, CONSTRAINT_SET, constraints.append,
+                                        LATCHED)
         wait = options.connect_timeout
+        # A new process discovers the node set first: on a loaded machine that can take
+        # tens of seconds, so this wait has its own (generous) bound.
+        blackouts = client.current_blackouts(wait)
         if change['base_revision'] is None:
-            # A new process discovers the node set first: on a loaded machine that can take
-            # tens of seconds, so this wait has its own (generous) bound.
-            change['base_revision'] = client.current_blackouts(wait).revision
+            change['base_revision'] = blackouts.revision
+        client.wait(lambda: constraints, wait, f'the constraint set ({CONSTRAINT_SET})')
+        try:
+            check_update(client.make_update(sign=False, **change), blackouts, constraints[-1])
+        except BlackoutUpdateError as exc:
+            print(f'REJECTED before signing: {exc} (revision stays {blackouts.revision}); '
+                  'nothing signed or sent')
+            return EXIT_REJECTED
         update = client.make_update(**change)
         if options.sign_only:
             print(signed_yaml(update, options.form), end='')

@@ -111,8 +111,19 @@ def _seed_list(text: str) -> List[int]:
     return seeds
 
 
+def _positive(text: str) -> int:
+    """A whole number >= 1 (a count of episodes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected a whole number >= 1') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{value}: expected a whole number >= 1')
+    return value
+
+
 def _add_rollout(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--episodes', type=int, default=None, help='default: config (50)')
+    p.add_argument('--episodes', type=_positive, default=None, help='default: config (50)')
     p.add_argument('--rollout-workers', default=None, help="processes (auto, N)")
     p.add_argument('--rollout-seed', type=int, default=None)
     p.add_argument('--deterministic', action='store_true', help='greedy actions (paper: sampled)')

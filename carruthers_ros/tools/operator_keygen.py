@@ -20,12 +20,16 @@ key keeps it unless `--replace` is given and confirmed (at a terminal: typed "ye
 `--yes`). `--team` also enters the operator in a sign-off team (mission_ops or science_ops:
 a release for uplink needs one sign-off of each). Prints what to set on the nodes and on the
 operator's commands.
-Exit codes: 0 written, 1 refused (a key exists and was not replaced), 2 bad input.
+The file is replaced whole or not at all: a key file that cannot be written (a read-only
+directory, a full disk) is left as it was, with the reason.
+Exit codes: 0 written, 1 refused (a key exists and was not replaced), 2 bad input, or the key
+file cannot be read or written.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -51,7 +55,7 @@ def main(argv=None) -> int:
         return 2
     path = Path(options.keys).expanduser()
     keys, teams = {}, {}
-    if path.exists():
+    if _exists(path):
         try:
             found, teams = load_key_file(path)
             keys = {k: v.hex() for k, v in found.items()}
@@ -61,7 +65,8 @@ def main(argv=None) -> int:
     if operator in keys and options.team and not options.replace:
         # A team for an operator that has a key: the key stays, the team is added.
         teams.setdefault(options.team, set()).add(operator)
-        write_key_file(path, keys, teams)
+        if not _write(path, keys, teams):
+            return 2
         print(f'{operator!r} keeps its key in {path} and signs for {options.team}')
         return 0
     if operator in keys:
@@ -77,7 +82,8 @@ def main(argv=None) -> int:
     keys[operator] = new_key()
     if options.team:
         teams.setdefault(options.team, set()).add(operator)
-    write_key_file(path, keys, teams)
+    if not _write(path, keys, teams):
+        return 2
     print(f'wrote a key for {operator!r} to {path} (mode 0600, {len(keys)} operator(s))')
     print('on the constraint node:  -p constraint_input_node:operator_keys:=' + str(path))
     print(f'on the operator command: blackout_update --keys {path} --operator {operator} ...')
@@ -87,6 +93,32 @@ def main(argv=None) -> int:
               f'--operator {operator} --team {options.team}')
     print('copy the file to the operator over a private channel; never commit it')
     return 0
+
+
+def _write(path: Path, keys, teams) -> bool:
+    """Replace the key file whole (a new file beside it, renamed over it); say why not."""
+    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_key_file(tmp, keys, teams)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        print(f'keygen: cannot write the key file {path} ({exc.strerror or exc} in '
+              f'{path.parent}); ' + ('it is unchanged' if _exists(path) else 'nothing written'),
+              file=sys.stderr)
+        return False
+    return True
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:                     # a directory on the way that cannot be searched
+        return False
 
 
 def _confirm(question: str) -> bool:

@@ -16,6 +16,8 @@ r"""Sign the approved schedule for release to the spacecraft, after showing what
     ros2 run carruthers_ros signoff --keys ~/.config/carruthers_ros/operator_keys.yaml \
         --operator flight-director --team mission_ops
 
+--keys defaults to keygen's key file, ~/.config/carruthers_ros/operator_keys.yaml.
+
 Shows the approved schedule as the release authority has it (id, content hash, J, blocks,
 what it changed against the plan before it, who has signed), then asks before it signs
 (type yes; `--yes` in scripts). The sign-off names the schedule and its content hash and is
@@ -42,6 +44,7 @@ from carruthers_ros.interfaces.auth import AuthError, load_keys, sign
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import LATCHED
 from carruthers_ros.interfaces.topics import RELEASE_STATUS, SIGN_SCHEDULE
+from carruthers_ros.tools.operator_keygen import DEFAULT_KEYS
 
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 4
 
@@ -77,7 +80,9 @@ def make_signoff(operator: str, team: str, key: bytes, schedule_id: str,
 def main(argv=None) -> int:
     argv = rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:]
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--keys', required=True, help='operator key file (YAML, mode 0600)')
+    parser.add_argument('--keys', default=DEFAULT_KEYS,
+                        help=f'operator key file (YAML, mode 0600; default {DEFAULT_KEYS}, '
+                        'where keygen writes it)')
     parser.add_argument('--operator', required=True, help='operator id (names the key)')
     parser.add_argument('--team', required=True, help='the team signed for (mission_ops, '
                         'science_ops)')
@@ -91,7 +96,9 @@ def main(argv=None) -> int:
     try:
         key = load_keys(options.keys).get(options.operator)
     except AuthError as exc:
-        print(f'signoff: {exc}', file=sys.stderr)
+        default = ' (the default: give --keys, or create it with keygen)' \
+            if options.keys == DEFAULT_KEYS else ''
+        print(f'signoff: {exc}{default}', file=sys.stderr)
         return EXIT_USAGE
     if key is None:
         print(f'signoff: no key for operator {options.operator!r} in {options.keys}',
