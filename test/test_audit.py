@@ -363,8 +363,9 @@ def test_replay_into_a_fresh_validator_reproduces_the_recorded_report(run):
         # be completing discovery (no API shows the remote side's view): a settle window.
         time.sleep(1.0)
         replay = subprocess.run(
-            [sys.executable, '-m', 'carruthers_ros.audit.replay', str(run['a']), '--live',
-             str(recorded.index), '--rate', '4', '--delay', '0.2', '--wait', '30', '--hold', '2',
+            [sys.executable, '-m', 'carruthers_ros.audit.replay', str(run['a']),
+             str(recorded.index), '--live', '--rate', '4', '--delay', '0.2', '--wait', '30',
+             '--hold', '2',
              '--topics', '/carruthers/constraint_set', '/carruthers/blackouts',
              CANDIDATE_SCHEDULE],
             env=run['env'], capture_output=True, text=True, timeout=120)

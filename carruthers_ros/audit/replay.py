@@ -162,7 +162,11 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     parser.add_argument('--force', action='store_true',
                         help='republish topics whose recorded type hash differs from the '
                         'installed definition')
-    options, ros_args = parser.parse_known_args(list(argv) if argv is not None else sys.argv[1:])
+    argv = list(argv) if argv is not None else sys.argv[1:]
+    # Everything from --ros-args on is rclpy's (remapping rules, a node name, a domain).
+    split = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    options = parser.parse_intermixed_args(argv[:split])
+    ros_args = argv[split + 1:]
     for name in ('rate', 'delay', 'wait', 'ack_timeout', 'hold'):
         value = getattr(options, name)
         if not value >= 0 or value == float('inf'):
@@ -207,7 +211,11 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     from rclpy.duration import Duration
     from rclpy.node import Node
     from rclpy.qos import ReliabilityPolicy
-    rclpy.init(args=['replay', '--ros-args'] + [a for a in ros_args if a != '--ros-args'])
+    try:
+        rclpy.init(args=['replay', '--ros-args'] + ros_args)
+    except Exception as exc:               # rclpy's UnknownROSArgsError and the like
+        print(f'replay: bad ROS arguments {ros_args}: {exc}', file=sys.stderr)
+        return EXIT_REFUSED
     node = Node('audit_replay')
     publishers: Dict[str, object] = {}
     reliable: Dict[str, bool] = {}

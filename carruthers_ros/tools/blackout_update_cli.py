@@ -277,8 +277,10 @@ def main(argv=None) -> int:
         if change['base_revision'] is None:
             change['base_revision'] = blackouts.revision
         client.wait(lambda: constraints, wait, f'the constraint set ({CONSTRAINT_SET})')
+        unsigned = client.make_update(sign=False, **change)
+        change['update_id'] = unsigned.update_id
         try:
-            check_update(client.make_update(sign=False, **change), blackouts, constraints[-1])
+            check_update(unsigned, blackouts, constraints[-1])
         except BlackoutUpdateError as exc:
             print(f'REJECTED before signing: {exc} (revision stays {blackouts.revision}); '
                   'nothing signed or sent')

@@ -112,7 +112,7 @@ def _seed_list(text: str) -> List[int]:
 
 
 def _positive(text: str) -> int:
-    """A whole number >= 1 (a count of episodes)."""
+    """Parse a whole number >= 1 (a count of episodes)."""
     try:
         value = int(text)
     except ValueError:
