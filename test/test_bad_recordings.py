@@ -243,6 +243,16 @@ def test_replay_refuses_a_foreign_recording(bag, tmp_path):
     assert code == replay.EXIT_REFUSED and 'not written by the audit recorder' in err
 
 
+def test_a_replay_of_only_the_approval_topic_publishes_nothing(recorded):
+    """The issue's repro: `replay out/audit 3 --topics /carruthers/schedule/approved --rate 0`
+    released another run's schedule. Now there is nothing to republish."""
+    code, out, err = _replay_in_process(recorded, '2', '--live', '--rate', '0', '--topics',
+                                        APPROVED_SCHEDULE)
+    assert code == replay.EXIT_UNDELIVERED
+    assert f'{APPROVED_SCHEDULE}: 2 message(s) skipped' in err and 'never republished' in err
+    assert 'nothing to republish' in err and out == ''
+
+
 class _Listener:
     """Raw subscriptions to every recorded topic under a prefix, counted."""
 

@@ -190,7 +190,8 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
             print(f'replay: {line}', file=sys.stderr)
         print('replay: refused: the recording is not intact; nothing published (`review '
               'PATH` shows what is wrong; `review --recover FILE` writes an intact copy of what '
-              'survived of a damaged file)', file=sys.stderr)
+              'survived of a damaged file; an intact file of it replays alone: `replay FILE`)',
+              file=sys.stderr)
         return EXIT_REFUSED
     try:
         records = to_replay(cycles, options.cycle, options.topics)

@@ -101,23 +101,18 @@ def check_windows(windows: Sequence[Blackout], rules: BlackoutRules) -> None:
 
 
 def check_ranges(change: BlackoutChange, rules: BlackoutRules) -> None:
-    """Raise BlackoutUpdateError for a time no window of the horizon can have.
+    """Raise BlackoutUpdateError for a length no window of the horizon can have.
 
-    A duration outside (0, horizon], a start outside the horizon or a shift longer than it.
-    Checked before the signature: such a value is what a field too narrow for it leaves
-    (a message's uint32 duration keeps only the low 32 bits), and reporting the value as out of
-    range says what is wrong where a failed signature would say "forged".
+    A duration, or a shift, longer than the whole horizon. Checked before the signature: such
+    a value is what a field too narrow for it leaves (a message's uint32 duration keeps only
+    the low 32 bits), and reporting it as out of range says what is wrong where a failed
+    signature would say "forged". Everything else is `check_windows`' and `apply_change`'s.
     """
     for w in change.add:
-        label = w.window_id or '<unnamed>'
-        if not 0 < w.duration <= rules.horizon:
+        if w.duration > rules.horizon:
             raise BlackoutUpdateError(
-                f'window {label}: duration {w.duration} s is out of range (1 s to the '
-                f'horizon, {rules.horizon} s)')
-        if not 0 <= w.start < rules.horizon:
-            raise BlackoutUpdateError(
-                f'window {label}: start {w.start} s from the horizon start is out of range '
-                f'(0 to {rules.horizon} s)')
+                f'window {w.window_id or "<unnamed>"}: duration {w.duration} s is out of range '
+                f'(at most the horizon, {rules.horizon} s)')
     for window_id, by in change.shift:
         if isinstance(by, float) and not math.isfinite(by):
             raise BlackoutUpdateError(f'shift of {window_id!r} is not a finite number')
