@@ -125,7 +125,7 @@ def fuzz_mcap(data: bytes) -> None:
         f.write(data)
     bag_reader.scan(path)
     review.read_cycle(path)
-    bag_reader.recover(path, os.path.join(_MCAP_DIR, 'out.mcap'))
+    bag_reader.recover(path, os.path.join(_MCAP_DIR, 'out.mcap'), overwrite=True)
 
 
 def mcap_seed_corpus() -> str:
