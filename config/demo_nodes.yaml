@@ -20,8 +20,13 @@ constraint_input_node:
   ros__parameters:
     authentication: false
 
-# No key file: the release node refuses every sign-off (it says why on its status topic), so a
-# demo schedule is approved but never released for uplink.
+# No key file: the approver's approvals are unsigned and the release node refuses them and every
+# sign-off (it says why on its status topic), so a demo schedule is approved but never released
+# for uplink.
+mission_ops_validator:
+  ros__parameters:
+    approver_keys: ''
+
 release_node:
   ros__parameters:
     operator_keys: ''

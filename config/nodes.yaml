@@ -74,6 +74,10 @@ mission_ops_validator:
     approver: true
     required_validators: [mission_ops, science_ops]
     restore_from: ''             # e.g. out/audit: a restarted approver republishes the last plan
+    # Its approvals are signed with this key (keygen --operator mission_ops_validator --team
+    # approvers): the release node releases only what it signed. No key: unsigned, never released.
+    approver_keys: '~/.config/carruthers_ros/operator_keys.yaml'
+    approver_id: mission_ops_validator
 
 science_ops_validator:
   ros__parameters:
@@ -92,9 +96,12 @@ audit_recorder_node:
 
 release_node:
   ros__parameters:
-    # The operators' keys and their teams (keygen --team); the same file as the constraint node's.
+    # The operators' keys and their teams (keygen --team), the approver's among them; the same
+    # file as the constraint node's.
     operator_keys: '~/.config/carruthers_ros/operator_keys.yaml'
     required_teams: [mission_ops, science_ops]   # one sign-off of each releases a schedule
     max_signoff_age_s: 600.0
     replay_state: ''             # e.g. ~/.local/state/carruthers_ros/signoffs.json
+    approver_team: approvers     # the key file's team whose signed approvals are trusted
+    approval_state: ''           # e.g. ~/.local/state/carruthers_ros/approvals.json
     uplink_dir: out/uplink       # the uplink products: <cycle>_<revision>_<hash>.json and .cdr

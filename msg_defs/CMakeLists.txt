@@ -13,6 +13,7 @@ find_package(action_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Image.msg"
   "msg/ActivityBlock.msg"
+  "msg/ScheduleApproval.msg"
   "msg/Schedule.msg"
   "msg/Blackout.msg"
   "msg/BlackoutSet.msg"

@@ -115,10 +115,12 @@ def test_the_demo_overlay_layered_on_the_defaults_starts_a_node_set_that_approve
         unsigned = client.send_update(sign=False, shift=[(blackouts.windows[0].id, 60)],
                                       reason='demo overlay')
         assert unsigned.accepted, unsigned.reason
-        # The release node runs without a key file there, and says it refuses sign-offs.
-        status = client.wait(lambda: statuses and statuses[-1].schedule_id and statuses[-1],
-                             60, 'the release status')
+        # The release node runs without a key file there: it refuses the (unsigned) approval
+        # and every sign-off, and says so.
+        status = client.wait(lambda: statuses and statuses[-1].refused_schedule_id
+                             and statuses[-1], 60, 'the release status')
         assert 'no operator key file' in status.message and not status.released
+        assert not status.schedule_id, status
     finally:
         client.close()
         rclpy.try_shutdown()

@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Application-level authentication of blackout updates.
+"""Application-level authentication of blackout updates, sign-offs and approvals.
 
 The Fast DDS in the PyPI wheels has DDS Security compiled out, so SROS2 cannot keep
 strangers on the domain from publishing. Instead every BlackoutUpdate carries its
@@ -20,10 +20,18 @@ canonical content of all its other fields, keyed with that operator's secret fro
 key file outside the repository. The constraint node rejects unsigned, forged,
 replayed and stale updates, each with its reason.
 
+The same scheme signs the release sign-offs (`release.ReleaseBook`) and the approving
+validator's approval of a schedule (`ApprovalVerifier`): the approver's key is one more entry of
+the key file, its id a member of the `approvers` team (`keygen --team approvers`).
+
 Key file (YAML, mode 0600 or stricter, owned by the user running the node):
 
     operators:
       flight-director: 9f2c...   # hex, >= 32 bytes
+      mission_ops_validator: 4be1...
+    teams:                       # optional: who signs releases, who approves schedules
+      mission_ops: [flight-director]
+      approvers: [mission_ops_validator]
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Set, Tuple
 import yaml
 
 MIN_KEY_BYTES = 32
+# The key file's team of approving validators: the release node trusts their approvals only.
+APPROVER_TEAM = 'approvers'
 
 
 class AuthError(ValueError):
@@ -204,3 +214,73 @@ class UpdateVerifier:
         tmp = self.state_path.with_suffix('.tmp')
         tmp.write_text(json.dumps(self.last_sequence))
         os.replace(tmp, self.state_path)
+
+
+class ApprovalVerifier:
+    """Checks a schedule approval's signature and sequence; remembers each approver's newest.
+
+    An approval is latched state, read whenever a release node joins, so it has no age limit.
+    It must be signed by a member of the approvers team, and its sequence number must be above
+    that of the newest approval held for its approver. The held approval delivered again (the
+    same sequence number and signature: a latched re-delivery) is recognised as such.
+
+    `check` only judges; `record` makes an approval the newest held (the release book records
+    one only once it has taken it). state_path, if given, keeps the newest approvals across
+    restarts, so an approval recorded before a restart cannot be replayed after it.
+    """
+
+    def __init__(self, keys: Mapping[str, bytes], approvers: Set[str],
+                 state_path: Optional[os.PathLike] = None):
+        self.keys = dict(keys)
+        self.approvers = set(approvers)
+        self.state_path = Path(state_path) if state_path else None
+        self.newest: Dict[str, Tuple[int, str]] = {}     # approver -> (sequence, signature)
+        self.lock = threading.Lock()
+        if self.state_path and self.state_path.exists():
+            try:
+                self.newest = {str(k): (int(v[0]), str(v[1])) for k, v in
+                               json.loads(self.state_path.read_text()).items()}
+            except (OSError, ValueError, TypeError, IndexError, AttributeError) as exc:
+                raise AuthError(f'approval replay state {self.state_path} is unreadable: '
+                                f'{exc}') from None
+
+    def check(self, fields: Mapping[str, Any]) -> bool:
+        """Raise AuthError with the reason; else True when it is the newest held, again."""
+        approver = str(fields.get('approver_id', ''))
+        signature = str(fields.get('signature', '')).lower()
+        if not approver:
+            raise AuthError('unsigned approval: no approver id')
+        if not signature:
+            raise AuthError(f'unsigned approval from {approver!r}: no signature (the approving '
+                            'validator has no key: its parameters approver_keys, approver_id)')
+        key = self.keys.get(approver)
+        if key is None:
+            raise AuthError(f'unknown approver {approver!r}: no key for it in the operator '
+                            'key file')
+        if approver not in self.approvers:
+            raise AuthError(f'{approver!r} is not an approver: not in team {APPROVER_TEAM} of '
+                            f'the operator key file (keygen --team {APPROVER_TEAM})')
+        if not hmac.compare_digest(sign(fields, key), signature):
+            raise AuthError(f'forged or corrupted approval from {approver!r}: the signature '
+                            'does not match its content')
+        sequence = int(fields.get('sequence', 0))
+        with self.lock:
+            held = self.newest.get(approver)
+        if held is None:
+            return False
+        if (sequence, signature) == held:
+            return True
+        if sequence <= held[0]:
+            raise AuthError(f'replayed or older approval from {approver!r}: sequence {sequence}, '
+                            f'the newest held is {held[0]}')
+        return False
+
+    def record(self, fields: Mapping[str, Any]) -> None:
+        """Make a checked approval the newest held of its approver."""
+        with self.lock:
+            self.newest[str(fields['approver_id'])] = (int(fields['sequence']),
+                                                       str(fields['signature']).lower())
+            if self.state_path is not None:
+                tmp = self.state_path.with_suffix('.tmp')
+                tmp.write_text(json.dumps(self.newest))
+                os.replace(tmp, self.state_path)

@@ -13,14 +13,21 @@
 # limitations under the License.
 """The release authority: two-team sign-off of the approved schedule, then the uplink product.
 
-Follows the approved schedule (latched). Operators sign its content hash through the
+Follows the approved schedule (latched) and takes it only once it has verified the approval it
+carries (`Schedule.approval`: signed by a member of the key file's approvers team, newer than
+the approval it holds); it follows the blackout set and the constraint set (latched) for the
+revisions in force, and refuses sign-offs of a plan approved for other ones. Every refused
+approval and its reason goes on the status topic and in the log. Operators sign its content
+hash through the
 `/carruthers/release/sign` service (`signoff` command); each sign-off is judged by
 `interfaces.release.ReleaseBook` and its verdict (accepted, refused with the reason, or void
 once a newer plan is approved) goes on `/carruthers/signoff` for the audit trail. When one
 operator of each required team has signed, the schedule is published, latched, on
 `/carruthers/schedule/released` and written under `uplink_dir` as the uplink product: JSON
 and the serialized ReleasedSchedule message, with the content hash and both signatures.
-`/carruthers/release/status` (latched) says where the newest approved schedule stands.
+`/carruthers/release/status` (latched) says where the newest approved schedule stands, the
+revisions it was approved for and those in force. Each sign-off judged is also recorded as an
+OperatorRequest (who, every field, the signature, the verdict) on `/carruthers/operator_request`.
 """
 
 import json
@@ -32,16 +39,18 @@ from typing import Dict
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
-from carruthers_interfaces.msg import (PlanningCycle, ReleasedSchedule, ReleaseStatus, Schedule,
+from carruthers_interfaces.msg import (BlackoutSet, ConstraintSet, OperatorRequest,
+                                       PlanningCycle, ReleasedSchedule, ReleaseStatus, Schedule,
                                        SignOff, SignOffDecision)
 from carruthers_interfaces.srv import SignSchedule
 
-from carruthers_ros.interfaces.auth import load_key_file
+from carruthers_ros.interfaces.auth import APPROVER_TEAM, load_key_file
 from carruthers_ros.interfaces.content_hash import schedule_content, schedule_content_hash
 from carruthers_ros.interfaces.msg_json import dict_to_message, message_to_dict
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.release import REQUIRED_TEAMS, ApprovedPlan, ReleaseBook, Verdict
-from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, PLANNING_CYCLE, RELEASE_STATUS,
+from carruthers_ros.interfaces.topics import (APPROVED_SCHEDULE, BLACKOUT_SET, CONSTRAINT_SET,
+                                              OPERATOR_REQUEST, PLANNING_CYCLE, RELEASE_STATUS,
                                               RELEASED_SCHEDULE, SIGN_SCHEDULE, SIGNOFF)
 from carruthers_ros.nodes import read_only, spin_nodes
 
@@ -62,15 +71,24 @@ class ReleaseNode(Node):
         )).value
         self.uplink_dir = Path(self.declare_parameter('uplink_dir', 'out/uplink', read_only(
             'where each released schedule is written as the uplink product')).value)
-        # No key file (a demo configuration): the node runs, and refuses every sign-off
-        # with that reason, so nothing is ever released unsigned.
+        approver_team = self.declare_parameter('approver_team', APPROVER_TEAM, read_only(
+            'team of the key file whose members\' approvals are trusted (the approving '
+            'validators; keygen --team approvers)')).value
+        approval_state = self.declare_parameter('approval_state', '', read_only(
+            'file keeping each approver\'s newest approval across restarts, so an older one '
+            'cannot be replayed after a restart')).value
+        # No key file (a demo configuration): the node runs, and refuses every approval and
+        # sign-off with that reason, so nothing is ever released unsigned.
         keys, teams = load_key_file(keys_path) if keys_path else ({}, {})
         self.unkeyed = '' if keys_path else ('no operator key file (parameter operator_keys): '
-                                             'sign-offs cannot be checked, so none is accepted')
+                                             'approvals and sign-offs cannot be checked, so '
+                                             'none is accepted')
         required = [t for t in required if t]
+        approvers = set(teams.get(approver_team, ()))
         self.book = ReleaseBook(keys, teams if keys_path else {t: set() for t in required},
                                 required, max_age_s=max_age, state_path=state_path or None,
-                                check_teams=bool(keys_path))
+                                check_teams=bool(keys_path), approvers=approvers,
+                                approval_state_path=approval_state or None)
         self.changes: Dict[int, str] = {}               # planning cycle -> its change report
         self.approved_msg = None
         self.decision_publisher = self.create_publisher(SignOffDecision, SIGNOFF, EVENTS)
@@ -78,6 +96,9 @@ class ReleaseNode(Node):
         self.released_publisher = self.create_publisher(ReleasedSchedule, RELEASED_SCHEDULE,
                                                         LATCHED)
         self.create_subscription(PlanningCycle, PLANNING_CYCLE, self.on_cycle, EVENTS)
+        self.request_publisher = self.create_publisher(OperatorRequest, OPERATOR_REQUEST, EVENTS)
+        self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
+        self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints, LATCHED)
         self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
         self.create_service(SignSchedule, SIGN_SCHEDULE, self.on_sign)
         self.publish_status()
@@ -85,7 +106,15 @@ class ReleaseNode(Node):
             self.get_logger().warning(self.unkeyed)
         else:
             self.get_logger().info(f'release needs one sign-off of each of '
+                                   f'{", ".join(self.book.required_teams)}, of a schedule '
+                                   f'approved by one of: {", ".join(sorted(approvers))}'
+                                   if approvers else 'release needs one sign-off of each of '
                                    f'{", ".join(self.book.required_teams)}')
+            if not approvers:
+                self.get_logger().error(
+                    f'the operator key file names no approver (team {approver_team}): every '
+                    'approval is refused, so nothing can be released (keygen --operator '
+                    f'mission_ops_validator --team {approver_team})')
 
     def on_cycle(self, msg: PlanningCycle):
         if msg.event == PlanningCycle.EVENT_FINISHED:
@@ -93,15 +122,36 @@ class ReleaseNode(Node):
             for old in sorted(self.changes)[:-16]:
                 del self.changes[old]
 
+    def on_blackouts(self, msg: BlackoutSet):
+        self.book.blackouts_in_force(int(msg.revision))
+        self.on_in_force()
+
+    def on_constraints(self, msg: ConstraintSet):
+        self.book.constraints_in_force(int(msg.revision), str(msg.config_sha256))
+        self.on_in_force()
+
+    def on_in_force(self):
+        if self.book.stale:
+            self.get_logger().warning(self.book.unsignable())
+        self.publish_status()
+
     def on_approved(self, msg: Schedule):
         plan = ApprovedPlan(schedule_id=f'{msg.planning_cycle_id}/{msg.blackout_revision}',
                             content_sha256=schedule_content_hash(msg), cost=float(msg.cost),
                             n_blocks=len(msg.blocks), method=str(msg.method),
-                            plan_changes=self.changes.get(int(msg.planning_cycle_id), ''))
-        for old in self.book.approve(plan):
+                            plan_changes=self.changes.get(int(msg.planning_cycle_id), ''),
+                            blackout_revision=int(msg.blackout_revision))
+        verdict = (self.book.approve(plan, message_to_dict(msg.approval)) if not self.unkeyed
+                   else self.book.refuse(plan, self.unkeyed))
+        if not verdict.accepted:          # one severity per call site: rclpy's logger insists
+            self.get_logger().warning(f'REFUSED the approval of {plan.schedule_id}: '
+                                      f'{verdict.reason}; the plan held stays')
+        else:
+            self.get_logger().info(verdict.reason)
+            self.approved_msg = msg
+        for old in verdict.voided:
             self.decide(old, SignOffDecision.VERDICT_VOID, False,
                         f'void: schedule {plan.schedule_id} was approved after it')
-        self.approved_msg = msg
         self.publish_status()
 
     def on_sign(self, request, response):
@@ -111,6 +161,7 @@ class ReleaseNode(Node):
                    else Verdict(False, self.unkeyed))
         self.decide(signoff, SignOffDecision.VERDICT_ACCEPTED if verdict.accepted
                     else SignOffDecision.VERDICT_REFUSED, verdict.accepted, verdict.reason)
+        self.record_request(signoff, verdict)
         said = f'sign-off by {signoff["operator_id"]!r} ({signoff["team"]}): '
         if verdict.accepted:      # one severity per call site: rclpy's logger insists
             self.get_logger().info(said + f'accepted: {verdict.reason}')
@@ -129,6 +180,18 @@ class ReleaseNode(Node):
                                     'sequence', 'signature')})
         msg.header.stamp = self.get_clock().now().to_msg()
         self.decision_publisher.publish(msg)
+
+    def record_request(self, signoff, verdict: Verdict):
+        """Publish the audit trail's record of the sign-off request as received."""
+        msg = OperatorRequest(kind=OperatorRequest.KIND_SIGNOFF,
+                              request_id=str(signoff.get('schedule_id', '')),
+                              operator_id=str(signoff.get('operator_id', '')),
+                              signature=str(signoff.get('signature', '')),
+                              fields_json=json.dumps(signoff, sort_keys=True),
+                              accepted=verdict.accepted, duplicate=verdict.duplicate,
+                              reason=verdict.reason)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.request_publisher.publish(msg)
 
     def release(self):
         plan = self.book.plan
@@ -164,14 +227,25 @@ class ReleaseNode(Node):
     def publish_status(self) -> ReleaseStatus:
         teams, operators, message = self.book.status()
         message = self.unkeyed or message
-        plan = self.book.plan
+        plan, approval, in_force = self.book.plan, self.book.approval, self.book.in_force
         msg = ReleaseStatus(required_teams=list(self.book.required_teams), signed_teams=teams,
                             signed_operators=operators, released=self.book.released,
-                            message=message, cost=float('nan'))
+                            message=message, cost=float('nan'), stale=self.book.stale,
+                            blackout_revision_in_force=in_force.blackout_revision,
+                            constraint_revision_in_force=in_force.constraint_revision,
+                            constraint_sha256_in_force=in_force.constraint_sha256,
+                            refused_schedule_id=self.book.refused[0],
+                            refused_reason=self.book.refused[1])
         if plan is not None:
             msg.schedule_id, msg.content_sha256 = plan.schedule_id, plan.content_sha256
             msg.cost, msg.n_blocks, msg.method = plan.cost, plan.n_blocks, plan.method
             msg.plan_changes = plan.plan_changes
+        if approval is not None:
+            msg.approver_id, msg.approval_sequence = approval.approver_id, approval.sequence
+            msg.approved_at = self.approved_msg.approval.header.stamp
+            msg.blackout_revision = approval.blackout_revision
+            msg.constraint_revision = approval.constraint_revision
+            msg.constraint_sha256 = approval.constraint_sha256
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_publisher.publish(msg)
         return msg

@@ -18,7 +18,11 @@ mission-operations and science-operations teams). Each publishes a ValidationRep
 The one marked `approver` also collects the reports of the validators it requires
 and republishes a candidate as the approved schedule (latched, so a late-joining
 display gets the current plan) only when every one of them passed it and it honours
-the current blackout revision.
+the current blackout revision and constraint set. The approved schedule carries the
+approver's signed approval (`Schedule.approval`: schedule id, content hash, blackout and
+constraint revisions, a strictly increasing sequence number, HMAC-SHA256 with the approver's
+key from the operator key file, `interfaces/auth.py`); the release node releases nothing
+else. Without a key the approver still approves, unsigned, and the release node refuses it.
 """
 
 import threading
@@ -30,11 +34,14 @@ from rclpy.node import Node
 import yaml
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, ConstraintSet, Schedule,
-                                       ValidationReport)
+                                       ScheduleApproval, ValidationReport)
 
 from carruthers_ros.audit.bag_reader import latest_message
+from carruthers_ros.interfaces.auth import AuthError, load_keys, sign
+from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.convert import (blackout_set_from_msg, images_from_msg, iso_utc,
                                                report_to_msg)
+from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
@@ -67,6 +74,13 @@ class ValidatorNode(Node):
         restore_from = self.declare_parameter('restore_from', '', read_only(
             description='approver: audit recording directory to restore the last approved '
                         'schedule from at start (a restart keeps the plan available)')).value
+        keys_path = self.declare_parameter('approver_keys', '', read_only(
+            description='approver: YAML key file (mode 0600) holding its signing key, the '
+                        'operator key file (keygen --operator ID --team approvers); empty: '
+                        'approvals are unsigned, and the release node refuses them')).value
+        self.approver_id = self.declare_parameter('approver_id', '', read_only(
+            description='approver: the id of its key in approver_keys, a member of team '
+                        'approvers there (empty: this node\'s name)')).value or self.get_name()
 
         unknown = sorted(set(self.checks or ()) - set(CHECK_IDS))
         if unknown:
@@ -80,6 +94,9 @@ class ValidatorNode(Node):
         self.candidates: Dict[Tuple[int, int], Schedule] = {}
         self.reports: Dict[Tuple[int, int], Dict[str, bool]] = {}
         self.approved: Optional[Schedule] = None
+        self.validated_with: Dict[Tuple[int, int], Tuple[int, str]] = {}
+        self.approval_sequence = 0
+        self.approver_key = self.load_approver_key(keys_path) if self.approver else None
         self.lock = threading.Lock()
         # Validation builds a scenario (seconds): its own callback group, off the latched inputs'.
         work = MutuallyExclusiveCallbackGroup()
@@ -100,6 +117,27 @@ class ValidatorNode(Node):
             if restore_from:
                 self.restore(restore_from)
 
+    def load_approver_key(self, path: str) -> Optional[bytes]:
+        """Return the approver's signing key, or None (unsigned approvals), the reason logged."""
+        if not path:
+            self.get_logger().warning(
+                'no approver key (parameter approver_keys): approvals are UNSIGNED, and the '
+                'release node refuses every one of them')
+            return None
+        try:
+            key = load_keys(path).get(self.approver_id)
+        except AuthError as exc:
+            self.get_logger().error(f'approvals are UNSIGNED, so none can be released: {exc}')
+            return None
+        if key is None:
+            self.get_logger().error(
+                f'approvals are UNSIGNED, so none can be released: no key for approver '
+                f'{self.approver_id!r} in {path} (keygen --operator {self.approver_id} '
+                '--team approvers)')
+            return None
+        self.get_logger().info(f'approvals are signed as {self.approver_id!r}')
+        return key
+
     def restore(self, directory: str):
         """Republish (latched) the last approved schedule the audit trail holds."""
         from rclpy.serialization import deserialize_message
@@ -112,6 +150,8 @@ class ValidatorNode(Node):
         except Exception as exc:  # a damaged record must not keep the validator down
             self.get_logger().error(f'cannot restore the approved schedule: {exc}')
             return
+        # The next approval's sequence number must be above the restored one's.
+        self.approval_sequence = int(self.approved.approval.sequence)
         self.approved_publisher.publish(self.approved)
         self.get_logger().info(
             f'restored approved schedule of cycle {self.approved.planning_cycle_id} (blackout '
@@ -173,8 +213,11 @@ class ValidatorNode(Node):
         out.header.stamp = self.get_clock().now().to_msg()
         with self.lock:
             self.candidates[key] = msg
+            self.validated_with[key] = (int(self.constraint_set.revision),
+                                        str(self.constraint_set.config_sha256))
             for old in sorted(self.candidates)[:-4]:
                 del self.candidates[old]
+                self.validated_with.pop(old, None)
         self.report_publisher.publish(out)
         self.get_logger().info(
             f'cycle {key[0]} (revision {key[1]}): {"clean" if out.ok else "REJECTED"}, '
@@ -190,6 +233,8 @@ class ValidatorNode(Node):
             verdicts = self.reports[key]
             candidate = self.candidates.get(key)
             current = self.current_revision
+            validated_with = self.validated_with.get(key)
+            cs = self.constraint_set
         if not self.required.issubset(verdicts) or candidate is None:
             return
         if not all(verdicts[r] for r in self.required):
@@ -204,6 +249,15 @@ class ValidatorNode(Node):
             self.decide(key, candidate, verdicts, False,
                         f'honours blackout revision {key[1]}, current is {current}')
             return
+        in_force = (int(cs.revision), str(cs.config_sha256))
+        if validated_with != in_force:
+            self.get_logger().warning(f'cycle {key[0]} was validated against constraint set '
+                                      f'{validated_with}, the one in force is {in_force}: '
+                                      'not approved')
+            self.decide(key, candidate, verdicts, False,
+                        f'validated against constraint revision {validated_with[0]}, current '
+                        f'is {in_force[0]}')
+            return
         if candidate.feasibility != Schedule.FEASIBILITY_FEASIBLE:
             self.get_logger().warning(f'cycle {key[0]}: the scheduler marked it infeasible')
             self.decide(key, candidate, verdicts, False, 'the scheduler marked it infeasible')
@@ -211,12 +265,32 @@ class ValidatorNode(Node):
         if self.approved is not None and (self.approved.planning_cycle_id,
                                           self.approved.blackout_revision) == key:
             return
+        candidate.approval = self.make_approval(key, candidate, in_force)
         self.approved = candidate
         # The decision first: whoever reacts to the approved schedule finds it recorded.
         self.decide(key, candidate, verdicts, True, 'approved')
         self.approved_publisher.publish(candidate)
-        self.get_logger().info(f'approved cycle {key[0]} (blackout revision {key[1]}, '
-                               f'J = {candidate.cost:.3f}, {len(candidate.blocks)} blocks)')
+        approval = candidate.approval
+        self.get_logger().info(
+            f'approved cycle {key[0]} (blackout revision {key[1]}, constraint revision '
+            f'{approval.constraint_revision}, J = {candidate.cost:.3f}, '
+            f'{len(candidate.blocks)} blocks): '
+            + (f'signed by {approval.approver_id}, sequence {approval.sequence}'
+               if approval.signature else 'UNSIGNED (no approver key): it cannot be released'))
+
+    def make_approval(self, key, candidate: Schedule, constraints: Tuple[int, str]):
+        """Make the approval of a candidate: what it is, what it was validated against, signed."""
+        now = time.time_ns()              # wall clock, as the sequence: not mission time
+        self.approval_sequence = max(now // 1000, self.approval_sequence + 1)
+        approval = ScheduleApproval(
+            approver_id=self.approver_id, schedule_id=f'{key[0]}/{key[1]}',
+            content_sha256=schedule_content_hash(candidate), blackout_revision=int(key[1]),
+            constraint_revision=constraints[0], constraint_sha256=constraints[1],
+            validators=sorted(self.required), sequence=self.approval_sequence)
+        approval.header.stamp.sec, approval.header.stamp.nanosec = now // 10**9, now % 10**9
+        if self.approver_key is not None:
+            approval.signature = sign(message_to_dict(approval), self.approver_key)
+        return approval
 
     def decide(self, key, candidate, verdicts, approved: bool, reason: str):
         """Publish the decision on a candidate, once per (cycle, revision)."""
@@ -231,6 +305,8 @@ class ValidatorNode(Node):
                                approved=approved, reason=reason, validators=names,
                                verdicts=[bool(verdicts[n]) for n in names],
                                cost=float(candidate.cost), n_blocks=len(candidate.blocks))
+        if approved:
+            msg.approval = candidate.approval
         msg.header.stamp = self.get_clock().now().to_msg()
         self.decision_publisher.publish(msg)
 

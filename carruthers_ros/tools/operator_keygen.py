@@ -18,8 +18,9 @@
 The file holds every operator's HMAC key (docs/hardening.md). An operator that already has a
 key keeps it unless `--replace` is given and confirmed (at a terminal: typed "yes"; in a script:
 `--yes`). `--team` also enters the operator in a sign-off team (mission_ops or science_ops:
-a release for uplink needs one sign-off of each). Prints what to set on the nodes and on the
-operator's commands.
+a release for uplink needs one sign-off of each) or in `approvers`: the key is then the approving
+validator's (`--operator mission_ops_validator --team approvers`), and the release node trusts
+only schedules it signed. Prints what to set on the nodes and on the operator's commands.
 Exit codes: 0 written, 1 refused (a key exists and was not replaced), 2 bad input.
 """
 
@@ -29,7 +30,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from carruthers_ros.interfaces.auth import AuthError, load_key_file, new_key, write_key_file
+from carruthers_ros.interfaces.auth import (APPROVER_TEAM, AuthError, load_key_file, new_key,
+                                            write_key_file)
 from carruthers_ros.interfaces.release import REQUIRED_TEAMS
 
 DEFAULT_KEYS = '~/.config/carruthers_ros/operator_keys.yaml'
@@ -41,8 +43,9 @@ def main(argv=None) -> int:
     parser.add_argument('--keys', default=DEFAULT_KEYS, help=f'key file (default {DEFAULT_KEYS})')
     parser.add_argument('--replace', action='store_true',
                         help="replace the operator's existing key (asks first)")
-    parser.add_argument('--team', choices=REQUIRED_TEAMS, default=None,
-                        help='enter the operator in this sign-off team')
+    parser.add_argument('--team', choices=REQUIRED_TEAMS + (APPROVER_TEAM,), default=None,
+                        help='enter the operator in this sign-off team, or in the approving '
+                        f'validators\' team ({APPROVER_TEAM})')
     parser.add_argument('--yes', action='store_true', help='do not ask (scripts)')
     options = parser.parse_args(argv)
     operator = options.operator.strip()
@@ -63,6 +66,7 @@ def main(argv=None) -> int:
         teams.setdefault(options.team, set()).add(operator)
         write_key_file(path, keys, teams)
         print(f'{operator!r} keeps its key in {path} and signs for {options.team}')
+        _print_team(path, operator, options.team)
         return 0
     if operator in keys:
         if not options.replace:
@@ -79,14 +83,25 @@ def main(argv=None) -> int:
         teams.setdefault(options.team, set()).add(operator)
     write_key_file(path, keys, teams)
     print(f'wrote a key for {operator!r} to {path} (mode 0600, {len(keys)} operator(s))')
-    print('on the constraint node:  -p constraint_input_node:operator_keys:=' + str(path))
-    print(f'on the operator command: blackout_update --keys {path} --operator {operator} ...')
-    if options.team:
-        print(f'signs releases for {options.team}: on the release node -p '
-              f'release_node:operator_keys:={path}; the sign command: signoff --keys {path} '
-              f'--operator {operator} --team {options.team}')
+    if options.team != APPROVER_TEAM:
+        print('on the constraint node:  -p constraint_input_node:operator_keys:=' + str(path))
+        print(f'on the operator command: blackout_update --keys {path} --operator {operator} ...')
+    _print_team(path, operator, options.team)
     print('copy the file to the operator over a private channel; never commit it')
     return 0
+
+
+def _print_team(path: Path, operator: str, team) -> None:
+    """Say where the key is used for its team."""
+    if team == APPROVER_TEAM:
+        print(f'approves schedules: on the approving validator -p '
+              f'mission_ops_validator:approver_keys:={path} -p '
+              f'mission_ops_validator:approver_id:={operator}; the release node trusts its '
+              f'approvals with -p release_node:operator_keys:={path}')
+    elif team:
+        print(f'signs releases for {team}: on the release node -p '
+              f'release_node:operator_keys:={path}; the sign command: signoff --keys {path} '
+              f'--operator {operator} --team {team}')
 
 
 def _confirm(question: str) -> bool:

@@ -18,8 +18,9 @@ validators) as its own process, waits for the first approved schedule, then runs
 the paper's operational-readiness test: a maneuver blackout shifted by three days,
 sent as a goal of the replan action, and a replanned schedule, validated and approved,
 that honours it. Prints what changed and writes both plans (JSON and a timeline
-picture) under out/. Two demo operators, one of each team, then sign the replanned
-schedule and it is released for uplink (out/uplink/); the review of the replan
+picture) under out/. The approving validator signs its approvals with a demo key of its
+own; two demo operators, one of each team, then sign the replanned schedule and it is
+released for uplink (out/uplink/); the review of the replan
 (listing, overlay picture, diff, HTML) goes under out/ too.
 """
 
@@ -36,7 +37,7 @@ import time
 from pathlib import Path
 
 from carruthers_ros.audit.plots import schedule_timeline
-from carruthers_ros.interfaces.auth import new_key, write_key_file
+from carruthers_ros.interfaces.auth import APPROVER_TEAM, new_key, write_key_file
 from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.convert import blackout_set_from_msg, iso_utc, placements_from_msg
 from carruthers_ros.interfaces.msg_json import message_to_dict
@@ -67,13 +68,18 @@ def main(argv=None) -> int:
     import tempfile
     secrets_dir = Path(tempfile.mkdtemp(prefix='carruthers-keys-'))
     key = new_key()
-    # Two demo operators sign the replanned schedule for release, one of each team.
+    # Two demo operators sign the replanned schedule for release, one of each team; the
+    # approving validator signs its approvals with a key of its own, in the approvers team.
     keys = write_key_file(secrets_dir / 'operator_keys.yaml',
-                          {'readiness-test': key, **{o: new_key() for o, _ in SIGNERS}},
-                          {team: [o] for o, team in SIGNERS})
+                          {'readiness-test': key, APPROVER: new_key(),
+                           **{o: new_key() for o, _ in SIGNERS}},
+                          {APPROVER_TEAM: [APPROVER], **{team: [o] for o, team in SIGNERS}})
     override = secrets_dir / 'nodes.yaml'
     override.write_text(f"constraint_input_node:\n  ros__parameters:\n"
                         f"    operator_keys: '{keys}'\n"
+                        f"mission_ops_validator:\n  ros__parameters:\n"
+                        f"    approver_keys: '{keys}'\n"
+                        f"    approver_id: '{APPROVER}'\n"
                         f"release_node:\n  ros__parameters:\n"
                         f"    operator_keys: '{keys}'\n"
                         f"    uplink_dir: '{out / 'uplink'}'\n")
@@ -184,6 +190,8 @@ def main(argv=None) -> int:
 MISSION_DAY = 5          # the demo's mission time: five days into the horizon
 # The demo's release signers (operator id, team): keys made by the demo, thrown away after it.
 SIGNERS = (('demo-flight-director', 'mission_ops'), ('demo-science-lead', 'science_ops'))
+# The approving validator's key id (the mission-operations validator approves).
+APPROVER = 'mission_ops_validator'
 
 
 def _epoch(utc: str) -> float:

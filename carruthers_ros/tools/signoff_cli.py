@@ -17,7 +17,9 @@ r"""Sign the approved schedule for release to the spacecraft, after showing what
         --operator flight-director --team mission_ops
 
 Shows the approved schedule as the release authority has it (id, content hash, J, blocks,
-what it changed against the plan before it, who has signed), then asks before it signs
+what it changed against the plan before it, who approved it, whose signature the release
+authority verified, the blackout and constraint revisions it was approved for and those in
+force, whether it is stale, who has signed), then asks before it signs
 (type yes; `--yes` in scripts). The sign-off names the schedule and its content hash and is
 signed with the operator's key, as blackout updates are. `--schedule-id` and `--content-sha256`
 sign a plan reviewed elsewhere (`review`): the release authority refuses them unless they
@@ -28,6 +30,7 @@ Exit status: 0 accepted (the output says whether the schedule is now released), 
 """
 
 import argparse
+from datetime import datetime, timezone
 import math
 import sys
 import time
@@ -53,13 +56,22 @@ def describe(status: ReleaseStatus) -> str:
     cost = 'n/a' if math.isnan(status.cost) else f'{status.cost:.3f}'
     signed = ', '.join(f'{t} by {o}' for t, o in zip(status.signed_teams,
                                                      status.signed_operators)) or 'nobody yet'
-    return '\n'.join([
+    approved_at = datetime.fromtimestamp(status.approved_at.sec, timezone.utc)
+    lines = [
         f'approved schedule {status.schedule_id} ({status.method}): J = {cost}, '
         f'{status.n_blocks} activity blocks',
         f'  content sha256 {status.content_sha256}',
+        f'  approved by {status.approver_id} (signature verified by the release node; '
+        f'sequence {status.approval_sequence}, {approved_at:%Y-%m-%dT%H:%M:%SZ})',
+        f'  approved for blackout revision {status.blackout_revision}, constraint revision '
+        f'{status.constraint_revision} ({status.constraint_sha256[:12]}); in force: blackout '
+        f'revision {status.blackout_revision_in_force or "?"}, constraint revision '
+        f'{status.constraint_revision_in_force or "?"}'
+        + (' -- STALE: sign-offs are refused' if status.stale else ''),
         f'  changes: {status.plan_changes or "none reported (a first plan)"}',
         f'  signed: {signed}; needs {", ".join(status.required_teams)}',
-        f'  {status.message}'])
+        f'  {status.message}']
+    return '\n'.join(lines)
 
 
 def make_signoff(operator: str, team: str, key: bytes, schedule_id: str,

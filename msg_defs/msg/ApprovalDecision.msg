@@ -16,3 +16,6 @@ bool[] verdicts
 # The candidate's science cost J and number of activity blocks.
 float64 cost
 uint32 n_blocks
+# The signed approval published with the approved schedule (approved only; empty otherwise, and
+# its signature empty when the approver has no key).
+ScheduleApproval approval

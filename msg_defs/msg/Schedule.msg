@@ -23,3 +23,6 @@ float64 cost
 uint8 feasibility
 # Planner that produced it, e.g. "drl", "heuristic-baseline", "heuristic-a-optimal", "heuristic-d-optimal".
 string method
+# The approver's signed approval (interfaces/auth.py): set on the approved schedule only, empty
+# on a candidate. The content hash leaves it out: it covers what would be uplinked.
+ScheduleApproval approval
