@@ -312,6 +312,25 @@ def test_keygen_enters_operators_in_teams_and_keeps_their_keys(tmp_path):
     assert os.stat(path).st_mode & 0o777 == 0o600
 
 
+def test_keygen_enters_the_approving_validator_in_the_approvers_team(tmp_path, capsys):
+    from carruthers_ros.tools.operator_keygen import main
+    path = tmp_path / 'keys.yaml'
+    assert main(['--operator', 'flight-director', '--team', 'mission_ops',
+                 '--keys', str(path)]) == 0
+    assert main(['--operator', APPROVER, '--team', 'approvers', '--keys', str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f'mission_ops_validator:approver_keys:={path}' in out, out
+    assert f'mission_ops_validator:approver_id:={APPROVER}' in out, out
+    keys, teams = load_key_file(path)
+    assert teams == {'mission_ops': {'flight-director'}, 'approvers': {APPROVER}}
+    # The approver's key signs approvals the release book takes, and no sign-off.
+    book = ReleaseBook(keys, dict(teams, science_ops={'flight-director'}),
+                       approvers=teams['approvers'])
+    assert book.approve(plan(), approval(keys)).accepted
+    refused = book.judge(signoff(keys, APPROVER, 'mission_ops'), time.time())
+    assert not refused.accepted and "wrong team: 'mission_ops_validator'" in refused.reason
+
+
 # -- the release node and the sign command, as separate processes ------------------------------
 
 class ReleaseNodeRun:

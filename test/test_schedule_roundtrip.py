@@ -21,7 +21,7 @@ import sys
 import pytest
 from ament_index_python.packages import get_package_prefix
 from builtin_interfaces.msg import Time
-from carruthers_interfaces.msg import ActivityBlock, Image, Schedule
+from carruthers_interfaces.msg import ActivityBlock, Image, Schedule, ScheduleApproval
 
 from carruthers_ros.interfaces.msg_json import dict_to_message, message_to_dict
 
@@ -48,6 +48,12 @@ def make_schedule():
                    horizon_start=Time(sec=T0), horizon_end=Time(sec=T0 + 30 * 86400))
     msg.header.stamp = Time(sec=T0 - 60, nanosec=123)
     msg.header.frame_id = 'carruthers'
+    msg.approval = ScheduleApproval(
+        approver_id='mission_ops_validator', schedule_id='42/7', content_sha256='c' * 64,
+        blackout_revision=7, constraint_revision=3, constraint_sha256='d' * 64,
+        validators=['mission_ops', 'science_ops'], sequence=1762732800123456, signature='e' * 64)
+    msg.approval.header.stamp = Time(sec=T0 - 30, nanosec=5)
+    msg.approval.header.frame_id = 'carruthers'
     return msg
 
 

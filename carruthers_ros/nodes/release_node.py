@@ -105,12 +105,11 @@ class ReleaseNode(Node):
         if self.unkeyed:
             self.get_logger().warning(self.unkeyed)
         else:
-            self.get_logger().info(f'release needs one sign-off of each of '
-                                   f'{", ".join(self.book.required_teams)}, of a schedule '
-                                   f'approved by one of: {", ".join(sorted(approvers))}'
-                                   if approvers else 'release needs one sign-off of each of '
-                                   f'{", ".join(self.book.required_teams)}')
-            if not approvers:
+            needs = f'release needs one sign-off of each of {", ".join(required)}'
+            if approvers:
+                self.get_logger().info(f'{needs}, of a schedule approved by '
+                                       f'{", ".join(sorted(approvers))}')
+            else:
                 self.get_logger().error(
                     f'the operator key file names no approver (team {approver_team}): every '
                     'approval is refused, so nothing can be released (keygen --operator '
