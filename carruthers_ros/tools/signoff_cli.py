@@ -52,7 +52,8 @@ EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 4
 def describe(status: ReleaseStatus) -> str:
     """Describe what the operator is asked to sign, in lines."""
     if not status.schedule_id:
-        return f'no approved schedule yet ({status.message})'
+        return (status.message if status.message.startswith('no approved schedule')
+                else f'no approved schedule yet ({status.message})')
     cost = 'n/a' if math.isnan(status.cost) else f'{status.cost:.3f}'
     signed = ', '.join(f'{t} by {o}' for t, o in zip(status.signed_teams,
                                                      status.signed_operators)) or 'nobody yet'
