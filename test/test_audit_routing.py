@@ -195,7 +195,8 @@ def test_schema_text_is_the_root_then_each_dependency_once():
     names = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
     assert names == sorted(set(names), key=names.index)        # each once
     assert set(names) == {'std_msgs/Header', 'builtin_interfaces/Time',
-                          'carruthers_interfaces/ActivityBlock', 'carruthers_interfaces/Image'}
+                          'carruthers_interfaces/ActivityBlock', 'carruthers_interfaces/Image',
+                          'carruthers_interfaces/ScheduleApproval'}
     assert text.count('=' * 80 + '\nMSG: ') == len(names)
     from mcap_ros2._dynamic import generate_dynamic
     assert 'carruthers_interfaces/msg/Schedule' in generate_dynamic(
