@@ -356,7 +356,8 @@ class ReleaseNodeRun:
         self.node = subprocess.Popen(
             [sys.executable, '-m', 'carruthers_ros.nodes.release_node', '--ros-args',
              '-p', f'operator_keys:={self.key_file}', '-p', f'uplink_dir:={self.uplink}'],
-            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            env=dict(ros_env, PYTHONFAULTHANDLER='1'), stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
         rclpy.init()
         self.test = rclpy.create_node('release_test')
         self.decisions, self.released, self.statuses, self.requests = [], [], [], []
@@ -430,10 +431,17 @@ class ReleaseNodeRun:
         return proc.returncode, proc.stdout.read() + proc.stderr.read()
 
     def close(self):
+        import signal
         self.test.destroy_node()
         self.rclpy.try_shutdown()
         self.node.terminate()
-        self.log = self.node.communicate(timeout=30)[0]
+        try:
+            self.log = self.node.communicate(timeout=30)[0]
+        except subprocess.TimeoutExpired:
+            self.node.send_signal(signal.SIGABRT)         # faulthandler: where it hangs
+            self.log = self.node.communicate(timeout=30)[0]
+            raise AssertionError(f'the release node did not exit on SIGTERM:\n'
+                                 f'{self.log[-6000:]}')
         return self.log
 
 
