@@ -328,11 +328,14 @@ class CycleRecorder:
     Messages of no cycle (blackout updates and revisions) arriving while a cycle plans
     go to its file; after its schedule is out (or between cycles) they wait up to
     `idle_s` for the next cycle to start, then go to an 'idle' file that closes when
-    the next cycle opens.
+    the next cycle opens. An accepted update's record and result (kinds 'request',
+    'update_result') that make a newer revision than the open cycle plans lead to the
+    next cycle, the one that plans it, the same way.
 
     `route` (what the node read of a message): cycle (its planning_cycle_id), kind
     ('cycle_started', 'cycle_ended', 'status', 'candidate', 'approved', 'report',
-    'decision', 'blackouts'), phase/event/approved/reason/revision, meta (for the file).
+    'decision', 'blackouts', 'request', 'update_result'),
+    phase/event/approved/accepted/reason/revision, meta (for the file).
     """
 
     TERMINAL_PHASES = ('done', 'failed', 'cancelled')
@@ -395,7 +398,7 @@ class CycleRecorder:
                                 'deadline': item.log_ns + self.open_wait}
             return
 
-        seg = self._segment_for(cycle)
+        seg = self._segment_for(cycle, route)
         if seg is None:
             self._outside_cycles(item)
             return
@@ -409,15 +412,26 @@ class CycleRecorder:
             return cycle not in self.segments and cycle not in self.closed_ids
         return False
 
-    def _segment_for(self, cycle) -> Optional[Segment]:
+    def _segment_for(self, cycle, route: Optional[Dict[str, Any]] = None) -> Optional[Segment]:
         if cycle is not None and cycle in self.segments:
             return self.segments[cycle]
         # Messages of no cycle (blackout updates and revisions) belong to the open cycle
-        # while it plans; once its schedule is out, they lead to the next one.
+        # while it plans; once its schedule is out, they lead to the next one. So does an
+        # update accepted while a cycle plans an older revision: the next cycle plans it.
         cur = self.current
         if cur is not None and cur.close_at is None and cur.no_decision_at is None:
-            return cur
+            return None if self._makes_later_revision(cur, route or {}) else cur
         return None
+
+    @staticmethod
+    def _makes_later_revision(seg: Segment, route: Dict[str, Any]) -> bool:
+        if route.get('kind') not in ('request', 'update_result') or not route.get('accepted'):
+            return False
+        try:
+            planned = int(seg.meta.get('blackout_revision') or 0)
+        except ValueError:
+            return False
+        return int(route.get('revision') or 0) > planned
 
     def _cycle_events(self, seg: Segment, kind, route, now: int) -> None:
         if kind == 'decision' and route.get('cycle') == seg.cycle_id:

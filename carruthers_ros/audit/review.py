@@ -57,9 +57,9 @@ from carruthers_ros.audit.plots import (PlotBlock, PlotMove, PlotWindow, plan_ov
 from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
-                                              PLANNING_STATUS, RELEASED_SCHEDULE, SIGNOFF,
-                                              VALIDATION_REPORT)
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              OPERATOR_REQUEST, PLANNING_CYCLE, PLANNING_STATUS,
+                                              RELEASED_SCHEDULE, SIGNOFF, VALIDATION_REPORT)
 
 NEAR_TERM_DEFAULT_H = 48.0     # the near term when the cycle recorded no freeze
 LISTED = 12                    # changes listed per kind without --full
@@ -771,6 +771,147 @@ def signoff_state(cycles: Sequence[Cycle], content_sha256: str) -> List[str]:
     return out
 
 
+# ------------------------------------------------------------------ who asked: operator requests
+
+# How each kind of request reached the node set, in words.
+_VIA = {'blackout_update': 'update topic', 'apply_update': 'apply service',
+        'replan_goal': 'replan action', 'replan_cancel': 'replan cancel', 'signoff': 'sign-off'}
+
+
+@dataclass
+class Request:
+    """One operator request as recorded (OperatorRequest), with its repeats and its routes.
+
+    A Replan goal is recorded twice (the goal, and the apply call it makes): one request, two
+    routes; a request sent again is one request, with `repeats`.
+    """
+
+    operator_id: str
+    request_id: str
+    fields: Dict[str, Any]           # every field as received
+    signature: str
+    accepted: bool
+    verdict: str                     # the refusal's reason (or the repeat's answer)
+    revision: int
+    log_time: int
+    file: str
+    via: List[str] = field(default_factory=list)
+    repeats: int = 0
+    cancelled: bool = False
+
+    @property
+    def reason(self) -> str:
+        """The operator's own reason for the request (its `reason` field)."""
+        return str(self.fields.get('reason', '') or '')
+
+    @property
+    def base_revision(self) -> Optional[int]:
+        value = self.fields.get('base_revision')
+        return int(value) if isinstance(value, int) else None
+
+    @property
+    def signature_state(self) -> str:
+        """Whether the constraint node verified its signature, in words."""
+        if not self.accepted:
+            return f'refused: {self.verdict}'
+        if self.signature:
+            return f'verified (HMAC-SHA256 {self.signature[:12]}..., key of {self.operator_id})'
+        return 'unsigned: accepted with authentication off (demo configuration)'
+
+    def change(self) -> str:
+        """What the request asked for, in a few words (from its fields)."""
+        f, out = self.fields, []
+        out += [f'add {w.get("id")}' for w in f.get('add') or [] if isinstance(w, dict)]
+        out += [f'remove {w}' for w in f.get('remove') or []]
+        shifts = zip(f.get('shift_ids') or [], f.get('shift_by_s') or [])
+        out += [f'shift {w} {int(by):+d} s' for w, by in shifts]
+        if f.get('change_frozen'):
+            out.append('consents to change the frozen day')
+        return ', '.join(out) or '-'
+
+
+def operator_requests(cycles: Sequence[Cycle]) -> List[Request]:
+    """Every recorded request but sign-offs, one per operator and request id, in order.
+
+    Any file: a request is recorded where it arrived, which may be before its cycle opened.
+    """
+    out: Dict[Tuple[str, str], Request] = {}
+    cancels = []
+    for c in cycles:
+        for m in c.on(OPERATOR_REQUEST, live=True):
+            r = m.msg
+            kind = str(getattr(r, 'kind', ''))
+            if kind == 'signoff':
+                continue
+            key = (str(r.operator_id), str(r.request_id))
+            if kind == 'replan_cancel':
+                cancels.append(key)
+                continue
+            try:
+                fields = json.loads(r.fields_json or '{}')
+            except ValueError:
+                fields = {}
+            req = out.get(key)
+            if req is None:
+                req = out[key] = Request(key[0], key[1], fields if isinstance(fields, dict)
+                                         else {}, str(r.signature), bool(r.accepted),
+                                         str(r.reason), int(r.revision), m.log_time,
+                                         c.path.name)
+            elif r.duplicate:
+                req.repeats += 1
+            via = _VIA.get(kind, kind)
+            if via not in req.via:
+                req.via.append(via)
+    for key in cancels:
+        if key in out:
+            out[key].cancelled = True
+    return sorted(out.values(), key=lambda q: q.log_time)
+
+
+def who_asked(cycles: Sequence[Cycle], c: Cycle,
+              diff: Optional[PlanDiff] = None) -> Tuple[List[Request], List[Request]]:
+    """The requests that made the revisions this cycle planned, and those refused meanwhile.
+
+    The revisions after the plan in force's up to the cycle's own (only its own when there is no
+    plan in force to compare with).
+    """
+    mine = c.revision
+    if mine is None:
+        return [], []
+    low = diff.base_revision if diff is not None and diff.base_revision is not None else mine - 1
+    found = operator_requests(cycles)
+    asked = [q for q in found if q.accepted and low < q.revision <= mine]
+    if not asked:
+        return [], []
+    first, last = asked[0].log_time, asked[-1].log_time
+    refused = [q for q in found if not q.accepted and first <= q.log_time <= last]
+    return asked, refused
+
+
+def request_lines(cycles: Sequence[Cycle], c: Cycle,
+                  diff: Optional[PlanDiff] = None) -> List[str]:
+    """Return who asked for the revision the cycle planned: operator, id, reason, signature."""
+    if c.revision is None:
+        return []
+    asked, refused = who_asked(cycles, c, diff)
+    if not asked:
+        return [f'asked by: no recorded operator request made blackout revision {c.revision} '
+                '(the configured blackouts, or a recording made before requests were recorded)']
+    out = ['asked by:']
+    for q in asked:
+        out.append(f'  {q.operator_id}: request {q.request_id} ({", ".join(q.via)}) at '
+                   f'{bag_format.utc(q.log_time)} -> blackout revision {q.revision}; '
+                   f'{q.change()}; reason: {q.reason or "-"}')
+        out.append(f'    signature {q.signature_state}'
+                   + (f'; sent {q.repeats} more time(s), answered with its first verdict'
+                      if q.repeats else '')
+                   + ('; its replan goal was cancelled' if q.cancelled else ''))
+    for q in refused:
+        out.append(f'  refused meanwhile: {q.operator_id} request {q.request_id} '
+                   f'({", ".join(q.via)}): {q.verdict}')
+    return out
+
+
 # ------------------------------------------------------------------ text
 
 def _j(value) -> str:
@@ -1004,7 +1145,8 @@ def _result_lines(c: Cycle) -> List[str]:
                    f'{fin.chosen_candidate if fin.chosen_candidate >= 0 else "none"}):')
         for k, cand in enumerate(fin.candidates):
             mark = '*' if k == fin.chosen_candidate else ' '
-            out.append(f' {mark} {cand.index:>3}  seed {cand.seed:<6} {cand.method:<22} '
+            out.append(f' {mark} {cand.index:>3}  seed {cand.seed:<6} '
+                       f'{_method_of(fin, cand, c.record):<22} '
                        f'J {_j(cand.cost):>8}  {"feasible" if cand.feasible else "infeasible"}'
                        + (f' ({cand.n_violations}: {", ".join(cand.violated_constraints)})'
                           if cand.n_violations else '') + f'  {cand.n_blocks} blocks')
@@ -1055,12 +1197,14 @@ def show_lines(cycles: Sequence[Cycle], c: Cycle, full: bool = False,
     out = _file_lines(c)
     if c.kind == 'foreign':
         return out
-    out += (_record_lines(c) + _inputs_lines(c) + _planner_lines(c) + _progress_lines(c)
+    diff = changes(cycles, c, near_term_h) if c.kind == 'cycle' else None
+    out += (_record_lines(c) + (request_lines(cycles, c, diff) if diff is not None else [])
+            + _inputs_lines(c) + _planner_lines(c) + _progress_lines(c)
             + _result_lines(c) + _schedule_lines(c) + _validation_lines(c)
             + _approval_lines(c))
-    if c.kind == 'cycle':
+    if diff is not None:
         out += release_lines(cycles, c)
-        out += change_lines(changes(cycles, c, near_term_h), full)
+        out += change_lines(diff, full)
     return out
 
 
@@ -1159,11 +1303,15 @@ def overlay(cycles: Sequence[Cycle], c: Cycle, path: Path,
                                 f'cycle {c.cycle_id}' if new is not None else 'no new plan'))
 
 
-_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
-h1{font-size:1.4em}h2{font-size:1.1em;margin-top:1.6em;border-bottom:1px solid #ccc}
-table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ddd;padding:2px 8px;
-text-align:left}th{background:#f3f3f3}.bad{color:#b00020;font-weight:bold}.ok{color:#1b5e20}
-pre{background:#f7f7f7;padding:.6em;overflow-x:auto}img{max-width:100%}"""
+_CSS = """body{font-family:system-ui,sans-serif;margin:1.2em 2em;max-width:1200px;color:#222}
+h1{font-size:1.3em;margin:.2em 0 .5em}h2{font-size:1.1em;margin-top:1.6em;
+border-bottom:1px solid #ccc}table{border-collapse:collapse;font-size:.9em}
+td,th{border:1px solid #ddd;padding:2px 8px;text-align:left}th{background:#f3f3f3}
+.bad{color:#b00020;font-weight:bold}.ok{color:#1b5e20}.near{background:#fff3e0}
+pre{background:#f7f7f7;padding:.6em;overflow-x:auto}img{max-width:100%}
+.summary{display:grid;grid-template-columns:1fr 1fr;gap:.4em 1.6em;font-size:.92em}
+.summary h2{margin:.4em 0 .3em;font-size:1em}.summary p{margin:.2em 0}
+.summary ul{margin:.2em 0;padding-left:1.2em}.summary .wide{grid-column:1 / 3}"""
 
 
 def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
@@ -1171,6 +1319,121 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return ('<table><tr>' + ''.join(f'<th>{e(str(h))}</th>' for h in head) + '</tr>'
             + ''.join('<tr>' + ''.join(f'<td>{e(str(v))}</td>' for v in r) + '</tr>'
                       for r in rows) + '</table>')
+
+
+def _method_of(fin, cand, record: Dict[str, str]) -> str:
+    """A candidate's method: its own, else the cycle's (a rollout's episodes name none)."""
+    return (str(getattr(cand, 'method', '') or '') or str(getattr(fin, 'method', '') or '')
+            or record.get('method') or record.get('planner') or '?')
+
+
+def change_counts(c: Cycle, diff: PlanDiff) -> List[Tuple[str, int, int, int, int]]:
+    """(region, kept, moved, removed, added) per region of the replan, the frozen day first.
+
+    From the cycle's own change report; without one, the diff against the plan in force.
+    """
+    fin = c.finished
+    try:
+        counts = json.loads(getattr(fin, 'plan_changes_json', '') or '{}')['counts']
+        rows = [(region.replace('_', ' '), *(int(counts.get(region, {}).get(k, 0))
+                                             for k in ('kept', 'moved', 'removed', 'added')))
+                for region in ('frozen', 'near_change', 'elsewhere')]
+        return rows
+    except (ValueError, KeyError, TypeError, AttributeError):
+        pass
+    if diff.against is None or not diff.new_plan:
+        return []
+    near = [b for b in diff.blocks if b.near_term]
+    far = [b for b in diff.blocks if not b.near_term]
+
+    def row(name, items, kept):
+        return (name, kept, *(sum(b.change == k for b in items)
+                              for k in ('moved', 'removed', 'added')))
+    return [row('near term', near, 0), row('all', far + near, diff.kept)]
+
+
+def _summary_html(cycles: Sequence[Cycle], c: Cycle, diff: PlanDiff) -> str:
+    """The first screen: what changed, who asked, who approved, who signed, the near term."""
+    e = html.escape
+    out = ['<div class="summary">']
+    # What changed.
+    out.append('<div><h2>What changed</h2>')
+    if diff.against is None:
+        out.append('<p>Nothing earlier to compare with: no approved plan in force.</p>')
+    else:
+        out.append(f'<p>Against {e(diff.against)}; J {_j(diff.cost_before)} &rarr; '
+                   f'{_j(diff.cost_after)}.'
+                   + ('' if diff.new_plan else ' <span class="bad">No new plan: the plan in '
+                      'force stays.</span>') + '</p>')
+        rows = change_counts(c, diff)
+        if rows:
+            out.append(_table(('region', 'kept', 'moved', 'removed', 'added'), rows))
+        windows = diff.blackouts or []
+        if windows:
+            out.append('<p>Blackouts: ' + '; '.join(
+                e(f'{w.change} {w.window_id} ({w.reason})') for w in windows[:6])
+                + (f'; {len(windows) - 6} more' if len(windows) > 6 else '') + '</p>')
+    out.append('</div>')
+    # Who asked.
+    asked, refused = who_asked(cycles, c, diff)
+    out.append('<div><h2>Who asked</h2>')
+    if not asked:
+        out.append(f'<p>No recorded operator request made blackout revision '
+                   f'{e(str(c.revision))}: the configured blackouts.</p>')
+    else:
+        out.append(_table(('operator', 'request id', 'via', 'asked for', 'reason', 'signature'),
+                          [(q.operator_id, q.request_id, ', '.join(q.via)
+                            + (f' (+{q.repeats} repeat)' if q.repeats else ''), q.change(),
+                            q.reason or '-', q.signature_state) for q in asked]))
+        for q in refused:
+            out.append(f'<p class="bad">Refused meanwhile: {e(q.operator_id)} request '
+                       f'{e(q.request_id)}: {e(q.verdict)}</p>')
+    out.append('</div>')
+    # Who approved.
+    d = c.decision
+    out.append('<div><h2>Who approved</h2>')
+    if d is None:
+        out.append('<p class="bad">No approval decision in this file.</p>')
+    else:
+        out.append(f'<p class="{"ok" if d.approved else "bad"}">'
+                   f'{"APPROVED" if d.approved else "NOT APPROVED"}: {e(str(d.reason))}</p>')
+        reports = c.reports
+        out.append(_table(('validator', 'verdict', 'violations'), [
+            (n, 'ok' if v else 'rejected',
+             len(reports[n].violations) if n in reports else '-')
+            for n, v in zip(d.validators, d.verdicts)]))
+    out.append('</div>')
+    # Who signed.
+    out.append('<div><h2>Who signed</h2>')
+    if c.approved is None:
+        out.append('<p>Nothing to sign: the cycle has no approved schedule.</p>')
+    else:
+        found = [x for x in signoffs(cycles, diff.content_sha256) if x.for_this_plan]
+        state = signoff_state(cycles, diff.content_sha256)
+        out.append(f'<p>{e(state[0].replace("sign-off: ", ""))}</p>')
+        if found:
+            out.append(_table(('operator', 'team', 'verdict', 'reason'), [
+                (x.fields.get('operator_id', ''), x.fields.get('team', ''),
+                 x.fields.get('verdict', ''), x.fields.get('reason', '')) for x in found]))
+    out.append('</div>')
+    # The near term.
+    nt = diff.near_term
+    out.append('<div class="wide"><h2>Near term (frozen)</h2>')
+    if nt is None:
+        out.append('<p>No near term to flag (no plan in force, or no mission time).</p>')
+    else:
+        near = diff.near
+        out.append(f'<p>{e(_iso(nt.start))} .. {e(_iso(nt.end))} UTC ({e(nt.source)}): '
+                   + (f'<span class="bad">{len(near)} change(s)</span>' if near
+                      else '<span class="ok">no change</span>') + '</p>')
+        if near:
+            out.append('<ul>' + ''.join(
+                f'<li class="near">{"blackout " if isinstance(x, WindowChange) else ""}'
+                f'{e(x.change)}: {e(x.line())}</li>' for x in near[:LISTED]) + '</ul>'
+                + (f'<p>{len(near) - LISTED} more in the table below.</p>'
+                   if len(near) > LISTED else ''))
+    out.append('</div></div>')
+    return '\n'.join(out)
 
 
 def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Path] = None,
@@ -1188,8 +1451,9 @@ def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Pat
              f'{e(c.outcome)}{" — unfinished, no plan" if c.unfinished else ""}</h1>']
     if not c.scan.intact:
         parts.append(f'<p class="bad">File {e(c.scan.status)}: {e(c.scan.summary_line())}</p>')
+    if c.kind == 'cycle':
+        parts.append(_summary_html(cycles, c, diff))
     parts.append('<h2>Release</h2><pre>' + e('\n'.join(release_lines(cycles, c))) + '</pre>')
-    parts.append('<h2>Record</h2>' + _table(('key', 'value'), sorted(c.record.items())))
     if png is not None and Path(png).is_file():
         data = base64.b64encode(Path(png).read_bytes()).decode()
         parts.append(f'<h2>Old and new plan</h2><img alt="old and new plan on one timeline" '
@@ -1212,9 +1476,11 @@ def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Pat
                              'new start UTC'), rows))
     fin = c.finished
     if fin is not None and fin.candidates:
+        record = c.record
         parts.append('<h2>Candidates</h2>' + _table(
             ('', 'index', 'seed', 'method', 'J', 'feasible', 'violations', 'blocks', 'wall s'),
-            [('chosen' if k == fin.chosen_candidate else '', x.index, x.seed, x.method, _j(x.cost),
+            [('chosen' if k == fin.chosen_candidate else '', x.index, x.seed,
+              _method_of(fin, x, record), _j(x.cost),
               'yes' if x.feasible else 'no',
               f'{x.n_violations} {", ".join(x.violated_constraints)}'.strip(), x.n_blocks,
               f'{x.wall_s:.1f}') for k, x in enumerate(fin.candidates)]))
@@ -1231,6 +1497,7 @@ def html_report(cycles: Sequence[Cycle], c: Cycle, path: Path, png: Optional[Pat
         parts.append(f'<h2>Blackout revision {bs.revision}</h2>' + _table(
             ('id', 'reason', 'start UTC', 'hours'),
             [(w.id, w.reason, _iso(w.start), f'{w.duration_s / 3600:.1f}') for w in bs.windows]))
+    parts.append('<h2>Record</h2>' + _table(('key', 'value'), sorted(c.record.items())))
     parts.append('<h2>Review</h2><pre>' + e('\n'.join(show_lines(cycles, c, full=True)))
                  + '</pre>')
     parts.append('</body></html>')

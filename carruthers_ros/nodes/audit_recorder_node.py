@@ -35,9 +35,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUpdate,
-                                       BlackoutUpdateResult, ConstraintSet, PlanningCycle,
-                                       PlanningStatus, ReleasedSchedule, ReleaseStatus,
-                                       Schedule, SignOffDecision, ValidationReport)
+                                       BlackoutUpdateResult, ConstraintSet, OperatorRequest,
+                                       PlanningCycle, PlanningStatus, ReleasedSchedule,
+                                       ReleaseStatus, Schedule, SignOffDecision,
+                                       ValidationReport)
 
 from carruthers_ros.audit import bag_format, bag_recorder
 from carruthers_ros.interfaces.convert import iso_utc
@@ -45,9 +46,10 @@ from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET, PLANNING_CYCLE,
-                                              PLANNING_STATUS, RELEASE_STATUS,
-                                              RELEASED_SCHEDULE, SIGNOFF, VALIDATION_REPORT)
+                                              CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              OPERATOR_REQUEST, PLANNING_CYCLE, PLANNING_STATUS,
+                                              RELEASE_STATUS, RELEASED_SCHEDULE, SIGNOFF,
+                                              VALIDATION_REPORT)
 
 # Every topic of the node set: (message class, the QoS its publishers use).
 TOPICS = {
@@ -55,6 +57,9 @@ TOPICS = {
     BLACKOUT_SET: (BlackoutSet, LATCHED),
     BLACKOUT_UPDATE: (BlackoutUpdate, EVENTS),
     BLACKOUT_UPDATE_RESULT: (BlackoutUpdateResult, EVENTS),
+    # Every operator request as received (update, apply call, replan goal and cancel,
+    # sign-off): who asked, every field, the signature, the verdict.
+    OPERATOR_REQUEST: (OperatorRequest, EVENTS),
     PLANNING_CYCLE: (PlanningCycle, EVENTS),
     PLANNING_STATUS: (PlanningStatus, STATE),
     CANDIDATE_SCHEDULE: (Schedule, LATCHED),
@@ -129,6 +134,15 @@ def route_of(topic: str, data: bytes) -> Dict[str, Any]:
     if topic == BLACKOUT_SET:
         m = deserialize_message(data, BlackoutSet)
         return {'kind': 'blackouts', 'revision': int(m.revision)}
+    if topic == OPERATOR_REQUEST:
+        m = deserialize_message(data, OperatorRequest)
+        # An accepted update belongs with the cycle that plans its revision.
+        return {'kind': 'request', 'accepted': bool(m.accepted), 'revision': int(m.revision),
+                'request': m.kind}
+    if topic == BLACKOUT_UPDATE_RESULT:
+        m = deserialize_message(data, BlackoutUpdateResult)
+        return {'kind': 'update_result', 'accepted': bool(m.accepted),
+                'revision': int(m.revision)}
     return {}
 
 

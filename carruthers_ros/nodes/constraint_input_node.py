@@ -19,21 +19,29 @@ carruthers_ros/interfaces/auth.py), checks it against the current revision and t
 rules, and answers every update with a BlackoutUpdateResult; an
 accepted update publishes the next BlackoutSet revision, a rejected one leaves the
 current revision exactly as it was.
+
+Every update is also recorded as received, with its verdict, as an OperatorRequest (who
+asked, every field, the signature). An update has an id: the same update sent again is
+answered with its first verdict and changes nothing, the same id with other content is
+refused (carruthers_ros/interfaces/requests.py; kept in the state file across restarts).
 """
+
+import hmac
 
 from rclpy.node import Node
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
-                                       ConstraintSet)
+                                       ConstraintSet, OperatorRequest)
 from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
-from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys
+from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys, sign
 from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
 from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
 from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, check_ranges,
                                             check_windows)
 from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.interfaces.requests import RequestBook, fields_json
 from carruthers_ros.model.digests import sha256_text
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
@@ -41,7 +49,7 @@ from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                              CONSTRAINT_SET)
+                                              CONSTRAINT_SET, OPERATOR_REQUEST)
 
 
 class ConstraintInputNode(Node):
@@ -83,6 +91,7 @@ class ConstraintInputNode(Node):
         self.scenario = load_scenario(horizon or None, config=self.config,
                                       start_utc=start or None, end_utc=end or None)
         self.blackouts = self.scenario.blackouts
+        self.requests = RequestBook()
         self.state_file = self.declare_parameter('state_file', '', read_only(
             description='JSON file keeping the current blackout revision across restarts')).value
         if self.state_file:
@@ -99,6 +108,7 @@ class ConstraintInputNode(Node):
         self.blackout_publisher = self.create_publisher(BlackoutSet, BLACKOUT_SET, LATCHED)
         self.result_publisher = self.create_publisher(
             BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, EVENTS)
+        self.request_publisher = self.create_publisher(OperatorRequest, OPERATOR_REQUEST, EVENTS)
         self.update_subscription = self.create_subscription(
             BlackoutUpdate, BLACKOUT_UPDATE, self.on_update, EVENTS)
         # The same judgement as a service: a hand-typed `ros2 service call` cannot be lost to
@@ -136,11 +146,12 @@ class ConstraintInputNode(Node):
                                           str(w['id'])) for w in state['windows'])
             check_windows(windows, self.scenario.blackout_rules)
             self.blackouts = ModelBlackoutSet(int(state['revision']), windows, state['reason'])
+            self.requests = RequestBook.from_state(state.get('requests', []))
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f'blackout state file {self.state_file} is malformed: {exc}')
         self.scenario = self.scenario.with_blackouts(self.blackouts)
-        self.get_logger().info(f'restored blackout revision {self.blackouts.revision} from '
-                               f'{self.state_file}')
+        self.get_logger().info(f'restored blackout revision {self.blackouts.revision} and '
+                               f'{len(self.requests)} judged requests from {self.state_file}')
 
     def save_state(self):
         import json
@@ -150,7 +161,8 @@ class ConstraintInputNode(Node):
         state = {'key': self._state_key(), 'revision': self.blackouts.revision,
                  'reason': self.blackouts.reason,
                  'windows': [{'id': w.window_id, 'start': w.start, 'duration': w.duration,
-                              'reason': w.reason} for w in self.blackouts.windows]}
+                              'reason': w.reason} for w in self.blackouts.windows],
+                 'requests': self.requests.to_state()}
         tmp = f'{self.state_file}.tmp'
         with open(tmp, 'w', encoding='utf-8') as f:
             json.dump(state, f)
@@ -164,29 +176,56 @@ class ConstraintInputNode(Node):
         self.blackout_publisher.publish(msg)
 
     def on_update(self, msg: BlackoutUpdate):
-        self.judge(msg)
+        self.judge(msg, OperatorRequest.KIND_BLACKOUT_UPDATE)
 
     def on_apply(self, request, response):
         """Serve the ApplyBlackoutUpdate service: judge the update and answer at once."""
-        response.result = self.judge(request.update)
+        response.result = self.judge(request.update, OperatorRequest.KIND_APPLY_UPDATE)
         return response
 
-    def judge(self, msg: BlackoutUpdate) -> BlackoutUpdateResult:
-        """Authenticate, check and apply one update.
+    def judge(self, msg: BlackoutUpdate,
+              kind: str = OperatorRequest.KIND_BLACKOUT_UPDATE) -> BlackoutUpdateResult:
+        """Authenticate, check and apply one update (or answer a repeat of one).
 
-        The result goes on the result topic (the audit trail's record) whichever way the update
-        came.
+        The request (as received) and its result go on their topics, the audit trail's
+        record, whichever way the update came.
         """
         result = BlackoutUpdateResult(update_id=msg.update_id)
-        result.header.stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
+        result.header.stamp = now.to_msg()
+        fields = message_to_dict(msg)
+        repeat = self.requests.lookup(fields)
+        duplicate = False
+        if repeat is not None and self._signed(fields):
+            # Its first verdict (or, for other content under the same id, a refusal): the
+            # sequence number and age are not checked again, since nothing will change.
+            duplicate = repeat.same_content
+            result.accepted = duplicate and repeat.first.accepted
+            result.reason = repeat.reason
+            result.revision = repeat.first.revision if duplicate else self.blackouts.revision
+            self.get_logger().info(f'update {msg.update_id!r} from {msg.operator_id!r}: '
+                                   f'{repeat.reason}')
+        else:
+            self._apply(msg, fields, result, now.nanoseconds * 1e-9)
+        self.request_publisher.publish(OperatorRequest(
+            header=result.header, kind=kind, request_id=msg.update_id,
+            operator_id=msg.operator_id, signature=msg.signature, fields_json=fields_json(fields),
+            accepted=result.accepted, duplicate=duplicate, reason=result.reason,
+            revision=result.revision))
+        self.result_publisher.publish(result)
+        return result
+
+    def _apply(self, msg: BlackoutUpdate, fields, result: BlackoutUpdateResult,
+               now_s: float) -> None:
+        authenticated = False
         try:
             change = blackout_change_from_msg(self.scenario, msg)
             # Before the signature: a value out of range (one a too narrow field cut) is
             # reported as that, not as a forgery.
             check_ranges(change, self.scenario.blackout_rules)
             if self.verifier is not None:
-                now = self.get_clock().now().nanoseconds * 1e-9
-                self.verifier.verify(message_to_dict(msg), now)
+                self.verifier.verify(fields, now_s)
+            authenticated = True
             self.blackouts = apply_change(self.blackouts, change, self.scenario.blackout_rules)
         except (AuthError, BlackoutUpdateError, ValueError, OverflowError) as exc:
             result.accepted = False
@@ -197,12 +236,27 @@ class ConstraintInputNode(Node):
         else:
             result.accepted = True
             result.revision = self.blackouts.revision
-            self.save_state()
-            self.publish_blackouts()
             self.get_logger().info(f'accepted update {msg.update_id!r} from {msg.operator_id!r}: '
                                    f'blackout revision {self.blackouts.revision}')
-        self.result_publisher.publish(result)
-        return result
+        if authenticated:       # a forger must not take an operator's update id in advance
+            self.requests.remember(fields, result.accepted, result.reason, result.revision,
+                                   now_s)
+            self.save_state()
+        if result.accepted:
+            self.publish_blackouts()
+
+    def _signed(self, fields) -> bool:
+        """Whether a repeat carries its operator's valid signature (always, without auth)."""
+        if self.verifier is None:
+            return True
+        key = self.verifier.keys.get(str(fields.get('operator_id', '')))
+        signature = str(fields.get('signature', ''))
+        if key is None or not signature:
+            return False
+        try:
+            return hmac.compare_digest(sign(fields, key), signature.lower())
+        except AuthError:
+            return False
 
 
 def main(args=None):

@@ -21,6 +21,10 @@ feedback, and ends with the approver's decision on its candidate: succeeded when
 aborted when rejected or when the cycle failed. Cancelling the goal cancels the cycle; the
 update stays applied, and the last approved schedule stays published.
 
+Every goal (with its verdict) and every cancel request is recorded as an OperatorRequest.
+A goal carrying an update sent before (a retried goal) is answered with that update's first
+verdict by the constraint node, and recorded as a duplicate.
+
 The scheduler node owns the planning; this module only reads its `CycleLedger` and asks it
 to hold a revision (see SchedulerNode.hold).
 """
@@ -37,10 +41,14 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 
 from carruthers_interfaces.action import Replan
-from carruthers_interfaces.msg import ApprovalDecision, PlanningStatus
+from carruthers_interfaces.msg import ApprovalDecision, OperatorRequest, PlanningStatus
 from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
-from carruthers_ros.interfaces.topics import APPLY_BLACKOUT_UPDATE, REPLAN_ACTION
+from carruthers_ros.interfaces.msg_json import message_to_dict
+from carruthers_ros.interfaces.qos import EVENTS
+from carruthers_ros.interfaces.requests import RequestBook, fields_json
+from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, OPERATOR_REQUEST,
+                                              REPLAN_ACTION)
 
 
 @dataclass
@@ -97,30 +105,70 @@ class ReplanServer:
         group = ReentrantCallbackGroup()      # goals wait; they must not block the planning
         self.apply_client = node.create_client(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE,
                                                callback_group=group)
+        self.request_publisher = node.create_publisher(OperatorRequest, OPERATOR_REQUEST, EVENTS)
+        self.goals = RequestBook()          # the goals' updates seen: a retried goal is a repeat
+        self.goals_lock = threading.Lock()
         self.server = ActionServer(node, Replan, REPLAN_ACTION, execute_callback=self.execute,
                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
-                                   cancel_callback=lambda goal: CancelResponse.ACCEPT,
-                                   callback_group=group)
+                                   cancel_callback=self.on_cancel, callback_group=group)
 
     def destroy(self) -> None:
         self.server.destroy()
 
-    def apply(self, update) -> Tuple[bool, str, int]:
-        """Return the constraint node's judgement of the update: (accepted, reason, revision)."""
+    def apply(self, update) -> Tuple[bool, str, int, bool]:
+        """Return the constraint node's judgement of the update.
+
+        (accepted, reason, revision, answered): answered is False when no judgement came.
+        """
         if not self.apply_client.wait_for_service(timeout_sec=10.0):
             return False, (f'no constraint input node answers {APPLY_BLACKOUT_UPDATE} '
-                           '(is it running, on this ROS_DOMAIN_ID?)'), 0
+                           '(is it running, on this ROS_DOMAIN_ID?)'), 0, False
         done = threading.Event()
         future = self.apply_client.call_async(ApplyBlackoutUpdate.Request(update=update))
         future.add_done_callback(lambda _: done.set())
         if not done.wait(30.0) or future.result() is None:
-            return False, f'{APPLY_BLACKOUT_UPDATE} did not answer within 30 s', 0
+            return False, f'{APPLY_BLACKOUT_UPDATE} did not answer within 30 s', 0, False
         result = future.result().result
-        return bool(result.accepted), str(result.reason), int(result.revision)
+        return bool(result.accepted), str(result.reason), int(result.revision), True
+
+    def record(self, kind: str, update, fields, accepted: bool, reason: str, revision: int,
+               duplicate: bool = False, signature: Optional[str] = None) -> None:
+        """Publish the audit record of one request on the OperatorRequest topic."""
+        msg = OperatorRequest(kind=kind, request_id=update.update_id,
+                              operator_id=update.operator_id,
+                              signature=update.signature if signature is None else signature,
+                              fields_json=fields_json(fields), accepted=bool(accepted),
+                              duplicate=bool(duplicate), reason=str(reason),
+                              revision=int(revision))
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.request_publisher.publish(msg)
+
+    def on_cancel(self, goal_handle) -> CancelResponse:
+        """Accept a cancel request (the update stays applied) and record who it was for."""
+        update = goal_handle.request.update
+        goal_id = bytes(goal_handle.goal_id.uuid).hex()
+        self.record(OperatorRequest.KIND_REPLAN_CANCEL, update,
+                    {'goal_id': goal_id, 'update_id': update.update_id,
+                     'operator_id': update.operator_id}, True,
+                    f'cancel of replan goal {goal_id} accepted: the update stays applied, its '
+                    'planning cycle is cancelled', 0, signature='')
+        return CancelResponse.ACCEPT
 
     def execute(self, goal_handle) -> Replan.Result:
         update = goal_handle.request.update
-        accepted, reason, revision = self.apply(update)
+        fields = message_to_dict(update)
+        with self.goals_lock:
+            repeat = self.goals.lookup(fields)
+        accepted, reason, revision, answered = self.apply(update)
+        if answered:
+            with self.goals_lock:
+                self.goals.remember(fields, accepted, reason, revision, time.time())
+        # A repeat: the same update as an earlier goal, answered with that goal's verdict (a
+        # forged copy of it is not: the constraint node refuses it).
+        duplicate = (repeat is not None and repeat.same_content
+                     and (repeat.first.accepted, repeat.first.revision) == (accepted, revision))
+        self.record(OperatorRequest.KIND_REPLAN_GOAL, update, fields, accepted, reason, revision,
+                    duplicate=duplicate)
         result = Replan.Result(accepted=accepted, reason=reason, revision=revision,
                                cost=math.nan)
         if not accepted:

@@ -17,6 +17,13 @@
 job, the blackout_update tool, the integration tests) can call it like a library:
 send an update and wait for its result, wait for the approved schedule of a
 revision, and compare two schedules block by block.
+
+An update has an id, so sending it again is harmless: the constraint node answers a repeat
+with its first verdict. The client relies on that. A Replan goal whose response does not
+come is confirmed by resending the same update (the verdict and the revision in force) and
+sent again, rather than reported lost. The action requests are sent from the spinning thread:
+rclpy's action client registers a request's future only after sending it, so a response the
+spinning thread takes in between is dropped ("Ignoring unexpected goal response").
 """
 
 from __future__ import annotations
@@ -35,23 +42,24 @@ from carruthers_interfaces.action import Replan
 from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
 from carruthers_interfaces.msg import (Blackout, BlackoutSet, BlackoutUpdate,
-                                       BlackoutUpdateResult, PlanningStatus, ReleasedSchedule,
-                                       Schedule, ValidationReport)
+                                       BlackoutUpdateResult, OperatorRequest, PlanningStatus,
+                                       ReleasedSchedule, Schedule, ValidationReport)
 
 from carruthers_ros.interfaces.auth import sign as hmac_sign
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, APPROVED_SCHEDULE,
                                               BLACKOUT_SET, BLACKOUT_UPDATE,
-                                              BLACKOUT_UPDATE_RESULT, PLANNING_STATUS,
-                                              RELEASED_SCHEDULE, REPLAN_ACTION,
-                                              VALIDATION_REPORT)
+                                              BLACKOUT_UPDATE_RESULT, OPERATOR_REQUEST,
+                                              PLANNING_STATUS, RELEASED_SCHEDULE,
+                                              REPLAN_ACTION, VALIDATION_REPORT)
 
 # How a replan goal ended, by its GoalStatus.
 GOAL_ENDS = {GoalStatus.STATUS_SUCCEEDED: 'succeeded', GoalStatus.STATUS_ABORTED: 'aborted',
              GoalStatus.STATUS_CANCELED: 'canceled'}
 
 _ids = itertools.count(1)
+GOAL_RESPONSE_S = 15.0     # a goal's response later than this is confirmed and the goal resent
 
 
 class OperatorClient:
@@ -70,6 +78,9 @@ class OperatorClient:
         self.statuses: List[PlanningStatus] = []
         self.reports: List[ValidationReport] = []
         self.released: List[ReleasedSchedule] = []
+        self.requests: List[OperatorRequest] = []      # the audit records of every request
+        self.goal_response_s = GOAL_RESPONSE_S
+        self.log: Callable[[str], None] = lambda text: self.node.get_logger().warning(text)
         n = self.node
         self.update_publisher = n.create_publisher(BlackoutUpdate, BLACKOUT_UPDATE, EVENTS)
         n.create_subscription(Schedule, APPROVED_SCHEDULE, self._on_approved, LATCHED)
@@ -79,6 +90,8 @@ class OperatorClient:
         n.create_subscription(BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, self._on_result,
                               EVENTS)
         n.create_subscription(PlanningStatus, PLANNING_STATUS, self._on_status, EVENTS)
+        n.create_subscription(OperatorRequest, OPERATOR_REQUEST,
+                              lambda m: self._store(lambda: self.requests.append(m)), EVENTS)
         n.create_subscription(ValidationReport, VALIDATION_REPORT, self._on_report, EVENTS)
         self.apply_client = n.create_client(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE)
         self.replan_client = ActionClient(n, Replan, REPLAN_ACTION)
@@ -221,29 +234,76 @@ class OperatorClient:
         future = self.apply_client.call_async(ApplyBlackoutUpdate.Request(update=msg))
         return self._done(future, timeout, f'the answer to update {msg.update_id}').result
 
+    def _in_spin_thread(self, request: Callable, timeout: float, what: str):
+        """Run `request` (which sends and returns a future) in the spinning thread.
+
+        There it cannot race its own response (see the module docstring).
+        """
+        return self._done(self.executor.create_task(request), timeout, what)
+
+    def confirm(self, msg: BlackoutUpdate, timeout: float = 30.0) -> BlackoutUpdateResult:
+        """Return the verdict on an update sent before, by sending it again (harmless).
+
+        A repeat is answered with its first verdict and the revision it made.
+        """
+        return self.apply_update(msg, timeout)
+
     def send_replan(self, msg: BlackoutUpdate, on_feedback: Optional[Callable] = None,
                     timeout: float = 30.0):
-        """Send a Replan goal; return its (accepted) goal handle. on_feedback(PlanningStatus)."""
+        """Send a Replan goal; return its (accepted) goal handle. on_feedback(PlanningStatus).
+
+        A goal response that does not come within `goal_response_s` is not taken as lost:
+        the update's verdict is confirmed by resending it, and the same goal is sent again
+        (a repeat changes nothing), until `timeout`.
+        """
+        deadline = time.monotonic() + timeout
         if not self.replan_client.wait_for_server(timeout_sec=timeout):
             raise TimeoutError(f'no scheduler serves the {REPLAN_ACTION} action')
         feedback = (None if on_feedback is None else
                     (lambda fb: on_feedback(fb.feedback.status)))
-        future = self.replan_client.send_goal_async(Replan.Goal(update=msg),
-                                                    feedback_callback=feedback)
-        handle = self._done(future, timeout, f'the scheduler to take goal {msg.update_id}')
+        goal = Replan.Goal(update=msg)
+        confirmed = None
+        while True:
+            left = max(0.1, deadline - time.monotonic())
+            future = self._in_spin_thread(
+                lambda: self.replan_client.send_goal_async(goal, feedback_callback=feedback),
+                left, f'goal {msg.update_id} to be sent')
+            try:
+                handle = self._done(future, min(self.goal_response_s, left),
+                                    f'the scheduler to take goal {msg.update_id}')
+                break
+            except TimeoutError:
+                if time.monotonic() >= deadline:
+                    state = ('' if confirmed is None else
+                             f' (update {msg.update_id} is '
+                             + (f'applied: blackout revision {confirmed.revision})'
+                                if confirmed.accepted else f'rejected: {confirmed.reason})'))
+                    raise TimeoutError(f'the scheduler did not take goal {msg.update_id} '
+                                       f'within {timeout:.0f} s{state}') from None
+            try:
+                confirmed = self.confirm(msg, max(1.0, min(30.0, deadline - time.monotonic())))
+                verdict = (f'applied, blackout revision {confirmed.revision}'
+                           if confirmed.accepted else f'rejected: {confirmed.reason}')
+            except TimeoutError as exc:
+                verdict = f'not confirmed ({exc})'
+            self.log(f'no response to goal {msg.update_id} within {self.goal_response_s:.0f} s; '
+                     f'the update is {verdict}; sending the same goal again')
         if not handle.accepted:
             raise RuntimeError(f'the scheduler refused replan goal {msg.update_id}')
         return handle
 
     def replan_result(self, handle, timeout: float) -> Tuple[str, 'Replan.Result']:
         """Wait for a goal to end: ('succeeded' | 'aborted' | 'canceled', its result)."""
-        future = handle.get_result_async()
+        future = self._in_spin_thread(handle.get_result_async, timeout,
+                                      'the result request to be sent')
         done = self._done(future, timeout, 'the replan goal to end')
         return GOAL_ENDS.get(done.status, f'status {done.status}'), done.result
 
     def cancel_replan(self, handle, timeout: float = 30.0) -> bool:
         """Ask the scheduler to cancel a goal (and its cycle); True when it agreed."""
-        response = self._done(handle.cancel_goal_async(), timeout, 'the cancel answer')
+        future = self._in_spin_thread(handle.cancel_goal_async, timeout,
+                                      'the cancel request to be sent')
+        response = self._done(future, timeout, 'the cancel answer')
         return bool(response.goals_canceling)
 
     def close(self):

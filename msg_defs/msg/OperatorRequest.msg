@@ -7,6 +7,9 @@ string KIND_BLACKOUT_UPDATE=blackout_update
 string KIND_REPLAN_GOAL=replan_goal
 string KIND_APPLY_UPDATE=apply_update
 string KIND_SIGNOFF=signoff
+# A cancel request of a replan goal: it carries no signature; request_id and operator_id are
+# those of the goal's update.
+string KIND_REPLAN_CANCEL=replan_cancel
 
 # stamp: when the request was judged.
 std_msgs/Header header
