@@ -629,3 +629,113 @@ def test_review_pairs_moves_as_the_scheduler_does():
     assert kept == 0
     assert sorted((c.change, c.block_id) for c in changes) == [
         ('added', 'earth:day1'), ('moved', 'star:hip1'), ('removed', 'earth:day1')]
+
+
+# ------------------------------------------------------------------ operator requests
+
+def _request(request_id, revision, accepted=True, operator='flight-director', kind='replan_goal',
+             duplicate=False, reason='', **fields):
+    from carruthers_interfaces.msg import OperatorRequest
+    content = dict({'update_id': request_id, 'operator_id': operator, 'base_revision': 1,
+                    'add': [], 'remove': [], 'shift_ids': ['maneuver-1'],
+                    'shift_by_s': [-3600], 'reason': 'maneuver moved', 'change_frozen': False,
+                    'sequence': 5, 'signature': 'ab' * 32}, **fields)
+    return OperatorRequest(kind=kind, request_id=request_id, operator_id=operator,
+                           signature=content['signature'],
+                           fields_json=json.dumps(content, sort_keys=True), accepted=accepted,
+                           duplicate=duplicate, reason=reason, revision=revision)
+
+
+def test_an_accepted_request_is_filed_with_the_cycle_that_plans_its_revision(tmp_path):
+    from carruthers_interfaces.msg import BlackoutUpdateResult
+    from carruthers_ros.interfaces.topics import BLACKOUT_UPDATE_RESULT, OPERATOR_REQUEST
+    f = Feed(tmp_path / 'bag')
+    f.send(CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64))
+    f.send(BLACKOUT_SET, BlackoutSet(revision=1))
+    f.send(PLANNING_CYCLE, started(1))
+    # While cycle 1 plans revision 1: a refused request stays in its file, an accepted one
+    # (revision 2) and its result wait for the cycle that plans revision 2.
+    f.send(OPERATOR_REQUEST, _request('bad', 1, accepted=False, reason='unknown window'))
+    f.send(OPERATOR_REQUEST, _request('fd-1', 2))
+    f.send(BLACKOUT_UPDATE_RESULT, BlackoutUpdateResult(update_id='fd-1', accepted=True,
+                                                        revision=2))
+    f.send(BLACKOUT_SET, BlackoutSet(revision=2))
+    f.send(PLANNING_STATUS, status(1, 'cancelled'))
+    f.send(PLANNING_CYCLE, started(2, revision=2))
+    # A repeat of the request (revision 2, the one cycle 2 plans) goes into cycle 2's file.
+    f.send(OPERATOR_REQUEST, _request('fd-1', 2, duplicate=True, kind='apply_update'))
+    f.send(APPROVAL_DECISION, decided(2, revision=2))
+    f.wait(2.0)
+    f.rec.close()
+    by_cycle = _by_cycle(f)
+    assert f.topics_in(by_cycle[1]).count(OPERATOR_REQUEST) == 1
+    assert BLACKOUT_UPDATE_RESULT not in f.topics_in(by_cycle[1])
+    second = f.topics_in(by_cycle[2])
+    assert second.count(OPERATOR_REQUEST) == 2 and second.count(BLACKOUT_UPDATE_RESULT) == 1
+    assert second.index(OPERATOR_REQUEST) < second.index(PLANNING_CYCLE)   # waited, then filed
+
+
+def test_review_names_who_asked_approved_and_signed_and_fills_the_method(tmp_path, capsys):
+    from carruthers_interfaces.msg import CandidateResult, ValidationReport
+    from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
+    f = Feed(tmp_path / 'rec')
+    old, new = _plans()
+    f.send(CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64,
+                                         horizon_start=_time(T0),
+                                         horizon_end=_time(T0 + 10 * DAY)))
+    f.send(BLACKOUT_SET, _blackouts(1, T0 + 8 * DAY))
+    # A rollout's episodes name no method of their own: the cycle's is shown for them.
+    episodes = [CandidateResult(index=k, seed=k, method='', cost=11.6 + k, feasible=True,
+                                n_blocks=40) for k in range(2)]
+    for cycle, revision, plan, cost in ((1, 1, old, 11.6), (2, 2, new, 11.7)):
+        if cycle == 2:
+            f.send(OPERATOR_REQUEST, _request('fd-7', 2))
+            f.send(OPERATOR_REQUEST, _request('fd-7', 2, kind='apply_update'))
+            f.send(OPERATOR_REQUEST, _request('fd-7', 2, kind='apply_update', duplicate=True,
+                                              reason='repeat of update'))
+            f.send(BLACKOUT_SET, _blackouts(2, T0 + 5 * DAY + 12 * 3600))
+        f.send(PLANNING_CYCLE, started(cycle, revision=revision))
+        schedule = _schedule(cycle, revision, plan, cost)
+        f.send(CANDIDATE_SCHEDULE, schedule)
+        f.send(PLANNING_CYCLE, PlanningCycle(
+            planning_cycle_id=cycle, event='finished', blackout_revision=revision,
+            planner='drl', method='drl', cost=cost, candidates=episodes, chosen_candidate=0,
+            mission_time=_time(MISSION), uplink_lead_s=DAY))
+        for name in ('mission_ops', 'science_ops'):
+            f.send(VALIDATION_REPORT_TOPIC, ValidationReport(
+                validator=name, planning_cycle_id=cycle, blackout_revision=revision, ok=True))
+        f.send(APPROVAL_DECISION, ApprovalDecision(
+            planning_cycle_id=cycle, blackout_revision=revision, approved=True,
+            reason='approved', validators=['mission_ops', 'science_ops'],
+            verdicts=[True, True]))
+        f.send(APPROVED_SCHEDULE, schedule)
+        f.wait(2.0)
+    f.rec.close()
+    page = tmp_path / 'review.html'
+    code, out, err = _review(capsys, f.bag.path, 'last', '--html', page)
+    assert code == 0, err
+    assert ('  flight-director: request fd-7 (replan action, apply service) at ' in out
+            and '-> blackout revision 2; shift maneuver-1 -3600 s; reason: maneuver moved'
+            in out), out
+    assert 'signature verified (HMAC-SHA256 abababababab..., key of flight-director); sent 1 ' \
+        'more time(s), answered with its first verdict' in out
+    assert '*   0  seed 0      drl ' in out          # the text's candidates name the method
+    text = page.read_text()
+    # The first screen: what changed, who asked, who approved, who signed, the near term;
+    # the raw record below them.
+    heads = [text.index(f'<h2>{h}</h2>') for h in ('What changed', 'Who asked', 'Who approved',
+                                                  'Who signed', 'Near term (frozen)', 'Record')]
+    assert heads == sorted(heads)
+    asked = text[heads[1]:heads[2]]
+    assert 'flight-director' in asked and 'fd-7' in asked and 'maneuver moved' in asked
+    assert 'verified' in asked and '+1 repeat' in asked
+    approved = text[heads[2]:heads[3]]
+    assert 'APPROVED' in approved and 'mission_ops' in approved and 'science_ops' in approved
+    assert 'not signed' in text[heads[3]:heads[4]]
+    near = text[heads[4]:heads[5]]
+    assert 'star:hip21' in near and 'star:hip22' in near        # the near-term changes, flagged
+    candidates = text[text.index('<h2>Candidates</h2>'):]
+    assert candidates[:candidates.index('</table>')].count('<td>drl</td>') == 2
+    # Cycle 1 planned the configured blackouts: nobody asked.
+    code, out, err = _review(capsys, f.bag.path, 1)
+    assert 'asked by: no recorded operator request made blackout revision 1' in out, out

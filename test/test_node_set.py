@@ -353,6 +353,84 @@ def test_the_apply_service_judges_an_update_at_once(node_set):
     client.approved_for(good.revision, CYCLE)
 
 
+def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revision_once(
+        node_set, ros_env_module, tmp_path):
+    """Updates by service, action and topic, each sent twice, reach the audit recording with
+    their operator, fields and signature; each changes the revision once."""
+    import json
+    from carruthers_interfaces.msg import OperatorRequest
+    from carruthers_ros.audit.review import read_recording
+    from carruthers_ros.interfaces.msg_json import message_to_dict
+    from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
+    client, _ = node_set
+    recorder = node('audit_recorder_node', f'directory:={tmp_path}', 'session:=requests',
+                    'linger_s:=0.5', 'flush_s:=0.5', 'fsync:=false', env=ros_env_module)
+    try:
+        # The recorder listens beside this client before any request is sent.
+        client.wait(lambda: client.node.count_subscribers(OPERATOR_REQUEST) >= 2, 60,
+                    'the recorder to subscribe')
+        base = client.current_blackouts()
+        window = base.windows[0].id
+        # By service, twice: the repeat is answered with the first verdict, nothing changes.
+        by_service = client.make_update(shift=[(window, 60)], reason='idempotent service')
+        first, again = client.apply_update(by_service), client.apply_update(by_service)
+        assert first.accepted and first.revision == base.revision + 1, first.reason
+        assert again.accepted and again.revision == first.revision, again.reason
+        assert 'repeat of update' in again.reason
+        # The same id with other content is refused, with the reason.
+        other = client.make_update(base_revision=first.revision, shift=[(window, -60)],
+                                   update_id=by_service.update_id, reason='other content')
+        refused = client.apply_update(other)
+        assert not refused.accepted and 'different update' in refused.reason, refused.reason
+        assert refused.revision == first.revision
+        # By action, and the goal retried: one revision, the same approved schedule.
+        by_action = client.make_update(base_revision=first.revision, shift=[(window, -60)],
+                                       reason='idempotent action')
+        end1, r1 = client.replan_result(client.send_replan(by_action), CYCLE)
+        end2, r2 = client.replan_result(client.send_replan(by_action), CYCLE)
+        assert (end1, end2) == ('succeeded', 'succeeded'), (r1.outcome, r2.outcome)
+        assert r1.revision == r2.revision == first.revision + 1
+        assert r2.schedule_id == r1.schedule_id
+        # By topic, resent as it was (the same sequence number: not a replay now).
+        by_topic = client.make_update(base_revision=r1.revision, shift=[(window, 60)],
+                                      reason='idempotent topic')
+        t1 = client.publish_raw(by_topic)
+        assert t1.accepted and t1.revision == r1.revision + 1, t1.reason
+        client.publish_raw(by_topic, wait=0)
+        client.wait(lambda: sum(m.request_id == by_topic.update_id for m in client.requests) == 2,
+                    30, 'the repeat on the topic to be judged')
+        assert client.wait(lambda: client.blackouts.revision == t1.revision, 30,
+                           'the latched revision')
+        client.approved_for(t1.revision, CYCLE)
+        time.sleep(1.0)                      # the recorder's last records, then its files
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        out = recorder.communicate(timeout=30)[0]
+    assert 'Traceback' not in out, out[-3000:]
+    assert client.current_blackouts().revision == t1.revision == base.revision + 3
+    recorded = [m.msg for c in read_recording(tmp_path / 'requests')
+                for m in c.on(OPERATOR_REQUEST)]
+    K = OperatorRequest
+
+    def records(update, kind):
+        return [r for r in recorded if r.request_id == update.update_id and r.kind == kind]
+    for update, kind in ((by_service, K.KIND_APPLY_UPDATE), (by_action, K.KIND_REPLAN_GOAL),
+                         (by_action, K.KIND_APPLY_UPDATE), (by_topic, K.KIND_BLACKOUT_UPDATE)):
+        found = records(update, kind)
+        assert len(found) >= 2, (kind, [(r.kind, r.request_id) for r in recorded])
+        sent, repeat = found[:2]
+        assert (sent.operator_id, sent.signature) == ('test-operator', update.signature)
+        assert json.loads(sent.fields_json) == message_to_dict(update)
+        assert (sent.accepted, sent.duplicate, repeat.accepted, repeat.duplicate) == (
+            True, False, True, True), (kind, sent.reason, repeat.reason)
+        assert repeat.revision == sent.revision and repeat.fields_json == sent.fields_json
+    service = records(by_service, K.KIND_APPLY_UPDATE)
+    assert [(r.accepted, r.duplicate) for r in service] == [(True, False), (True, True),
+                                                             (False, False)]
+    assert json.loads(service[2].fields_json) == message_to_dict(other)
+    assert 'different update' in service[2].reason
+
+
 def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     from carruthers_interfaces.msg import PlanningStatus, ValidationReport
     from carruthers_ros.interfaces.qos import STATE, STATE_READER

@@ -95,3 +95,58 @@ def test_fingerprint_ignores_transport_only_and_fields_json_keeps_everything():
     assert content_sha256(a) == content_sha256(b)
     assert content_sha256(a) != content_sha256(update(shift_ids=['w1'], shift_by_s=[60]))
     assert json.loads(fields_json(a)) == a
+
+
+def test_the_constraint_node_answers_a_repeat_with_its_first_verdict_after_a_restart(tmp_path):
+    """The node as a thin adapter: repeats by topic and service, a conflict, and a restart."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+    from carruthers_interfaces.msg import OperatorRequest
+    from carruthers_interfaces.srv import ApplyBlackoutUpdate
+    from carruthers_ros.interfaces.auth import new_key, write_key_file
+    from carruthers_ros.nodes.constraint_input_node import ConstraintInputNode
+    from carruthers_ros.tools.operator_client import make_update
+    key = new_key()
+    keys = write_key_file(tmp_path / 'keys.yaml', {'fd': key})
+    params = [Parameter('operator_keys', value=str(keys)),
+              Parameter('state_file', value=str(tmp_path / 'state.json')),
+              Parameter('start_utc', value='2025-11-10T00:00:00Z'),
+              Parameter('end_utc', value='2025-11-12T00:00:00Z')]
+    rclpy.init()
+    try:
+        node = ConstraintInputNode(parameter_overrides=params)
+        published = []
+        node.request_publisher.publish = published.append     # the audit record, as sent
+        window = node.blackouts.windows[0].window_id
+        update = make_update(operator_id='fd', key=bytes.fromhex(key),
+                             base_revision=node.blackouts.revision, update_id='fd-1',
+                             shift=[(window, 60)], reason='restart test')
+        first = node.judge(update, OperatorRequest.KIND_BLACKOUT_UPDATE)
+        assert first.accepted and first.revision == 2, first.reason
+        response = node.on_apply(ApplyBlackoutUpdate.Request(update=update),
+                                 ApplyBlackoutUpdate.Response())
+        assert response.result.accepted and response.result.revision == 2
+        assert node.blackouts.revision == 2                     # changed once
+        assert [(r.kind, r.accepted, r.duplicate) for r in published] == [
+            ('blackout_update', True, False), ('apply_update', True, True)]
+        assert published[0].signature == update.signature and published[0].operator_id == 'fd'
+        assert json.loads(published[0].fields_json)['shift_ids'] == [window]
+        # A forged copy of the same request is not a repeat: it is refused as forged.
+        forged = make_update(operator_id='fd', key=bytes.fromhex(new_key()), base_revision=1,
+                             update_id='fd-1', shift=[(window, 60)], reason='restart test')
+        assert 'forged' in node.judge(forged).reason and node.blackouts.revision == 2
+        node.destroy_node()
+        # After a restart from the state file: the same request again is still a repeat.
+        node = ConstraintInputNode(parameter_overrides=params)
+        node.request_publisher.publish = published.append
+        assert node.blackouts.revision == 2
+        again = node.judge(update, OperatorRequest.KIND_APPLY_UPDATE)
+        assert again.accepted and again.revision == 2 and 'repeat of update' in again.reason
+        other = make_update(operator_id='fd', key=bytes.fromhex(key), base_revision=2,
+                            update_id='fd-1', shift=[(window, -60)], reason='other')
+        refused = node.judge(other)
+        assert not refused.accepted and 'different update' in refused.reason
+        assert node.blackouts.revision == 2 and published[-1].reason == refused.reason
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

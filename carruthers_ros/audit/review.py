@@ -819,7 +819,7 @@ class Request:
         return 'unsigned: accepted with authentication off (demo configuration)'
 
     def change(self) -> str:
-        """What the request asked for, in a few words (from its fields)."""
+        """Return what the request asked for, in a few words (from its fields)."""
         f, out = self.fields, []
         out += [f'add {w.get("id")}' for w in f.get('add') or [] if isinstance(w, dict)]
         out += [f'remove {w}' for w in f.get('remove') or []]
@@ -870,7 +870,7 @@ def operator_requests(cycles: Sequence[Cycle]) -> List[Request]:
 
 def who_asked(cycles: Sequence[Cycle], c: Cycle,
               diff: Optional[PlanDiff] = None) -> Tuple[List[Request], List[Request]]:
-    """The requests that made the revisions this cycle planned, and those refused meanwhile.
+    """Return the requests that made the revisions the cycle planned, and those refused.
 
     The revisions after the plan in force's up to the cycle's own (only its own when there is no
     plan in force to compare with).
@@ -1322,7 +1322,7 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def _method_of(fin, cand, record: Dict[str, str]) -> str:
-    """A candidate's method: its own, else the cycle's (a rollout's episodes name none)."""
+    """Return a candidate's method: its own, else the cycle's (rollout episodes name none)."""
     return (str(getattr(cand, 'method', '') or '') or str(getattr(fin, 'method', '') or '')
             or record.get('method') or record.get('planner') or '?')
 
@@ -1353,7 +1353,7 @@ def change_counts(c: Cycle, diff: PlanDiff) -> List[Tuple[str, int, int, int, in
 
 
 def _summary_html(cycles: Sequence[Cycle], c: Cycle, diff: PlanDiff) -> str:
-    """The first screen: what changed, who asked, who approved, who signed, the near term."""
+    """Return the first screen: what changed, who asked, approved and signed, the near term."""
     e = html.escape
     out = ['<div class="summary">']
     # What changed.
