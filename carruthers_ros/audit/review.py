@@ -1381,10 +1381,13 @@ def _summary_html(cycles: Sequence[Cycle], c: Cycle, diff: PlanDiff) -> str:
         out.append(f'<p>No recorded operator request made blackout revision '
                    f'{e(str(c.revision))}: the configured blackouts.</p>')
     else:
-        out.append(_table(('operator', 'request id', 'via', 'asked for', 'reason', 'signature'),
+        out.append(_table(('operator', 'request id', 'via', 'asked for', 'reason', 'verdict',
+                           'signature'),
                           [(q.operator_id, q.request_id, ', '.join(q.via)
                             + (f' (+{q.repeats} repeat)' if q.repeats else ''), q.change(),
-                            q.reason or '-', q.signature_state) for q in asked]))
+                            q.reason or '-', f'accepted: revision {q.revision}'
+                            + ('; goal cancelled' if q.cancelled else ''), q.signature_state)
+                           for q in asked]))
         for q in refused:
             out.append(f'<p class="bad">Refused meanwhile: {e(q.operator_id)} request '
                        f'{e(q.request_id)}: {e(q.verdict)}</p>')
