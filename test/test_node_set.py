@@ -431,6 +431,36 @@ def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revisi
     assert 'different update' in service[2].reason
 
 
+def test_a_lost_goal_response_is_confirmed_and_the_goal_resent_applying_the_update_once(
+        node_set):
+    """rclpy's goal-response race, simulated: the goal reaches the scheduler but its response
+    never reaches the client. The client confirms the update by resending it (harmless) and
+    sends the goal again; the revision moves once and the goal ends approved."""
+    from rclpy.task import Future
+    from carruthers_ros.tools import operator_client
+    client, _ = node_set
+    base = client.current_blackouts()
+    update = client.make_update(shift=[(base.windows[0].id, -60)], reason='lost response')
+    real, sent, logged = client.replan_client.send_goal_async, [], []
+
+    def drop_the_first_response(goal, **kwargs):
+        sent.append(real(goal, **kwargs))
+        return Future() if len(sent) == 1 else sent[-1]
+    client.replan_client.send_goal_async = drop_the_first_response
+    saved_log, client.log, client.goal_response_s = client.log, logged.append, 3.0
+    try:
+        end, result = client.replan_result(client.send_replan(update, timeout=60), CYCLE)
+    finally:
+        del client.replan_client.send_goal_async
+        client.log, client.goal_response_s = saved_log, operator_client.GOAL_RESPONSE_S
+    assert len(sent) == 2 and (end, result.approved) == ('succeeded', True), result.outcome
+    assert result.revision == base.revision + 1
+    assert len(logged) == 1 and f'applied, blackout revision {result.revision}' in logged[0]
+    assert 'sending the same goal again' in logged[0]
+    time.sleep(1.0)      # an absence (no second revision) has no event to wait for
+    assert client.current_blackouts().revision == base.revision + 1
+
+
 def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     from carruthers_interfaces.msg import PlanningStatus, ValidationReport
     from carruthers_ros.interfaces.qos import STATE, STATE_READER

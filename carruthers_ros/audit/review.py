@@ -805,11 +805,6 @@ class Request:
         return str(self.fields.get('reason', '') or '')
 
     @property
-    def base_revision(self) -> Optional[int]:
-        value = self.fields.get('base_revision')
-        return int(value) if isinstance(value, int) else None
-
-    @property
     def signature_state(self) -> str:
         """Whether the constraint node verified its signature, in words."""
         if not self.accepted:
@@ -883,7 +878,9 @@ def who_asked(cycles: Sequence[Cycle], c: Cycle,
     asked = [q for q in found if q.accepted and low < q.revision <= mine]
     if not asked:
         return [], []
-    first, last = asked[0].log_time, asked[-1].log_time
+    # Refused from the first of them until the cycle's file ends.
+    first = asked[0].log_time
+    last = max([m.log_time for m in c.messages] + [asked[-1].log_time])
     refused = [q for q in found if not q.accepted and first <= q.log_time <= last]
     return asked, refused
 
