@@ -353,22 +353,42 @@ def test_the_apply_service_judges_an_update_at_once(node_set):
     client.approved_for(good.revision, CYCLE)
 
 
+def _recorded_requests(path):
+    """The OperatorRequest records of a recording, read as `review` reads it (files still
+    being written included, as far as they are on disk)."""
+    from carruthers_ros.audit.review import read_recording
+    from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
+    if not path.is_dir() or not list(path.glob('*.mcap')):
+        return []
+    return [m.msg for c in read_recording(path) for m in c.on(OPERATOR_REQUEST)]
+
+
 def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revision_once(
         node_set, ros_env_module, tmp_path):
     """Updates by service, action and topic, each sent twice, reach the audit recording with
     their operator, fields and signature; each changes the revision once."""
     import json
     from carruthers_interfaces.msg import OperatorRequest
-    from carruthers_ros.audit.review import read_recording
     from carruthers_ros.interfaces.msg_json import message_to_dict
     from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
     client, _ = node_set
     recorder = node('audit_recorder_node', f'directory:={tmp_path}', 'session:=requests',
                     'linger_s:=0.5', 'flush_s:=0.5', 'fsync:=false', env=ros_env_module)
     try:
-        # The recorder listens beside this client before any request is sent.
+        # The recorder records before any request is sent: its subscription on the graph is
+        # not yet its match with both publishers (seconds under load), so rejected goals (the
+        # scheduler's record and the constraint node's) are sent until both are recorded.
         client.wait(lambda: client.node.count_subscribers(OPERATOR_REQUEST) >= 2, 60,
                     'the recorder to subscribe')
+        deadline = time.monotonic() + 90
+        while not {'replan_goal', 'apply_update'} <= {
+                r.kind for r in _recorded_requests(tmp_path / 'requests')
+                if r.request_id.startswith('warm-up')}:
+            assert time.monotonic() < deadline, 'the recorder records no request'
+            warm = client.make_update(remove=['no-such-window'], reason='warm-up',
+                                      update_id=f'warm-up-{time.monotonic_ns()}')
+            client.replan_result(client.send_replan(warm), 30)
+            time.sleep(1.0)
         base = client.current_blackouts()
         window = base.windows[0].id
         # By service, twice: the repeat is answered with the first verdict, nothing changes.
@@ -408,8 +428,7 @@ def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revisi
         out = recorder.communicate(timeout=30)[0]
     assert 'Traceback' not in out, out[-3000:]
     assert client.current_blackouts().revision == t1.revision == base.revision + 3
-    recorded = [m.msg for c in read_recording(tmp_path / 'requests')
-                for m in c.on(OPERATOR_REQUEST)]
+    recorded = _recorded_requests(tmp_path / 'requests')
     K = OperatorRequest
 
     def records(update, kind):
