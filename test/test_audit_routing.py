@@ -676,7 +676,7 @@ def test_an_accepted_request_is_filed_with_the_cycle_that_plans_its_revision(tmp
 
 
 def test_review_names_who_asked_approved_and_signed_and_fills_the_method(tmp_path, capsys):
-    from carruthers_interfaces.msg import CandidateResult, ValidationReport
+    from carruthers_interfaces.msg import CandidateResult, ScheduleApproval, ValidationReport
     from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
     f = Feed(tmp_path / 'rec')
     old, new = _plans()
@@ -707,7 +707,9 @@ def test_review_names_who_asked_approved_and_signed_and_fills_the_method(tmp_pat
         f.send(APPROVAL_DECISION, ApprovalDecision(
             planning_cycle_id=cycle, blackout_revision=revision, approved=True,
             reason='approved', validators=['mission_ops', 'science_ops'],
-            verdicts=[True, True]))
+            verdicts=[True, True], approval=ScheduleApproval(
+                approver_id='mission_ops_validator', signature='cd' * 32,
+                content_sha256='e' * 64, blackout_revision=revision)))
         f.send(APPROVED_SCHEDULE, schedule)
         f.wait(2.0)
     f.rec.close()
@@ -731,6 +733,7 @@ def test_review_names_who_asked_approved_and_signed_and_fills_the_method(tmp_pat
     assert 'verified' in asked and '+1 repeat' in asked
     approved = text[heads[2]:heads[3]]
     assert 'APPROVED' in approved and 'mission_ops' in approved and 'science_ops' in approved
+    assert 'Signed by the approver mission_ops_validator (HMAC-SHA256 cdcdcdcdcdcd...)' in approved
     assert 'not signed' in text[heads[3]:heads[4]]
     near = text[heads[4]:heads[5]]
     assert 'star:hip21' in near and 'star:hip22' in near        # the near-term changes, flagged

@@ -1397,6 +1397,14 @@ def _summary_html(cycles: Sequence[Cycle], c: Cycle, diff: PlanDiff) -> str:
     else:
         out.append(f'<p class="{"ok" if d.approved else "bad"}">'
                    f'{"APPROVED" if d.approved else "NOT APPROVED"}: {e(str(d.reason))}</p>')
+        approval = getattr(d, 'approval', None)
+        signer = str(getattr(approval, 'approver_id', '') or '')
+        if signer:
+            sig = str(getattr(approval, 'signature', '') or '')
+            out.append(f'<p>Signed by the approver {e(signer)}'
+                       + (f' (HMAC-SHA256 {e(sig[:12])}...)' if sig else ' (unsigned)')
+                       + f' for content sha256 {e(str(approval.content_sha256)[:12])}, blackout '
+                       f'revision {e(str(approval.blackout_revision))}.</p>')
         reports = c.reports
         out.append(_table(('validator', 'verdict', 'violations'), [
             (n, 'ok' if v else 'rejected',
