@@ -20,7 +20,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, canonical_content,
-                                            load_keys, new_key, sign, write_key_file)
+                                            load_keys, load_operator_keys, new_key, sign,
+                                            write_key_file)
 
 KEY = bytes.fromhex(new_key())
 
@@ -82,6 +83,14 @@ def test_key_file_must_be_private(tmp_path):
     os.chmod(path, 0o644)
     with pytest.raises(AuthError, match='chmod 600'):
         load_keys(path)
+
+
+def test_an_approvers_key_cannot_sign_an_operators_request(tmp_path):
+    """The approving validator's key is in the file for the release node, not for updates."""
+    path = write_key_file(tmp_path / 'keys.yaml', {'fd': new_key(), 'validator': new_key()},
+                          {'approvers': ['validator'], 'mission_ops': ['fd']})
+    assert set(load_keys(path)) == {'fd', 'validator'}
+    assert set(load_operator_keys(path)) == {'fd'}
 
 
 @pytest.mark.parametrize('content, reason', [

@@ -100,6 +100,17 @@ def load_keys(path) -> Dict[str, bytes]:
     return load_key_file(path)[0]
 
 
+def load_operator_keys(path) -> Dict[str, bytes]:
+    """The keys that may sign an operator's request: every key but the approvers'.
+
+    An approving validator's key sits in the same file so that the release node can check its
+    approvals; it must not also pass as an operator's and change the blackouts.
+    """
+    keys, teams = load_key_file(path)
+    approvers = teams.get(APPROVER_TEAM, set())
+    return {operator: key for operator, key in keys.items() if operator not in approvers}
+
+
 def load_key_file(path) -> Tuple[Dict[str, bytes], Dict[str, Set[str]]]:
     """(operator id -> key bytes, team -> operator ids), after the permission check.
 

@@ -35,7 +35,8 @@ from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpda
                                        ConstraintSet, OperatorRequest)
 from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
-from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier, load_keys, sign
+from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, load_operator_keys,
+                                            sign)
 from carruthers_ros.interfaces.convert import blackout_change_from_msg, blackout_set_to_msg, stamp
 from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
 from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, check_ranges,
@@ -80,7 +81,7 @@ class ConstraintInputNode(Node):
         if self.authentication:
             if not keys_path:
                 raise ValueError('authentication is on but parameter operator_keys is not set')
-            self.verifier = UpdateVerifier(load_keys(keys_path), max_age_s=max_age,
+            self.verifier = UpdateVerifier(load_operator_keys(keys_path), max_age_s=max_age,
                                            state_path=state_path or None)
         else:
             self.get_logger().warning(
