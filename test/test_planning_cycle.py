@@ -188,3 +188,187 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
         return [p for p in family if os.path.exists(f'/proc/{p}')
                 and open(f'/proc/{p}/stat').read().rsplit(')', 1)[1].split()[0] != 'Z']
     wait_for(lambda: not alive(), 10, f'the cycle\'s processes to end (left: {alive()})')
+
+
+# ------------------------------------------------------------------ replans of one month
+
+MONTH = ('2025-11-10T00:00:00Z', '2025-12-10T00:00:00Z')
+H = 3600
+NOW = 12 * H                                  # mission time: noon on day 0
+FREEZE = NOW + 86400                          # + the default uplink lead
+
+
+@pytest.fixture(scope='module')
+def month():
+    """The one-month scenario (the shipped policy's) and its first DRL plan, as a node has it."""
+    from carruthers_ros.model.scenario import load_scenario
+    scenario = load_scenario(start_utc=MONTH[0], end_utc=MONTH[1])
+    windows = tuple((w.start, w.duration, w.reason, w.window_id)
+                    for w in scenario.blackouts.windows)
+    first = CycleRequest(config=load_config(), start_utc=MONTH[0], end_utc=MONTH[1],
+                         blackouts=windows, revision=1, cycle=1,
+                         settings=PlannerSettings(planner='drl', heuristic='baseline',
+                                                  variants=1, rollouts=2,
+                                                  rollout_gain_prior=30.0))
+    result = run_planning_cycle(first, lambda *a: None)
+    assert result['method'] == 'DRL' and result['feasible'], result['notes']
+    return scenario, first, result
+
+
+def _approved(result):
+    """(block id, start s) of a cycle's schedule message: the plan the next replan repairs."""
+    t0 = result['schedule']['horizon_start']['sec']
+    return tuple((b['id'], b['start']['sec'] - t0) for b in result['schedule']['blocks'])
+
+
+def _checked(scenario, result):
+    """The cycle's schedule, validated in both readings: the cycle's verdict must be theirs."""
+    from carruthers_ros.model.schedule import schedule_of
+    from carruthers_ros.model.validator import validate
+    index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
+    placements = [(index[b], s) for b, s in _approved(result)]
+    schedule = schedule_of(scenario, placements)
+    both = [validate(schedule, scenario.rules, readings=r).ok for r in ('mission', 'paper')]
+    assert result['feasible'] == all(both), (both, result['violations'][:3])
+    return placements
+
+
+def _replan(first, previous, windows, new_windows, cycle, **kw):
+    return replace(first, blackouts=tuple(sorted(new_windows)), revision=cycle, cycle=cycle,
+                   previous_blocks=_approved(previous), now_s=NOW,
+                   previous_blackouts=tuple(windows), previous_cost=previous['cost'], **kw)
+
+
+def _slack_shift(scenario, approved, windows):
+    """A window after the freeze and a shift that leave every approved block possible.
+
+    Judged on the shifted scenario's static tables (INST-8, POWER-6 guard windows): the
+    shift lands in slack.
+    """
+    from carruthers_ros.model.blackouts import BlackoutSet
+    from carruthers_ros.model.builder import MaskTables
+    from carruthers_ros.model.schedule import Blackout
+    index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
+    step = scenario.step
+    tried = 0
+    for k, (start, length, _, _) in enumerate(windows):
+        if start < FREEZE + scenario.rules.limits.blackout_guard + 2 * H:
+            continue
+        for shift in (60, -60, 600, -600):
+            new = [Blackout(*w) for w in windows]
+            new[k] = Blackout(start + shift, length, new[k].reason, new[k].window_id)
+            try:
+                shifted = scenario.with_blackouts(BlackoutSet(2, tuple(new), 'slack'))
+            except ValueError:
+                continue
+            ok = MaskTables(shifted).static_ok
+            tried += 1
+            if all(ok[s // step, index[b]] for b, s in approved):
+                return k, shift
+            if tried >= 12:
+                return None
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('planner', ['drl', 'heuristic'])
+def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
+    """A 0 s shift, a shift into slack, the window moved back: no block has to move.
+
+    The DRL repair of a plan that fills the horizon has nothing left to decide: its episodes
+    end at reset, and must be finished episodes, not stepped (the crash this guards against).
+    """
+    scenario, first, previous = month
+    first = replace(first, settings=replace(first.settings, planner=planner))
+    windows = list(first.blackouts)
+    found = _slack_shift(scenario, _approved(previous), windows)
+    assert found is not None, 'no window with slack around it in this plan'
+    k, slack = found
+    kinds = ('0 s shift', 'slack shift', 'moved back')
+    for run in range(20):
+        kind = kinds[run % 3]
+        by = {'0 s shift': 0, 'slack shift': slack, 'moved back': -slack}[kind]
+        start, length, reason, wid = windows[k]
+        new = list(windows)
+        new[k] = (start + by, length, reason, wid)
+        request = _replan(first, previous, windows, new, run + 2)
+        result = run_planning_cycle(request, lambda *a: None)
+        what = f'run {run} ({kind}, {planner})'
+        assert result['feasible'], (what, result['violations'][:3], result['notes'])
+        assert result['method'] == ('DRL' if planner == 'drl' else 'heuristic-baseline'), what
+        assert result['fallback'] == '', (what, result['fallback'])
+        assert result['frozen_changes'] == [], (what, result['frozen_changes'])
+        counts = result['changes']['counts']
+        # Quiet: every approved block kept at its second, frozen or not, nothing added.
+        assert all(counts[r]['kept'] == counts[r]['kept'] + counts[r]['moved']
+                   + counts[r]['removed'] for r in counts), (what, counts)
+        assert sum(counts[r]['added'] for r in counts) == 0, (what, counts)
+        _checked(scenario, result)
+        previous, windows = result, new
+
+
+def _frozen_blackout(first):
+    """A 2 h blackout 6 h after mission time: inside the frozen 24 h."""
+    return list(first.blackouts) + [(NOW + 6 * H, 2 * H, 'safe mode', 'safe-1')]
+
+
+def _frozen_pins(previous):
+    return {(b, s) for b, s in _approved(previous) if s < FREEZE}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('planner', ['drl', 'heuristic'])
+def test_without_consent_a_frozen_blackout_only_removes_what_it_rules_out(month, planner):
+    scenario, first, previous = month
+    first = replace(first, settings=replace(first.settings, planner=planner))
+    request = _replan(first, previous, first.blackouts, _frozen_blackout(first), 2)
+    assert not request.change_frozen
+    result = run_planning_cycle(request, lambda *a: None)
+    placed = _checked(scenario, result)
+    frozen = _frozen_pins(previous)
+    new_early = {(scenario.blocks[b].block_id, s) for b, s in placed if s < FREEZE}
+    # Nothing moved into or added to the frozen window: what is there was approved there.
+    assert new_early <= frozen, sorted(new_early - frozen)
+    removed = frozen - new_early
+    assert removed, 'the blackout rules out no frozen block: the test checks nothing'
+    lines = result['frozen_changes']
+    assert len(lines) == len(removed), lines
+    for block_id, start in removed:
+        line = next(x for x in lines if f'frozen block {block_id} @ ' in x and f'({start} s)' in x)
+        assert line.startswith('removed frozen block')
+        assert 'safe-1' in line or 'POWER/INST finding' in line, line
+    assert any('blackout safe-1 (safe mode' in x for x in lines), lines
+    c = result['changes']['counts']['frozen']
+    assert c['moved'] == 0 and c['added'] == 0 and c['removed'] == len(removed), c
+    # Named in the notes (the cycle record), and in the structured record the review reads.
+    assert all(f'frozen window: {x}' in result['notes'] for x in lines)
+    assert {(f['block_id'], f['start_s']) for f in result['changes']['frozen']} == removed
+    assert not result['change_frozen']
+
+
+@pytest.mark.slow
+def test_with_consent_every_frozen_block_changed_is_listed_with_its_reason(month):
+    scenario, first, previous = month
+    first = replace(first, settings=replace(first.settings, planner='heuristic'))
+    request = _replan(first, previous, first.blackouts, _frozen_blackout(first), 2,
+                      change_frozen=True)
+    result = run_planning_cycle(request, lambda *a: None)
+    placed = _checked(scenario, result)
+    frozen = _frozen_pins(previous)
+    after = {(scenario.blocks[b].block_id, s) for b, s in placed}
+    changed = {p for p in frozen if p not in after}
+    changed |= {p for p in after if p[1] < FREEZE and p not in frozen}
+    assert changed, 'nothing changed in the frozen window: the test checks nothing'
+    lines = result['frozen_changes']
+    named = set()
+    for f in result['changes']['frozen']:
+        named.add((f['block_id'], f['start_s']))
+        if f['new_start_s'] is not None:
+            named.add((f['block_id'], f['new_start_s']))
+        assert f['reason'] and f['line'] in lines, f
+    assert changed <= named, sorted(changed - named)
+    assert result['change_frozen'] and 'consented' in result['notes'][0]
+    # A block moved or added inside the frozen window says it was with the consent.
+    for x in lines:
+        if x.startswith('added') or (x.startswith('moved') and 'out of the frozen' not in x):
+            assert "with the operator's consent" in x, x

@@ -371,6 +371,9 @@ class BlockChange:
     new_start: Optional[float]
     duration_s: int
     near_term: bool = False
+    # Why the scheduler changed it inside the frozen window (its cycle record's reason: the
+    # blackout that rules it out, or the operator's consent); '' where it recorded none.
+    reason: str = ''
 
     @property
     def time(self) -> float:
@@ -378,12 +381,13 @@ class BlockChange:
         return min(t for t in (self.old_start, self.new_start) if t is not None)
 
     def line(self) -> str:
+        why = f': {self.reason}' if self.reason else ''
         if self.change == 'moved':
             shift = (self.new_start - self.old_start) / 3600
             return (f'{self.block_id}: {_iso(self.old_start)} -> {_iso(self.new_start)} UTC '
-                    f'({shift:+.2f} h)')
+                    f'({shift:+.2f} h){why}')
         at = self.new_start if self.change == 'added' else self.old_start
-        return f'{self.block_id} at {_iso(at)} UTC ({self.duration_s / 60:.0f} min)'
+        return f'{self.block_id} at {_iso(at)} UTC ({self.duration_s / 60:.0f} min){why}'
 
 
 @dataclass
@@ -484,7 +488,8 @@ class PlanDiff:
         out['blocks'] = []
         for b in self.blocks:
             row = {'change': b.change, 'block_id': b.block_id, 'kind': b.kind,
-                   'target': b.target, 'duration_s': b.duration_s, 'near_term': b.near_term}
+                   'target': b.target, 'duration_s': b.duration_s, 'near_term': b.near_term,
+                   'reason': b.reason}
             stamp(row, 'old_start', b.old_start)
             stamp(row, 'new_start', b.new_start)
             out['blocks'].append(row)
@@ -655,11 +660,35 @@ def changes(cycles: Sequence[Cycle], cycle: Cycle,
     nt = diff.near_term
     for item in list(diff.blocks) + list(diff.blackouts or []):
         item.near_term = nt is not None and item.time < nt.end
+    _frozen_reasons(cycle, new if new is not None else base, diff.blocks)
     order = {'removed': 0, 'moved': 1, 'added': 2}
     diff.blocks.sort(key=lambda b: (not b.near_term, b.time, order[b.change], b.block_id))
     if diff.blackouts is not None:
         diff.blackouts.sort(key=lambda w: (not w.near_term, w.time, w.window_id))
     return diff
+
+
+def _frozen_reasons(cycle: Cycle, plan, blocks: Sequence[BlockChange]) -> None:
+    """Give each block changed inside the frozen window the reason its cycle record names.
+
+    The record's plan_changes_json lists them (``frozen``: block id, approved and new start
+    from the horizon start, reason).
+    """
+    fin = cycle.finished
+    try:
+        frozen = json.loads(getattr(fin, 'plan_changes_json', '') or '{}').get('frozen') or []
+        t0 = _t(plan.horizon_start)
+        why = {}
+        for c in frozen:
+            for start in (c.get('start_s'), c.get('new_start_s')):
+                if start is not None:
+                    why.setdefault((str(c['block_id']), round(t0 + float(start))),
+                                   str(c.get('reason', '')))
+    except (ValueError, TypeError, AttributeError, KeyError):
+        return
+    for b in blocks:
+        at = b.old_start if b.change != 'added' else b.new_start
+        b.reason = why.get((b.block_id, round(at)), b.reason) if at is not None else b.reason
 
 
 # ------------------------------------------------------------------ release: hash and sign-off

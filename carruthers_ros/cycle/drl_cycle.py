@@ -31,7 +31,7 @@ from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipp
                                          trained_env)
 from carruthers_ros.drl.rollout import EpisodeResult, rollout
 from carruthers_ros.drl.training import ProblemSpec, train
-from carruthers_ros.model.builder import KeptPlan
+from carruthers_ros.model.builder import DroppedBlock, KeptPlan
 from carruthers_ros.model.schedule import Schedule, schedule_of
 
 
@@ -50,6 +50,8 @@ class CyclePlan:
     policy_path: str
     wall_s: float
     notes: List[str] = field(default_factory=list)
+    # A replan: the kept blocks the chosen episode could not keep, each with its reason.
+    dropped: List[DroppedBlock] = field(default_factory=list)
 
 
 def plan_cycle(scenario, settings: PlannerSettings,
@@ -158,7 +160,7 @@ def plan_cycle(scenario, settings: PlannerSettings,
     notes.append(ro.summary())
     return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
                      chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,
-                     policy, time.perf_counter() - started, notes)
+                     policy, time.perf_counter() - started, notes, list(chosen.dropped))
 
 
 __all__ = ['CyclePlan', 'plan_cycle']

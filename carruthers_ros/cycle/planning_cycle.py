@@ -22,11 +22,20 @@ A replan (the request carries the approved plan) repairs it: blocks that start b
 mission time + the uplink lead are frozen, every approved block still feasible is kept,
 and the planner fills only the freed time (`_replan`). What changed is reported by
 region (frozen, near a changed window, elsewhere; `model.plan_changes`).
+
+Inside the frozen window safety comes first: without the operator's consent
+(`CycleRequest.change_frozen`, from the update that made the revision) a replan only removes
+there what the new blackouts rule out; with it, a required sequence may replace a removed one.
+Every frozen block removed or moved is named with its reason (``frozen_changes``), and so is
+every fallback (``fallback``: the DRL planner to the heuristic, the repair to a plan of
+everything after the freeze anew): the scheduler puts both on its status, its cycle record and
+the Replan result.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any, Callable, Dict, List, Optional
 
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
@@ -34,8 +43,8 @@ from carruthers_ros.interfaces.convert import schedule_message_dict
 from carruthers_ros.model.blackouts import BlackoutSet
 from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.cost import ScienceCost
-from carruthers_ros.model.plan_changes import (PlanChanges, changed_windows, compare_plans,
-                                               kept_plan_of)
+from carruthers_ros.model.plan_changes import (FrozenChange, PlanChanges, changed_windows,
+                                               compare_plans, frozen_changes, kept_plan_of)
 from carruthers_ros.model.scenario import load_scenario
 from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
@@ -62,8 +71,11 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
     previous = request.previous_blocks
     changes: Optional[PlanChanges] = None
     chosen: Optional[int] = None
+    fallbacks: List[str] = []                  # every fallback, in words
+    frozen: List[FrozenChange] = []            # every change inside the frozen window
     if previous and settings.repair:
-        result, changes, chosen = _replan(scenario, request, progress, candidates)
+        result, changes, chosen, frozen = _replan(scenario, request, progress, candidates,
+                                                  fallbacks)
     elif planner == 'heuristic':
         result = _plan_heuristic(scenario, settings, progress, candidates)
     elif planner == 'drl':
@@ -71,15 +83,17 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
         from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
         try:
             result = drl_plan_cycle(scenario, settings, progress)
-        except ValueError as exc:
+        except Exception as exc:               # noqa: BLE001 (named below, never silent)
             if not settings.fallback_heuristic:
                 raise
             # No usable policy: the operators still get a plan, and are told why it is
             # not the DRL's (the status message and the cycle record carry the note).
-            progress('training', 0.05, f'drl planner unavailable ({exc}); planning with the '
-                     f'{settings.heuristic} heuristic instead')
+            why = _drl_failure(exc)
+            progress('training', 0.05, f'{why}; planning with the {settings.heuristic} '
+                     'heuristic instead')
             result = _plan_heuristic(scenario, settings, progress, candidates)
-            result.notes.insert(0, f'drl planner unavailable: {exc}')
+            result.notes.insert(0, why)
+            fallbacks.append(f'DRL to the {settings.heuristic} heuristic: {why}')
     tolerance = float(settings.stability_tolerance or 0.0)
     if previous and tolerance > 0 and changes is None:
         result = prefer_stable(scenario, result, previous, tolerance,
@@ -99,8 +113,18 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
             'chosen_candidate': (chosen if chosen is not None else
                                  _chosen_index(result, candidates or _candidates_of(result))),
             'policy_path': str(getattr(result, 'policy_path', '') or ''),
-            'changes': changes.as_dict() if changes is not None else None,
-            'changes_summary': changes.summary() if changes is not None else ''}
+            'changes': (dict(changes.as_dict(), frozen=[c.as_dict() for c in frozen])
+                        if changes is not None else None),
+            'changes_summary': changes.summary() if changes is not None else '',
+            'frozen_changes': [c.line for c in frozen], 'fallback': '; '.join(fallbacks),
+            'change_frozen': bool(request.change_frozen)}
+
+
+def _drl_failure(exc: BaseException) -> str:
+    """Why the DRL planner gave no plan, in words: no usable policy, or how it failed."""
+    if isinstance(exc, ValueError):
+        return f'drl planner unavailable: {exc}'
+    return f'the drl planner failed ({type(exc).__name__}: {exc})'
 
 
 def freeze_of(scenario, request: CycleRequest) -> int:
@@ -120,24 +144,30 @@ def freeze_of(scenario, request: CycleRequest) -> int:
 
 
 def _replan(scenario, request: CycleRequest, progress: Progress,
-            candidates: List[Dict[str, Any]]):
+            candidates: List[Dict[str, Any]], fallbacks: List[str]):
     """Repair the approved plan, else plan everything after the freeze anew.
 
     Anew when the repair is infeasible (or, with ``reoptimise_gain``, worse by more than that).
     Returns (result, changes, the index of the chosen one among the heuristic candidates, or
-    None).
+    None, the frozen window's changes, each with its reason: `FrozenChange`). Every fallback is
+    appended to ``fallbacks``.
     """
     settings = request.settings
     chosen: List[int] = []
     freeze_s = freeze_of(scenario, request)
-    kept, unknown = kept_plan_of(scenario, request.previous_blocks, freeze_s)
-    frozen_only = KeptPlan(tuple(p for p in kept.pins if p[1] < freeze_s), freeze_s)
+    consent = bool(request.change_frozen)
+    kept, unknown = kept_plan_of(scenario, request.previous_blocks, freeze_s, consent,
+                                 int(request.now_s or 0))
+    frozen_only = replace(kept, pins=tuple(p for p in kept.pins if p[1] < freeze_s))
     progress('training', 0.05, f'repairing the approved plan: {len(kept.pins)} blocks, '
              f'{len(frozen_only.pins)} frozen (before {freeze_s} s)')
-    result = _plan_kept(scenario, settings, progress, candidates, kept, chosen)
+    result = _plan_kept(scenario, settings, progress, candidates, kept, chosen, fallbacks)
     notes = [f'repair of the approved plan: freeze at {freeze_s} s from t0 (mission time '
              f'{request.now_s} s + uplink lead {settings.uplink_lead_s} s), '
-             f'{len(frozen_only.pins)} frozen blocks']
+             f'{len(frozen_only.pins)} frozen blocks; '
+             + ('the operator consented to changes of the frozen day' if consent else
+                'no consent to change the frozen day: there it only loses what the new '
+                'blackouts rule out')]
     if unknown:
         notes.append(f'{len(unknown)} approved blocks are not in this scenario\'s library: '
                      + ', '.join(unknown[:5]))
@@ -146,26 +176,30 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
         progress('rollout', 0.6, 'planning everything after the freeze anew'
                  + ('' if result.feasible else ': the repair is infeasible'))
         repaired = list(chosen)
-        fresh = _plan_kept(scenario, settings, progress, candidates, frozen_only, chosen)
+        fresh_fallbacks: List[str] = []
+        fresh = _plan_kept(scenario, settings, progress, candidates, frozen_only, chosen,
+                           fresh_fallbacks)
         if not result.feasible and (fresh.feasible or _violations(scenario, fresh)
                                     < _violations(scenario, result)):
-            notes.append(f'the repair was infeasible ({_violations(scenario, result)} '
-                         'violations): planned everything after the freeze anew')
+            why = (f'the repair was infeasible ({_violations(scenario, result)} '
+                   'violations): planned everything after the freeze anew')
+            notes.append(why)
+            fallbacks[:] = fresh_fallbacks
+            fallbacks.append(f'repair to a full replan after the freeze: {why}')
             result = fresh
             repaired = list(chosen)
         elif result.feasible and fresh.feasible and fresh.cost < result.cost * (1 - gain):
-            notes.append(f'reoptimised: J {fresh.cost:.4f} after the freeze anew beats the '
-                         f'repair\'s {result.cost:.4f} by more than {100 * gain:g} %')
+            why = (f'reoptimised: J {fresh.cost:.4f} after the freeze anew beats the '
+                   f'repair\'s {result.cost:.4f} by more than {100 * gain:g} %')
+            notes.append(why)
+            fallbacks[:] = fresh_fallbacks
+            fallbacks.append(f'repair to a full replan after the freeze: {why}')
             result = fresh
             repaired = list(chosen)
         chosen[:] = repaired
     if not result.feasible:
         notes.append(f'no feasible continuation after the freeze at {freeze_s} s: '
                      'the last approved plan stays in force')
-    for d in getattr(result, 'dropped', ()):
-        if d.frozen:
-            notes.append(f'frozen block {scenario.blocks[d.block].block_id} at {d.start} s '
-                         f'dropped: {d.reason}')
     before = [(str(b), int(s)) for b, s in request.previous_blocks]
     after = [(scenario.blocks[b].block_id, int(s)) for b, s in result.placements]
     changed = changed_windows(tuple(Blackout(*w) for w in request.previous_blackouts),
@@ -174,9 +208,16 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
                             cost_before=(float('nan') if request.previous_cost is None
                                          else float(request.previous_cost)),
                             cost_after=result.cost)
+    found = frozen_changes(scenario, changes, getattr(result, 'dropped', ()) or (), consent)
+    frozen = [c.line for c in found]
+    if not frozen:
+        notes.append('frozen window: every frozen block kept at its approved second, '
+                     'nothing added')
+    notes += [f'frozen window: {line}' for line in frozen]
+    notes += [f'fallback: {line}' for line in fallbacks]
     result.notes[:0] = notes
     result.notes.append('what changed: ' + changes.summary())
-    return result, changes, (chosen[-1] if chosen else None)
+    return result, changes, (chosen[-1] if chosen else None), found
 
 
 def _violations(scenario, result) -> int:
@@ -184,21 +225,22 @@ def _violations(scenario, result) -> int:
 
 
 def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
-               candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
+               candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int],
+               fallbacks: List[str]):
     """One planner's plan from the kept blocks.
 
-    DRL: rollouts, falling back to the heuristic repair when no policy fits or no rollout is
-    feasible.
+    DRL: rollouts, falling back to the heuristic repair when no policy fits, the rollout
+    fails, or no rollout is feasible; the fallback is appended to ``fallbacks``.
     """
     if settings.planner == 'drl':
         # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
         from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
         try:
             result = drl_plan_cycle(scenario, settings, progress, kept=kept)
-        except ValueError as exc:
+        except Exception as exc:               # noqa: BLE001 (named below, never silent)
             if not settings.fallback_heuristic:
                 raise
-            note = f'drl planner unavailable: {exc}'
+            note = _drl_failure(exc)
         else:
             if result.feasible or not settings.fallback_heuristic:
                 return result
@@ -206,6 +248,7 @@ def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
         progress('rollout', 0.5, f'{note}; repairing with the {settings.heuristic} heuristic')
         heuristic = _repair_heuristic(scenario, settings, progress, candidates, kept, chosen)
         heuristic.notes.insert(0, note)
+        fallbacks.append(f'DRL to the {settings.heuristic} heuristic repair: {note}')
         return heuristic
     return _repair_heuristic(scenario, settings, progress, candidates, kept, chosen)
 

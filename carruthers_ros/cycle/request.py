@@ -150,6 +150,9 @@ class CycleRequest:
     :param previous_blackouts: the windows the approved plan was planned against (for the
         change report: which blocks lie near a changed window).
     :param previous_cost: J of the approved plan (None: unknown).
+    :param change_frozen: the operator's consent, in the update that made this revision, to
+        move or add blocks inside the frozen window (False: a replan only removes there what
+        the new blackouts rule out).
     """
 
     config: Optional[Dict[str, Any]]
@@ -165,6 +168,7 @@ class CycleRequest:
     now_s: Optional[int] = None
     previous_blackouts: Tuple[Window, ...] = ()
     previous_cost: Optional[float] = None
+    change_frozen: bool = False
 
 
 __all__ = ['CycleRequest', 'HEURISTICS', 'PLANNERS', 'PlacedBlock', 'PlannerSettings', 'Window']

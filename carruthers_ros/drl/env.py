@@ -141,6 +141,11 @@ approved start when the mask still allows it (passed over without a decision, wi
 rewards); the agent decides only in the time the kept blocks leave free, and before the
 freeze not at all.
 
+A replan whose kept blocks leave no decision at all (a quiet replan of a plan that fills
+the horizon) ends at reset: the reset info then holds ``terminated`` True, the
+``episode_summary`` and the episode's ``episode_return``, and `step` must not be called
+until the next reset.
+
 ## Episode End
 
 Terminated when the clock reaches the horizon end; never truncated. With
@@ -815,8 +820,18 @@ class ScheduleEnv(gym.Env):
         self._started = True
         reward = self._advance()            # t0 may lie where nothing is possible
         self._pending = reward              # paid with the first step (reset has no reward)
+        info: Dict[str, Any] = {'ground_truth': self._gt, 'cost_seed': self.cost_seed}
+        if self.builder.done:
+            # Nothing left to decide (kept blocks to the horizon end): a finished episode,
+            # never to be stepped. Its rewards are the return of an episode of no decisions.
+            self._pending, self._returns = 0.0, reward
+            self._returns += self._finish(info)
+            if self.pot_scale:
+                self._returns += self._shaping()
+            info['terminated'] = True
+            info['episode_return'] = float(self._returns)
         self._refresh_mask()
-        return self._observe(), {'ground_truth': self._gt, 'cost_seed': self.cost_seed}
+        return self._observe(), info
 
     def step(self, action):
         if not self._started:
@@ -824,7 +839,8 @@ class ScheduleEnv(gym.Env):
         b = self.builder
         if b.done:
             raise RuntimeError('ScheduleEnv.step() called after the episode terminated; '
-                               'call reset()')
+                               "call reset() (a reset whose info has 'terminated' True "
+                               'ended the episode already: no decision was left)')
         a = int(action)
         if not 0 <= a <= self.noop:
             raise ValueError(f'action {action!r} is outside Discrete({self.noop + 1})')

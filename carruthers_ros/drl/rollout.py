@@ -45,7 +45,7 @@ from carruthers_ros.drl.cluster import ClusterUnreachable, connect, disconnect
 from carruthers_ros.drl.env import observations_of, shared_cost
 from carruthers_ros.drl.process import use_policy_settings
 from carruthers_ros.drl.training import ProblemSpec, default_start_method, make_env
-from carruthers_ros.model.builder import KeptPlan
+from carruthers_ros.model.builder import DroppedBlock, KeptPlan
 from carruthers_ros.model.schedule import schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.result import PlanResult
@@ -69,6 +69,8 @@ class EpisodeResult:
     summary: Dict[str, Any] = field(default_factory=dict)
     # The validator's readings the schedule passes ('mission', 'paper'); feasible needs both.
     readings_passed: Tuple[str, ...] = ()
+    # A replan: the kept blocks the episode could not keep, each with its reason.
+    dropped: List[DroppedBlock] = field(default_factory=list)
 
 
 @dataclass
@@ -211,9 +213,12 @@ class EpisodeRunner:
         started = time.perf_counter()
         env, model = self.env, self.model
         torch.manual_seed(seed)
-        obs, _ = env.reset(seed=seed, options={'kept_plan': kept} if kept else None)
-        total, info = 0.0, {}
-        while True:
+        obs, info = env.reset(seed=seed, options={'kept_plan': kept} if kept else None)
+        # A replan whose kept blocks leave nothing to decide ends at reset: it is a finished
+        # episode (its schedule is the kept blocks), never stepped.
+        done = bool(info.get('terminated'))
+        total = float(info.get('episode_return', 0.0)) if done else 0.0
+        while not done:
             if self.gain_prior:
                 action = self._act(obs, deterministic)
             elif self.masking:
@@ -224,8 +229,7 @@ class EpisodeRunner:
                 action, _ = model.predict(obs, deterministic=deterministic)
             obs, reward, terminated, truncated, info = env.step(int(action))
             total += reward
-            if terminated or truncated:
-                break
+            done = terminated or truncated
         schedule = env.schedule()
         report = validate_readings(schedule, self.scenario.rules)
         cost = float(self.cost.J(observations_of(self.cost, schedule.images,
@@ -234,7 +238,7 @@ class EpisodeRunner:
         return EpisodeResult(episode, seed, report.ok, cost, report.constraints,
                              len(report.violations), env.placements(), total,
                              int(summary.get('decisions', 0)), time.perf_counter() - started,
-                             summary, report.passed)
+                             summary, report.passed, list(env.unwrapped.builder.dropped))
 
 
 _RUNNER: Optional[EpisodeRunner] = None

@@ -83,7 +83,8 @@ def schedule_message_dict(scenario, placements, method, cost, feasible,
 def blackout_set_to_msg(scenario, blackouts) -> 'BlackoutSetMsg':
     from carruthers_interfaces.msg import Blackout as BlackoutMsg
     from carruthers_interfaces.msg import BlackoutSet as BlackoutSetMsg
-    msg = BlackoutSetMsg(revision=int(blackouts.revision), reason=blackouts.reason)
+    msg = BlackoutSetMsg(revision=int(blackouts.revision), reason=blackouts.reason,
+                         change_frozen=bool(blackouts.change_frozen))
     for w in blackouts.windows:
         msg.windows.append(BlackoutMsg(id=w.window_id, start=stamp(scenario, w.start),
                                        duration_s=int(w.duration), reason=w.reason))
@@ -102,7 +103,7 @@ def blackout_set_from_msg(scenario, msg):
     windows = tuple(Blackout(_whole_seconds(seconds_from(scenario, w.start),
                                             f'window {w.id} start'),
                              int(w.duration_s), w.reason, w.id) for w in msg.windows)
-    return BlackoutSet(int(msg.revision), windows, msg.reason)
+    return BlackoutSet(int(msg.revision), windows, msg.reason, bool(msg.change_frozen))
 
 
 def blackout_change_from_msg(scenario, msg):
@@ -120,7 +121,8 @@ def blackout_change_from_msg(scenario, msg):
     return BlackoutChange(base_revision=int(msg.base_revision), add=tuple(add),
                           remove=tuple(msg.remove),
                           shift=tuple(zip(msg.shift_ids, (int(s) for s in msg.shift_by_s))),
-                          reason=msg.reason, operator_id=msg.operator_id)
+                          reason=msg.reason, operator_id=msg.operator_id,
+                          change_frozen=bool(msg.change_frozen))
 
 
 # ------------------------------------------------------------------ schedules

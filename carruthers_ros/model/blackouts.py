@@ -39,6 +39,9 @@ class BlackoutSet:
     revision: int
     windows: Tuple[Blackout, ...]
     reason: str = 'scenario configuration'
+    # The consent of the update that made this revision to change the frozen window (a replan
+    # may then move or add blocks there; False: it only removes what the windows rule out).
+    change_frozen: bool = False
 
     def by_id(self) -> Mapping[str, Blackout]:
         return {w.window_id: w for w in self.windows}
@@ -54,6 +57,7 @@ class BlackoutChange:
     shift: Tuple[Tuple[str, int], ...] = ()   # (window id, signed seconds)
     reason: str = ''
     operator_id: str = ''
+    change_frozen: bool = False      # the operator's consent to change the frozen window
 
 
 @dataclass(frozen=True)
@@ -130,7 +134,8 @@ def apply_change(current: BlackoutSet, change: BlackoutChange,
         windows[w.window_id] = w
     new = sorted(windows.values(), key=lambda w: (w.start, w.window_id))
     check_windows(new, rules)
-    return BlackoutSet(current.revision + 1, tuple(new), change.reason or 'operator update')
+    return BlackoutSet(current.revision + 1, tuple(new), change.reason or 'operator update',
+                       bool(change.change_frozen))
 
 
 def parse_utc(text: str) -> datetime:

@@ -44,10 +44,13 @@ environment masks do-nothing there).
 
 Replanning (KeptPlan): a builder can be given the approved blocks to keep. Each is
 executed at its approved start when the mask still allows it there (else it is dropped,
-with the reason); no new block may run into a kept one, and before the freeze (mission
-time + the uplink lead) no new block starts at all, except a required sequence when a
-frozen block had to go (safety first: a new blackout inside the frozen window). The
-planner fills only the time in between, from the state the kept blocks leave behind.
+with the reason: the blackout that rules it out is named); no new block may run into a kept
+one, and before the freeze (mission time + the uplink lead) no new block starts at all.
+Inside the frozen window safety comes first: a replan there only removes what the new
+blackouts rule out. Only with the operator's consent (``KeptPlan.change_frozen``, which means
+a new uplink for the day) may a required sequence that had to go start again elsewhere there,
+after mission time. The planner fills only the time in between, from the state the kept blocks
+leave behind.
 
 Cell arithmetic: regime counts are per-target cumulative sums in uint16 taken
 modulo 2**16; a difference over a span shorter than 2**16 cells (546 h) is exact.
@@ -80,10 +83,17 @@ class KeptPlan:
     :param pins: (block index, start s) of each approved block to keep at its start.
     :param freeze_s: blocks starting before this (mission time + uplink lead, seconds from
         t0) are frozen: already uplinked, never moved; no new block starts before it.
+    :param change_frozen: the operator's consent to change the frozen window: a required
+        sequence (calibration, Earth, SCI-4 target) the new blackouts ruled out at its frozen
+        start may then start again elsewhere in it, after ``now_s`` (False: the frozen window
+        only loses what they rule out).
+    :param now_s: mission time, seconds from t0: nothing new ever starts before it (the past).
     """
 
     pins: Tuple[Tuple[int, int], ...]
     freeze_s: int = 0
+    change_frozen: bool = False
+    now_s: int = 0
 
 
 @dataclass(frozen=True)
@@ -373,8 +383,12 @@ class ScheduleBuilder:
                 raise ValueError(f'kept block {b} at {start} s is not a block on the '
                                  f'{t.step} s grid of this scenario')
         self.freeze_cell = -(-int(kept.freeze_s) // t.step) if kept else 0
+        self.now_cell = -(-max(0, int(kept.now_s)) // t.step) if kept else 0
         self.dropped: List[DroppedBlock] = []
         self.frozen_dropped = False
+        # The required sequences dropped from the frozen window: with the operator's consent
+        # the only blocks that may start there again (`mask`).
+        self.frozen_dropped_blocks = np.zeros(t.n_blocks, dtype=bool)
         # Kept blocks the new blackouts rule out wherever the clock gets to are dropped now,
         # not when it reaches them: a day whose kept Earth sequence is gone must know it
         # from its start (required_due), while there is still room for another.
@@ -387,6 +401,7 @@ class ScheduleBuilder:
             frozen = cell < self.freeze_cell
             self.dropped.append(DroppedBlock(b, start, frozen, self._why_static(b, cell)))
             self.frozen_dropped |= frozen
+            self.frozen_dropped_blocks[b] |= frozen
         self.pin_cells = np.array([s // t.step for _, s in possible], dtype=np.int64)
         self.pin_blocks = np.array([b for b, _ in possible], dtype=np.int64)
         self.next_pin = 0                       # index of the next pin not yet passed
@@ -497,6 +512,7 @@ class ScheduleBuilder:
         frozen = cell < self.freeze_cell
         self.dropped.append(DroppedBlock(b, cell * self.tables.step, frozen, reason))
         self.frozen_dropped |= frozen
+        self.frozen_dropped_blocks[b] |= frozen
         self.next_pin += 1
 
     def _why_static(self, b: int, cell: int) -> str:
@@ -505,10 +521,15 @@ class ScheduleBuilder:
         if cell >= t.n_cells:
             return 'outside the horizon'
         guard = self.scenario.rules.limits.blackout_guard
-        start = (cell + t.first[b]) * t.step - guard
-        end = (cell + t.end[b] + t.tail) * t.step + guard
-        if any(w.start < end and w.end > start for w in t.blackouts):
-            return 'a blackout (or its guard window) now overlaps it'
+        start = (cell + t.first[b]) * t.step
+        end = (cell + t.end[b] + t.tail) * t.step
+        inside = [w for w in t.blackouts if w.start < end and w.end > start]
+        near = [w for w in t.blackouts if w.start < end + guard and w.end > start - guard]
+        if inside or near:
+            w = (inside or near)[0]
+            where = 'overlaps it' if inside else f'has its {guard / 3600:g} h guard window over it'
+            return (f'blackout {w.window_id or "(no id)"} ({w.reason}, {w.start} s + '
+                    f'{w.duration} s) now {where}')
         return 'no longer possible at its start (power regime or horizon)'
 
     def _why_masked(self, b: int) -> str:
@@ -560,7 +581,9 @@ class ScheduleBuilder:
         """Blocks a planner may start now (the do-nothing action is always allowed).
 
         With kept blocks: nothing new may run into the next kept block's start, and before
-        the freeze only a required sequence replacing a dropped frozen block may start.
+        the freeze nothing new starts at all; with the operator's consent
+        (``KeptPlan.change_frozen``) a required sequence dropped from the frozen window may
+        start again there, after mission time.
         A kept block due now is executed through `due_pin`, not chosen from the mask.
         """
         ok = self._base_mask()
@@ -569,7 +592,8 @@ class ScheduleBuilder:
         t = self.tables
         ok = ok & (self.cell + t.end <= self._next_pin_cell())
         if self.cell < self.freeze_cell:
-            ok &= self.frozen_dropped & t.is_required
+            ok &= (self.frozen_dropped_blocks & t.is_required
+                   & bool(self.kept.change_frozen) & (self.cell >= self.now_cell))
         return ok
 
     def _base_mask(self) -> np.ndarray:

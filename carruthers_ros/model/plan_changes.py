@@ -18,15 +18,18 @@ An approved plan is a list of (block id, start s from t0). A replan starts from 
 freeze: mission time + the uplink lead), and `compare_plans` says what the new plan
 did to it: blocks kept at the same second, moved, added and removed, each split into
 *frozen* (approved to start before the freeze), *near a change* (within ±12 h of a
-blackout window that was added, removed or changed) and *elsewhere*.
+blackout window that was added, removed or changed) and *elsewhere*. `frozen_changes`
+names every change inside the frozen (already uplinked) window with its reason, one line
+each, for the operators: the replan's result, its status and the cycle record carry them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Sequence, Tuple
+from datetime import timedelta
+from typing import Dict, List, Optional, Sequence, Tuple
 
-from .builder import KeptPlan
+from .builder import DroppedBlock, KeptPlan
 from .rules import HOUR
 from .schedule import Blackout
 
@@ -38,13 +41,15 @@ KINDS = ('kept', 'moved', 'added', 'removed')
 ApprovedBlock = Tuple[str, int]      # (block id, start s from t0)
 
 
-def kept_plan_of(scenario, approved: Sequence[ApprovedBlock], freeze_s: int
-                 ) -> Tuple[KeptPlan, List[str]]:
+def kept_plan_of(scenario, approved: Sequence[ApprovedBlock], freeze_s: int,
+                 change_frozen: bool = False, now_s: int = 0) -> Tuple[KeptPlan, List[str]]:
     """Return the builder's KeptPlan of an approved plan.
 
     Also the ids the scenario does not know.
 
     An id missing from the scenario's block library (a library change) cannot be kept.
+    ``change_frozen``: the operator's consent to change the frozen window, ``now_s`` mission
+    time (`KeptPlan`).
     """
     index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
     pins, unknown = [], []
@@ -53,7 +58,8 @@ def kept_plan_of(scenario, approved: Sequence[ApprovedBlock], freeze_s: int
             pins.append((index[str(block_id)], int(start)))
         else:
             unknown.append(str(block_id))
-    return KeptPlan(tuple(sorted(pins, key=lambda p: p[1])), int(freeze_s)), unknown
+    return KeptPlan(tuple(sorted(pins, key=lambda p: p[1])), int(freeze_s),
+                    bool(change_frozen), max(0, int(now_s))), unknown
 
 
 def changed_windows(before: Sequence[Blackout], after: Sequence[Blackout]
@@ -76,6 +82,24 @@ def changed_windows(before: Sequence[Blackout], after: Sequence[Blackout]
     return sorted(out)
 
 
+@dataclass(frozen=True)
+class BlockChange:
+    """One approved or new block's fate in a replan.
+
+    :param region: frozen, near_change or elsewhere (`REGIONS`).
+    :param kind: kept, moved, added or removed (`KINDS`).
+    :param block_id: the block's id.
+    :param start: its approved start (s from t0; added: its new start).
+    :param new_start: its start in the new plan (removed: None).
+    """
+
+    region: str
+    kind: str
+    block_id: str
+    start: int
+    new_start: Optional[int] = None
+
+
 @dataclass
 class PlanChanges:
     """What a replan did to the approved plan.
@@ -87,6 +111,7 @@ class PlanChanges:
     :param changed: (start, end) of the blackout windows that changed.
     :param freeze_s: the freeze the replan honoured (seconds from t0).
     :param cost_before: J of the approved plan; cost_after: J of the new one.
+    :param entries: every block's `BlockChange`, in the order of ``blocks``.
     """
 
     counts: Dict[str, Dict[str, int]]
@@ -95,6 +120,7 @@ class PlanChanges:
     freeze_s: int = 0
     cost_before: float = float('nan')
     cost_after: float = float('nan')
+    entries: List[BlockChange] = field(default_factory=list)
 
     def total(self, kind: str) -> int:
         return sum(self.counts[r][kind] for r in REGIONS)
@@ -150,9 +176,14 @@ def compare_plans(scenario, approved: Sequence[ApprovedBlock],
     for block_id, start in new:
         new_by.setdefault(str(block_id), []).append(int(start))
 
-    def note(r: str, kind: str, text: str) -> None:
+    entries: List[BlockChange] = []
+
+    def note(r: str, kind: str, text: str, block_id: str, start: int,
+             new_start: Optional[int]) -> None:
         counts[r][kind] += 1
         blocks[r][kind].append(text)
+        entries.append(BlockChange(r, kind, block_id, int(start),
+                                   None if new_start is None else int(new_start)))
 
     for block_id in sorted(set(old_by) | set(new_by)):
         old = sorted(old_by.get(block_id, ()))
@@ -161,14 +192,15 @@ def compare_plans(scenario, approved: Sequence[ApprovedBlock],
         for s in same:
             old.remove(s)
             fresh.remove(s)
-            note(region(block_id, s), 'kept', f'{block_id} @ {s}')
+            note(region(block_id, s), 'kept', f'{block_id} @ {s}', block_id, s, s)
         # A block that starts again within MOVE_MAX_S is the same block moved; farther away,
         # (the daily Earth sequence of another day, a star observed again a week later) it
         # is one removed and another added. Pairs are taken in time order.
         i = j = 0
         while i < len(old) and j < len(fresh):
             if abs(old[i] - fresh[j]) <= MOVE_MAX_S:
-                note(region(block_id, old[i]), 'moved', f'{block_id} @ {old[i]} -> {fresh[j]}')
+                note(region(block_id, old[i]), 'moved', f'{block_id} @ {old[i]} -> {fresh[j]}',
+                     block_id, old[i], fresh[j])
                 old.pop(i)
                 fresh.pop(j)
             elif old[i] < fresh[j]:
@@ -176,11 +208,86 @@ def compare_plans(scenario, approved: Sequence[ApprovedBlock],
             else:
                 j += 1
         for a in old:
-            note(region(block_id, a), 'removed', f'{block_id} @ {a}')
+            note(region(block_id, a), 'removed', f'{block_id} @ {a}', block_id, a, None)
         for b in fresh:
-            note(region(block_id, b), 'added', f'{block_id} @ {b}')
-    return PlanChanges(counts, blocks, list(changed), int(freeze_s), cost_before, cost_after)
+            note(region(block_id, b), 'added', f'{block_id} @ {b}', block_id, b, b)
+    return PlanChanges(counts, blocks, list(changed), int(freeze_s), cost_before, cost_after,
+                       entries)
 
 
-__all__ = ['ApprovedBlock', 'KINDS', 'NEAR_CHANGE_S', 'PlanChanges', 'REGIONS',
-           'changed_windows', 'compare_plans', 'kept_plan_of']
+def _at(scenario, seconds: int) -> str:
+    """'<UTC time> (<s> s)' of a time in seconds from t0."""
+    t0 = getattr(scenario, 't0', None)
+    if t0 is None:
+        return f'{int(seconds)} s'
+    return f'{(t0 + timedelta(seconds=int(seconds))):%Y-%m-%dT%H:%M:%SZ} ({int(seconds)} s)'
+
+
+@dataclass(frozen=True)
+class FrozenChange:
+    """One change inside the frozen (already uplinked) window, with its reason.
+
+    :param kind: removed, moved or added.
+    :param block_id: the block's id.
+    :param start: its approved start (s from t0; added: its new start).
+    :param new_start: its start in the new plan (removed: None).
+    :param reason: why (the blackout that rules it out, named; or the consent it was made with).
+    :param line: the whole change in one line, for the operators.
+    """
+
+    kind: str
+    block_id: str
+    start: int
+    new_start: Optional[int]
+    reason: str
+    line: str
+
+    def as_dict(self) -> Dict[str, object]:
+        return {'kind': self.kind, 'block_id': self.block_id, 'start_s': self.start,
+                'new_start_s': self.new_start, 'reason': self.reason, 'line': self.line}
+
+
+def frozen_changes(scenario, changes: PlanChanges, dropped: Sequence[DroppedBlock] = (),
+                   change_frozen: bool = False) -> List[FrozenChange]:
+    """Every change inside the frozen window, each with its reason.
+
+    Every approved frozen block removed or moved, and every block added (or moved) to start
+    before the freeze. The reason of a removed or moved block is why the builder or the repair
+    dropped it at its approved start (`DroppedBlock.reason`: the blackout that rules it out,
+    named); an added or moved block also says whether the operator consented
+    (``change_frozen``).
+    """
+    why = {(scenario.blocks[d.block].block_id, int(d.start)): d.reason for d in dropped}
+    gone = [f'{scenario.blocks[d.block].block_id} @ {_at(scenario, d.start)}'
+            for d in dropped if d.start < changes.freeze_s]
+    consent = ('with the operator\'s consent to change the frozen day' if change_frozen else
+               'WITHOUT the operator\'s consent to change the frozen day')
+    out: List[FrozenChange] = []
+    for e in changes.entries:
+        if e.kind == 'removed' and e.region == 'frozen':
+            reason = why.get((e.block_id, e.start), 'not in the new plan')
+            line = f'removed frozen block {e.block_id} @ {_at(scenario, e.start)}: {reason}'
+        elif e.kind == 'moved' and e.region == 'frozen':
+            reason = why.get((e.block_id, e.start), 'not kept at its approved start')
+            where = (f', {consent}' if e.new_start < changes.freeze_s else
+                     ', out of the frozen window')
+            line = (f'moved frozen block {e.block_id} @ {_at(scenario, e.start)} by '
+                    f'{(e.new_start - e.start) / 3600:+.1f} h to {_at(scenario, e.new_start)}'
+                    f'{where}: {reason}')
+        elif e.kind in ('added', 'moved') and e.new_start < changes.freeze_s:
+            reason = consent + (f', in place of {", ".join(gone[:3])}' if gone else '')
+            if e.kind == 'moved':        # approved after the freeze, now starting before it
+                line = (f'moved block {e.block_id} @ {_at(scenario, e.start)} into the frozen '
+                        f'window, to {_at(scenario, e.new_start)}, {reason}')
+            else:
+                line = (f'added block {e.block_id} @ {_at(scenario, e.new_start)} inside the '
+                        f'frozen window, {reason}')
+        else:
+            continue
+        out.append(FrozenChange(e.kind, e.block_id, e.start, e.new_start, reason, line))
+    return out
+
+
+__all__ = ['ApprovedBlock', 'BlockChange', 'FrozenChange', 'KINDS', 'NEAR_CHANGE_S',
+           'PlanChanges', 'REGIONS', 'changed_windows', 'compare_plans', 'frozen_changes',
+           'kept_plan_of']

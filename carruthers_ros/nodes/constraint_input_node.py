@@ -134,7 +134,8 @@ class ConstraintInputNode(Node):
             windows = tuple(ModelBlackout(int(w['start']), int(w['duration']), str(w['reason']),
                                           str(w['id'])) for w in state['windows'])
             check_windows(windows, self.scenario.blackout_rules)
-            self.blackouts = ModelBlackoutSet(int(state['revision']), windows, state['reason'])
+            self.blackouts = ModelBlackoutSet(int(state['revision']), windows, state['reason'],
+                                              bool(state.get('change_frozen', False)))
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f'blackout state file {self.state_file} is malformed: {exc}')
         self.scenario = self.scenario.with_blackouts(self.blackouts)
@@ -148,6 +149,7 @@ class ConstraintInputNode(Node):
             return
         state = {'key': self._state_key(), 'revision': self.blackouts.revision,
                  'reason': self.blackouts.reason,
+                 'change_frozen': bool(self.blackouts.change_frozen),
                  'windows': [{'id': w.window_id, 'start': w.start, 'duration': w.duration,
                               'reason': w.reason} for w in self.blackouts.windows]}
         tmp = f'{self.state_file}.tmp'

@@ -49,6 +49,8 @@ class CycleOutcome:
 
     event: str
     message: str = ''
+    frozen_changes: List[str] = field(default_factory=list)   # each with its reason
+    fallback: str = ''                                        # '': none
 
 
 @dataclass
@@ -66,9 +68,11 @@ class CycleLedger:
             self.revisions[cycle] = revision
             self.cond.notify_all()
 
-    def ended(self, cycle: int, event: str, message: str = '') -> None:
+    def ended(self, cycle: int, event: str, message: str = '',
+              frozen_changes: Optional[List[str]] = None, fallback: str = '') -> None:
         with self.cond:
-            self.outcomes.setdefault(cycle, CycleOutcome(event, message))
+            self.outcomes.setdefault(cycle, CycleOutcome(event, message,
+                                                         list(frozen_changes or ()), fallback))
             self.cond.notify_all()
 
     def decided(self, msg: ApprovalDecision) -> None:
@@ -162,6 +166,9 @@ class ReplanServer:
             if superseded:
                 revision = ledger.revisions[cycle] + 1
                 continue
+            if outcome is not None:                 # what the cycle did, whatever the verdict
+                result.frozen_changes = list(outcome.frozen_changes)
+                result.fallback = outcome.fallback
             if decision is not None:
                 return self._decided(goal_handle, result, decision)
             if outcome is not None and outcome.event in ('failed', 'cancelled'):
@@ -180,7 +187,11 @@ class ReplanServer:
     @staticmethod
     def _decided(goal_handle, result: Replan.Result, decision) -> Replan.Result:
         result.approved = bool(decision.approved)
-        result.outcome = str(decision.reason)
+        # Not only "approved": a fallback and the frozen window's changes are part of it.
+        result.outcome = str(decision.reason) + (
+            f'; fallback: {result.fallback}' if result.fallback else '') + (
+            f'; {len(result.frozen_changes)} change(s) inside the frozen window'
+            if result.frozen_changes else '')
         if decision.approved:
             result.schedule_id = f'{decision.planning_cycle_id}/{decision.blackout_revision}'
             result.cost = float(decision.cost)

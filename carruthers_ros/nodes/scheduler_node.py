@@ -210,7 +210,8 @@ class SchedulerNode(Node):
                 self.policy_dir, f'{self.run_id}-cycle{self.cycle}')),
             now_s=int(now - t0) if previous else None,
             previous_blackouts=self.approved_windows(t0) if previous else (),
-            previous_cost=float(self.approved.cost) if previous else None)
+            previous_cost=float(self.approved.cost) if previous else None,
+            change_frozen=bool(bs.change_frozen))
 
     def approved_windows(self, t0: float):
         """Return the blackout windows the approved plan was planned against.
@@ -315,9 +316,16 @@ class SchedulerNode(Node):
                 self.status(item[1], item[2], item[3], cycle, revision, item[4])
             elif item[0] == 'error':
                 self.running = None
-                self.get_logger().error(f'planning cycle {cycle} failed: {item[1]}')
-                self.status('failed', 1.0, item[1], cycle, revision)
-                self.record(PlanningCycle.EVENT_FAILED, cycle, message=item[1])
+                # Never silent: the revision is in force, but no plan of it is.
+                why = (f'{item[1]}; blackout revision {revision} is in force but unplanned: '
+                       'the approved schedule '
+                       + (f'({self.approved.planning_cycle_id}/'
+                          f'{self.approved.blackout_revision}) is of an older revision'
+                          if self.approved is not None else 'is none yet'))
+                self.get_logger().error(f'planning cycle {cycle} failed: {why}')
+                self.status('failed', 1.0, f'planning cycle {cycle} FAILED: {why}', cycle,
+                            revision)
+                self.record(PlanningCycle.EVENT_FAILED, cycle, message=why)
             elif item[0] == 'result':
                 self.running = None
                 if item[1].get('method') == 'DRL' and item[1].get('policy_path'):
@@ -336,8 +344,12 @@ class SchedulerNode(Node):
         verdict = 'feasible' if result['feasible'] else (
             f'INFEASIBLE ({result["n_violations"]} violations: '
             + '; '.join(result['violations'][:3]) + ')')
+        frozen = list(result.get('frozen_changes') or ())
+        told = (f'; FALLBACK: {result["fallback"]}' if result.get('fallback') else '') + (
+            f'; frozen window: {len(frozen)} change(s): ' + '; '.join(frozen)
+            if frozen else '')
         self.status('done', 1.0, f'cycle {cycle}: {result["method"]} J = {result["cost"]:.3f}, '
-                    f'{len(msg.blocks)} blocks, {verdict}, {result["wall_s"]:.1f} s',
+                    f'{len(msg.blocks)} blocks, {verdict}, {result["wall_s"]:.1f} s{told}',
                     cycle, revision, result['cost'] if result['feasible'] else float('nan'))
 
     def status(self, phase, progress, message, cycle, revision, best_cost=float('nan')):
@@ -358,7 +370,9 @@ class SchedulerNode(Node):
             self.ledger.started(int(cycle), int(bs.revision))
         else:
             self.ledger.ended(int(cycle), event, message or '; '.join(
-                (result or {}).get('violations', [])[:3]))
+                (result or {}).get('violations', [])[:3]),
+                list((result or {}).get('frozen_changes') or ()),
+                str((result or {}).get('fallback') or ''))
         msg = PlanningCycle(
             scheduler_run_id=self.run_id, planning_cycle_id=int(cycle), event=event,
             constraint_revision=int(cs.revision), config_sha256=cs.config_sha256,
@@ -369,7 +383,7 @@ class SchedulerNode(Node):
             variants=self.settings.variants, seed=self.settings.seed,
             rollouts=self.settings.rollouts, warm_start_steps=self.settings.warm_start_steps,
             chosen_candidate=-1,
-            cost=float('nan'), message=message)
+            cost=float('nan'), message=message, change_frozen=bool(bs.change_frozen))
         policy = (result or {}).get('policy_path') or self.settings.policy_path
         if self.settings.planner == 'drl':
             msg.policy_path = str(policy)
@@ -390,6 +404,8 @@ class SchedulerNode(Node):
             msg.notes = [str(n) for n in result.get('notes', [])]
             msg.scenario_fingerprint = str(result.get('scenario_fingerprint', ''))
             msg.message = '; '.join(result.get('violations', [])[:5])
+            msg.frozen_changes = [str(line) for line in result.get('frozen_changes') or ()]
+            msg.fallback = str(result.get('fallback') or '')
             if result.get('changes'):
                 msg.plan_changes = str(result.get('changes_summary', ''))
                 msg.plan_changes_json = json.dumps(result['changes'])

@@ -355,7 +355,7 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         result = grid_heuristic(self.scenario, self.cost, rule, tables=self.tables,
                                 slot_s=self.config.slot_s, seed=self.config.seed,
                                 star_budget=self.star_budget,
-                                fixed=(KeptPlan(tuple(self.fixed), self.kept.freeze_s)
+                                fixed=(replace(self.kept, pins=tuple(self.fixed))
                                        if self.kept is not None else None))
         verdict = ('validator clean' if result.feasible else
                    'breaks ' + ', '.join(result.report.constraints))

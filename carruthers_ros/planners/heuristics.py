@@ -44,6 +44,7 @@ a star block is a candidate only while it keeps the star time within the budget.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Type
 
 import numpy as np
@@ -456,7 +457,7 @@ class HeuristicPlanner:
                 # The pass makes room for a due required sequence itself (yield_pins), so the
                 # reservations of a plan from scratch stay out of it: they would hold a
                 # missed SCI-4 target to a slot that kept blocks occupy.
-                self.kept, repairs = KeptPlan(tuple(pins), kept.freeze_s), self.max_repairs
+                self.kept, repairs = replace(kept, pins=tuple(pins)), self.max_repairs
                 self.max_repairs = 0
                 try:
                     result = self.plan_variant(variant)

@@ -42,6 +42,11 @@ class PlanResult:
     notes: List[str] = field(default_factory=list)
     # A repair: the kept blocks it had to drop, and why (empty for a plan from scratch).
     dropped: List[DroppedBlock] = field(default_factory=list)
+    # A repair: every change inside the frozen window, one line each with its reason
+    # (model.plan_changes.frozen_changes; filled by whoever compares it with the approved plan).
+    frozen_changes: List[str] = field(default_factory=list)
+    # A planner that fell back to another (CP-SAT to the heuristic repair), in words; '': none.
+    fallback: str = ''
 
     @property
     def feasible(self) -> bool:

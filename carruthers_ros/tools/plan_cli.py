@@ -32,8 +32,13 @@ Each method repairs it (the heuristics fill the freed time, CP-SAT fixes the kep
 as intervals at their seconds); where CP-SAT's repair is not validator-clean, the heuristic
 repair that judged its kept blocks is the result, and the notes say so. What changed
 (kept, moved, removed, added: frozen, near a changed window, elsewhere) is printed and
-written to `<method>.changes.json`. CP-SAT runs here, offline: the scheduler node plans
-with the heuristics or the DRL policy.
+written to `<method>.changes.json`. Inside the frozen window a replan only removes what the
+blackouts rule out, unless ``--change-frozen`` gives the operator's consent to replace a
+removed required sequence there; every frozen block removed or moved is printed with its
+reason, and so is CP-SAT's fallback to the heuristic repair. An approved plan naming a block
+the scenario does not know, or a start off the horizon or its grid, is refused (exit 2):
+nothing is replanned. CP-SAT runs here, offline: the scheduler node plans with the
+heuristics or the DRL policy.
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ from carruthers_ros.model.blocks import STAR
 from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.plan_changes import (PlanChanges, changed_windows, compare_plans,
-                                               kept_plan_of)
+                                               frozen_changes, kept_plan_of)
 from carruthers_ros.model.scenario import Scenario, ScenarioError, load_scenario
 from carruthers_ros.model.schedule import Blackout
 from carruthers_ros.planners.heuristics import METHOD_NAMES, RULES, HeuristicPlanner
@@ -165,6 +170,8 @@ def run_cpsat(scenario: Scenario, time_limit_s: float, seed: int = 0,
     if result.feasible or planner.judged is None or not planner.judged.feasible:
         return result
     fallback = planner.judged
+    fallback.fallback = (f'CP-SAT to the {fallback.method} repair: the CP-SAT repair is not '
+                         'validator-clean')
     fallback.notes = list(result.notes) + [
         f'CP-SAT fell back: the {fallback.method} repair that judged the kept blocks is the '
         f'result (J = {fallback.cost:.4f})'] + list(fallback.notes)
@@ -193,8 +200,22 @@ def read_approved(path: Path, scenario: Scenario) -> ApprovedPlan:
         windows = tuple(Blackout(int(w['start_s']), int(w['duration_s']), str(w['reason']),
                                  str(w.get('window_id', '')))
                         for w in data.get('blackouts', ()))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f'{path}: a block or blackout without its fields ({exc})') from None
+    # A block the replan cannot keep as approved is an error in the plan, not a block to drop:
+    # refused before anything is replanned, so nothing of the plan is removed by it.
+    known = {b.block_id for b in scenario.blocks}
+    bad = [f'{block_id!r} (not a block of scenario {scenario.name})'
+           for block_id, _ in blocks if block_id not in known]
+    bad += [f'{block_id} at start_s {start} (outside the horizon, 0 to {scenario.horizon} s)'
+            for block_id, start in blocks if not 0 <= start < scenario.horizon]
+    bad += [f'{block_id} at start_s {start} (not on the {scenario.step} s grid)'
+            for block_id, start in blocks
+            if 0 <= start < scenario.horizon and start % scenario.step]
+    if bad:
+        more = f' and {len(bad) - 5} more' if len(bad) > 5 else ''
+        raise ValueError(f'{path}: {len(bad)} approved block(s) cannot be replanned: '
+                         + '; '.join(bad[:5]) + more + ' (nothing was replanned)')
     return ApprovedPlan(Path(path), str(data.get('method', '')),
                         float(data.get('cost', float('nan'))), blocks, windows)
 
@@ -216,11 +237,16 @@ def mission_seconds(scenario: Scenario, now_utc: str) -> int:
 
 def replan(scenario: Scenario, approved: ApprovedPlan, now_s: int, methods: Sequence[str],
            uplink_lead_s: int = 86400, variants: int = 1, seed: int = 0,
-           time_limit_s: float = 30.0, progress: Optional[Callable[[str], None]] = None
-           ) -> List[Tuple[PlanResult, PlanChanges]]:
-    """Each method's repair of ``approved``, and what it changed."""
+           time_limit_s: float = 30.0, progress: Optional[Callable[[str], None]] = None,
+           change_frozen: bool = False) -> List[Tuple[PlanResult, PlanChanges]]:
+    """Each method's repair of ``approved``, and what it changed.
+
+    ``change_frozen``: the operator's consent to change the frozen window (`KeptPlan`).
+    Each result's ``frozen_changes`` names every frozen block removed or moved, with its
+    reason (`model.plan_changes.frozen_changes`).
+    """
     freeze = max(0, now_s + int(uplink_lead_s))
-    kept, unknown = kept_plan_of(scenario, approved.blocks, freeze)
+    kept, unknown = kept_plan_of(scenario, approved.blocks, freeze, change_frozen, now_s)
     if unknown and progress:
         progress(f'{len(unknown)} approved blocks are not in this scenario\'s library: '
                  + ', '.join(unknown[:5]))
@@ -238,7 +264,10 @@ def replan(scenario: Scenario, approved: ApprovedPlan, now_s: int, methods: Sequ
         after = [(scenario.blocks[b].block_id, s) for b, s in result.placements]
         changes = compare_plans(scenario, approved.blocks, after, changed, freeze,
                                 cost_before=approved.cost, cost_after=result.cost)
+        found = frozen_changes(scenario, changes, result.dropped, change_frozen)
+        result.frozen_changes = [c.line for c in found]
         result.notes.append('what changed: ' + changes.summary())
+        result.notes += [f'frozen window: {line}' for line in result.frozen_changes]
         out.append((result, changes))
     return out
 
@@ -317,6 +346,10 @@ def main(argv=None) -> int:
                              'uplink lead are frozen')
     parser.add_argument('--uplink-lead', type=int, default=86400,
                         help='replan: seconds after mission time that are frozen')
+    parser.add_argument('--change-frozen', action='store_true',
+                        help='replan: the operator consents to changes of the frozen window '
+                             '(a required sequence may replace one the blackouts rule out); '
+                             'without it the frozen window only loses what they rule out')
     parser.add_argument('--out', default='out/plan')
     options = parser.parse_args(argv)
     methods = list(dict.fromkeys(options.method or RULES))
@@ -343,14 +376,25 @@ def main(argv=None) -> int:
     progress = lambda m: print(m, flush=True)  # noqa: E731
     if options.approved is not None:
         repaired = replan(scenario, approved, now_s, methods, options.uplink_lead,
-                          options.variants, options.seed, options.time_limit, progress)
+                          options.variants, options.seed, options.time_limit, progress,
+                          options.change_frozen)
         results = [r for r, _ in repaired]
         out = Path(options.out)
         out.mkdir(parents=True, exist_ok=True)
         for result, changes in repaired:
             print(f'{result.method}: {changes.summary()}')
-            (out / f'{result.method}.changes.json').write_text(
-                json.dumps(changes.as_dict(), indent=1))
+            frozen = list(result.frozen_changes)
+            print(f'{result.method}: frozen window: '
+                  + (f'{len(frozen)} change(s)' if frozen else
+                     'every frozen block kept at its approved second, nothing added'))
+            for line in frozen:
+                print(f'  {line}')
+            fallback = result.fallback
+            if fallback:
+                print(f'{result.method}: fallback: {fallback}')
+            record = dict(changes.as_dict(), frozen_changes=frozen, fallback=fallback,
+                          change_frozen=bool(options.change_frozen))
+            (out / f'{result.method}.changes.json').write_text(json.dumps(record, indent=1))
     else:
         heuristics = [m for m in methods if m != CPSAT]
         results = run_heuristics(scenario, heuristics, options.variants, options.seed,

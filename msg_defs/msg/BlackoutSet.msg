@@ -8,3 +8,6 @@ uint64 revision
 Blackout[] windows
 # Why this revision exists (the accepted update's reason, or "scenario configuration").
 string reason
+# The consent of the update that made this revision to change the frozen (already uplinked)
+# window (BlackoutUpdate.change_frozen); false for the configured windows.
+bool change_frozen

@@ -65,3 +65,13 @@ uint32 uplink_lead_s
 string plan_changes          # one line: kept / moved / removed / added by frozen, near a
                              # changed window (+-12 h) and elsewhere, with J before and after
 string plan_changes_json     # the same block by block (model.plan_changes.PlanChanges.as_dict)
+# The consent of the update that made the blackout revision to change the frozen window
+# (BlackoutUpdate.change_frozen): without it a replan only removes there what the new blackouts
+# rule out.
+bool change_frozen
+# Every change inside the frozen window, one line each with its reason (the block, its time,
+# the blackout that rules it out); empty: the frozen window is as approved.
+string[] frozen_changes
+# Every fallback, in words: the DRL planner to the heuristic, the repair to a plan of
+# everything after the freeze anew; empty: none.
+string fallback
