@@ -78,3 +78,87 @@ def test_plan_then_replan_with_cpsat_and_a_heuristic(small_scenario, tmp_path, c
             assert c['kept'] > 0 and c['moved'] == c['removed'] == 0, (method, region, c)
         assert changes['freeze_s'] == 36 * 3600
     assert isinstance(approved.blackouts[0], Blackout)
+
+
+def _approved_file(small_scenario, tmp_path, blocks):
+    """An approved plan as this tool writes it, with the given (block id, start s) blocks."""
+    path = tmp_path / 'approved.schedule.json'
+    path.write_text(json.dumps({
+        'scenario': small_scenario.name, 'horizon_start_utc': small_scenario.t0.isoformat(),
+        'horizon_s': small_scenario.horizon, 'method': 'heuristic-baseline', 'cost': 1.0,
+        'blackouts': [{'start_s': w.start, 'duration_s': w.duration, 'reason': w.reason,
+                       'window_id': w.window_id} for w in small_scenario.blackouts.windows],
+        'blocks': [{'block_id': b, 'start_s': s} for b, s in blocks]}))
+    return path
+
+
+def _replan_main(path, out):
+    return main(['--start', START, '--end', END, '--method', 'baseline', '--variants', '1',
+                 '--approved', str(path), '--now', '2025-11-10T12:00:00Z', '--out', str(out)])
+
+
+@pytest.mark.parametrize('start', [-5000, 10 ** 12, 45])
+def test_an_approved_block_off_the_horizon_or_its_grid_is_refused(small_scenario, tmp_path,
+                                                                  capsys, start):
+    earth = next(b for b in small_scenario.blocks if b.kind == 'earth').block_id
+    path = _approved_file(small_scenario, tmp_path, [(earth, 13 * 3600), (earth, start)])
+    out = tmp_path / 'out'
+    assert _replan_main(path, out) == 2
+    captured = capsys.readouterr()
+    assert f'{earth} at start_s {start}' in captured.err
+    assert 'nothing was replanned' in captured.err and 'Traceback' not in captured.err
+    assert not out.exists()                                   # nothing written, nothing lost
+
+
+def test_an_approved_block_the_scenario_does_not_know_is_refused(small_scenario, tmp_path,
+                                                                 capsys):
+    earth = next(b for b in small_scenario.blocks if b.kind == 'earth').block_id
+    path = _approved_file(small_scenario, tmp_path,
+                          [(earth, 13 * 3600), ('star:NO-SUCH-STAR', 14 * 3600)])
+    out = tmp_path / 'out'
+    assert _replan_main(path, out) == 2
+    captured = capsys.readouterr()
+    assert "'star:NO-SUCH-STAR' (not a block of scenario" in captured.err
+    assert 'Traceback' not in captured.err and 'removed' not in captured.out
+    assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('consent', [False, True])
+def test_a_replan_names_each_frozen_block_it_drops_with_its_reason(small_scenario, tmp_path,
+                                                                   capsys, consent):
+    import yaml
+    from carruthers_ros.model.scenario import load_config
+    first = tmp_path / 'first'
+    main(['--start', START, '--end', END, '--method', 'baseline', '--variants', '1',
+          '--out', str(first)])
+    approved = read_approved(first / 'heuristic-baseline.schedule.json', small_scenario)
+    # A 2 h safe-mode window 6 h after mission time (noon): inside the frozen 24 h.
+    cfg = load_config()
+    cfg['blackouts']['cadence'].append({'reason': 'safe mode', 'id': 'safe-1',
+                                        'start_utc': '2025-11-10T18:00:00Z', 'duration_h': 2})
+    config = tmp_path / 'changed.yaml'
+    config.write_text(yaml.safe_dump(cfg))
+    capsys.readouterr()
+    again = tmp_path / 'again'
+    main(['--start', START, '--end', END, '--config', str(config), '--method', 'baseline',
+          '--variants', '1', '--approved', str(first / 'heuristic-baseline.schedule.json'),
+          '--now', '2025-11-10T12:00:00Z', '--out', str(again)]
+         + (['--change-frozen'] if consent else []))
+    out = capsys.readouterr().out
+    changes = json.loads((again / 'heuristic-baseline.changes.json').read_text())
+    frozen = changes['counts']['frozen']
+    assert frozen['removed'] + frozen['moved'] > 0, frozen
+    assert changes['change_frozen'] is consent
+    lines = changes['frozen_changes']
+    assert len([x for x in lines if x.startswith(('removed frozen', 'moved frozen'))]) \
+        == frozen['removed'] + frozen['moved']
+    assert any('blackout safe-1 (safe mode' in x for x in lines), lines
+    for x in lines:
+        assert f'  {x}' in out                          # printed, not only written
+    freeze = 36 * 3600
+    new = json.loads((again / 'heuristic-baseline.schedule.json').read_text())['blocks']
+    early = {(b['block_id'], b['start_s']) for b in new if b['start_s'] < freeze}
+    if not consent:                                     # nothing moved or added there
+        assert early <= {p for p in approved.blocks if p[1] < freeze}
+        assert frozen['added'] == frozen['moved'] == 0

@@ -336,7 +336,8 @@ def test_without_consent_a_frozen_blackout_only_removes_what_it_rules_out(month,
     for block_id, start in removed:
         line = next(x for x in lines if f'frozen block {block_id} @ ' in x and f'({start} s)' in x)
         assert line.startswith('removed frozen block')
-        assert 'safe-1' in line or 'POWER/INST finding' in line, line
+        assert 'safe-1' in line or "the validator's POWER" in line or \
+            "the validator's INST" in line, line
     assert any('blackout safe-1 (safe mode' in x for x in lines), lines
     c = result['changes']['counts']['frozen']
     assert c['moved'] == 0 and c['added'] == 0 and c['removed'] == len(removed), c

@@ -87,7 +87,12 @@ def change_of(approved):
             windows = sorted(_changed(scenario, kind), key=lambda x: x.start)
             changed = scenario.with_blackouts(BlackoutSet(2, tuple(windows), kind))
             before = [(scenario.blocks[b].block_id, s) for b, s in plan.placements]
-            kept, unknown = kept_plan_of(changed, before, NOW + LEAD)
+            # The change inside the frozen window comes with the operator's consent to change
+            # the frozen day (a replacement required sequence may start there); the others
+            # change nothing there.
+            kept, unknown = kept_plan_of(changed, before, NOW + LEAD,
+                                         change_frozen=kind == 'inside_frozen_window',
+                                         now_s=NOW)
             assert not unknown
             built[kind] = (changed, MaskTables(changed), kept, windows)
         return built[kind]
@@ -160,11 +165,13 @@ def test_the_cpsat_repair_fixes_the_kept_blocks_at_their_seconds(approved, chang
     fixed = [p for p in kept.pins if p in placed]
     assert sum(1 for _, s in fixed if s % 600) > len(fixed) // 2
     # ...and nothing new starts before the freeze but what the builder put in place of a
-    # frozen block the change ruled out (safety first).
+    # frozen block the change ruled out (safety first, with the operator's consent), and
+    # never before mission time.
     new_early = [p for p in repaired.placements if p not in set(kept.pins)
                  and p[1] < kept.freeze_s]
     assert len(new_early) == planner.replacements
-    assert not new_early or any(d.frozen for d in repaired.dropped)
+    assert not new_early or (kept.change_frozen and any(d.frozen for d in repaired.dropped))
+    assert all(s >= NOW for _, s in new_early), new_early
     # One short round of hold cuts: where the paper's reading still breaks, the grid hint
     # (a CP-SAT plan from scratch too, docs/cpsat.md) is the result.
     scratch = plan_cpsat(changed, cost, CPSAT_SCRATCH_S, tables=tables,
@@ -249,3 +256,212 @@ def test_mission_time_after_the_horizon_end_is_refused(small_scenario):
     early = CycleRequest(config=None, start_utc=START, end_utc=END, blackouts=(), revision=1,
                          now_s=-10 * D)
     assert freeze_of(small_scenario, early) == 0
+
+
+def _covering(small_scenario, tables):
+    """The small scenario with a window over a block of its plan inside the frozen day."""
+    plan = HeuristicPlanner(small_scenario, 'baseline', tables=tables).plan_variant(0)
+    for b, start in plan.placements:
+        if not NOW < start < NOW + LEAD - 3 * H:
+            continue
+        w = sorted(list(small_scenario.blackouts.windows)
+                   + [Blackout(start, 2 * H, 'safe mode', 'safe-1')], key=lambda x: x.start)
+        try:
+            return plan, small_scenario.with_blackouts(BlackoutSet(2, tuple(w), 'test')), b
+        except ValueError:
+            continue
+    pytest.skip('no block in the frozen day that a new window can cover')
+
+
+@pytest.mark.parametrize('consent', [False, True])
+def test_the_frozen_day_only_loses_what_a_blackout_rules_out_without_consent(small_scenario,
+                                                                             consent):
+    tables = MaskTables(small_scenario)
+    plan, changed, covered = _covering(small_scenario, tables)
+    kept = KeptPlan(tuple(plan.placements), NOW + LEAD, consent, NOW)
+    builder = ScheduleBuilder(changed, kept=kept)
+    while not builder.done:
+        pin = builder.due_pin()
+        if pin is not None:
+            builder.execute(pin)
+            continue
+        if builder.cell * tables.step < NOW + LEAD:
+            allowed = builder.mask()
+            if not consent or builder.cell * tables.step < NOW:
+                assert not allowed.any()        # nothing new inside the frozen day
+            else:                               # only a required sequence that had to go
+                assert not (allowed & ~(builder.frozen_dropped_blocks
+                                        & builder.tables.is_required)).any()
+        builder.wait(1)
+    gone = [d for d in builder.dropped if d.frozen]
+    assert gone and all(d.reason for d in gone)
+    assert any(d.block == covered and 'blackout safe-1 (safe mode' in d.reason for d in gone)
+
+
+def test_frozen_changes_name_each_removed_block_with_its_reason(small_scenario):
+    from carruthers_ros.model.builder import DroppedBlock
+    from carruthers_ros.model.plan_changes import frozen_changes
+    blocks = small_scenario.blocks
+    star = next(b for b in blocks if b.kind == 'star').block_id
+    earth = next(n for n, b in enumerate(blocks) if b.kind == 'earth')
+    before = [(star, 1800), (blocks[earth].block_id, 20 * H), (star, 2 * D)]
+    after = [(star, 1800), (blocks[earth].block_id, 22 * H), (star, 2 * D)]
+    changes = compare_plans(small_scenario, before, after, [], freeze_s=NOW + LEAD)
+    why = 'blackout safe-1 (safe mode, 72000 s + 3600 s) now overlaps it'
+    found = frozen_changes(small_scenario, changes, [DroppedBlock(earth, 20 * H, True, why)],
+                           change_frozen=True)
+    assert [c.kind for c in found] == ['moved']
+    assert found[0].reason == why and found[0].new_start == 22 * H
+    assert "with the operator's consent" in found[0].line
+    assert '2025-11-10T20:00:00Z (72000 s)' in found[0].line and '+2.0 h' in found[0].line
+    removed = compare_plans(small_scenario, before, [(star, 2 * D)], [], NOW + LEAD)
+    lines = [c.line for c in frozen_changes(small_scenario, removed,
+                                            [DroppedBlock(earth, 20 * H, True, why)])]
+    assert len(lines) == 2 and all(x.startswith('removed frozen block') for x in lines)
+    assert any(why in x for x in lines)
+    assert any('not in the new plan' in x for x in lines)        # no recorded reason: said
+
+
+@pytest.mark.slow
+def test_an_episode_with_nothing_left_to_decide_ends_at_reset_and_is_not_stepped():
+    """A kept plan frozen to the horizon end leaves the policy no decision: reset finishes it."""
+    from carruthers_ros.drl.env import ScheduleEnv
+    from carruthers_ros.drl.policies import shipped_policy, trained_env
+    from carruthers_ros.drl.rollout import EpisodeRunner
+    from carruthers_ros.drl.training import ProblemSpec
+    scenario = load_scenario(start_utc=START, end_utc=END)
+    policy = shipped_policy(scenario)
+    assert policy, 'the one-month policy ships with the package'
+    tables = MaskTables(scenario)
+    plan = HeuristicPlanner(scenario, 'baseline', tables=tables).plan_variant(0)
+    kept = KeptPlan(tuple(plan.placements), scenario.horizon)     # everything frozen
+    env = ScheduleEnv(scenario=scenario, tables=tables, cost=False)
+    _, info = env.reset(seed=0, options={'kept_plan': kept})
+    assert info['terminated'] and 'episode_summary' in info and 'episode_return' in info
+    with pytest.raises(RuntimeError, match='terminated'):
+        env.step(env.noop)
+    runner = EpisodeRunner(ProblemSpec.of(scenario), policy, trained_env(policy))
+    episode = runner.run(0, 1000, kept=kept)
+    assert sorted(episode.placements) == sorted(plan.placements)
+    assert episode.decisions == 0 and episode.feasible == plan.feasible
+
+
+# ------------------------------------------------------------------ through the Replan action
+
+NODE_START, NODE_END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
+NODE_T0 = 1762732800                     # NODE_START, seconds since the epoch
+NODE_CYCLE = 240.0                       # seconds for one planning cycle on a loaded machine
+
+
+@pytest.fixture(scope='module')
+def replan_nodes(tmp_path_factory):
+    """Constraint inputs, the scheduler (heuristic, mission time from /clock) and two validators
+    on four days, driven by an operator client through the Replan action."""
+    import copy
+    import os
+    import subprocess
+    import sys
+    import yaml
+    rclpy = pytest.importorskip('rclpy')
+    from carruthers_ros.interfaces.auth import new_key, write_key_file
+    from carruthers_ros.model.scenario import load_config
+    from carruthers_ros.tools.operator_client import OperatorClient
+    cfg = copy.deepcopy(load_config())
+    # Four days cannot hold Jupiter's SCI-4 sequence (in reach from Nov 29): meet the rest.
+    targets = yaml.safe_load(open(os.path.join(os.path.dirname(__file__), '..', 'config',
+                                               'calibration_targets.yaml')))['targets']
+    cfg['calibration_targets'] = [t['name'] for t in targets if t['name'] != 'jupiter']
+    path = tmp_path_factory.mktemp('cfg') / 'scenario.yaml'
+    path.write_text(yaml.safe_dump(cfg))
+    key = new_key()
+    keys = write_key_file(tmp_path_factory.mktemp('keys') / 'operator_keys.yaml',
+                          {'test-operator': key})
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+
+    def node(module, *params):
+        command = [sys.executable, '-m', f'carruthers_ros.nodes.{module}', '--ros-args']
+        for p in params:
+            command += ['-p', p]
+        return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, start_new_session=True)
+    rclpy.init()
+    client = OperatorClient('test_frozen_operator', operator_id='test-operator',
+                            key=bytes.fromhex(key))
+    client.mission_clock(NODE_T0 + NOW)      # noon on day 0: frozen until noon on day 1
+    procs = [
+        node('constraint_input_node', f'scenario_config:={path}', f'start_utc:={NODE_START}',
+             f'end_utc:={NODE_END}', 'authentication:=true', f'operator_keys:={keys}'),
+        node('scheduler_node', 'variants:=1', 'heuristic:=baseline', 'use_sim_time:=true'),
+        node('validator_node', 'validator_name:=mission_ops', 'approver:=true',
+             'checks:=[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'
+             'POWER-1,POWER-2,POWER-3,POWER-4,POWER-5,POWER-6]',
+             'required_validators:=[mission_ops,science_ops]'),
+        node('validator_node', 'validator_name:=science_ops',
+             'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]'),
+    ]
+    try:
+        client.approved_for(client.current_blackouts(timeout=60).revision, NODE_CYCLE)
+        yield client, key
+    finally:
+        client.close()
+        rclpy.try_shutdown()
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=10)
+
+
+def _signed(client, key, change_frozen=False, **change):
+    """An update against the revision in force, with the consent flag, signed."""
+    from carruthers_ros.interfaces.auth import sign
+    from carruthers_ros.interfaces.msg_json import message_to_dict
+    msg = client.make_update(sign=False, **change)
+    msg.change_frozen = bool(change_frozen)
+    msg.signature = sign(message_to_dict(msg), bytes.fromhex(key))
+    return msg
+
+
+@pytest.mark.slow
+def test_quiet_replans_and_a_frozen_change_through_the_replan_action(replan_nodes):
+    client, key = replan_nodes
+    window = client.current_blackouts().windows[-1].id
+    for run in range(3):                                  # a 0 s shift: nothing has to move
+        update = _signed(client, key, shift=[(window, 0)], reason=f'quiet {run}')
+        end, result = client.replan_result(client.send_replan(update), NODE_CYCLE)
+        assert end == 'succeeded' and result.approved, (run, end, result.outcome)
+        assert result.fallback == '' and list(result.frozen_changes) == [], result
+        client.approved_for(result.revision, 30)
+    # A 2 h safe mode 6 h after mission time, without consent to change the frozen day.
+    from carruthers_interfaces.msg import Blackout as BlackoutMsg
+    safe = BlackoutMsg(id='safe-1', duration_s=2 * H, reason='safe mode')
+    safe.start.sec = NODE_T0 + NOW + 6 * H
+    update = _signed(client, key, add=[safe], reason='safe mode in the frozen day')
+    end, result = client.replan_result(client.send_replan(update), NODE_CYCLE)
+    assert result.accepted and result.planning_cycle_id, result.outcome
+    lines = list(result.frozen_changes)
+    assert lines and all(x.startswith('removed frozen block') for x in lines), lines
+    assert any('blackout safe-1 (safe mode' in x for x in lines), lines
+    done = [s for s in client.statuses if s.planning_cycle_id == result.planning_cycle_id
+            and s.phase == 'done']
+    assert done and 'frozen window: ' in done[-1].message and lines[0] in done[-1].message
+    if result.approved:
+        assert 'change(s) inside the frozen window' in result.outcome, result.outcome
+
+
+def test_the_review_gives_a_frozen_change_the_reason_its_cycle_record_names():
+    import json
+    from types import SimpleNamespace
+    from carruthers_ros.audit.review import BlockChange, _frozen_reasons
+    t0 = 1762732800
+    why = 'blackout safe-1 (safe mode, 64800 s + 7200 s) now overlaps it'
+    record = SimpleNamespace(plan_changes_json=json.dumps({'freeze_s': 129600, 'frozen': [
+        {'kind': 'removed', 'block_id': 'earth:day0', 'start_s': 64000, 'new_start_s': None,
+         'reason': why, 'line': f'removed frozen block earth:day0: {why}'}]}))
+    plan = SimpleNamespace(horizon_start=SimpleNamespace(sec=t0, nanosec=0))
+    blocks = [BlockChange('removed', 'earth:day0', 'earth', 'earth', t0 + 64000.0, None, 1800,
+                          True),
+              BlockChange('removed', 'star:HIP1', 'star', 'HIP1', t0 + 64000.0, None, 1800,
+                          True)]
+    _frozen_reasons(SimpleNamespace(finished=record), plan, blocks)
+    assert blocks[0].reason == why and blocks[0].line().endswith(f'(30 min): {why}')
+    assert blocks[1].reason == '' and blocks[1].line().endswith('(30 min)')

@@ -366,17 +366,24 @@ class HeuristicPlanner:
         best.wall_s = time.perf_counter() - started
         return best
 
-    def _unsafe_blocks(self, result: PlanResult) -> set:
-        """(block, start) of the placed blocks a POWER or INST violation names.
+    def _unsafe_blocks(self, result: PlanResult) -> Dict[Tuple[int, int], str]:
+        """(block, start) of the placed blocks a POWER or INST violation names, and why.
 
-        Safety first, so a repair gives them up even when frozen.
+        Safety first, so a repair gives them up even when frozen. The reason names the first
+        finding that names the block (its constraint, time and message).
         """
         images = result.schedule.images
-        named = [(images[i].block_id, images[i].start) for v in result.report.violations
+        named = [(images[i].block_id, images[i].start, v) for v in result.report.violations
                  if v.constraint.startswith(('POWER', 'INST')) for i in v.images]
-        return {(b, start) for b, start in result.placements
-                if any(nb == b and start <= ns < start + self.scenario.blocks[b].duration
-                       for nb, ns in named)}
+        out: Dict[Tuple[int, int], str] = {}
+        for b, start in result.placements:
+            v = next((v for nb, ns, v in named
+                      if nb == b and start <= ns < start + self.scenario.blocks[b].duration),
+                     None)
+            if v is not None:
+                out[(b, start)] = (f'the validator\'s {v.constraint} finding at {v.time} s '
+                                   f'names it ({v.message})')
+        return out
 
     def _release_spans(self, result: PlanResult, freeze_s: int, near_s: int
                        ) -> List[Tuple[int, int]]:
@@ -472,11 +479,13 @@ class HeuristicPlanner:
                 # (one at a time: in the paper's reading a dropped block's predecessor then
                 # holds its target longer). Then, at most `rounds` times, the kept blocks
                 # after the freeze around the other findings.
-                unsafe = self._unsafe_blocks(result) & set(pins)
+                findings = self._unsafe_blocks(result)
+                unsafe = set(findings) & set(pins)
                 if unsafe:
                     keep = [p for p in pins if p not in unsafe]
                     why = 'a POWER/INST finding of the validator names it'
                 else:
+                    findings = {}
                     span_rounds += 1
                     if span_rounds > rounds:
                         break
@@ -486,7 +495,7 @@ class HeuristicPlanner:
                     why = 'given up to restore feasibility nearby'
                 if len(keep) == len(pins):
                     break
-                released.update({p: why for p in pins if p not in keep})
+                released.update({p: findings.get(p, why) for p in pins if p not in keep})
                 pins = keep
             final = set(result.placements)
             gone = [DroppedBlock(b, s, s < kept.freeze_s, why)
