@@ -184,7 +184,7 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
             why = (f'the repair was infeasible ({_violations(scenario, result)} '
                    'violations): planned everything after the freeze anew')
             notes.append(why)
-            fallbacks[:] = fresh_fallbacks
+            fallbacks.extend(fresh_fallbacks)
             fallbacks.append(f'repair to a full replan after the freeze: {why}')
             result = fresh
             repaired = list(chosen)
@@ -192,7 +192,7 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
             why = (f'reoptimised: J {fresh.cost:.4f} after the freeze anew beats the '
                    f'repair\'s {result.cost:.4f} by more than {100 * gain:g} %')
             notes.append(why)
-            fallbacks[:] = fresh_fallbacks
+            fallbacks.extend(fresh_fallbacks)
             fallbacks.append(f'repair to a full replan after the freeze: {why}')
             result = fresh
             repaired = list(chosen)
