@@ -195,7 +195,8 @@ def test_schema_text_is_the_root_then_each_dependency_once():
     names = [line[5:] for line in text.splitlines() if line.startswith('MSG: ')]
     assert names == sorted(set(names), key=names.index)        # each once
     assert set(names) == {'std_msgs/Header', 'builtin_interfaces/Time',
-                          'carruthers_interfaces/ActivityBlock', 'carruthers_interfaces/Image'}
+                          'carruthers_interfaces/ActivityBlock', 'carruthers_interfaces/Image',
+                          'carruthers_interfaces/ScheduleApproval'}
     assert text.count('=' * 80 + '\nMSG: ') == len(names)
     from mcap_ros2._dynamic import generate_dynamic
     assert 'carruthers_interfaces/msg/Schedule' in generate_dynamic(
@@ -555,7 +556,8 @@ def test_sign_off_verdicts_and_the_release_are_matched_by_hash(replan, capsys):
                 log_time=1_800_000_100 * S)
         writer.finish()
     code, out, err = _review(capsys, f.bag.path, 3)
-    assert code == 0, err
+    # Written here, not by the recorder: flagged as not the recording's (exit 2), still read.
+    assert code == 2 and 'rec_4.mcap: not a file of this recording' in err, err
     assert 'sign-off: NOT RELEASED; accepted so far: alice for mission_ops' in out
     assert 'accepted alice (mission_ops): alice accepted  [rec_4.mcap]' in out
     assert 'refused carol (science_ops): carol refused' in out

@@ -104,6 +104,28 @@ def check_windows(windows: Sequence[Blackout], rules: BlackoutRules) -> None:
                     '(the configuration forbids overlapping blackouts)')
 
 
+def check_ranges(change: BlackoutChange, rules: BlackoutRules) -> None:
+    """Raise BlackoutUpdateError for a length no window of the horizon can have.
+
+    A duration, or a shift, longer than the whole horizon. Checked before the signature: such
+    a value is what a field too narrow for it leaves (a message's uint32 duration keeps only
+    the low 32 bits), and reporting it as out of range says what is wrong where a failed
+    signature would say "forged". Everything else is `check_windows`' and `apply_change`'s.
+    """
+    for w in change.add:
+        if w.duration > rules.horizon:
+            raise BlackoutUpdateError(
+                f'window {w.window_id or "<unnamed>"}: duration {w.duration} s is out of range '
+                f'(at most the horizon, {rules.horizon} s)')
+    for window_id, by in change.shift:
+        if isinstance(by, float) and not math.isfinite(by):
+            raise BlackoutUpdateError(f'shift of {window_id!r} is not a finite number')
+        if abs(by) > rules.horizon:
+            raise BlackoutUpdateError(
+                f'shift of {window_id!r} by {by} s is out of range (at most the horizon, '
+                f'{rules.horizon} s, either way)')
+
+
 def apply_change(current: BlackoutSet, change: BlackoutChange,
                  rules: BlackoutRules) -> BlackoutSet:
     """Return the next revision, or raise BlackoutUpdateError; `current` is never modified."""

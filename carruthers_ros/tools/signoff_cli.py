@@ -16,8 +16,12 @@ r"""Sign the approved schedule for release to the spacecraft, after showing what
     ros2 run carruthers_ros signoff --keys ~/.config/carruthers_ros/operator_keys.yaml \
         --operator flight-director --team mission_ops
 
+--keys defaults to keygen's key file, ~/.config/carruthers_ros/operator_keys.yaml.
+
 Shows the approved schedule as the release authority has it (id, content hash, J, blocks,
-what it changed against the plan before it, who has signed), then asks before it signs
+what it changed against the plan before it, who approved it, whose signature the release
+authority verified, the blackout and constraint revisions it was approved for and those in
+force, whether it is stale, who has signed), then asks before it signs
 (type yes; `--yes` in scripts). The sign-off names the schedule and its content hash and is
 signed with the operator's key, as blackout updates are. `--schedule-id` and `--content-sha256`
 sign a plan reviewed elsewhere (`review`): the release authority refuses them unless they
@@ -28,6 +32,7 @@ Exit status: 0 accepted (the output says whether the schedule is now released), 
 """
 
 import argparse
+from datetime import datetime, timezone
 import math
 import sys
 import time
@@ -42,6 +47,7 @@ from carruthers_ros.interfaces.auth import AuthError, load_keys, sign
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import LATCHED
 from carruthers_ros.interfaces.topics import RELEASE_STATUS, SIGN_SCHEDULE
+from carruthers_ros.tools.operator_keygen import DEFAULT_KEYS
 
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 4
 
@@ -49,17 +55,27 @@ EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_NO_ANSWER = 0, 1, 2, 4
 def describe(status: ReleaseStatus) -> str:
     """Describe what the operator is asked to sign, in lines."""
     if not status.schedule_id:
-        return f'no approved schedule yet ({status.message})'
+        return (status.message if status.message.startswith('no approved schedule')
+                else f'no approved schedule yet ({status.message})')
     cost = 'n/a' if math.isnan(status.cost) else f'{status.cost:.3f}'
     signed = ', '.join(f'{t} by {o}' for t, o in zip(status.signed_teams,
                                                      status.signed_operators)) or 'nobody yet'
-    return '\n'.join([
+    approved_at = datetime.fromtimestamp(status.approved_at.sec, timezone.utc)
+    lines = [
         f'approved schedule {status.schedule_id} ({status.method}): J = {cost}, '
         f'{status.n_blocks} activity blocks',
         f'  content sha256 {status.content_sha256}',
+        f'  approved by {status.approver_id} (signature verified by the release node; '
+        f'sequence {status.approval_sequence}, {approved_at:%Y-%m-%dT%H:%M:%SZ})',
+        f'  approved for blackout revision {status.blackout_revision}, constraint revision '
+        f'{status.constraint_revision} ({status.constraint_sha256[:12]}); in force: blackout '
+        f'revision {status.blackout_revision_in_force or "?"}, constraint revision '
+        f'{status.constraint_revision_in_force or "?"}'
+        + (' -- STALE: sign-offs are refused' if status.stale else ''),
         f'  changes: {status.plan_changes or "none reported (a first plan)"}',
         f'  signed: {signed}; needs {", ".join(status.required_teams)}',
-        f'  {status.message}'])
+        f'  {status.message}']
+    return '\n'.join(lines)
 
 
 def make_signoff(operator: str, team: str, key: bytes, schedule_id: str,
@@ -77,7 +93,9 @@ def make_signoff(operator: str, team: str, key: bytes, schedule_id: str,
 def main(argv=None) -> int:
     argv = rclpy.utilities.remove_ros_args(argv if argv is not None else sys.argv)[1:]
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--keys', required=True, help='operator key file (YAML, mode 0600)')
+    parser.add_argument('--keys', default=DEFAULT_KEYS,
+                        help=f'operator key file (YAML, mode 0600; default {DEFAULT_KEYS}, '
+                        'where keygen writes it)')
     parser.add_argument('--operator', required=True, help='operator id (names the key)')
     parser.add_argument('--team', required=True, help='the team signed for (mission_ops, '
                         'science_ops)')
@@ -91,7 +109,9 @@ def main(argv=None) -> int:
     try:
         key = load_keys(options.keys).get(options.operator)
     except AuthError as exc:
-        print(f'signoff: {exc}', file=sys.stderr)
+        default = ' (the default: give --keys, or create it with keygen)' \
+            if options.keys == DEFAULT_KEYS else ''
+        print(f'signoff: {exc}{default}', file=sys.stderr)
         return EXIT_USAGE
     if key is None:
         print(f'signoff: no key for operator {options.operator!r} in {options.keys}',
