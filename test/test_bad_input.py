@@ -20,6 +20,7 @@ No traceback, nothing signed or sent for a bad update, nothing lost or overwritt
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -233,3 +234,28 @@ def test_the_operator_commands_take_keygens_key_file_by_default(tmp_path):
                        '--team', 'mission_ops', '--timeout', '1')
     assert refused.returncode == 2, refused.stderr
     assert f"no key for operator 'bob' in {operator_keygen.DEFAULT_KEYS}" in refused.stderr
+
+
+def test_the_operators_consent_to_change_the_frozen_window_is_signed_with_the_update(keys,
+                                                                                      capsys):
+    """--change-frozen goes into the update, and the signature covers it: no one can add it."""
+    from carruthers_ros.interfaces.auth import AuthError, UpdateVerifier
+    args = ('--keys', keys, '--operator', 'alice', '--sign-only', '--base-revision', '1',
+            '--shift', 'w', '3600')
+    code, out, _, _ = _update(capsys, *args)
+    assert code == 0 and yaml.safe_load(out)['change_frozen'] is False
+    code, out, _, _ = _update(capsys, *args, '--change-frozen')
+    signed = yaml.safe_load(out)
+    assert code == 0 and signed['change_frozen'] is True
+    stamp = signed['header']['stamp']['sec']
+    UpdateVerifier(load_keys(keys)).verify(signed, now=stamp)
+    signed['change_frozen'] = False
+    signed['sequence'] += 1
+    with pytest.raises(AuthError, match='forged'):
+        UpdateVerifier(load_keys(keys)).verify(signed, now=stamp)
+    forged = make_update(operator_id='alice', key=load_keys(keys)['alice'], base_revision=1,
+                         update_id='u', shift=[('w', 3600)])
+    forged.change_frozen = True
+    from carruthers_ros.interfaces.msg_json import message_to_dict
+    with pytest.raises(AuthError, match='forged'):
+        UpdateVerifier(load_keys(keys)).verify(message_to_dict(forged), now=time.time())

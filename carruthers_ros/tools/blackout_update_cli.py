@@ -25,7 +25,9 @@ force and the horizon and planning grid of the constraint set, as the constraint
 check it. With `--sign-only --base-revision` (no DDS) the check is of what is known offline:
 the arguments and the scenario configuration's planning grid. By
 default it sends the update as a goal of the scheduler's Replan action and prints the
-planning status as it comes; Ctrl-C cancels the goal (and the cycle; the update stays
+planning status as it comes (with each block changed inside the frozen window and any planner
+fallback named in the result); `--change-frozen` gives the operator's consent to move or
+add blocks inside the frozen window. Ctrl-C cancels the goal (and the cycle; the update stays
 applied). `--apply-only` uses the ApplyBlackoutUpdate service instead and returns once
 the update is judged. `--sign-only` prints the signed update as YAML, for `ros2 topic pub`,
 `ros2 service call` or `ros2 action send_goal` (`--for`), and touches no DDS when
@@ -201,6 +203,10 @@ def main(argv=None) -> int:
     parser.add_argument('--add', nargs=4, action='append', default=[],
                         metavar=('WINDOW_ID', 'START_UTC', 'DURATION_S', 'REASON'))
     parser.add_argument('--reason', default='', help='why (recorded in the audit trail)')
+    parser.add_argument('--change-frozen', action='store_true',
+                        help='consent that the replan may move or add blocks inside the frozen '
+                             '(uplinked) window, which then needs a new uplink; without it a '
+                             'replan only removes there what the new blackouts rule out')
     parser.add_argument('--base-revision', type=int, default=None,
                         help='revision the update is made against (default: the current one)')
     parser.add_argument('--unsigned', action='store_true',
@@ -244,7 +250,8 @@ def main(argv=None) -> int:
             return EXIT_USAGE
         key = keys[options.operator]
     change = dict(base_revision=options.base_revision, add=add, remove=remove,
-                  shift=shift, reason=options.reason, update_id=options.update_id)
+                  shift=shift, reason=options.reason, update_id=options.update_id,
+                  change_frozen=options.change_frozen)
 
     if options.sign_only and options.base_revision is not None:
         # No node, no DDS: an update signed on one machine, published from another.
@@ -336,6 +343,12 @@ def _replan(client: OperatorClient, update, timeout: float, connect_timeout: flo
         print(f'REJECTED {update.update_id}: {result.reason} (revision stays '
               f'{result.revision})')
         return EXIT_REJECTED
+    # What the replan changed inside the frozen window, and any planner fallback: an operator
+    # must see these before the plan goes up, whatever the verdict.
+    for change in result.frozen_changes:
+        print(f'  frozen window: {change}')
+    if result.fallback:
+        print(f'  fallback: {result.fallback}')
     if end == 'succeeded' and result.approved:
         print(f'approved {update.update_id}: blackout revision {result.revision}, schedule '
               f'{result.schedule_id}, J = {result.cost:.3f}, {result.n_blocks} blocks')

@@ -318,12 +318,17 @@ class OperatorClient:
 
 def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, update_id: str,
                 add: Sequence[Blackout] = (), remove: Sequence[str] = (),
-                shift: Sequence[Tuple[str, int]] = (), reason: str = '') -> BlackoutUpdate:
-    """Make a BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None)."""
+                shift: Sequence[Tuple[str, int]] = (), reason: str = '',
+                change_frozen: bool = False) -> BlackoutUpdate:
+    """Make a BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None).
+
+    `change_frozen` is the operator's consent that the replan may move or add blocks inside
+    the frozen (uplinked) window; without it, only what the new blackouts rule out goes.
+    """
     msg = BlackoutUpdate(update_id=update_id, base_revision=int(base_revision), add=list(add),
                          remove=list(remove), shift_ids=[s[0] for s in shift],
                          shift_by_s=[int(s[1]) for s in shift], operator_id=operator_id,
-                         reason=reason)
+                         reason=reason, change_frozen=bool(change_frozen))
     now = time.time_ns()
     msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
     # Microseconds since the epoch: strictly increasing across restarts of the tool.
