@@ -16,10 +16,17 @@
 The node hands a request to a PlanningWorker; the worker's process runs
 `planning_cycle.run_planning_cycle` and sends back progress and the result. Cancelling
 a cycle terminates the process, so a newer blackout revision never waits for an old one.
+
+No process of a cycle outlives the node: the child and every process it forks (the
+rollout's pool, the training's environment workers) ask the kernel for SIGKILL when their
+parent dies (`die_with_parent`), so even a SIGKILLed node leaves nothing computing; and
+cancelling signals the child's whole process group.
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import multiprocessing as mp
 import os
 import queue
@@ -30,7 +37,57 @@ from typing import List, Optional
 from carruthers_ros.cycle.request import CycleRequest
 
 
-def _child(request: CycleRequest, out: 'mp.Queue') -> None:
+_PR_SET_PDEATHSIG = 1            # linux/prctl.h
+_forking_pid = [0]               # set just before a fork: the pid of the forked child's parent
+
+
+@functools.lru_cache(maxsize=None)
+def _prctl():
+    """libc's prctl, looked up once: a forked child finds it in the cache, loads no library."""
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+def die_with_parent(parent_pid: int) -> bool:
+    """Have the kernel SIGKILL this process when its parent dies; exit now if it already has.
+
+    Linux's PR_SET_PDEATHSIG, through libc: it fires when the thread that started this process
+    ends, so start a worker from a thread that lives as long as its process (the node's
+    executor threads, a cycle's main thread). A parent that died before the request was made
+    left this process orphaned already (its parent is no longer ``parent_pid``): it exits.
+
+    :return: True if the request was made, False where prctl is not available (not Linux).
+    """
+    prctl = _prctl()
+    if prctl is None or prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0:
+        return False
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    return True
+
+
+def _before_fork() -> None:
+    _forking_pid[0] = os.getpid()
+
+
+def _after_fork_in_child() -> None:
+    die_with_parent(_forking_pid[0])
+
+
+def die_with_parents(parent_pid: int) -> None:
+    """This process dies with its parent, and every process it forks from now on with its own.
+
+    The fork hooks are inherited by the forks, so a rollout pool's workers die with the
+    cycle's process, and that with the node.
+    """
+    die_with_parent(parent_pid)
+    os.register_at_fork(before=_before_fork, after_in_child=_after_fork_in_child)
+
+
+def _child(request: CycleRequest, out: 'mp.Queue', parent_pid: int) -> None:
+    die_with_parents(parent_pid)              # no planning process outlives the node
     # Its own process group, so cancelling the cycle stops the training workers and the
     # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
     # parent still treats it as its daemon child: cancelled with the node, see cancel()).
@@ -69,7 +126,8 @@ class PlanningWorker:
         self.cancel()
         self.request = request
         self._queue = self._ctx.Queue()
-        self._process = self._ctx.Process(target=_child, args=(request, self._queue),
+        self._process = self._ctx.Process(target=_child,
+                                          args=(request, self._queue, os.getpid()),
                                           name=f'planning-cycle-{request.cycle}',
                                           daemon=True)
         self._process.start()

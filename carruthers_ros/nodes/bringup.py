@@ -18,8 +18,12 @@ the audit recorder (every planning cycle to MCAP under out/audit/, docs/audit.md
 
     ros2 run carruthers_ros bringup [--ros-args --params-file my_nodes.yaml]
 
-Parameters come from config/nodes.yaml unless a params file is given. For a real
-ROS 2 install, launch/carruthers_launch.py starts the same nodes as processes.
+Parameters come from config/nodes.yaml, overlaid by the params files and ``-p`` rules given
+(in command-line order, the later wins parameter by parameter), as the launch file layers
+them. The
+scheduler, a lifecycle node, is configured and activated in the process unless
+``-p scheduler_node:autostart:=false``. For a real ROS 2 install,
+launch/carruthers_launch.py starts the same nodes as processes.
 """
 
 import sys
@@ -33,12 +37,18 @@ from carruthers_ros.nodes.validator_node import ValidatorNode
 
 
 def node_args(argv):
-    """Return argv with the default parameters file unless the caller passed one."""
+    """Return argv with the default parameters file ahead of every parameter the caller gave.
+
+    rcl applies params files and ``-p`` rules in command-line order, so the defaults go
+    right after the first ``--ros-args``: a caller's file overlays them, it does not replace
+    them.
+    """
     argv = list(argv)
-    if '--params-file' not in argv:
-        extra = ['--params-file', str(find_data_file('config/nodes.yaml'))]
-        argv += extra if '--ros-args' in argv else ['--ros-args'] + extra
-    return argv
+    defaults = ['--params-file', str(find_data_file('config/nodes.yaml'))]
+    if '--ros-args' not in argv:
+        return argv + ['--ros-args'] + defaults
+    at = argv.index('--ros-args') + 1
+    return argv[:at] + defaults + argv[at:]
 
 
 def main(args=None):

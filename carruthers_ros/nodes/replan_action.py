@@ -101,8 +101,15 @@ class ReplanServer:
                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
                                    cancel_callback=lambda goal: CancelResponse.ACCEPT,
                                    callback_group=group)
+        self._stopped = ''                    # why goals must end now ('' while serving)
+        self._following = 0                   # goals in follow(), under ledger.cond
 
-    def destroy(self) -> None:
+    def destroy(self, why: str = 'the scheduler shut down') -> None:
+        """End every goal in flight (aborted, with `why`), then the server."""
+        with self.ledger.cond:
+            self._stopped = why
+            self.ledger.cond.notify_all()
+            self.ledger.cond.wait_for(lambda: self._following == 0, timeout=5.0)
         self.server.destroy()
 
     def apply(self, update) -> Tuple[bool, str, int]:
@@ -129,7 +136,14 @@ class ReplanServer:
             return result
         self.node.get_logger().info(f'replan goal {update.update_id!r}: revision {revision}, '
                                     'following its planning cycle')
-        return self.follow(goal_handle, revision, result)
+        with self.ledger.cond:
+            self._following += 1
+        try:
+            return self.follow(goal_handle, revision, result)
+        finally:
+            with self.ledger.cond:
+                self._following -= 1
+                self.ledger.cond.notify_all()
 
     def follow(self, goal_handle, revision: int, result: Replan.Result) -> Replan.Result:
         """Feedback from the cycle that plans `revision`, until its approval decision."""
@@ -137,6 +151,7 @@ class ReplanServer:
         while True:
             with ledger.cond:
                 ledger.cond.wait(0.2)
+                stopped = self._stopped
                 cycle = ledger.cycle_for(revision)
                 fresh = [s for s in ledger.statuses[seen:]
                          if cycle is not None and s.planning_cycle_id >= cycle]
@@ -146,6 +161,16 @@ class ReplanServer:
                 # A newer revision superseded this cycle: the next cycle holds this change.
                 superseded = (outcome is not None and outcome.event == 'cancelled'
                               and 'superseded' in outcome.message)
+            if stopped:
+                result.planning_cycle_id = cycle or 0
+                result.outcome = (f'{stopped} before blackout revision {revision} was planned: '
+                                  'the update stays applied, and is planned when the '
+                                  'scheduler runs again')
+                try:
+                    goal_handle.abort()
+                except Exception:      # the context is down already (SIGINT): no one hears it
+                    pass
+                return result
             for status in fresh:
                 goal_handle.publish_feedback(Replan.Feedback(status=status))
             if goal_handle.is_cancel_requested:

@@ -13,6 +13,12 @@
 # limitations under the License.
 """The scheduler: a planning cycle for every new constraint set or blackout revision.
 
+A managed (lifecycle) node. configure reads the policies the DRL planner starts from and
+subscribes to the inputs (the constraint set, which carries the scenario, and the blackouts);
+activate starts planning; deactivate stops it, cancelling the cycle in flight; cleanup and
+shutdown take down what configure made. With ``autostart`` (the default) it configures and
+activates itself at start; ``ros2 lifecycle get /scheduler_node`` reports its state.
+
 A cycle (training or loading a policy, Monte Carlo rollout, or the heuristic
 planners; then the validator's check) runs in a child process, so the node keeps
 answering; PlanningStatus (latched) reports its phase and progress. A newer revision
@@ -29,7 +35,7 @@ from dataclasses import fields, replace
 from typing import Optional
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import yaml
 
@@ -40,6 +46,7 @@ from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.nodes.replan_action import CycleLedger, ReplanServer
+from carruthers_ros.cycle.policy_check import load_policies
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
@@ -50,11 +57,14 @@ from carruthers_ros.model.digests import sha256_file, sha256_text
 from carruthers_ros.model.paths import find_data_file
 
 
-class SchedulerNode(Node):
-    """Plans against the latest constraint set and blackout revision."""
+class SchedulerNode(LifecycleNode):
+    """Plans against the latest constraint set and blackout revision, while active."""
 
     def __init__(self, **kwargs):
         super().__init__('scheduler_node', **kwargs)
+        self.autostart = self.declare_parameter('autostart', True, read_only(
+            'configure and activate at start (false: stay unconfigured until `ros2 lifecycle '
+            'set` or a launch file\'s LifecycleNode drives it)')).value
         self.settings = self.declare_planner_settings().check()   # ValueError: a bad value
         self.policy_dir = self.declare_parameter('policy_dir', 'out/drl', ParameterDescriptor(
             description='drl: where warm-started policies are written, one folder per cycle '
@@ -95,24 +105,20 @@ class SchedulerNode(Node):
         # The audit trail's record of each cycle (PlanningCycle, at its start and end).
         self.run_id = _run_id()
         self.running_inputs: Optional[tuple] = None  # (constraint set, blackout set) in flight
-        self.cycle_publisher = self.create_publisher(PlanningCycle, PLANNING_CYCLE, EVENTS)
-        self.candidate_publisher = self.create_publisher(Schedule, CANDIDATE_SCHEDULE, LATCHED)
-        # Latched: a display (or `ros2 topic echo --once`) that joins while idle gets the state.
-        self.status_publisher = self.create_publisher(PlanningStatus, PLANNING_STATUS, STATE)
         # What the replan action's goals follow: cycles, their ends, and the approver's word.
         self.ledger = CycleLedger()
         self.held_revision = 0                      # a cancelled goal's revision stays unplanned
-        self.create_subscription(ApprovalDecision, APPROVAL_DECISION, self.ledger.decided,
-                                 EVENTS)
-        self.replan_server = ReplanServer(self, self.ledger, self.decision_timeout_s)
-        self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints, LATCHED)
-        self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED)
-        self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)
-        # Polling runs on the steady clock: with use_sim_time the node's own clock is mission
-        # time, which stands still until /clock says otherwise.
-        self.timer = self.create_timer(0.2, self.poll,
-                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.status('idle', 0.0, 'waiting for the constraint set and the blackout set', 0, 0)
+        # Made by on_configure, taken down by on_cleanup / on_shutdown.
+        self.cycle_publisher = None
+        self.candidate_publisher = None
+        self.status_publisher = None
+        self.replan_server: Optional[ReplanServer] = None
+        self.timer = None
+        self.inputs: list = []                      # the subscriptions
+        self.policies: tuple = ()                   # what the drl planner may start from
+        self.configured = False                     # inactive or active
+        self.active = False
+        self.transition_error = ''                  # why the last transition failed
 
     def declare_planner_settings(self) -> PlannerSettings:
         """Declare the planner parameters and read them into the settings every cycle gets."""
@@ -172,6 +178,14 @@ class SchedulerNode(Node):
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """Check a `ros2 param set`; apply it from the next planning cycle, or refuse it."""
+        if self.configured and any(p.name == 'use_sim_time' for p in params):
+            # Mission time decides what is frozen and stamps every status and schedule: a
+            # clock switched under a cycle would stamp its results 0 (no /clock yet).
+            return SetParametersResult(successful=False, reason=(
+                'use_sim_time is fixed while the scheduler is configured'
+                + (f' (planning cycle {self.running[0]} runs)' if self.running else '')
+                + ': deactivate and clean it up (ros2 lifecycle set /scheduler_node cleanup), '
+                'set it, then configure again'))
         names = {f.name for f in fields(PlannerSettings)}
         changes = {p.name: p.value for p in params if p.name in names}
         try:
@@ -341,6 +355,8 @@ class SchedulerNode(Node):
                     cycle, revision, result['cost'] if result['feasible'] else float('nan'))
 
     def status(self, phase, progress, message, cycle, revision, best_cost=float('nan')):
+        if self.status_publisher is None:
+            return                                  # not configured: no one to tell
         msg = PlanningStatus(planning_cycle_id=int(cycle), blackout_revision=int(revision),
                              phase=phase, progress=float(progress), message=message,
                              best_cost=float(best_cost))
@@ -351,7 +367,7 @@ class SchedulerNode(Node):
 
     def record(self, event, cycle, result=None, message=''):
         """Publish the cycle's PlanningCycle record: inputs and settings, and the results."""
-        if self.running_inputs is None:
+        if self.running_inputs is None or self.cycle_publisher is None:
             return
         cs, bs = self.running_inputs
         if event == PlanningCycle.EVENT_STARTED:
@@ -398,10 +414,140 @@ class SchedulerNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.cycle_publisher.publish(msg)
 
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Read the policies, make the publishers, subscribe to the inputs and serve Replan.
+
+        The latched constraint set (the scenario) and blackout set arrive while inactive and
+        wait for activation.
+
+        :return: SUCCESS leads to "inactive"; FAILURE (a policy that cannot be read, reason
+            in the log and `transition_error`) back to "unconfigured".
+        """
+        try:
+            self.policies = load_policies(self.settings)
+        except ValueError as exc:
+            return self._transition_failed('configure', exc)
+        for policy in self.policies:
+            self.get_logger().info(f'drl policy: {policy.describe()}')
+        self.cycle_publisher = self.create_lifecycle_publisher(PlanningCycle, PLANNING_CYCLE,
+                                                               EVENTS)
+        self.candidate_publisher = self.create_lifecycle_publisher(
+            Schedule, CANDIDATE_SCHEDULE, LATCHED)
+        # Latched: a display (or `ros2 topic echo --once`) that joins while idle gets the state.
+        self.status_publisher = self.create_lifecycle_publisher(PlanningStatus,
+                                                                PLANNING_STATUS, STATE)
+        self.inputs = [
+            self.create_subscription(ApprovalDecision, APPROVAL_DECISION, self.ledger.decided,
+                                     EVENTS),
+            self.create_subscription(ConstraintSet, CONSTRAINT_SET, self.on_constraints,
+                                     LATCHED),
+            self.create_subscription(BlackoutSet, BLACKOUT_SET, self.on_blackouts, LATCHED),
+            self.create_subscription(Schedule, APPROVED_SCHEDULE, self.on_approved, LATCHED)]
+        self.replan_server = ReplanServer(self, self.ledger, self.decision_timeout_s)
+        # Polling runs on the steady clock: with use_sim_time the node's own clock is mission
+        # time, which stands still until /clock says otherwise. Activation starts it.
+        self.timer = self.create_timer(0.2, self.poll,
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.timer.cancel()
+        self.configured = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start planning: the publishers go live and the inputs in hand are planned.
+
+        :return: SUCCESS leads to "active".
+        """
+        result = super().on_activate(state)           # enables the lifecycle publishers
+        self.active = True
+        self._started = time.monotonic()              # discovery settles from here
+        self._subscribers = (-1, self._started)
+        # Inputs that arrived while inactive, or a cycle deactivation cancelled, left
+        # pending_since set: poll() plans them now.
+        if self.constraint_set is None or self.blackout_set is None:
+            self.status('idle', 0.0, 'waiting for the constraint set and the blackout set',
+                        self.cycle, 0)
+        else:
+            self.status('idle', 0.0, 'active', self.cycle, self.blackout_set.revision)
+        self.timer.reset()
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop planning: cancel the cycle in flight (activation plans its inputs again).
+
+        :return: SUCCESS leads to "inactive".
+        """
+        self.timer.cancel()
+        self.active = False
+        self._stop_planning('the scheduler was deactivated')
+        self.status('idle', 0.0, 'inactive: not planning (ros2 lifecycle set /scheduler_node '
+                    'activate)', self.cycle,
+                    self.blackout_set.revision if self.blackout_set else 0)
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Take down what configure made, and forget the inputs.
+
+        :return: SUCCESS leads to "unconfigured".
+        """
+        self._tidy('the scheduler was cleaned up')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop planning and take everything down, from whichever state.
+
+        :return: SUCCESS leads to "finalized".
+        """
+        self.active = False
+        self._tidy('the scheduler shut down')
+        return TransitionCallbackReturn.SUCCESS
+
+    def _transition_failed(self, transition: str, exc: Exception) -> TransitionCallbackReturn:
+        self.transition_error = str(exc)
+        self.get_logger().error(f'{transition} failed: {exc}')
+        return TransitionCallbackReturn.FAILURE
+
+    def _stop_planning(self, why: str) -> None:
+        """Cancel the cycle in flight, if any (its inputs are planned again on activation)."""
+        if self.worker.cancel() and self.running:
+            self.status('cancelled', 0.0, why, *self.running)
+            self.record(PlanningCycle.EVENT_CANCELLED, self.running[0], message=why)
+            self.running = None
+            self.pending_since = time.monotonic()
+
+    def _tidy(self, why: str) -> None:
+        """Cancel the cycle and end the goals in flight; destroy what configure made."""
+        if self.timer is not None:
+            self.timer.cancel()
+        self._stop_planning(why)
+        if self.replan_server is not None:
+            self.replan_server.destroy(why)
+            self.destroy_client(self.replan_server.apply_client)
+            self.replan_server = None
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        for subscription in self.inputs:
+            self.destroy_subscription(subscription)
+        for publisher in (self.cycle_publisher, self.candidate_publisher,
+                          self.status_publisher):
+            if publisher is not None:
+                self.destroy_lifecycle_publisher(publisher)
+        self.timer, self.inputs = None, []
+        self.cycle_publisher = self.candidate_publisher = self.status_publisher = None
+        self.constraint_set = self.blackout_set = None
+        self.pending_since = None
+        self.configured = False
+
     def destroy_node(self):
-        # No orphaned planning process after shutdown.
+        # No orphaned planning process, and no goal left waiting, after shutdown. With the
+        # context already down (SIGINT) no transition can be announced: tidy directly.
+        if self.configured and self.context.ok():
+            try:
+                self.trigger_shutdown()
+            except Exception as exc:      # RCLError: the context went down meanwhile
+                self.get_logger().warning(f'shutdown transition failed ({exc}); tidying up')
         self.worker.cancel()
-        self.replan_server.destroy()
+        if self.configured:
+            self._tidy('the scheduler shut down')
         return super().destroy_node()
 
 
