@@ -28,6 +28,8 @@ constraint_input_node:
 
 scheduler_node:
   ros__parameters:
+    autostart: true              # a lifecycle node: configure and activate at start (the launch
+                                 # file sets false and drives the transitions itself)
     planner: drl                 # drl: MaskablePPO policy + Monte Carlo rollout; heuristic
     heuristic: d_optimal         # the heuristic: a planner option, and drl's fallback
     variants: 2

@@ -15,10 +15,13 @@
 and its params layering starts a node set that plans (the installed executables)."""
 
 import ast
+import importlib.util
 import os
 import pathlib
 import signal
 import subprocess
+import sys
+import types
 
 import pytest
 import yaml
@@ -54,10 +57,91 @@ def test_bringup_hosts_the_same_nodes():
             assert f"ValidatorNode('{name}')" in source
 
 
-def test_launch_file_layers_an_overrides_file_on_the_installed_defaults():
-    source = (ROOT / 'launch' / 'carruthers_launch.py').read_text()
-    assert "DeclareLaunchArgument('overrides_file'" in source
-    assert 'parameters=[params, overrides]' in source          # later files win
+def load_launch_file(monkeypatch):
+    """Import the launch file against stand-ins for launch and launch_ros (not installed here).
+
+    Each stand-in action keeps what it was given, so a test reads the description back.
+    """
+    class Action:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+
+    class LaunchConfiguration(Action):
+        def perform(self, context):
+            return context.launch_configurations.get(self.args[0], '')
+
+    def actions(*names):
+        return {n: type(n, (Action,), {}) for n in names}
+    modules = {
+        'launch': {'LaunchDescription': Action},
+        'launch.actions': actions('DeclareLaunchArgument', 'EmitEvent', 'OpaqueFunction',
+                                  'RegisterEventHandler', 'SetEnvironmentVariable'),
+        'launch.event_handlers': actions('OnProcessStart'),
+        'launch.events': {'matches_action': lambda action: ('matches', action)},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
+        'launch_ros': {}, 'launch_ros.actions': actions('LifecycleNode', 'Node'),
+        'launch_ros.event_handlers': actions('OnStateTransition'),
+        'launch_ros.events': {}, 'launch_ros.events.lifecycle': actions('ChangeState'),
+    }
+    for name, attributes in modules.items():
+        module = types.ModuleType(name)
+        module.__dict__.update(attributes)
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location('carruthers_launch',
+                                                  ROOT / 'launch' / 'carruthers_launch.py')
+    launch_file = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(launch_file)
+    return launch_file
+
+
+def launched(monkeypatch, **arguments):
+    """The launch file's actions for these launch arguments, and the module."""
+    launch_file = load_launch_file(monkeypatch)
+    description = launch_file.generate_launch_description()
+    opaque = next(a for a in description.args[0] if type(a).__name__ == 'OpaqueFunction')
+    context = types.SimpleNamespace(launch_configurations=arguments)
+    return opaque.kwargs['function'](context, **opaque.kwargs['kwargs']), launch_file
+
+
+@pytest.mark.parametrize('arguments, overlays', [
+    ({}, []),
+    ({'params_file': 'one.yaml'}, ['one.yaml']),
+    ({'overrides_file': 'demo.yaml'}, ['demo.yaml']),
+    ({'params_file': 'one.yaml', 'overrides_file': 'two.yaml'}, ['one.yaml', 'two.yaml']),
+])
+def test_params_file_overlays_the_installed_defaults(monkeypatch, arguments, overlays):
+    actions, launch_file = launched(monkeypatch, **arguments)
+    nodes = [a for a in actions if type(a).__name__ in ('Node', 'LifecycleNode')]
+    assert [n.kwargs['name'] for n in nodes] == [name for _, name in launch_file.NODES]
+    for node in nodes:
+        files = [p for p in node.kwargs['parameters'] if isinstance(p, str)]
+        # The defaults first, then each file given: later files win, so given ones count.
+        assert files[0].endswith(os.path.join('config', 'nodes.yaml')), files
+        assert files[1:] == overlays, (node.kwargs['name'], files)
+
+
+def test_the_launch_drives_the_scheduler_to_active_as_a_lifecycle_node(monkeypatch):
+    actions, _ = launched(monkeypatch)
+    scheduler = next(a for a in actions if a.kwargs.get('name') == 'scheduler_node')
+    assert type(scheduler).__name__ == 'LifecycleNode' and scheduler.kwargs['namespace'] == ''
+    assert {'autostart': False} in scheduler.kwargs['parameters']     # the launch drives it
+    handlers = [a.args[0] for a in actions if type(a).__name__ == 'RegisterEventHandler']
+    on_start = next(h for h in handlers if type(h).__name__ == 'OnProcessStart')
+    assert on_start.kwargs['target_action'] is scheduler
+    configure = on_start.kwargs['on_start'][0].kwargs['event'].kwargs
+    assert configure['transition_id'] == 1                        # TRANSITION_CONFIGURE
+    assert configure['lifecycle_node_matcher'] == ('matches', scheduler)
+    configured = next(h for h in handlers if type(h).__name__ == 'OnStateTransition')
+    assert configured.kwargs['target_lifecycle_node'] is scheduler
+    assert (configured.kwargs['start_state'], configured.kwargs['goal_state']) == (
+        'configuring', 'inactive')                   # not after a deliberate deactivate
+    activate = configured.kwargs['entities'][0].kwargs['event'].kwargs
+    assert activate['transition_id'] == 3                         # TRANSITION_ACTIVATE
+    others = [a for a in actions if type(a).__name__ == 'Node']
+    assert len(others) == 5 and all('autostart' not in str(n.kwargs) for n in others)
+
+
+def test_the_demo_overlay_is_a_partial_file_of_known_parameters():
     demo = yaml.safe_load((ROOT / 'config' / 'demo_nodes.yaml').read_text())
     params = yaml.safe_load((ROOT / 'config' / 'nodes.yaml').read_text())
     for node, values in demo.items():                          # an overlay, not a full set

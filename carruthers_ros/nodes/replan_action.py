@@ -161,6 +161,14 @@ class ReplanServer:
                 # A newer revision superseded this cycle: the next cycle holds this change.
                 superseded = (outcome is not None and outcome.event == 'cancelled'
                               and 'superseded' in outcome.message)
+            for status in fresh:
+                try:
+                    goal_handle.publish_feedback(Replan.Feedback(status=status))
+                except Exception:
+                    if self.node.context.ok():
+                        raise
+                    stopped = stopped or 'the node set shut down'   # SIGINT took the context
+                    break
             if stopped:
                 result.planning_cycle_id = cycle or 0
                 result.outcome = (f'{stopped} before blackout revision {revision} was planned: '
@@ -171,8 +179,6 @@ class ReplanServer:
                 except Exception:      # the context is down already (SIGINT): no one hears it
                     pass
                 return result
-            for status in fresh:
-                goal_handle.publish_feedback(Replan.Feedback(status=status))
             if goal_handle.is_cancel_requested:
                 self.node.hold(revision)
                 result.planning_cycle_id = cycle or 0

@@ -518,11 +518,11 @@ class SchedulerNode(LifecycleNode):
         """Cancel the cycle and end the goals in flight; destroy what configure made."""
         if self.timer is not None:
             self.timer.cancel()
-        self._stop_planning(why)
-        if self.replan_server is not None:
+        if self.replan_server is not None:          # first: no goal hears of what follows
             self.replan_server.destroy(why)
             self.destroy_client(self.replan_server.apply_client)
             self.replan_server = None
+        self._stop_planning(why)
         if self.timer is not None:
             self.destroy_timer(self.timer)
         for subscription in self.inputs:
