@@ -43,7 +43,8 @@ def test_the_defaults_come_before_every_parameter_the_caller_gives():
 def test_a_partial_params_file_overlays_the_defaults(tmp_path, ros_env):
     from rcl_interfaces.srv import GetParameters
     from carruthers_ros.interfaces.auth import new_key, write_key_file
-    keys = write_key_file(tmp_path / 'keys.yaml', {'a': new_key()})
+    keys = write_key_file(tmp_path / 'keys.yaml', {'a': new_key(), 'b': new_key()},
+                          {'mission_ops': ['a'], 'science_ops': ['b']})
     one = tmp_path / 'one.yaml'
     one.write_text(yaml.safe_dump({
         'scheduler_node': {'ros__parameters': {'seed': 7, 'autostart': False}},

@@ -152,13 +152,14 @@ def test_deactivate_cancels_the_cycle_and_activate_plans_again(nodes):
 def test_cleanup_and_configure_again_then_use_sim_time_may_change(nodes):
     client = nodes[0]
     assert change(client, Transition.TRANSITION_DEACTIVATE)
+    last = max(s.planning_cycle_id for s in client.statuses)
     assert change(client, Transition.TRANSITION_CLEANUP)
     assert state_of(client).label == 'unconfigured'
     assert set_use_sim_time(client, False).successful           # not configured: allowed
     assert change(client, Transition.TRANSITION_CONFIGURE)
     assert change(client, Transition.TRANSITION_ACTIVATE)
     assert state_of(client).label == 'active'
-    running_cycle(client, after=max(s.planning_cycle_id for s in client.statuses))
+    running_cycle(client, after=last)          # the inputs arrive again, and are planned
 
 
 def test_autostart_false_waits_unconfigured_for_its_transitions(nodes):

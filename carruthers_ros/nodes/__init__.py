@@ -33,7 +33,7 @@ def read_only(description: str = ''):
     return ParameterDescriptor(description=description, read_only=True)
 
 
-def shutdown_or_raise(name: str, exc: BaseException) -> None:
+def shutdown_or_raise(name: str, exc: BaseException, during: str = 'a callback ran') -> None:
     """In a node's main(): an exception after SIGINT shut the context down is the shutdown.
 
     rclpy's SIGINT handler shuts the context down under whatever callback is in flight, and
@@ -43,7 +43,7 @@ def shutdown_or_raise(name: str, exc: BaseException) -> None:
     import rclpy
     if rclpy.ok():
         raise exc
-    print(f'{name}: shut down while a callback ran ({exc})', file=sys.stderr, flush=True)
+    print(f'{name}: shut down while {during} ({exc})', file=sys.stderr, flush=True)
 
 
 def start_managed(node) -> None:
@@ -130,6 +130,9 @@ def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads
     finally:
         executor.shutdown()
         for node in reversed(nodes):
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception as exc:        # after SIGINT: the others still go down
+                shutdown_or_raise(name, exc, f'{type(node).__name__} was being destroyed')
         rclpy.try_shutdown()
         leave_no_callback_behind(name, executor)

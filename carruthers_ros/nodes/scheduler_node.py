@@ -117,7 +117,6 @@ class SchedulerNode(LifecycleNode):
         self.inputs: list = []                      # the subscriptions
         self.policies: tuple = ()                   # what the drl planner may start from
         self.configured = False                     # inactive or active
-        self.active = False
         self.transition_error = ''                  # why the last transition failed
 
     def declare_planner_settings(self) -> PlannerSettings:
@@ -458,7 +457,6 @@ class SchedulerNode(LifecycleNode):
         :return: SUCCESS leads to "active".
         """
         result = super().on_activate(state)           # enables the lifecycle publishers
-        self.active = True
         self._started = time.monotonic()              # discovery settles from here
         self._subscribers = (-1, self._started)
         # Inputs that arrived while inactive, or a cycle deactivation cancelled, left
@@ -477,7 +475,6 @@ class SchedulerNode(LifecycleNode):
         :return: SUCCESS leads to "inactive".
         """
         self.timer.cancel()
-        self.active = False
         self._stop_planning('the scheduler was deactivated')
         self.status('idle', 0.0, 'inactive: not planning (ros2 lifecycle set /scheduler_node '
                     'activate)', self.cycle,
@@ -497,7 +494,6 @@ class SchedulerNode(LifecycleNode):
 
         :return: SUCCESS leads to "finalized".
         """
-        self.active = False
         self._tidy('the scheduler shut down')
         return TransitionCallbackReturn.SUCCESS
 
@@ -539,7 +535,8 @@ class SchedulerNode(LifecycleNode):
 
     def destroy_node(self):
         # No orphaned planning process, and no goal left waiting, after shutdown. With the
-        # context already down (SIGINT) no transition can be announced: tidy directly.
+        # context already down (SIGINT) no transition can be announced: tidy directly, the
+        # cycle cancelled first, as nothing can be published about it any more.
         if self.configured and self.context.ok():
             try:
                 self.trigger_shutdown()
