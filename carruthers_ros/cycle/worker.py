@@ -43,7 +43,7 @@ _forking_pid = [0]               # set just before a fork: the pid of the forked
 
 @functools.lru_cache(maxsize=None)
 def _prctl():
-    """libc's prctl, looked up once: a forked child finds it in the cache, loads no library."""
+    """Return libc's prctl, looked up once: a fork finds it in the cache, loads no library."""
     try:
         return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):
@@ -77,7 +77,7 @@ def _after_fork_in_child() -> None:
 
 
 def die_with_parents(parent_pid: int) -> None:
-    """This process dies with its parent, and every process it forks from now on with its own.
+    """Make this process die with its parent, and every process it forks from now on with its own.
 
     The fork hooks are inherited by the forks, so a rollout pool's workers die with the
     cycle's process, and that with the node.
