@@ -101,7 +101,7 @@ def load_keys(path) -> Dict[str, bytes]:
 
 
 def load_operator_keys(path) -> Dict[str, bytes]:
-    """The keys that may sign an operator's request: every key but the approvers'.
+    """Load the keys that may sign an operator's request: every key but the approvers'.
 
     An approving validator's key sits in the same file so that the release node can check its
     approvals; it must not also pass as an operator's and change the blackouts.

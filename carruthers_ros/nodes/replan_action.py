@@ -116,7 +116,12 @@ class ReplanServer:
                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
                                    cancel_callback=self.on_cancel, callback_group=group)
 
-    def destroy(self) -> None:
+    def destroy(self, why: str = 'the scheduler shut down') -> None:
+        """End every goal in flight (aborted, with `why`), then the server."""
+        with self.ledger.cond:
+            self._stopped = why
+            self.ledger.cond.notify_all()
+            self.ledger.cond.wait_for(lambda: self._following == 0, timeout=5.0)
         self.server.destroy()
 
     def apply(self, update) -> Tuple[bool, str, int, bool]:
@@ -181,7 +186,14 @@ class ReplanServer:
             return result
         self.node.get_logger().info(f'replan goal {update.update_id!r}: revision {revision}, '
                                     'following its planning cycle')
-        return self.follow(goal_handle, revision, result)
+        with self.ledger.cond:
+            self._following += 1
+        try:
+            return self.follow(goal_handle, revision, result)
+        finally:
+            with self.ledger.cond:
+                self._following -= 1
+                self.ledger.cond.notify_all()
 
     def follow(self, goal_handle, revision: int, result: Replan.Result) -> Replan.Result:
         """Feedback from the cycle that plans `revision`, until its approval decision."""
@@ -189,6 +201,7 @@ class ReplanServer:
         while True:
             with ledger.cond:
                 ledger.cond.wait(0.2)
+                stopped = self._stopped
                 cycle = ledger.cycle_for(revision)
                 fresh = [s for s in ledger.statuses[seen:]
                          if cycle is not None and s.planning_cycle_id >= cycle]
@@ -199,7 +212,23 @@ class ReplanServer:
                 superseded = (outcome is not None and outcome.event == 'cancelled'
                               and 'superseded' in outcome.message)
             for status in fresh:
-                goal_handle.publish_feedback(Replan.Feedback(status=status))
+                try:
+                    goal_handle.publish_feedback(Replan.Feedback(status=status))
+                except Exception:
+                    if self.node.context.ok():
+                        raise
+                    stopped = stopped or 'the node set shut down'   # SIGINT took the context
+                    break
+            if stopped:
+                result.planning_cycle_id = cycle or 0
+                result.outcome = (f'{stopped} before blackout revision {revision} was planned: '
+                                  'the update stays applied, and is planned when the '
+                                  'scheduler runs again')
+                try:
+                    goal_handle.abort()
+                except Exception:      # the context is down already (SIGINT): no one hears it
+                    pass
+                return result
             if goal_handle.is_cancel_requested:
                 self.node.hold(revision)
                 result.planning_cycle_id = cycle or 0
