@@ -51,9 +51,9 @@ scheduler_node:
     ray_address: ''              # e.g. 10.0.0.5:6379: the rollout's episodes on that Ray cluster;
                                  # unreachable: rolled out here, said on the status topic
     rollout_gain_prior: 30.0     # the rollout weights the policy's star choice by each star
-                                 # block's drop in the A-criterion to this power: issue #17's
-                                 # best held-out J on both horizons (docs/drl.md); 0: the paper's
-                                 # rollout
+                                 # block's drop in the A-criterion to this power: the best
+                                 # held-out J on both horizons (docs/drl/rollout.md); 0: the
+                                 # paper's rollout
     # With repair off: plan from scratch and choose among the candidates.
     stability_tolerance: 0.005   # a replan keeps most of the approved plan among candidates within
                                  # 0.5 % of the best J (J of one schedule spreads by 1.8 % between

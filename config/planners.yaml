@@ -15,7 +15,7 @@
 # Planners that need no training (carruthers_ros/planners/): what they share.
 # Read by carruthers_ros/planners/star_budget.py.
 
-# Time on stars as a second objective (issue #17): the most of the horizon the heuristics
+# Time on stars as a second objective: the most of the horizon the heuristics
 # and CP-SAT may spend on stars, counted as the results table counts "% time on stars"
 # (each star block from its first image to its last image end).
 star_budget:
@@ -26,8 +26,8 @@ star_budget:
   slack: 0.05                  # share of the horizon the linear pace may run ahead
   rank: gain                   # while a budget binds, the OED rules rank stars by: gain (their
                                # own score) | gain_per_s (score per second of star time)
-  visits: 0                    # the most star blocks of any one star; 0: no cap (issue #17:
-                               # 1, every star once, gave lower J at less star time)
+  visits: 0                    # the most star blocks of any one star; 0: no cap
+                               # (1, every star once, gave lower J at less star time)
   save_regimes: false          # defer a star block that spends Regime-2/3 budget while the
                                # star has a cheaper start later (did nothing, docs/drl.md)
   new_first: false             # a repeat only where no new star is a candidate

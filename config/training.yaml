@@ -29,11 +29,11 @@ env:
   cost_seeds: []               # ours: ScienceCost noise seeds, one drawn per episode for J'
                                # ([]: the single cost_seed). J' on one draw fits that draw: the
                                # seed-0 policy scored J 11.600 on seed 0, 11.953 on seeds 1-4
-  star_visits: 0               # ours (issue #17): the most blocks of any one star in an episode,
+  star_visits: 0               # ours: the most blocks of any one star in an episode,
                                # masked once reached; 0: no cap (the paper's mask)
-  new_stars_first: false       # ours (issue #17): a repeat is masked while a star not yet
+  new_stars_first: false       # ours: a repeat is masked while a star not yet
                                # observed is allowed
-  ration_regime3: false        # ours (issue #17): POWER-4's 12 h of Regime 3 a 4-week block
+  ration_regime3: false        # ours: POWER-4's 12 h of Regime 3 a 4-week block
                                # only for the stars that have no start outside it, at their
                                # cheapest starts (within ration_regime3_slack_min of Regime 3)
   ration_regime3_slack_min: 30
@@ -42,7 +42,7 @@ env:
                                # do-nothing is masked while it would idle on a star outside
                                # Regime 1 past that charge: schedules hold in both readings.
                                # false: the mission reading's 600 s only (sessions 1-14)
-  star_budget: null            # ours (issue #17): time on stars as a mask, as the heuristics'
+  star_budget: null            # ours: time on stars as a mask, as the heuristics'
                                # star_budget counts it ({fraction, pacing, slack}; null: none)
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
@@ -62,19 +62,19 @@ env:
                                # POWER-2 chain age, SCI-5-due flag (>= 21 h of Earth imaging):
                                # the two deadlines are hard to infer from the paper's entries
     star_count_scale: 0        # per-filter star counts are divided by this (0: number of stars)
-    chances: false             # ours (issue #17): per star block, the statically possible starts
+    chances: false             # ours: per star block, the statically possible starts
                                # left whose span is Regime 1 throughout / at most Regime 2 / any
     chance_grid_s: 600         # the clock grid those counts are kept on (memory: rows x stars x 3)
-    gains: false               # ours (issue #17): per star block, the drop in the OED state's
+    gains: false               # ours: per star block, the drop in the OED state's
                                # A-criterion it would bring now, over A (what greedy A-optimal
                                # ranks by), log-scaled
     gain_decades: 6            # 10^-gain_decades of A maps to 0, all of A to 1
   reward:
     do_nothing: -0.005         # paper: "a small baseline penalty whenever do-nothing is selected"
     invalid_action: -0.1       # a masked block chosen (only reachable with invalid_action: wait)
-    star_second: 0.0           # ours (issue #17): cost per second of star time (a star block's
+    star_second: 0.0           # ours: cost per second of star time (a star block's
                                # first image to its last image end); 0: off
-    oed_potential:             # ours (issue #17): shaping gamma Phi(s') - Phi(s), Phi = -scale x
+    oed_potential:             # ours: shaping gamma Phi(s') - Phi(s), Phi = -scale x
       scale: 0.0               # criterion of the noise-free OED state (prior + Fisher of the
       gamma: 0.99              # stars so far); 0: off. gamma = ppo.gamma keeps the optimal policy;
       criterion: log_a         # 1 makes the criterion's drop an objective. log_a | a (A-criterion)

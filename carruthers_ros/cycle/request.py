@@ -54,7 +54,8 @@ class PlannerSettings:
     :param run_dir: drl: where a warm-started policy is written (empty: a temporary folder).
     :param fallback_heuristic: drl: plan with the heuristic, and say so, when no policy fits.
     :param stability_tolerance: plan stability: relative J within which the candidate that
-        keeps most of the approved plan wins (0: off).
+        keeps most of the approved plan wins (0: off; 0.005 is below one schedule's spread
+        of J between noise seeds, 1.8 %).
     :param stability_window_s: plan stability: a block is kept when it starts within this
         many seconds of its approved start.
     :param scratch_steps: drl: with no policy at all, train one from scratch for this many
@@ -74,7 +75,11 @@ class PlannerSettings:
         runs locally and the status says so (docs/scale.md).
     :param rollout_gain_prior: drl: beta of the rollout's prior on the policy's star choice,
         each star block weighted by its drop in the A-criterion to this power (0: the
-        paper's rollout; `carruthers_ros.drl.rollout.EpisodeRunner`, docs/drl.md).
+        paper's rollout; 30: the best held-out J on both horizons;
+        `carruthers_ros.drl.rollout.EpisodeRunner`, docs/drl/rollout.md).
+
+    These defaults are the scheduler node's: it declares one parameter per field of
+    `NODE_PARAMETERS`, with the field's default and that description.
     """
 
     planner: str = 'heuristic'
@@ -87,15 +92,15 @@ class PlannerSettings:
     last_policy: str = ''
     run_dir: str = ''
     fallback_heuristic: bool = True
-    stability_tolerance: float = 0.0
-    stability_window_s: int = 0
+    stability_tolerance: float = 0.005
+    stability_window_s: int = 3600
     scratch_steps: int = 0
     training_profile: str = 'small'
     repair: bool = True
     uplink_lead_s: int = 86400
     reoptimise_gain: float = 0.0
     ray_address: str = ''
-    rollout_gain_prior: float = 0.0
+    rollout_gain_prior: float = 30.0
 
     def check(self) -> 'PlannerSettings':
         """Return these settings, or raise ValueError.
@@ -129,6 +134,41 @@ class PlannerSettings:
         if bad:
             raise ValueError('; '.join(bad))
         return self
+
+
+# The scheduler node's planner parameters: one per field named here, declared with the
+# field's default and this description (the fields not named are set by the node or by
+# offline callers only).
+NODE_PARAMETERS: Dict[str, str] = {
+    'planner': "'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'",
+    'heuristic': 'heuristic rule: baseline, a_optimal or d_optimal',
+    'variants': 'heuristic placements per cycle (1 unperturbed + perturbed)',
+    'seed': 'seed of every random draw of a cycle',
+    'policy_path': 'trained policy for the drl planner; empty: the shipped one',
+    'rollouts': 'Monte Carlo rollout episodes of the drl planner',
+    'warm_start_steps': ('drl: timesteps of warm-start training when the blackouts differ from '
+                         'those the policy was trained on (0: use the policy as is)'),
+    'fallback_heuristic': ('drl: plan with the heuristic (and say so) when no policy fits the '
+                           'scenario, rather than fail the cycle'),
+    'stability_tolerance': ('plan stability: among candidates within this relative J of the '
+                            'best, prefer the one keeping most blocks of the approved plan '
+                            '(0: off)'),
+    'stability_window_s': ('plan stability: an approved block counts as kept when the same '
+                           'block starts within this many seconds of its approved start '
+                           '(0: exactly)'),
+    'repair': ('a replan keeps every approved block still feasible and fills only the freed '
+               'time (false: plan from scratch, then plan stability)'),
+    'uplink_lead_s': ('approved blocks starting before now (the ROS clock: wall time, or /clock '
+                      'with use_sim_time) + this many seconds are frozen: uplinked, never moved'),
+    'reoptimise_gain': ('also plan everything after the freeze anew and take it when its J is '
+                        "lower than the repair's by more than this share (0: never, the plan is "
+                        'kept)'),
+    'ray_address': ('drl: spread the Monte Carlo rollout over this Ray cluster (host:port; '
+                    'empty: local workers); unreachable: local rollout, said on the status topic'),
+    'rollout_gain_prior': ("drl: weight the policy's star choice in the rollout by each star "
+                           "block's drop in the A-criterion to this power (30: the best "
+                           "held-out J on both horizons; 0: the paper's rollout)"),
+}
 
 
 @dataclass(frozen=True)

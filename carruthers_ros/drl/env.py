@@ -33,7 +33,7 @@ has no start outside it, and then only near its cheapest (`MaskTables.regime3_ra
 ``star_budget`` (ours, none by default) a star block that would take time on stars over the
 budget (`planners.star_budget.StarBudget`, as the heuristics count it) is masked.
 
-With ``hold_to_next_event`` (ours, on by default since session 15) the mask also keeps the
+With ``hold_to_next_event`` (ours, on by default) the mask also keeps the
 paper's reading of the held pointing, where a channel idle after a star holds it until the
 next image with no 600 s cap (docs/validator.md, "Readings"): the builder charges a star's
 hold to where an Earth sequence, a blackout or the horizon's end surely ends it, hands back
@@ -699,7 +699,7 @@ class ScheduleEnv(gym.Env):
         if self._rationed is not None and self.builder.cell < self.n_cells:
             allowed = allowed & self._rationed[self.builder.cell]
         if self.star_budget is not None and self.star_budget.active:
-            # Time on stars as a mask (issue #17): as the heuristics' StarBudget counts it.
+            # Time on stars as a mask: as the heuristics' StarBudget counts it.
             ends = (self.builder.cell + self.tables.end) * self.step_s
             room = self.star_budget.allowed_s(ends, self.scenario.horizon) - self._star_used_s
             allowed = allowed & ~(self.is_star & (self.star_span_s > room))

@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""A warm start by imitation (issue #17): behaviour cloning of a heuristic's episodes.
+"""A warm start by imitation: behaviour cloning of a heuristic's episodes.
 
 Expert episodes: a heuristic's plan (its placements, block and start) is replayed through
 `ScheduleEnv`. At each decision the expert action is the planned block that starts at the

@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Process-wide settings of the DRL layer, in one place (issue #16).
+"""Process-wide settings of the DRL layer, in one place.
 
 Importing a module of the project changes nothing in the process. Each entry point that
 runs a policy (``train``, the rollout's episode runner in every worker process or Ray task,

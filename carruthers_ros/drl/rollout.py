@@ -169,7 +169,7 @@ class EpisodeRunner:
         policy's probability of observing some star now is kept, and shared among the star
         blocks as p_k * g_k ** beta, g_k each block's drop in the A-criterion now (the
         greedy A-optimal ranking, `SchedulingEnv.star_gains`): the policy decides when,
-        the prior re-weights which star (issue #17, session 14).
+        the prior re-weights which star.
     """
 
     def __init__(self, spec: ProblemSpec, model_path: str,

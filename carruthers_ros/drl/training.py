@@ -415,7 +415,7 @@ class CriticWarmupCallback(BaseCallback):
 
     A warm start (an imitation clone) comes with a policy worth keeping and a value head
     that knows nothing: PPO's first advantages are then noise, and a full update moves the
-    policy far (approx KL 0.38 in the first update from the clone, issue #17).
+    policy far (approx KL 0.38 in the first update from the clone, measured).
     """
 
     def __init__(self, rollouts: int):

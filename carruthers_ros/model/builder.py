@@ -280,7 +280,7 @@ class MaskTables:
         return self._held_static_ok
 
     def span_regime_starts(self, b: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return block ``b``'s static starts by the worst regime of its span (issue #17).
+        """Return block ``b``'s static starts by the worst regime of its span.
 
         Three boolean arrays over start cells: statically possible with the span (first image
         to end) in Regime 1 throughout, at most Regime 2, and any. A span in Regime 2 takes
@@ -299,7 +299,7 @@ class MaskTables:
         return (self.cum[k][target][e].astype(np.int32) - self.cum[k][target][a]) & 0xFFFF
 
     def regime3_rationed(self, slack_s: float) -> np.ndarray:
-        """Return the (start cell, block) starts left when Regime 3 is rationed (issue #17).
+        """Return the (start cell, block) starts left when Regime 3 is rationed.
 
         POWER-4 allows 12 h of Regime-3 imaging per 4-week block, enough for a dozen of the
         stars that can only be had in Regime 3, if nothing else spends it. A star with a

@@ -31,7 +31,7 @@ own check rejects it.
 import json
 import os
 import time
-from dataclasses import fields, replace
+from dataclasses import replace
 from typing import Optional
 
 from rclpy.clock import Clock, ClockType
@@ -47,7 +47,7 @@ from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.nodes.replan_action import CycleLedger, ReplanServer
 from carruthers_ros.cycle.policy_check import load_policies
-from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
+from carruthers_ros.cycle.request import NODE_PARAMETERS, CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
@@ -120,60 +120,19 @@ class SchedulerNode(LifecycleNode):
         self.transition_error = ''                  # why the last transition failed
 
     def declare_planner_settings(self) -> PlannerSettings:
-        """Declare the planner parameters and read them into the settings every cycle gets."""
-        def declare(name, default, description):
-            return self.declare_parameter(name, default, ParameterDescriptor(
+        """Declare the planner parameters and read them into the settings every cycle gets.
+
+        One parameter per `NODE_PARAMETERS` entry, with `PlannerSettings`' default: the node
+        and every offline caller of a cycle start from the same settings.
+        """
+        defaults = PlannerSettings()
+        values = {}
+        for name, description in NODE_PARAMETERS.items():
+            default = getattr(defaults, name)
+            value = self.declare_parameter(name, default, ParameterDescriptor(
                 description=description)).value
-        return PlannerSettings(
-            planner=str(declare(
-                'planner', 'heuristic',
-                "'drl' (MaskablePPO policy + Monte Carlo rollout) or 'heuristic'")),
-            heuristic=str(declare('heuristic', 'd_optimal',
-                                  'heuristic rule: baseline, a_optimal or d_optimal')),
-            variants=int(declare('variants', 2,
-                                 'heuristic placements per cycle (1 unperturbed + perturbed)')),
-            seed=int(declare('seed', 0, 'seed of every random draw of a cycle')),
-            policy_path=str(declare('policy_path', '',
-                                    'trained policy for the drl planner; empty: the shipped one')),
-            rollouts=int(declare('rollouts', 50,
-                                 'Monte Carlo rollout episodes of the drl planner')),
-            warm_start_steps=int(declare(
-                'warm_start_steps', 0,
-                'drl: timesteps of warm-start training when the blackouts differ from those the '
-                'policy was trained on (0: use the policy as is)')),
-            fallback_heuristic=bool(declare(
-                'fallback_heuristic', True,
-                'drl: plan with the heuristic (and say so) when no policy fits the scenario, '
-                'rather than fail the cycle')),
-            stability_tolerance=float(declare(
-                'stability_tolerance', 0.005,
-                'plan stability: among candidates within this relative J of the best, prefer '
-                'the one keeping most blocks of the approved plan (0: off)')),
-            stability_window_s=int(declare(
-                'stability_window_s', 3600,
-                'plan stability: an approved block counts as kept when the same block starts '
-                'within this many seconds of its approved start (0: exactly)')),
-            repair=bool(declare(
-                'repair', True,
-                'a replan keeps every approved block still feasible and fills only the freed '
-                'time (false: plan from scratch, then plan stability)')),
-            uplink_lead_s=int(declare(
-                'uplink_lead_s', 86400,
-                'approved blocks starting before now (the ROS clock: wall time, or /clock with '
-                'use_sim_time) + this many seconds are frozen: uplinked, never moved')),
-            reoptimise_gain=float(declare(
-                'reoptimise_gain', 0.0,
-                'also plan everything after the freeze anew and take it when its J is lower '
-                'than the repair\'s by more than this share (0: never, the plan is kept)')),
-            ray_address=str(declare(
-                'ray_address', '',
-                'drl: spread the Monte Carlo rollout over this Ray cluster (host:port; empty: '
-                'local workers); unreachable: local rollout, said on the status topic')),
-            rollout_gain_prior=float(declare(
-                'rollout_gain_prior', 30.0,
-                'drl: weight the policy\'s star choice in the rollout by each star block\'s '
-                'drop in the A-criterion to this power (30: issue #17\'s best held-out J; '
-                '0: the paper\'s rollout)')))
+            values[name] = type(default)(value)
+        return PlannerSettings(**values)
 
     def on_set_parameters(self, params) -> SetParametersResult:
         """Check a `ros2 param set`; apply it from the next planning cycle, or refuse it."""
@@ -185,7 +144,7 @@ class SchedulerNode(LifecycleNode):
                 + (f' (planning cycle {self.running[0]} runs)' if self.running else '')
                 + ': deactivate and clean it up (ros2 lifecycle set /scheduler_node cleanup), '
                 'set it, then configure again'))
-        names = {f.name for f in fields(PlannerSettings)}
+        names = set(NODE_PARAMETERS)
         changes = {p.name: p.value for p in params if p.name in names}
         try:
             settings = replace(self.settings, **changes).check()

@@ -119,10 +119,10 @@ class CpsatConfig:
     # each block; where little time is freed a finer one costs little (docs/cpsat.md).
     repair_slots: Tuple[int, ...] = (30, 60, 120, 300, 600)
     repair_max_slots: int = 400
-    # Most of the horizon on stars (issue #17); None: config/planners.yaml's star_budget
+    # Most of the horizon on stars; None: config/planners.yaml's star_budget
     # (its pacing applies to the grid hint only), 1: no constraint.
     star_budget: Optional[float] = None
-    # The most star blocks of one star (issue #17); None: config/planners.yaml's, 0: no cap.
+    # The most star blocks of one star; None: config/planners.yaml's, 0: no cap.
     star_visits: Optional[int] = None
     # CP-SAT parameters (docs/cpsat.md: probing and symmetry detection cost more than they
     # give on these models within a few minutes).

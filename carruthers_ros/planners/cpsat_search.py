@@ -131,7 +131,7 @@ class SearchAndRepair:
             out.name = f'{out.name}, hint returned'
         if out.report.ok is False:
             # The solver's FEASIBLE is the model's word; where the schedule still breaks a
-            # validator reading (two months, at most 3 visits a star: the paper's, session 13),
+            # validator reading (two months, at most 3 visits a star: the paper's),
             # the status says so, not only the report.
             out.name = f'{out.name}, {_breaks(out.report)}'
         notes.append(f'CP-SAT {out.name}: {self.n_cand} candidates, hint {self.hint_source} '

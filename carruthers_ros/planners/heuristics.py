@@ -37,7 +37,7 @@ kept SCI-4 target is not done early. Where the result still breaks a constraint,
 kept blocks (after the freeze) within a few hours of each violation are given up and
 the time around them planned again.
 
-Time on stars is a second objective (issue #17): with a `StarBudget` (config/planners.yaml)
+Time on stars is a second objective: with a `StarBudget` (config/planners.yaml)
 a star block is a candidate only while it keeps the star time within the budget.
 """
 
@@ -305,7 +305,7 @@ class HeuristicPlanner:
         """Return the stars whose block now costs no regime budget they could save.
 
         A span touching Regime 2 is deferred while the star has a later Regime-1 start, one
-        touching Regime 3 while it has a later start at most in Regime 2 (issue #17).
+        touching Regime 3 while it has a later start at most in Regime 2.
         """
         t = self.tables
         rows = t.target_index[stars]

@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Time on stars as a second objective (issue #17): a budget on the share of the horizon.
+"""Time on stars as a second objective: a budget on the share of the horizon.
 
 Star time is counted as the results table counts "% time on stars": each star block from
 its first image to its last image end (``ActivityBlock.duration - first_image_offset``).

@@ -1,4 +1,4 @@
-# Issue #17 lever: the noise-free OED objective instead of the paper's J'.
+# A lever: the noise-free OED objective instead of the paper's J'.
 # Overrides of config/training.yaml's env section: drl_cli train --env-config <this file>.
 # J' (one noise seed every 2 days) is off; the shaping gamma Phi(s') - Phi(s) with gamma 1
 # sums to the drop in log A-criterion over the episode, so it is the objective, not only

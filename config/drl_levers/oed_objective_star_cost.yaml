@@ -1,4 +1,4 @@
-# Issue #17 lever: the OED objective (oed_objective.yaml) plus a cost per second of star
+# A lever: the OED objective (oed_objective.yaml) plus a cost per second of star
 # time, set at about half the marginal value of a late A-optimal star block
 # (200 x 5e-8 per second = 1e-5): blocks worth less than that are not worth their time.
 reward:

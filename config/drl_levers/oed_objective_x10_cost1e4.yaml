@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the OED objective at scale 2,000 with the star-time cost at 1e-4 per
+# A lever: the OED objective at scale 2,000 with the star-time cost at 1e-4 per
 # second, a late star block's whole value per second (2000 x 5e-8). Prices of 1e-5, 2e-5 and
 # 4e-5 (a tenth to two fifths of it) kept 68-72 % of the horizon on stars at 600k; the
 # must-show asks for at most 61.3 % (0.85x A-optimal's 72.1 %).

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the OED objective at scale 2,000 (as oed_objective_x10_mild_cost.yaml) with
+# A lever: the OED objective at scale 2,000 (as oed_objective_x10_mild_cost.yaml) with
 # the star-time cost doubled to 2e-5 per second: a fifth of a late star block's value per
 # second (2000 x 5e-8 = 1e-4). 1e-5 kept 71.7 % of the horizon on stars (A-optimal 72.1 %);
 # 5e-6 at scale 200 (half a late block's value) went down to 37 %. The must-show asks for

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the OED objective at scale 2,000 with the star-time cost at 4e-5 per
+# A lever: the OED objective at scale 2,000 with the star-time cost at 4e-5 per
 # second, two fifths of a late star block's value per second (2000 x 5e-8 = 1e-4).
 # 1e-5 (oed_objective_x10_mild_cost.yaml) kept 71.7 % of the horizon on stars and 2e-5
 # (oed_objective_x10_cost2e5.yaml) 70.2 %; the must-show asks for at most 61.3 %

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: every star at most once (star_visits: 1), with the OED objective at scale
+# A lever: every star at most once (star_visits: 1), with the OED objective at scale
 # 2,000 and the mildest star price of the x10 rows (1e-5 per second). A repeat adds photon
 # counts to a star already observed but not another star's independent catalog-spectrum
 # error: A-optimal capped at one visit keeps its J within +0.05 at 42 % of the horizon on

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the two-month three-visit, new-stars-first mild lever, and Regime 3
+# A lever: the two-month three-visit, new-stars-first mild lever, and Regime 3
 # rationed (ration_regime3, as oed_objective_x10_twice_mild_new_first_ration3.yaml): a block
 # enters Regime 3 only for a star without a start outside it, within 30 min of Regime 3 of
 # that star's cheapest start. POWER-4's 12 h per 4-week block then goes to the stars that can

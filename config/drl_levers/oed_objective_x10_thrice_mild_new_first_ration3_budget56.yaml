@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the two-month three-visit, new-stars-first mild lever with Regime 3
+# A lever: the two-month three-visit, new-stars-first mild lever with Regime 3
 # rationed (oed_objective_x10_thrice_mild_new_first_ration3.yaml), and time on stars as a
 # mask: a star block that would take it over 56.5 % of the horizon (paced linearly, 5 %
 # slack, as the heuristics' star_budget) is masked. 56.5 % is just under 0.85x the best other

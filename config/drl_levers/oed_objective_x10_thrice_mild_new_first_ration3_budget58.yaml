@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever, at rollout only: the two-month policy trained with the 56.5 % budget
+# A lever, at rollout only: the two-month policy trained with the 56.5 % budget
 # (oed_objective_x10_thrice_mild_new_first_ration3_budget56.yaml), which used only 54.7 % of
 # the horizon on stars, rolled out with the budget at 58 % (paced linearly, 5 % slack, as the
 # heuristics' star_budget); `bench/star_tradeoff.py drl --star-cap 56.8` then chooses among

@@ -12,11 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever (session 12): the two-month budget lever
+# A lever: the two-month budget lever
 # (oed_objective_x10_thrice_mild_new_first_ration3_budget56.yaml) without the cost per second
 # on stars. H: with the 56.5 % budget in the mask the budget already prices star time; the
 # mild cost (1e-5/s) on top of it outweighs the OED potential of the late stars of a long
-# horizon, so the policy stops short of the budget (54.7 % in session 11) and leaves J on
+# horizon, so the policy stops short of the budget (54.7 % measured with it) and leaves J on
 # the table.
 star_visits: 3
 new_stars_first: true

@@ -12,11 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever (session 13): the per-action features the issue names, on the two-month
-# budget lever without the star cost (..._budget56_no_cost.yaml, trained from step 0 in
-# session 12, so its checkpoints are the control at equal steps). observation.gains gives
+# A lever: per-action features, on the two-month budget lever without the star cost
+# (..._budget56_no_cost.yaml, trained from step 0, so its checkpoints are the control at
+# equal steps). observation.gains gives
 # each star block's drop in the OED state's A-criterion now, over A: the ranking greedy
-# A-optimal (the bar) acts on. H: J follows which stars, not how much star time (session 12:
+# A-optimal (the bar) acts on. H: J follows which stars, not how much star time (measured:
 # 4.3 points more star time bought -0.003 +- 0.006); the policy cannot see a star's marginal
 # gain, only counts, so it cannot tell the repeats that pay from those that do not.
 star_visits: 3

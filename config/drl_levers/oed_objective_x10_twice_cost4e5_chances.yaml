@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: oed_objective_x10_twice_cost4e5.yaml plus the chances in the observation (per star block, the
+# A lever: oed_objective_x10_twice_cost4e5.yaml plus the chances in the observation (per star block, the
 # static starts left whose span is Regime 1 throughout, at most Regime 2, any). Hypothesis:
 # the regime budgets bound the distinct stars; a policy that sees which stars still have
 # Regime-1 chances saves the Regime-2/3 budget for those that have none (docs/drl.md).

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: at most two visits per star, and a repeat only while no star not yet observed
+# A lever: at most two visits per star, and a repeat only while no star not yet observed
 # is allowed (new_stars_first). Two visits alone let repeats crowd new stars out (164 stars
 # against 191 at one visit); A-optimal's second visit is what takes it from 11.589 to 11.533.
 # The ×10 OED objective as in the other rows, star price 4.0e-5 per second.

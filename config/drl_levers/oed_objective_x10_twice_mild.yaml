@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: every star at most twice (star_visits: 2), the OED objective at scale
+# A lever: every star at most twice (star_visits: 2), the OED objective at scale
 # 2,000 and the mild star price of 1e-5 per second (a tenth of a late block's value per second).
 # The one-visit cap (oed_objective_x10_once) holds the policy at about 42 % of the horizon on
 # stars, where A-optimal capped at one visit has J 11.589; A-optimal at two visits has 11.533

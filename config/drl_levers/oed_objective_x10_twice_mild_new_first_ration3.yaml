@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the two-visit, new-stars-first mild lever, and Regime 3 rationed
+# A lever: the two-visit, new-stars-first mild lever, and Regime 3 rationed
 # (ration_regime3). POWER-4 allows 12 h of Regime-3 imaging per 4-week block; the two-visit
 # policy spent 6.7 of its first block's 7.5 h on stars that have starts outside Regime 3,
 # while 39 of the 45 stars that can only be had in Regime 3 went unobserved (the cheapest 13

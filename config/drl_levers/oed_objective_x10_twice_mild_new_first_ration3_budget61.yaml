@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 #
-# Issue #17 lever: the two-visit, new-stars-first mild lever with Regime 3 rationed
+# A lever: the two-visit, new-stars-first mild lever with Regime 3 rationed
 # (oed_objective_x10_twice_mild_new_first_ration3.yaml), and time on stars as a mask: a star
 # block that would take it over 61 % of the horizon (paced linearly, 5 % slack, as the
 # heuristics' star_budget) is masked. 61 % is 0.85x the best other planner's 71.9 %.
