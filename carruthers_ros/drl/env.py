@@ -11,7 +11,7 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""The paper's scheduling MDP as a Gymnasium environment, ``carruthers/ScheduleEnv-v0``.
+"""The paper's scheduling MDP as a Gymnasium environment, ``carruthers/ScheduleEnv-v1``.
 
 ## Description
 
@@ -156,13 +156,17 @@ month takes a few hundred steps, not 86,400.
 
 ## Arguments
 
-``gymnasium.make('carruthers/ScheduleEnv-v0', horizon='one_month')``, or any of
+``gymnasium.make('carruthers/ScheduleEnv-v1', horizon='one_month')``, or any of
 `ScheduleEnv`'s keyword arguments (a prepared ``scenario``/``tables`` pair, a
 ``cost`` object, ``config`` overrides of the ``env`` section).
 
 ## Version History
 
-* v0: first version.
+* v1: the held pointing (``hold_to_next_event``, on by default): a star block's span is
+  charged to where its hold surely ends, as the paper holds a star to the next image; a reset
+  whose kept blocks leave nothing to decide is a finished episode (``info['terminated']``),
+  never stepped.
+* v0: first version (a block's hold charged 600 s).
 """
 
 from __future__ import annotations
@@ -186,7 +190,7 @@ from carruthers_ros.model.scenario import Scenario, load_scenario
 from carruthers_ros.model.schedule import CHANNELS, Schedule
 from carruthers_ros.planners.star_budget import StarBudget
 
-ENV_ID = 'carruthers/ScheduleEnv-v0'
+ENV_ID = 'carruthers/ScheduleEnv-v1'
 # The regime classes of a star block's remaining chances (observation.chances).
 CHANCE_KINDS = ('regime1', 'regime12', 'any')
 
@@ -1140,7 +1144,7 @@ class ScheduleEnv(gym.Env):
 
 
 def register() -> None:
-    """Register ``carruthers/ScheduleEnv-v0`` with Gymnasium (idempotent)."""
+    """Register ``carruthers/ScheduleEnv-v1`` with Gymnasium (idempotent)."""
     if ENV_ID not in gym.registry:
         gym.register(id=ENV_ID, entry_point='carruthers_ros.drl.env:ScheduleEnv')
 

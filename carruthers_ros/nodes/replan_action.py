@@ -115,6 +115,8 @@ class ReplanServer:
         self.server = ActionServer(node, Replan, REPLAN_ACTION, execute_callback=self.execute,
                                    goal_callback=lambda goal: GoalResponse.ACCEPT,
                                    cancel_callback=self.on_cancel, callback_group=group)
+        self._stopped = ''                    # why goals must end now ('' while serving)
+        self._following = 0                   # goals in follow(), under ledger.cond
 
     def destroy(self, why: str = 'the scheduler shut down') -> None:
         """End every goal in flight (aborted, with `why`), then the server."""

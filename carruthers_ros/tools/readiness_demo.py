@@ -138,7 +138,10 @@ def main(argv=None) -> int:
                                       reason=f'maneuver moved by {shift // DAY:+d} days')
         end, result = operator.replan_result(operator.send_replan(update), options.timeout)
         if not result.accepted:
-            print(f'update rejected: {result.reason}', file=sys.stderr)
+            # An aborted goal with no verdict carries no reason: say so, not "rejected: ".
+            print(f'update rejected: {result.reason}' if result.reason else
+                  f'the replan goal ended {end} with no verdict on the update (see '
+                  f'{options.out}/nodes.log)', file=sys.stderr)
             return 1
         print(f'      replan goal {end}: blackout revision {result.revision}, '
               f'{result.outcome}', flush=True)
