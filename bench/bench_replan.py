@@ -43,6 +43,7 @@ from dataclasses import replace
 # Judge the working tree, not an installed copy of the package.
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
+from carruthers_ros.cycle.outcome import CycleResult  # noqa: E402
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle  # noqa: E402
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings  # noqa: E402
 from carruthers_ros.model.blackouts import BlackoutSet  # noqa: E402
@@ -73,6 +74,12 @@ def changes(windows):
                                      (16 * D + 2 * H, 3 * H, 'pass', 'pass-2')],
         'inside the frozen window': w + [(NOW + 14 * H, 3 * H, 'safe mode', 'safe-frozen')],
     }
+
+
+def cycle_row(result: CycleResult) -> dict:
+    """A planning cycle's result as this bench's rows have it (those of CP-SAT alike)."""
+    return {'method': result.method, 'cost': result.cost, 'feasible': result.feasible,
+            'changes': result.changes_record()}
 
 
 def cpsat_first_plan(time_limit_s: float) -> dict:
@@ -157,9 +164,9 @@ def main(argv=None) -> int:
         first = cpsat_first_plan(options.time_limit)
         approved = tuple(first['blocks'])
     else:
-        first = run_planning_cycle(base, lambda *a: None)
-        approved = tuple((b['id'], b['start']['sec'] - first['schedule']['horizon_start']['sec'])
-                         for b in first['schedule']['blocks'])
+        planned = run_planning_cycle(base, lambda *a: None)
+        approved = planned.approved_blocks()
+        first = cycle_row(planned)
     first_s = time.perf_counter() - started
     label = options.planner + ('-heuristic' if cpsat and options.approved == 'heuristic'
                                else '')
@@ -176,7 +183,7 @@ def main(argv=None) -> int:
             result = (cpsat_replan(changed, approved, windows, first['cost'],
                                    options.repair_limit,
                                    options.time_limit if options.scratch else 0.0) if cpsat
-                      else run_planning_cycle(request, lambda *a: None))
+                      else cycle_row(run_planning_cycle(request, lambda *a: None)))
         except ValueError as exc:            # a change the configuration refuses
             print(f'{name}: refused: {exc}')
             continue

@@ -374,9 +374,8 @@ class Bench:
                 began = time.perf_counter()
                 result = run_planning_cycle(request, lambda *args: None)
                 out[planner] = {'wall_s': time.perf_counter() - began,
-                                'feasible': result['feasible'], 'cost': result['cost'],
-                                'method': result['method'],
-                                'counts': result['changes']['counts']}
+                                'feasible': result.feasible, 'cost': result.cost,
+                                'method': result.method, 'counts': result.changes.counts}
             return out
         return self.cached('agility_repair', run)
 

@@ -22,7 +22,7 @@ from conftest import wait_for
 
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
-from carruthers_ros.cycle.worker import PlanningWorker
+from carruthers_ros.cycle.worker import CycleFailed, CycleProgress, PlanningWorker
 from carruthers_ros.model.scenario import load_config
 
 REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
@@ -46,23 +46,23 @@ def test_cycle_returns_a_checked_schedule_message():
     seen = []
     result = run_planning_cycle(request(), lambda *a: seen.append(a))
     assert [p for p, *_ in seen][:1] == ['training'] and seen[-1][0] == 'validating'
-    msg = result['schedule']
+    msg = result.schedule
     assert msg['planning_cycle_id'] == 3 and msg['blackout_revision'] == 1
     assert len(msg['blocks']) > 3
     # Two days cannot meet every SCI-4 target: the cycle says so instead of calling it feasible.
-    assert not result['feasible'] and result['n_violations'] > 0
+    assert not result.feasible and result.n_violations > 0
     assert msg['feasibility'] == 2                       # FEASIBILITY_INFEASIBLE
 
 
 def wait_for_message(worker, kind, timeout=120):
-    """Everything the worker sent until (and with) its first message of this kind."""
+    """Everything the worker sent until (and with) its first message of this type."""
     seen = []
 
     def arrived():
         seen.extend(worker.poll())
-        return any(m[0] == kind for m in seen)
+        return any(isinstance(m, kind) for m in seen)
     try:
-        wait_for(arrived, timeout, f'a {kind!r} message from the planning worker')
+        wait_for(arrived, timeout, f'a {kind.__name__} message from the planning worker')
     except TimeoutError as exc:
         raise AssertionError(f'{exc}; it sent {seen}') from None
     return seen
@@ -72,8 +72,8 @@ def wait_for_message(worker, kind, timeout=120):
 def test_worker_reports_a_bad_request_as_an_error():
     worker = PlanningWorker()
     worker.start(request(planner='nonsense'))
-    messages = wait_for_message(worker, 'error')
-    assert any('unknown planner' in m[1] for m in messages if m[0] == 'error')
+    messages = wait_for_message(worker, CycleFailed)
+    assert any('unknown planner' in m.why for m in messages if isinstance(m, CycleFailed))
     assert not worker.busy
 
 
@@ -81,7 +81,7 @@ def test_worker_reports_a_bad_request_as_an_error():
 def test_worker_cancels_a_cycle_in_flight():
     worker = PlanningWorker()
     worker.start(request(end_utc='2025-12-10T00:00:00Z', variants=5))
-    wait_for_message(worker, 'progress')
+    wait_for_message(worker, CycleProgress)
     assert worker.busy
     assert worker.cancel() is True
     assert not worker.busy and worker.poll() == []
@@ -89,7 +89,10 @@ def test_worker_cancels_a_cycle_in_flight():
 
 def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small_scenario):
     from dataclasses import dataclass, field
+    from carruthers_ros.cycle.outcome import CyclePlan
     from carruthers_ros.cycle.planning_cycle import kept_blocks, prefer_stable
+    from carruthers_ros.model.schedule import schedule_of
+    from carruthers_ros.model.validator import ValidationReport
     scenario = small_scenario
     star = [k for k, b in enumerate(scenario.blocks) if b.kind == 'star'][:6]
 
@@ -99,17 +102,7 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
         cost: float
         placements: list
         feasible: bool = True
-
-    @dataclass
-    class Plan:
-        episodes: list
-        cost: float
-        placements: list
-        feasible: bool = True
-        chosen_candidate: int = 0
-        best: object = None
-        schedule: object = None
-        notes: list = field(default_factory=list)
+        dropped: list = field(default_factory=list)
 
     old = [(star[0], 3600), (star[1], 7200), (star[2], 14400)]
     previous = [(scenario.blocks[b].block_id, s) for b, s in old]
@@ -119,13 +112,14 @@ def test_plan_stability_prefers_the_candidate_that_keeps_the_approved_plan(small
     assert [kept_blocks(scenario, e.placements, previous) for e in (a, b, c)] == [0, 2, 3]
 
     def plan():
-        return Plan([a, b, c], a.cost, a.placements, best=a)
+        return CyclePlan('DRL', schedule_of(scenario, a.placements), a.placements,
+                         ValidationReport(), a.cost, 0.0, episodes=[a, b, c], best=a)
     chosen = prefer_stable(scenario, plan(), previous, 0.005)
-    assert chosen.chosen_candidate == 1 and chosen.cost == b.cost
+    assert chosen.variant == 1 and chosen.cost == b.cost and chosen.best is b
     assert chosen.placements == b.placements and 'kept 2 of 3' in chosen.notes[-1]
     assert len(chosen.schedule.images) > 0
     strict = prefer_stable(scenario, plan(), previous, 0.001)
-    assert strict.chosen_candidate == 0 and strict.cost == a.cost   # best J, still reported
+    assert strict.variant == 0 and strict.cost == a.cost   # best J, still reported
     assert 'keeps 0' in strict.notes[-1]
 
 
@@ -177,9 +171,10 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     while time.monotonic() < deadline:
         seen += worker.poll()
         family = _descendants(worker._process.pid)
-        if any(m[0] == 'progress' and 'warm start:' in m[3] for m in seen) and len(family) >= 2:
+        if any(isinstance(m, CycleProgress) and 'warm start:' in m.message
+               for m in seen) and len(family) >= 2:
             break
-        assert not any(m[0] == 'error' for m in seen), seen
+        assert not any(isinstance(m, CycleFailed) for m in seen), seen
         time.sleep(0.2)
     assert len(family) >= 2, f'expected training workers under the cycle, saw {family}'
     assert worker.cancel() is True
@@ -211,14 +206,13 @@ def month():
                                                   variants=1, rollouts=2,
                                                   rollout_gain_prior=30.0))
     result = run_planning_cycle(first, lambda *a: None)
-    assert result['method'] == 'DRL' and result['feasible'], result['notes']
+    assert result.method == 'DRL' and result.feasible, result.notes
     return scenario, first, result
 
 
 def _approved(result):
     """(block id, start s) of a cycle's schedule message: the plan the next replan repairs."""
-    t0 = result['schedule']['horizon_start']['sec']
-    return tuple((b['id'], b['start']['sec'] - t0) for b in result['schedule']['blocks'])
+    return result.approved_blocks()
 
 
 def _checked(scenario, result):
@@ -229,14 +223,14 @@ def _checked(scenario, result):
     placements = [(index[b], s) for b, s in _approved(result)]
     schedule = schedule_of(scenario, placements)
     both = [validate(schedule, scenario.rules, readings=r).ok for r in ('mission', 'paper')]
-    assert result['feasible'] == all(both), (both, result['violations'][:3])
+    assert result.feasible == all(both), (both, result.violations[:3])
     return placements
 
 
 def _replan(first, previous, windows, new_windows, cycle, **kw):
     return replace(first, blackouts=tuple(sorted(new_windows)), revision=cycle, cycle=cycle,
                    previous_blocks=_approved(previous), now_s=NOW,
-                   previous_blackouts=tuple(windows), previous_cost=previous['cost'], **kw)
+                   previous_blackouts=tuple(windows), previous_cost=previous.cost, **kw)
 
 
 def _slack_shift(scenario, approved, windows):
@@ -294,11 +288,11 @@ def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
         request = _replan(first, previous, windows, new, run + 2)
         result = run_planning_cycle(request, lambda *a: None)
         what = f'run {run} ({kind}, {planner})'
-        assert result['feasible'], (what, result['violations'][:3], result['notes'])
-        assert result['method'] == ('DRL' if planner == 'drl' else 'heuristic-baseline'), what
-        assert result['fallback'] == '', (what, result['fallback'])
-        assert result['frozen_changes'] == [], (what, result['frozen_changes'])
-        counts = result['changes']['counts']
+        assert result.feasible, (what, result.violations[:3], result.notes)
+        assert result.method == ('DRL' if planner == 'drl' else 'heuristic-baseline'), what
+        assert result.fallback == '', (what, result.fallback)
+        assert result.frozen_changes == (), (what, result.frozen_changes)
+        counts = result.changes.counts
         # Quiet: every approved block kept at its second, frozen or not, nothing added.
         assert all(counts[r]['kept'] == counts[r]['kept'] + counts[r]['moved']
                    + counts[r]['removed'] for r in counts), (what, counts)
@@ -331,7 +325,7 @@ def test_without_consent_a_frozen_blackout_only_removes_what_it_rules_out(month,
     assert new_early <= frozen, sorted(new_early - frozen)
     removed = frozen - new_early
     assert removed, 'the blackout rules out no frozen block: the test checks nothing'
-    lines = result['frozen_changes']
+    lines = result.frozen_changes
     assert len(lines) == len(removed), lines
     for block_id, start in removed:
         line = next(x for x in lines if f'frozen block {block_id} @ ' in x and f'({start} s)' in x)
@@ -339,12 +333,12 @@ def test_without_consent_a_frozen_blackout_only_removes_what_it_rules_out(month,
         assert 'safe-1' in line or "the validator's POWER" in line or \
             "the validator's INST" in line, line
     assert any('blackout safe-1 (safe mode' in x for x in lines), lines
-    c = result['changes']['counts']['frozen']
+    c = result.changes.counts['frozen']
     assert c['moved'] == 0 and c['added'] == 0 and c['removed'] == len(removed), c
     # Named in the notes (the cycle record), and in the structured record the review reads.
-    assert all(f'frozen window: {x}' in result['notes'] for x in lines)
-    assert {(f['block_id'], f['start_s']) for f in result['changes']['frozen']} == removed
-    assert not result['change_frozen']
+    assert all(f'frozen window: {x}' in result.notes for x in lines)
+    assert {(f['block_id'], f['start_s']) for f in result.changes_record()['frozen']} == removed
+    assert not result.change_frozen
 
 
 @pytest.mark.slow
@@ -360,15 +354,15 @@ def test_with_consent_every_frozen_block_changed_is_listed_with_its_reason(month
     changed = {p for p in frozen if p not in after}
     changed |= {p for p in after if p[1] < FREEZE and p not in frozen}
     assert changed, 'nothing changed in the frozen window: the test checks nothing'
-    lines = result['frozen_changes']
+    lines = result.frozen_changes
     named = set()
-    for f in result['changes']['frozen']:
-        named.add((f['block_id'], f['start_s']))
-        if f['new_start_s'] is not None:
-            named.add((f['block_id'], f['new_start_s']))
-        assert f['reason'] and f['line'] in lines, f
+    for f in result.frozen:
+        named.add((f.block_id, f.start))
+        if f.new_start is not None:
+            named.add((f.block_id, f.new_start))
+        assert f.reason and f.line in lines, f
     assert changed <= named, sorted(changed - named)
-    assert result['change_frozen'] and 'consented' in result['notes'][0]
+    assert result.change_frozen and 'consented' in result.notes[0]
     # A block moved or added inside the frozen window says it was with the consent.
     for x in lines:
         if x.startswith('added') or (x.startswith('moved') and 'out of the frozen' not in x):

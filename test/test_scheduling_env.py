@@ -506,8 +506,8 @@ def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(prob
                            settings=PlannerSettings(planner='drl', heuristic='baseline',
                                                     variants=1, warm_start_steps=0))
     result = run_planning_cycle(request, lambda *a: None)
-    assert result['method'].startswith('heuristic') and result['feasible'] in (True, False)
-    assert 'drl planner unavailable' in result['notes'][0]
+    assert result.method.startswith('heuristic') and result.feasible in (True, False)
+    assert 'drl planner unavailable' in result.notes[0] and result.policy_path == ''
     with pytest.raises(ValueError, match='no policy'):
         run_planning_cycle(replace(request, settings=replace(request.settings,
                                                              fallback_heuristic=False)),

@@ -20,38 +20,21 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, List, Optional
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from carruthers_ros.cycle.outcome import CyclePlan
 from carruthers_ros.cycle.request import PlannerSettings
 from carruthers_ros.drl.policies import (check_policy, policy_fingerprint, shipped_policy,
                                          trained_env)
 from carruthers_ros.drl.rollout import EpisodeResult, rollout
 from carruthers_ros.drl.training import ProblemSpec, train
-from carruthers_ros.model.builder import DroppedBlock, KeptPlan
-from carruthers_ros.model.schedule import Schedule, schedule_of
-
-
-@dataclass
-class CyclePlan:
-    """What a planning cycle of the scheduler node needs from the DRL planner."""
-
-    method: str
-    schedule: Schedule
-    placements: List[Tuple[int, int]]
-    cost: float
-    feasible: bool
-    episodes: List[EpisodeResult]
-    best: Optional[EpisodeResult]
-    chosen_candidate: int
-    policy_path: str
-    wall_s: float
-    notes: List[str] = field(default_factory=list)
-    # A replan: the kept blocks the chosen episode could not keep, each with its reason.
-    dropped: List[DroppedBlock] = field(default_factory=list)
+from carruthers_ros.model.builder import KeptPlan
+from carruthers_ros.model.paths import find_data_file
+from carruthers_ros.model.schedule import schedule_of
+from carruthers_ros.model.validator import validate_readings
 
 
 def plan_cycle(scenario, settings: PlannerSettings,
@@ -72,6 +55,9 @@ def plan_cycle(scenario, settings: PlannerSettings,
     progress(phase, fraction, message) gets 'training' and 'rollout' updates.
     """
     started = time.perf_counter()
+    # The training configuration this cycle builds its environments from (the rollout's, a
+    # warm start's): read once here, for the audit record.
+    training_config_yaml = find_data_file('config/training.yaml').read_text()
     spec = ProblemSpec.of(scenario)
     warm = int(settings.warm_start_steps or 0)
     seed = int(settings.seed or 0)
@@ -158,9 +144,13 @@ def plan_cycle(scenario, settings: PlannerSettings,
                  gain_prior=beta)
     chosen = ro.chosen()
     notes.append(ro.summary())
-    return CyclePlan('DRL', schedule_of(scenario, chosen.placements), chosen.placements,
-                     chosen.cost, chosen.feasible, ro.episodes, ro.best, chosen.episode,
-                     policy, time.perf_counter() - started, notes, list(chosen.dropped))
+    schedule = schedule_of(scenario, chosen.placements)
+    return CyclePlan(method='DRL', schedule=schedule, placements=list(chosen.placements),
+                     report=validate_readings(schedule, scenario.rules), cost=chosen.cost,
+                     wall_s=time.perf_counter() - started, variant=chosen.episode,
+                     notes=notes, dropped=list(chosen.dropped), episodes=ro.episodes,
+                     best=ro.best, policy_path=policy,
+                     training_config_yaml=training_config_yaml)
 
 
 __all__ = ['CyclePlan', 'plan_cycle']

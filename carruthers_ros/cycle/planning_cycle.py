@@ -16,7 +16,8 @@
 `run_planning_cycle` runs in the child process a `worker.PlanningWorker` starts: it
 builds the scenario of the request (the constraint set's config, the horizon, the
 blackout windows of one revision), plans with the heuristic or the DRL planner, and
-returns the Schedule message (as a dict) and what the audit trail records of the cycle.
+returns a `CycleResult`: the Schedule message (as a dict) and what the audit trail records
+of the cycle. Every planner's plan is a `PlanResult` (the DRL's a `CyclePlan`).
 
 A replan (the request carries the approved plan) repairs it: blocks that start before
 mission time + the uplink lead are frozen, every approved block still feasible is kept,
@@ -36,8 +37,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Any, Callable, Dict, List, Optional
+from typing import Callable, List, Optional, Sequence, Tuple
 
+from carruthers_ros.cycle.outcome import Candidate, CyclePlan, CycleResult
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.interfaces.convert import schedule_message_dict
 from carruthers_ros.model.blackouts import BlackoutSet
@@ -49,12 +51,13 @@ from carruthers_ros.model.scenario import load_scenario
 from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
+from carruthers_ros.planners.result import PlanResult
 
 # progress(phase, fraction 0..1, message[, best feasible J so far])
 Progress = Callable[..., None]
 
 
-def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, Any]:
+def run_planning_cycle(request: CycleRequest, progress: Progress) -> CycleResult:
     """Plan one cycle, reporting to progress (see Progress). No ROS import but messages."""
     started = time.perf_counter()
     settings = request.settings
@@ -67,7 +70,8 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
     planner = settings.planner
     if planner not in ('heuristic', 'drl'):
         raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
-    candidates: List[Dict[str, Any]] = []      # every candidate, for the audit trail
+    candidates: List[Candidate] = []           # every candidate, for the audit trail
+    variants: List[PlanResult] = []            # a heuristic plan's variants (plan stability)
     previous = request.previous_blocks
     changes: Optional[PlanChanges] = None
     chosen: Optional[int] = None
@@ -77,7 +81,7 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
         result, changes, chosen, frozen = _replan(scenario, request, progress, candidates,
                                                   fallbacks)
     elif planner == 'heuristic':
-        result = _plan_heuristic(scenario, settings, progress, candidates)
+        result, variants = _plan_heuristic(scenario, settings, progress, candidates)
     elif planner == 'drl':
         # Lazy: the DRL planner imports torch, which a heuristic cycle should not pay for.
         from carruthers_ros.cycle.drl_cycle import plan_cycle as drl_plan_cycle
@@ -91,33 +95,34 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> Dict[str, A
             why = _drl_failure(exc)
             progress('training', 0.05, f'{why}; planning with the {settings.heuristic} '
                      'heuristic instead')
-            result = _plan_heuristic(scenario, settings, progress, candidates)
+            result, variants = _plan_heuristic(scenario, settings, progress, candidates)
             result.notes.insert(0, why)
             fallbacks.append(f'DRL to the {settings.heuristic} heuristic: {why}')
     tolerance = float(settings.stability_tolerance or 0.0)
     if previous and tolerance > 0 and changes is None:
         result = prefer_stable(scenario, result, previous, tolerance,
-                               int(settings.stability_window_s or 0))
+                               int(settings.stability_window_s or 0), variants)
     progress('validating', 0.97, 'checking the best schedule with the validator',
              result.cost if result.feasible else float('nan'))
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     report = validate_readings(result.schedule, scenario.rules)
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
                                     report.ok, int(request.cycle))
-    return {'schedule': message, 'feasible': report.ok, 'method': result.method,
-            'cost': result.cost, 'violations': [f'{v.constraint}: {v.message}'
-                                                for v in report.violations[:20]],
-            'n_violations': len(report.violations), 'wall_s': time.perf_counter() - started,
-            'notes': list(result.notes), 'scenario_fingerprint': scenario.fingerprint(),
-            'candidates': candidates or _candidates_of(result),
-            'chosen_candidate': (chosen if chosen is not None else
-                                 _chosen_index(result, candidates or _candidates_of(result))),
-            'policy_path': str(getattr(result, 'policy_path', '') or ''),
-            'changes': (dict(changes.as_dict(), frozen=[c.as_dict() for c in frozen])
-                        if changes is not None else None),
-            'changes_summary': changes.summary() if changes is not None else '',
-            'frozen_changes': [c.line for c in frozen], 'fallback': '; '.join(fallbacks),
-            'change_frozen': bool(request.change_frozen)}
+    if not candidates:
+        candidates = _candidates_of(result)
+    drl = result if isinstance(result, CyclePlan) else None
+    return CycleResult(
+        schedule=message, feasible=report.ok, method=result.method, cost=result.cost,
+        violations=tuple(f'{v.constraint}: {v.message}' for v in report.violations[:20]),
+        n_violations=len(report.violations), wall_s=time.perf_counter() - started,
+        notes=tuple(result.notes), scenario_fingerprint=scenario.fingerprint(),
+        candidates=tuple(candidates),
+        chosen_candidate=(chosen if chosen is not None else
+                          _chosen_index(result, candidates)),
+        policy_path=drl.policy_path if drl is not None else '',
+        training_config_yaml=drl.training_config_yaml if drl is not None else '',
+        changes=changes, frozen=tuple(frozen), fallback='; '.join(fallbacks),
+        change_frozen=bool(request.change_frozen))
 
 
 def _drl_failure(exc: BaseException) -> str:
@@ -144,7 +149,7 @@ def freeze_of(scenario, request: CycleRequest) -> int:
 
 
 def _replan(scenario, request: CycleRequest, progress: Progress,
-            candidates: List[Dict[str, Any]], fallbacks: List[str]):
+            candidates: List[Candidate], fallbacks: List[str]):
     """Repair the approved plan, else plan everything after the freeze anew.
 
     Anew when the repair is infeasible (or, with ``reoptimise_gain``, worse by more than that).
@@ -208,7 +213,7 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
                             cost_before=(float('nan') if request.previous_cost is None
                                          else float(request.previous_cost)),
                             cost_after=result.cost)
-    found = frozen_changes(scenario, changes, getattr(result, 'dropped', ()) or (), consent)
+    found = frozen_changes(scenario, changes, result.dropped, consent)
     frozen = [c.line for c in found]
     if not frozen:
         notes.append('frozen window: every frozen block kept at its approved second, '
@@ -220,13 +225,13 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
     return result, changes, (chosen[-1] if chosen else None), found
 
 
-def _violations(scenario, result) -> int:
+def _violations(scenario, result: PlanResult) -> int:
     return len(validate_readings(result.schedule, scenario.rules).violations)
 
 
 def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
-               candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int],
-               fallbacks: List[str]):
+               candidates: List[Candidate], kept: KeptPlan, chosen: List[int],
+               fallbacks: List[str]) -> PlanResult:
     """One planner's plan from the kept blocks.
 
     DRL: rollouts, falling back to the heuristic repair when no policy fits, the rollout
@@ -254,7 +259,8 @@ def _plan_kept(scenario, settings: PlannerSettings, progress: Progress,
 
 
 def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
-                      candidates: List[Dict[str, Any]], kept: KeptPlan, chosen: List[int]):
+                      candidates: List[Candidate], kept: KeptPlan,
+                      chosen: List[int]) -> PlanResult:
     """Run the heuristic repair.
 
     Every variant it tried goes to ``candidates``, the index of the one it returns to ``chosen``.
@@ -268,7 +274,7 @@ def _repair_heuristic(scenario, settings: PlannerSettings, progress: Progress,
     for tried in planner.repairs_tried:
         if tried is result:
             chosen.append(len(candidates))
-        candidates.append(candidate_record(len(candidates), tried, int(settings.seed)))
+        candidates.append(Candidate.of_plan(len(candidates), tried, int(settings.seed)))
     return result
 
 
@@ -306,21 +312,23 @@ def kept_blocks(scenario, placements, previous, window_s: int = 0) -> int:
     return kept
 
 
-def prefer_stable(scenario, result: Any, previous, tolerance: float,
-                  window_s: int = 0) -> Any:
+def prefer_stable(scenario, result: PlanResult, previous, tolerance: float,
+                  window_s: int = 0, variants: Sequence[PlanResult] = ()) -> PlanResult:
     """Plan stability: prefer the candidate keeping the most blocks of the previous approved plan.
 
     Among the feasible candidates whose J is within ``tolerance`` (relative) of the best.
 
     Operators re-brief a plan block by block, so a replan after a small blackout change should
     move what the change forces, not reshuffle the month for a J difference below the
-    retrieval's own noise. The candidates are the planner's own (rollout episodes or heuristic
-    variants); the best-J candidate wins ties. A block counts as kept when it starts within
-    ``window_s`` of its previous start (``kept_blocks``).
+    retrieval's own noise. The candidates are the planner's own: a DRL plan's rollout episodes
+    (`CyclePlan.episodes`), else the heuristic ``variants`` the result is one of; the best-J
+    candidate wins ties. A block counts as kept when it starts within ``window_s`` of its
+    previous start (``kept_blocks``).
     """
-    pool = [c for c in (getattr(result, 'episodes', None) or getattr(result, 'variants', None)
-                        or []) if getattr(c, 'feasible', False) and getattr(c, 'placements', None)]
-    if not pool or not getattr(result, 'feasible', False):
+    drl = result if isinstance(result, CyclePlan) else None
+    pool = [c for c in (drl.episodes if drl is not None else variants)
+            if c.feasible and c.placements]
+    if not pool or not result.feasible:
         return result
     best_cost = min(c.cost for c in pool)
     near = [c for c in pool if c.cost <= best_cost * (1.0 + tolerance)]
@@ -336,68 +344,36 @@ def prefer_stable(scenario, result: Any, previous, tolerance: float,
     if chosen is best:
         result.notes.append(note)
         return result
-    if getattr(result, 'variants', None):           # a heuristic variant is a whole result
+    if drl is None:                                   # a heuristic variant is a whole result
         chosen.notes = list(result.notes) + [note]
-        chosen.variants = result.variants
         return chosen
-    result.schedule = schedule_of(scenario, chosen.placements)
-    result.placements = list(chosen.placements)
-    result.cost = chosen.cost
-    if hasattr(result, 'chosen_candidate'):
-        result.chosen_candidate = getattr(chosen, 'episode', getattr(chosen, 'variant', 0))
-    if hasattr(result, 'best'):
-        result.best = chosen
-    result.notes.append(note)
-    return result
+    drl.schedule = schedule_of(scenario, chosen.placements)
+    drl.report = validate_readings(drl.schedule, scenario.rules)
+    drl.placements = list(chosen.placements)
+    drl.cost = chosen.cost
+    drl.variant = chosen.episode
+    drl.dropped = list(chosen.dropped)
+    drl.best = chosen
+    drl.notes.append(note)
+    return drl
 
 
-def candidate_record(index: int, result: Any, seed: int = -1) -> Dict[str, Any]:
-    """Return a planner result as a plain CandidateResult dict.
-
-    The result is a heuristic PlanResult or a rollout EpisodeResult; the dict is what the audit
-    trail keeps of every candidate.
-    """
-    report = getattr(result, 'report', None)
-    if report is not None:
-        violations = list(report.violations)
-        n_violations = len(violations)
-        constraints = sorted({v.constraint for v in violations})
-    else:
-        constraints = sorted(set(getattr(result, 'constraints', ()) or ()))
-        n_violations = int(getattr(result, 'violations', 0) or 0)
-    placements = getattr(result, 'placements', ()) or ()
-    return {'index': int(index), 'seed': int(getattr(result, 'seed', seed)),
-            'method': str(getattr(result, 'method', '') or ''),
-            'cost': float(getattr(result, 'cost', float('nan'))),
-            'feasible': bool(getattr(result, 'feasible', False)),
-            'n_violations': n_violations, 'violated_constraints': constraints,
-            'n_blocks': len(placements), 'wall_s': float(getattr(result, 'wall_s', 0.0))}
+def _candidates_of(result: PlanResult) -> List[Candidate]:
+    """Candidates a planner reports itself: a DRL plan's rollout episodes (none otherwise)."""
+    if isinstance(result, CyclePlan):
+        return [Candidate.of_episode(e) for e in result.episodes]
+    return []
 
 
-def _candidates_of(result: Any) -> List[Dict[str, Any]]:
-    """Candidates a planner reports itself (a rollout's episodes), if it does."""
-    episodes = getattr(result, 'episodes', None) or getattr(result, 'candidates', None) or ()
-    out = []
-    for k, e in enumerate(episodes):
-        out.append(dict(e) if isinstance(e, dict) else
-                   candidate_record(getattr(e, 'episode', k), e))
-    return out
-
-
-def _chosen_index(result: Any, candidates: List[Dict[str, Any]]) -> int:
-    chosen = getattr(result, 'chosen_candidate', None)
-    if chosen is None:
-        chosen = getattr(result, 'variant', None)
-    if chosen is None:
-        best = getattr(result, 'best', None)
-        chosen = getattr(best, 'episode', None)
-    if chosen is None:
-        return -1
-    return next((k for k, c in enumerate(candidates) if c['index'] == int(chosen)), -1)
+def _chosen_index(result: PlanResult, candidates: Sequence[Candidate]) -> int:
+    """The index in ``candidates`` of the result's own (its variant or episode), else -1."""
+    return next((k for k, c in enumerate(candidates) if c.index == int(result.variant)), -1)
 
 
 def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
-                    candidates: Optional[List[Dict[str, Any]]] = None):
+                    candidates: Optional[List[Candidate]] = None
+                    ) -> Tuple[PlanResult, List[PlanResult]]:
+    """The best of the heuristic's variants, and every variant (for plan stability)."""
     rule = settings.heuristic
     variants = int(settings.variants)
     seed = int(settings.seed)
@@ -410,7 +386,7 @@ def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
     for v in range(variants):
         result = planner.plan_variant(v)
         if candidates is not None:
-            candidates.append(candidate_record(v, result, seed))
+            candidates.append(Candidate.of_plan(v, result, seed))
         if best is None or (result.feasible, -result.cost) > (best.feasible, -best.cost):
             best = result
         progress('rollout', 0.1 + 0.85 * (v + 1) / variants,
@@ -418,5 +394,4 @@ def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
                  f'{"feasible" if result.feasible else "infeasible"}',
                  best.cost if best.feasible else float('nan'))
         results.append(result)
-    best.variants = results          # for plan stability's choice among them
-    return best
+    return best, results

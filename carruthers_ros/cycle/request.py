@@ -21,7 +21,7 @@ classes hold plain, picklable values only.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Tuple
 
@@ -108,6 +108,7 @@ class PlannerSettings:
         The ValueError names every value a planning cycle cannot use.
         """
         bad = []
+        values = asdict(self)
         if self.planner not in PLANNERS:
             bad.append(f'planner {self.planner!r} is not one of {", ".join(PLANNERS)}')
         if self.heuristic not in HEURISTICS:
@@ -115,10 +116,10 @@ class PlannerSettings:
         for name, low in (('variants', 1), ('rollouts', 1), ('seed', 0),
                           ('warm_start_steps', 0), ('stability_window_s', 0),
                           ('uplink_lead_s', 0), ('scratch_steps', 0)):
-            if int(getattr(self, name)) < low:
-                bad.append(f'{name} must be >= {low}, got {getattr(self, name)}')
+            if int(values[name]) < low:
+                bad.append(f'{name} must be >= {low}, got {values[name]}')
         for name in ('stability_tolerance', 'reoptimise_gain'):
-            value = float(getattr(self, name))
+            value = float(values[name])
             if not 0.0 <= value < 1.0:
                 bad.append(f'{name} must be a share in [0, 1), got {value}')
         beta = float(self.rollout_gain_prior)

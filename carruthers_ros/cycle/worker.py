@@ -14,8 +14,9 @@
 """A planning cycle in a child process, so the scheduler node keeps answering.
 
 The node hands a request to a PlanningWorker; the worker's process runs
-`planning_cycle.run_planning_cycle` and sends back progress and the result. Cancelling
-a cycle terminates the process, so a newer blackout revision never waits for an old one.
+`planning_cycle.run_planning_cycle` and sends back typed messages: `CycleProgress` while it
+plans, then one `CycleDone` (with the `CycleResult`) or `CycleFailed`. Cancelling a cycle
+terminates the process, so a newer blackout revision never waits for an old one.
 
 No process of a cycle outlives the node: the child and every process it forks (the
 rollout's pool, the training's environment workers) ask the kernel for SIGKILL when their
@@ -32,9 +33,40 @@ import os
 import queue
 import signal
 import traceback
-from typing import List, Optional
+from dataclasses import dataclass
+from typing import List, Optional, Union
 
+from carruthers_ros.cycle.outcome import CycleResult
 from carruthers_ros.cycle.request import CycleRequest
+
+
+@dataclass(frozen=True)
+class CycleProgress:
+    """The cycle is under way: its phase, how far (0..1), what it does, its best J so far."""
+
+    phase: str
+    fraction: float
+    message: str
+    best_cost: float = float('nan')
+
+
+@dataclass(frozen=True)
+class CycleDone:
+    """The cycle planned: its result (the cycle's last message)."""
+
+    result: CycleResult
+
+
+@dataclass(frozen=True)
+class CycleFailed:
+    """The cycle failed: why, in one line, and where (a short traceback; '' if none)."""
+
+    why: str
+    trace: str = ''
+
+
+# What the planning process sends the node.
+WorkerMessage = Union[CycleProgress, CycleDone, CycleFailed]
 
 
 _PR_SET_PDEATHSIG = 1            # linux/prctl.h
@@ -99,14 +131,14 @@ def _child(request: CycleRequest, out: 'mp.Queue', parent_pid: int) -> None:
 
     def progress(phase: str, fraction: float, message: str,
                  best_cost: float = float('nan')) -> None:
-        out.put(('progress', phase, float(fraction), message, float(best_cost)))
+        out.put(CycleProgress(phase, float(fraction), message, float(best_cost)))
     try:
         # Imported here, in the child only: the cycle loads the mission model (astropy) and
         # maybe torch, which the node's own process never needs.
         from carruthers_ros.cycle.planning_cycle import run_planning_cycle
-        out.put(('result', run_planning_cycle(request, progress)))
+        out.put(CycleDone(run_planning_cycle(request, progress)))
     except Exception as exc:  # reported to the node, which publishes it as a failed cycle
-        out.put(('error', f'{type(exc).__name__}: {exc}', traceback.format_exc(limit=8)))
+        out.put(CycleFailed(f'{type(exc).__name__}: {exc}', traceback.format_exc(limit=8)))
 
 
 class PlanningWorker:
@@ -132,9 +164,9 @@ class PlanningWorker:
                                           daemon=True)
         self._process.start()
 
-    def poll(self) -> List[tuple]:
-        """Messages from the child since the last poll; ('error', ...) if it died silently."""
-        out: List[tuple] = []
+    def poll(self) -> List[WorkerMessage]:
+        """Messages from the child since the last poll; a CycleFailed if it died silently."""
+        out: List[WorkerMessage] = []
         if self._queue is None:
             return out
         while True:
@@ -142,10 +174,10 @@ class PlanningWorker:
                 out.append(self._queue.get_nowait())
             except queue.Empty:
                 break
-        finished = any(m[0] in ('result', 'error') for m in out)
+        finished = any(isinstance(m, (CycleDone, CycleFailed)) for m in out)
         if not finished and self._process is not None and not self._process.is_alive():
             code = self._process.exitcode
-            out.append(('error', f'planning process exited with code {code}', ''))
+            out.append(CycleFailed(f'planning process exited with code {code}'))
             finished = True
         if finished:
             if self._process is not None:

@@ -31,7 +31,7 @@ own check rejects it.
 import json
 import os
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from typing import Optional
 
 from rclpy.clock import Clock, ClockType
@@ -48,7 +48,8 @@ from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.nodes.replan_action import CycleLedger, ReplanServer
 from carruthers_ros.cycle.policy_check import load_policies
 from carruthers_ros.cycle.request import NODE_PARAMETERS, CycleRequest, PlannerSettings
-from carruthers_ros.cycle.worker import PlanningWorker
+from carruthers_ros.cycle.outcome import CycleResult
+from carruthers_ros.cycle.worker import CycleDone, CycleFailed, CycleProgress, PlanningWorker
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
@@ -284,12 +285,13 @@ class SchedulerNode(LifecycleNode):
             return
         cycle, revision = self.running
         for item in self.worker.poll():
-            if item[0] == 'progress':
-                self.status(item[1], item[2], item[3], cycle, revision, item[4])
-            elif item[0] == 'error':
+            if isinstance(item, CycleProgress):
+                self.status(item.phase, item.fraction, item.message, cycle, revision,
+                            item.best_cost)
+            elif isinstance(item, CycleFailed):
                 self.running = None
                 # Never silent: the revision is in force, but no plan of it is.
-                why = (f'{item[1]}; blackout revision {revision} is in force but unplanned: '
+                why = (f'{item.why}; blackout revision {revision} is in force but unplanned: '
                        'the approved schedule '
                        + (f'({self.approved.planning_cycle_id}/'
                           f'{self.approved.blackout_revision}) is of an older revision'
@@ -298,31 +300,32 @@ class SchedulerNode(LifecycleNode):
                 self.status('failed', 1.0, f'planning cycle {cycle} FAILED: {why}', cycle,
                             revision)
                 self.record(PlanningCycle.EVENT_FAILED, cycle, message=why)
-            elif item[0] == 'result':
+            elif isinstance(item, CycleDone):
                 self.running = None
-                if item[1].get('method') == 'DRL' and item[1].get('policy_path'):
-                    self.last_policy = item[1]['policy_path']
-                self.publish_candidate(item[1], cycle, revision)
-                self.record(PlanningCycle.EVENT_FINISHED, cycle, result=item[1])
+                result = item.result
+                if result.method == 'DRL' and result.policy_path:
+                    self.last_policy = result.policy_path
+                self.publish_candidate(result, cycle, revision)
+                self.record(PlanningCycle.EVENT_FINISHED, cycle, result=result)
 
-    def publish_candidate(self, result, cycle, revision):
+    def publish_candidate(self, result: CycleResult, cycle, revision):
         try:
-            msg = dict_to_message(result['schedule'], Schedule)
+            msg = dict_to_message(result.schedule, Schedule)
         except ValueError as exc:
             self.status('failed', 1.0, f'cannot publish the schedule: {exc}', cycle, revision)
             return
         msg.header.stamp = self.get_clock().now().to_msg()
         self.candidate_publisher.publish(msg)
-        verdict = 'feasible' if result['feasible'] else (
-            f'INFEASIBLE ({result["n_violations"]} violations: '
-            + '; '.join(result['violations'][:3]) + ')')
-        frozen = list(result.get('frozen_changes') or ())
-        told = (f'; FALLBACK: {result["fallback"]}' if result.get('fallback') else '') + (
+        verdict = 'feasible' if result.feasible else (
+            f'INFEASIBLE ({result.n_violations} violations: '
+            + '; '.join(result.violations[:3]) + ')')
+        frozen = result.frozen_changes
+        told = (f'; FALLBACK: {result.fallback}' if result.fallback else '') + (
             f'; frozen window: {len(frozen)} change(s): ' + '; '.join(frozen)
             if frozen else '')
-        self.status('done', 1.0, f'cycle {cycle}: {result["method"]} J = {result["cost"]:.3f}, '
-                    f'{len(msg.blocks)} blocks, {verdict}, {result["wall_s"]:.1f} s{told}',
-                    cycle, revision, result['cost'] if result['feasible'] else float('nan'))
+        self.status('done', 1.0, f'cycle {cycle}: {result.method} J = {result.cost:.3f}, '
+                    f'{len(msg.blocks)} blocks, {verdict}, {result.wall_s:.1f} s{told}',
+                    cycle, revision, result.cost if result.feasible else float('nan'))
 
     def status(self, phase, progress, message, cycle, revision, best_cost=float('nan')):
         if self.status_publisher is None:
@@ -335,7 +338,7 @@ class SchedulerNode(LifecycleNode):
         self.ledger.status(msg)
         self.get_logger().info(f'[cycle {cycle}] {phase} {100 * progress:.0f}%: {message}')
 
-    def record(self, event, cycle, result=None, message=''):
+    def record(self, event, cycle, result: Optional[CycleResult] = None, message=''):
         """Publish the cycle's PlanningCycle record: inputs and settings, and the results."""
         if self.running_inputs is None or self.cycle_publisher is None:
             return
@@ -343,10 +346,10 @@ class SchedulerNode(LifecycleNode):
         if event == PlanningCycle.EVENT_STARTED:
             self.ledger.started(int(cycle), int(bs.revision))
         else:
-            self.ledger.ended(int(cycle), event, message or '; '.join(
-                (result or {}).get('violations', [])[:3]),
-                list((result or {}).get('frozen_changes') or ()),
-                str((result or {}).get('fallback') or ''))
+            self.ledger.ended(int(cycle), event, message or (
+                '; '.join(result.violations[:3]) if result is not None else ''),
+                list(result.frozen_changes) if result is not None else [],
+                result.fallback if result is not None else '')
         msg = PlanningCycle(
             scheduler_run_id=self.run_id, planning_cycle_id=int(cycle), event=event,
             constraint_revision=int(cs.revision), config_sha256=cs.config_sha256,
@@ -358,31 +361,36 @@ class SchedulerNode(LifecycleNode):
             rollouts=self.settings.rollouts, warm_start_steps=self.settings.warm_start_steps,
             chosen_candidate=-1,
             cost=float('nan'), message=message, change_frozen=bool(bs.change_frozen))
-        policy = (result or {}).get('policy_path') or self.settings.policy_path
         if self.settings.planner == 'drl':
+            # A DRL plan names the policy it rolled out and the training configuration its
+            # environment was built from; otherwise (started, failed, or the heuristic
+            # fallback) the record names the configured policy and the installed configuration.
+            drl = result is not None and bool(result.policy_path)
+            policy = result.policy_path if drl else self.settings.policy_path
             msg.policy_path = str(policy)
             msg.policy_sha256 = sha256_file(policy)
-            msg.training_config_yaml = (result or {}).get('training_config_yaml') or \
-                _training_config_text()
+            msg.training_config_yaml = (result.training_config_yaml if drl else
+                                        _training_config_text())
             msg.training_config_sha256 = sha256_text(msg.training_config_yaml)
         if result is not None:
             fields = CandidateResult.get_fields_and_field_types()
-            msg.candidates = [CandidateResult(**{k: v for k, v in c.items() if k in fields})
-                              for c in result.get('candidates', [])]
-            msg.chosen_candidate = int(result.get('chosen_candidate', -1))
-            msg.method = str(result.get('method', ''))
-            msg.cost = float(result.get('cost', float('nan')))
-            msg.feasible = bool(result.get('feasible', False))
-            msg.n_violations = int(result.get('n_violations', 0))
-            msg.wall_s = float(result.get('wall_s', 0.0))
-            msg.notes = [str(n) for n in result.get('notes', [])]
-            msg.scenario_fingerprint = str(result.get('scenario_fingerprint', ''))
-            msg.message = '; '.join(result.get('violations', [])[:5])
-            msg.frozen_changes = [str(line) for line in result.get('frozen_changes') or ()]
-            msg.fallback = str(result.get('fallback') or '')
-            if result.get('changes'):
-                msg.plan_changes = str(result.get('changes_summary', ''))
-                msg.plan_changes_json = json.dumps(result['changes'])
+            msg.candidates = [CandidateResult(**{k: (list(v) if isinstance(v, tuple) else v)
+                                                 for k, v in asdict(c).items() if k in fields})
+                              for c in result.candidates]
+            msg.chosen_candidate = int(result.chosen_candidate)
+            msg.method = result.method
+            msg.cost = float(result.cost)
+            msg.feasible = bool(result.feasible)
+            msg.n_violations = int(result.n_violations)
+            msg.wall_s = float(result.wall_s)
+            msg.notes = [str(n) for n in result.notes]
+            msg.scenario_fingerprint = result.scenario_fingerprint
+            msg.message = '; '.join(result.violations[:5])
+            msg.frozen_changes = list(result.frozen_changes)
+            msg.fallback = result.fallback
+            if result.changes is not None:
+                msg.plan_changes = result.changes_summary
+                msg.plan_changes_json = json.dumps(result.changes_record())
                 msg.uplink_lead_s = int(self.settings.uplink_lead_s)
                 msg.mission_time = self.mission_time
         msg.header.stamp = self.get_clock().now().to_msg()
