@@ -77,7 +77,7 @@ def changes(windows):
 
 
 def cycle_row(result: CycleResult) -> dict:
-    """A planning cycle's result as this bench's rows have it (those of CP-SAT alike)."""
+    """Return a planning cycle's result as this bench's rows have it (as CP-SAT's are)."""
     return {'method': result.method, 'cost': result.cost, 'feasible': result.feasible,
             'changes': result.changes_record()}
 

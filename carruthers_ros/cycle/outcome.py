@@ -72,7 +72,7 @@ class Candidate:
 
     @classmethod
     def of_plan(cls, index: int, result: PlanResult, seed: int = -1) -> 'Candidate':
-        """A heuristic's `PlanResult` (a variant or a repair) as a candidate."""
+        """Return a heuristic's `PlanResult` (a variant or a repair) as a candidate."""
         violations = result.report.violations
         return cls(int(index), int(seed), str(result.method), float(result.cost),
                    bool(result.feasible), len(violations),
@@ -81,7 +81,7 @@ class Candidate:
 
     @classmethod
     def of_episode(cls, episode: 'EpisodeResult') -> 'Candidate':
-        """A rollout episode as a candidate (an episode names no method)."""
+        """Return a rollout episode as a candidate (an episode names no method)."""
         return cls(int(episode.episode), int(episode.seed), '', float(episode.cost),
                    bool(episode.feasible), int(episode.violations),
                    tuple(sorted(set(episode.constraints))), len(episode.placements),
@@ -141,13 +141,13 @@ class CycleResult:
         return self.changes.summary() if self.changes is not None else ''
 
     def changes_record(self) -> Optional[Dict[str, Any]]:
-        """The changes as the cycle record's JSON has them (with the frozen window's), or None."""
+        """Return the changes as the cycle record's JSON has them (frozen window too), or None."""
         if self.changes is None:
             return None
         return dict(self.changes.as_dict(), frozen=[c.as_dict() for c in self.frozen])
 
     def approved_blocks(self) -> Tuple[Tuple[str, int], ...]:
-        """(block id, start s from the horizon start) of the schedule: what a replan repairs."""
+        """Return each block's (block id, start s from t0): what a replan repairs."""
         t0 = self.schedule['horizon_start']['sec']
         return tuple((b['id'], b['start']['sec'] - t0) for b in self.schedule['blocks'])
 

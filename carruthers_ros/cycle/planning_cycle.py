@@ -366,14 +366,14 @@ def _candidates_of(result: PlanResult) -> List[Candidate]:
 
 
 def _chosen_index(result: PlanResult, candidates: Sequence[Candidate]) -> int:
-    """The index in ``candidates`` of the result's own (its variant or episode), else -1."""
+    """Return the index in ``candidates`` of the result's own (variant or episode), else -1."""
     return next((k for k, c in enumerate(candidates) if c.index == int(result.variant)), -1)
 
 
 def _plan_heuristic(scenario, settings: PlannerSettings, progress: Progress,
                     candidates: Optional[List[Candidate]] = None
                     ) -> Tuple[PlanResult, List[PlanResult]]:
-    """The best of the heuristic's variants, and every variant (for plan stability)."""
+    """Return the best of the heuristic's variants, and every variant (for plan stability)."""
     rule = settings.heuristic
     variants = int(settings.variants)
     seed = int(settings.seed)
