@@ -120,3 +120,27 @@ def test_a_replan_result_carries_its_changes_and_the_frozen_window(planned):
     assert result.changes_summary == result.changes.summary()
     assert json.loads(json.dumps(record))['counts'] == result.changes.counts   # the record's JSON
     assert not result.change_frozen
+
+
+@pytest.mark.slow
+def test_the_worker_sends_progress_then_one_done_with_the_result(planned):
+    from conftest import wait_for
+    from carruthers_ros.cycle.worker import PlanningWorker
+    request, direct = planned
+    worker = PlanningWorker()
+    worker.start(request)
+    seen = []
+
+    def finished():
+        seen.extend(worker.poll())
+        return any(isinstance(m, (CycleDone, CycleFailed)) for m in seen)
+    wait_for(finished, 120, 'the planning worker to finish')
+    assert all(isinstance(m, CycleProgress) for m in seen[:-1]) and len(seen) > 1, seen[-1]
+    assert isinstance(seen[-1], CycleDone), seen[-1]
+    result = seen[-1].result
+    # The same plan as in this process (wall times aside).
+    assert (result.schedule, result.cost, result.chosen_candidate) == (
+        direct.schedule, direct.cost, direct.chosen_candidate)
+    assert [replace(c, wall_s=0.0) for c in result.candidates] == [
+        replace(c, wall_s=0.0) for c in direct.candidates]
+    assert not worker.busy and worker.poll() == []

@@ -207,6 +207,11 @@ def month():
                                                   rollout_gain_prior=30.0))
     result = run_planning_cycle(first, lambda *a: None)
     assert result.method == 'DRL' and result.feasible, result.notes
+    # The audit record's policy and training configuration are those the rollout used.
+    from carruthers_ros.model.paths import find_data_file
+    assert result.policy_path.endswith('model.zip')
+    assert result.training_config_yaml == find_data_file('config/training.yaml').read_text()
+    assert [c.index for c in result.candidates] == [0, 1]          # the two rollout episodes
     return scenario, first, result
 
 

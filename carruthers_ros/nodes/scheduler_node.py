@@ -373,10 +373,9 @@ class SchedulerNode(LifecycleNode):
                                         _training_config_text())
             msg.training_config_sha256 = sha256_text(msg.training_config_yaml)
         if result is not None:
-            fields = CandidateResult.get_fields_and_field_types()
-            msg.candidates = [CandidateResult(**{k: (list(v) if isinstance(v, tuple) else v)
-                                                 for k, v in asdict(c).items() if k in fields})
-                              for c in result.candidates]
+            # A Candidate has CandidateResult's fields (test_cycle_outcome checks them).
+            msg.candidates = [CandidateResult(**dict(asdict(c), violated_constraints=list(
+                c.violated_constraints))) for c in result.candidates]
             msg.chosen_candidate = int(result.chosen_candidate)
             msg.method = result.method
             msg.cost = float(result.cost)
