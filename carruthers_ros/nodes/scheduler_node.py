@@ -289,11 +289,17 @@ class SchedulerNode(LifecycleNode):
             elif item[0] == 'error':
                 self.running = None
                 # Never silent: the revision is in force, but no plan of it is.
-                why = (f'{item[1]}; blackout revision {revision} is in force but unplanned: '
-                       'the approved schedule '
-                       + (f'({self.approved.planning_cycle_id}/'
-                          f'{self.approved.blackout_revision}) is of an older revision'
-                          if self.approved is not None else 'is none yet'))
+                approved = self.approved
+                if approved is not None and approved.blackout_revision >= revision:
+                    why = (f'{item[1]}; the approved schedule ({approved.planning_cycle_id}/'
+                           f'{approved.blackout_revision}) of blackout revision {revision} '
+                           'stays in force')
+                else:
+                    why = (f'{item[1]}; blackout revision {revision} is in force but '
+                           'unplanned: the approved schedule '
+                           + (f'({approved.planning_cycle_id}/{approved.blackout_revision}) '
+                              'is of an older revision' if approved is not None
+                              else 'is none yet'))
                 self.get_logger().error(f'planning cycle {cycle} failed: {why}')
                 self.status('failed', 1.0, f'planning cycle {cycle} FAILED: {why}', cycle,
                             revision)
