@@ -41,7 +41,7 @@ env:
                                # as the paper's reading of s_c(i) does (no 600 s cap), and
                                # do-nothing is masked while it would idle on a star outside
                                # Regime 1 past that charge: schedules hold in both readings.
-                               # false: the mission reading's 600 s only (sessions 1-14)
+                               # false: the mission reading's 600 s only (env v0)
   star_budget: null            # ours: time on stars as a mask, as the heuristics'
                                # star_budget counts it ({fraction, pacing, slack}; null: none)
   guard:                       # ours, beyond the paper's mask: the required sequences by
