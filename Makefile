@@ -1,5 +1,5 @@
 # carruthers_ros: the two commands of the README, and the setup they share.
-.PHONY: setup run test test-fast lint clean
+.PHONY: setup run test test-fast test-unit test-integration test-system lint clean
 
 setup:
 	@bash scripts/setup.sh
@@ -15,6 +15,16 @@ test: setup
 # rollouts, full-horizon planning).
 test-fast: setup
 	@bash scripts/with_env.sh python -m pytest -q -m "not slow" test
+
+# One group at a time (setup.cfg declares them; every test is in exactly one).
+test-unit: setup
+	@bash scripts/with_env.sh python -m pytest -q -m unit test
+
+test-integration: setup
+	@bash scripts/with_env.sh python -m pytest -q -m integration test
+
+test-system: setup
+	@bash scripts/with_env.sh python -m pytest -q -m system test
 
 clean:
 	rm -rf .venv build setup_env.sh

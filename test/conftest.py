@@ -13,15 +13,17 @@
 # limitations under the License.
 """Test-session environment: DDS on loopback, a domain id and ROS_HOME of this run's own.
 
-Also `wait_for`, the one way a test waits for a condition (the `slow` marker, which
-`make test-fast` leaves out, is declared in setup.cfg).
+The markers are declared in setup.cfg: `slow` (which `make test-fast` leaves out) and the
+groups, `unit`, `integration` and `system`, of which every test has exactly one
+(test/test_groups.py checks). The helpers the tests share are in test/support/.
 """
 
 import os
 import tempfile
-import time
 
 import pytest
+
+from support.wait import wait_for  # noqa: F401  (the helper's old home, for older imports)
 
 # Set before any test imports rclpy: Fast DDS reads these at participant creation.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -31,28 +33,15 @@ if 'ROS_HOME' not in os.environ:
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')
 
 
-def wait_for(predicate, timeout, what):
-    """Poll ``predicate`` until it returns something true (returned), or raise TimeoutError."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
-
-
 @pytest.fixture
 def ros_env():
     """Environment for child processes that join this test run's DDS domain."""
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+    from support.nodes import ros_env as environment
+    return environment()
 
 
 @pytest.fixture(scope='session')
 def small_scenario():
     """Four days from the default start: the real model on a horizon tests can afford."""
-    from carruthers_ros.model.scenario import load_scenario
-    return load_scenario(start_utc='2025-11-10T00:00:00Z', end_utc='2025-11-14T00:00:00Z')
+    from support.scenarios import four_days
+    return four_days()

@@ -91,11 +91,13 @@ def _layer(module: str) -> str:
     return parts[1] if len(parts) > 1 and parts[0] == 'carruthers_ros' else ''
 
 
+@pytest.mark.unit
 def test_every_module_belongs_to_a_layer():
     loose = [n for n in MODULES if n != 'carruthers_ros' and _layer(n) not in ALLOWED]
     assert not loose, f'modules outside the layers of docs/architecture.md: {loose}'
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('layer', sorted(ALLOWED))
 def test_a_layer_imports_only_the_layers_below_it(layer):
     wrong = [f'{MODULES[n].relative_to(ROOT)}:{line} imports {m}'
@@ -106,6 +108,7 @@ def test_a_layer_imports_only_the_layers_below_it(layer):
     assert not wrong, f'{layer} may import only {sorted(ALLOWED[layer])}:\n' + '\n'.join(wrong)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('scope', sorted(FORBIDDEN))
 def test_pure_layers_import_no_ros_or_learning_stack(scope):
     prefix = f'carruthers_ros.{scope}'
@@ -115,11 +118,13 @@ def test_pure_layers_import_no_ros_or_learning_stack(scope):
     assert not wrong, f'{scope} must not import {sorted(FORBIDDEN[scope])}:\n' + '\n'.join(wrong)
 
 
+@pytest.mark.unit
 def test_the_topic_names_import_nothing():
     """Tools that only read recordings take the names from here, without ROS."""
     assert IMPORTS['carruthers_ros.interfaces.topics'] == []
 
 
+@pytest.mark.unit
 def test_no_mock_outside_the_tests():
     wrong = [f'{MODULES[n].relative_to(ROOT)}:{line} imports {m}'
              for n, found in IMPORTS.items() for line, m in found
@@ -127,6 +132,7 @@ def test_no_mock_outside_the_tests():
     assert not wrong, 'production code must not patch itself:\n' + '\n'.join(wrong)
 
 
+@pytest.mark.unit
 def test_every_project_import_resolves():
     """A module moved without its importers updated fails here, not in a node at run time."""
     names = set(MODULES)
@@ -156,6 +162,7 @@ def _imports_in_functions(path: pathlib.Path):
     yield from visit(ast.parse('\n'.join(lines), str(path)), False)
 
 
+@pytest.mark.unit
 def test_a_lazy_project_import_says_why():
     """A module of the project is imported at the top unless a comment says why not
     (docs/architecture.md): on the line above the import or on the import itself."""
@@ -170,6 +177,7 @@ def test_a_lazy_project_import_says_why():
                        '(e.g. "# lazy: loads torch"):\n' + '\n'.join(wrong))
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_importing_the_drl_layer_leaves_torch_settings_alone():
     """Issue #16: process-wide settings are applied by entry points, not by imports."""

@@ -22,7 +22,6 @@ bytes and values that were published; B's first cycle is intact; a fresh validat
 fed by `replay` reproduces the recorded report; review lists, shows and draws.
 """
 
-import copy
 import io
 import os
 import signal
@@ -33,25 +32,19 @@ import time
 
 import pytest
 import yaml
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
 from carruthers_ros.audit import bag_format, bag_reader  # noqa: E402
 
+from support.nodes import node as start, ros_env, short_horizon_config  # noqa: E402
+from support.wait import wait_for  # noqa: E402
+
 # Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.system]
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-12T00:00:00Z'
 CYCLE = 180.0
-
-
-def start(module, *params, env, package='carruthers_ros.nodes'):
-    command = [sys.executable, '-m', f'{package}.{module}', '--ros-args']
-    for p in params:
-        command += ['-p', p]
-    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
 
 
 class Watcher:
@@ -118,16 +111,11 @@ def cycle_file(directory, cycle_id):
 
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
-    from carruthers_ros.model.scenario import load_config
     from carruthers_ros.tools.operator_client import OperatorClient
     from carruthers_ros.interfaces.topics import PLANNING_CYCLE
-    cfg = copy.deepcopy(load_config())
-    targets = yaml.safe_load(open(os.path.join(os.path.dirname(__file__), '..', 'config',
-                                               'calibration_targets.yaml')))['targets']
-    cfg['calibration_targets'] = [t['name'] for t in targets if t['name'] != 'jupiter']
     root = tmp_path_factory.mktemp('audit')
-    (root / 'scenario.yaml').write_text(yaml.safe_dump(cfg))
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    short_horizon_config(root / 'scenario.yaml')
+    env = ros_env()
     fast = ['linger_s:=0.5', 'flush_s:=0.5', 'idle_s:=3.0', 'fsync:=false']
     procs = {
         'recorder_a': start('audit_recorder_node', f'directory:={root}', 'session:=a', *fast,
@@ -171,9 +159,16 @@ def run(tmp_path_factory):
             os.killpg(procs[name].pid, signal.SIGINT)
         for name in ('constraint_input_node', 'scheduler_node', 'validator'):
             procs[name].wait(timeout=30)
-        # The publishers are gone; what they sent last may still be in the recorder's DDS
-        # queue, and nothing tells a test when it is empty: a short settle window.
-        time.sleep(0.5)
+        # The publishers are gone; what they sent last may still be on its way to recorder
+        # A. It writes a chunk each flush_s: stop it once its files hold all the watcher heard.
+        def a_holds_all_that_was_heard():
+            with watcher.lock:
+                heard = {_pad(raw) for v in watcher.raw.values() for raw in v}
+            on_disk = {_pad(m.data) for path in (root / 'a').glob('*.mcap')
+                       for m in bag_reader.scan(path).messages}
+            return heard <= on_disk
+        wait_for(a_holds_all_that_was_heard, 30, "recorder A's files to hold all it heard",
+                 interval=0.2)
         os.killpg(procs['recorder_a'].pid, signal.SIGINT)
         out = procs['recorder_a'].communicate(timeout=30)[0]
         assert procs['recorder_a'].returncode in (0, -signal.SIGINT, 130), out[-2000:]

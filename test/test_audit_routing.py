@@ -36,6 +36,8 @@ from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDU
                                               BLACKOUT_SET, BLACKOUT_UPDATE, CANDIDATE_SCHEDULE,
                                               CONSTRAINT_SET, PLANNING_CYCLE, PLANNING_STATUS)
 
+pytestmark = pytest.mark.unit
+
 S = 1_000_000_000
 
 

@@ -23,6 +23,8 @@ from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, canonical
                                             load_keys, load_operator_keys, new_key, sign,
                                             write_key_file)
 
+pytestmark = pytest.mark.unit
+
 KEY = bytes.fromhex(new_key())
 
 

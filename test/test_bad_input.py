@@ -55,6 +55,7 @@ def _update(capsys, *argv):
     return code, captured.out, captured.err, rclpy.ok()
 
 
+@pytest.mark.unit
 def test_a_negative_duration_is_a_bad_argument_not_a_rejection(keys, capsys):
     code, out, err, ros = _update(capsys, '--keys', keys, '--operator', 'alice',
                                   '--add', 'w', '2025-11-20T00:00:00Z', '-3600', 'x')
@@ -63,6 +64,7 @@ def test_a_negative_duration_is_a_bad_argument_not_a_rejection(keys, capsys):
     assert out == '' and not ros                      # no DDS touched
 
 
+@pytest.mark.unit
 def test_an_out_of_range_duration_is_refused_before_signing(keys, capsys):
     code, out, err, ros = _update(capsys, '--keys', keys, '--operator', 'alice', '--sign-only',
                                   '--base-revision', '1',
@@ -80,6 +82,7 @@ def test_an_out_of_range_duration_is_refused_before_signing(keys, capsys):
         assert code == 2 and said in err and out == '', (bad, err)
 
 
+@pytest.mark.integration
 def test_the_node_reports_a_cut_duration_as_out_of_range_not_forged(keys):
     """The uint32 duration keeps the low 32 bits of 99999999999 on the wire (1215752191 s):
     the signature, made over the whole value, no longer matches. The node checks the range
@@ -126,6 +129,7 @@ def _horizon(days: int = 4):
                          config_yaml=yaml.safe_dump({'step_s': 30, 'blackouts': {}}))
 
 
+@pytest.mark.unit
 def test_sign_only_signs_only_an_update_that_can_be_applied(keys, capsys):
     # Offline (no DDS): the planning grid of the scenario configuration.
     code, out, err, ros = _update(capsys, '--keys', keys, '--operator', 'alice',
@@ -174,6 +178,7 @@ def _unwritable_dir(tmp_path: Path) -> Path:
     pytest.skip('no directory here refuses a write (root without sysfs)')
 
 
+@pytest.mark.unit
 def test_keygen_into_a_read_only_directory_says_so_and_writes_nothing(tmp_path, capsys):
     directory = _unwritable_dir(tmp_path)
     path = directory / 'operator_keys.yaml'
@@ -197,6 +202,7 @@ def test_keygen_into_a_read_only_directory_says_so_and_writes_nothing(tmp_path, 
     assert path.read_bytes() == before
 
 
+@pytest.mark.unit
 def test_drl_rollout_refuses_a_negative_episode_count(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         drl_cli.main(['rollout', '--model', str(tmp_path / 'model.zip'), '--episodes', '-3'])
@@ -212,6 +218,7 @@ def _in_home(home: Path, module: str, *argv):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.integration
 def test_the_operator_commands_take_keygens_key_file_by_default(tmp_path):
     home = tmp_path / 'home'
     home.mkdir()

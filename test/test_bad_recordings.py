@@ -45,7 +45,7 @@ from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDU
 from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS,  # noqa: E402
                                                       qos_to_dict, route_of, type_name)
 
-from conftest import wait_for  # noqa: E402
+from support.wait import wait_for  # noqa: E402
 
 S = 1_000_000_000
 STATUSES = 60                    # planning status messages per cycle: a busy recording
@@ -133,12 +133,14 @@ def _foreign_mcap(path: Path) -> None:
         writer.finish()
 
 
+@pytest.mark.unit
 def test_the_intact_recording_passes(recorded):
     code, out, err = _review(recorded)
     assert code == 0, err
     assert err == ''
 
 
+@pytest.mark.unit
 def test_a_listed_file_deleted_fails_the_review(bag):
     (bag / 'bag_0.mcap').unlink()
     code, _, err = _review(bag)
@@ -147,6 +149,7 @@ def test_a_listed_file_deleted_fails_the_review(bag):
     assert 'Traceback' not in err
 
 
+@pytest.mark.unit
 def test_a_garbage_metadata_yaml_fails_the_review(bag):
     (bag / 'metadata.yaml').write_bytes(b'\x00\xff: [unclosed\n  - {')
     code, _, err = _review(bag)
@@ -157,6 +160,7 @@ def test_a_garbage_metadata_yaml_fails_the_review(bag):
     assert code == review.EXIT_DAMAGED and 'metadata.yaml: unreadable' in err
 
 
+@pytest.mark.unit
 def test_a_foreign_mcap_in_the_bag_directory_fails_the_review(bag):
     _foreign_mcap(bag / 'bag_2.mcap')
     assert bag_reader.scan(bag / 'bag_2.mcap').intact          # a valid MCAP file
@@ -173,6 +177,7 @@ def test_a_foreign_mcap_in_the_bag_directory_fails_the_review(bag):
     assert restored.method == 'test'
 
 
+@pytest.mark.unit
 def test_recover_refuses_to_write_over_the_damaged_file(bag):
     source = bag / 'bag_1.mcap'
     data = source.read_bytes()
@@ -188,6 +193,7 @@ def test_recover_refuses_to_write_over_the_damaged_file(bag):
     assert code == review.EXIT_FOREIGN and source.read_bytes() == damaged
 
 
+@pytest.mark.unit
 def test_recover_keeps_an_existing_output_without_force(bag):
     source = bag / 'bag_1.mcap'
     data = source.read_bytes()
@@ -203,6 +209,7 @@ def test_recover_keeps_an_existing_output_without_force(bag):
     assert not [p for p in bag.iterdir() if p.name.endswith('.part')]
 
 
+@pytest.mark.unit
 def test_recover_of_a_missing_path_writes_nothing(tmp_path):
     before = sorted(tmp_path.iterdir())
     code, out, err = _review('--recover', tmp_path / 'gone.mcap')
@@ -221,6 +228,7 @@ def _replay_in_process(*argv):
     return code, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.unit
 def test_replay_refuses_a_truncated_recording(bag):
     source = bag / 'bag_1.mcap'
     source.write_bytes(source.read_bytes()[:-300])
@@ -232,6 +240,7 @@ def test_replay_refuses_a_truncated_recording(bag):
     assert code == replay.EXIT_REFUSED and 'truncated' in err
 
 
+@pytest.mark.unit
 def test_replay_refuses_a_foreign_recording(bag, tmp_path):
     _foreign_mcap(bag / 'bag_2.mcap')
     code, out, err = _replay_in_process(bag, '--rate', '0')
@@ -243,6 +252,7 @@ def test_replay_refuses_a_foreign_recording(bag, tmp_path):
     assert code == replay.EXIT_REFUSED and 'not written by the audit recorder' in err
 
 
+@pytest.mark.integration
 def test_a_replay_of_only_the_approval_topic_publishes_nothing(recorded):
     """The issue's repro: `replay out/audit 3 --topics /carruthers/schedule/approved --rate 0`
     released another run's schedule. Now there is nothing to republish."""
@@ -298,6 +308,7 @@ def _replay(ros_env, *argv):
                           text=True, timeout=180)
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_replay_at_rate_0_delivers_every_message_under_its_namespace(recorded, ros_env):
     whole = replay.to_replay(review.read_recording(recorded))
@@ -316,6 +327,7 @@ def test_replay_at_rate_0_delivers_every_message_under_its_namespace(recorded, r
         listener.close()
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_replay_reports_the_messages_nobody_received(recorded, ros_env):
     done = _replay(ros_env, recorded, '--rate', '0', '--delay', '0', '--hold', '0',
@@ -325,6 +337,7 @@ def test_replay_reports_the_messages_nobody_received(recorded, ros_env):
     assert 'Traceback' not in done.stderr
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_replay_never_publishes_approval_or_release_topics(recorded, ros_env):
     listener = _Listener('')
@@ -348,6 +361,7 @@ def test_replay_never_publishes_approval_or_release_topics(recorded, ros_env):
         listener.close()
 
 
+@pytest.mark.unit
 def test_protected_topics_are_the_approval_and_release_ones():
     for topic in (APPROVED_SCHEDULE, APPROVAL_DECISION, '/carruthers/signoff',
                   '/carruthers/release/status', '/carruthers/release/anything',
@@ -361,6 +375,7 @@ def test_protected_topics_are_the_approval_and_release_ones():
     assert replay.replay_topic(CANDIDATE_SCHEDULE, 'replay/', True) == CANDIDATE_SCHEDULE
 
 
+@pytest.mark.unit
 def test_png_to_an_unwritable_path_is_refused_before_anything_is_written(recorded, tmp_path):
     target = tmp_path / 'no' / 'such' / 'dir' / 't.png'
     code, _, err = _review(recorded, '1', '--png', target)

@@ -22,6 +22,8 @@ from carruthers_ros.model.blackouts import (BlackoutChange, BlackoutRules, Black
                                             parse_utc)
 from carruthers_ros.model.schedule import Blackout
 
+pytestmark = pytest.mark.unit
+
 RULES = BlackoutRules(horizon=10 * 86400)
 CURRENT = BlackoutSet(3, (Blackout(3600, 7200, 'communications', 'comm-1'),
                           Blackout(86400, 3600, 'maneuver', 'sk-1')))

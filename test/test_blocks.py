@@ -26,6 +26,8 @@ from carruthers_ros.model.rules import ImageTemplate, Limits, MissionRules
 from carruthers_ros.model.schedule import Blackout, Schedule
 from carruthers_ros.model.validator import validate
 
+pytestmark = pytest.mark.unit
+
 WHEEL = {'NFI': {'DARK': 0, 'A': 1, 'B': 2, 'C': 3, 'D': 4, 'E': 5},
          'WFI': {'DARK': 0, 'A': 1, 'B': 2, 'C': 3, 'D': 4, 'E': 5}}
 BLOCKED = {'NFI': 'DARK', 'WFI': 'DARK'}

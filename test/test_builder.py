@@ -23,6 +23,8 @@ import pytest
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder, _diff
 from carruthers_ros.model.validator import MISSION, PAPER, validate
 
+pytestmark = pytest.mark.unit
+
 HARD = tuple(f'INST-{k}' for k in range(1, 9)) + tuple(f'POWER-{k}' for k in range(1, 7))
 
 

@@ -27,6 +27,8 @@ from carruthers_ros.model.instrument import load_instrument
 from carruthers_ros.model.schedule import Image
 from carruthers_ros.model.stars import load_stars, required_integration
 
+pytestmark = pytest.mark.unit
+
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'cost.yaml'
 
 

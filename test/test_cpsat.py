@@ -28,7 +28,7 @@ from carruthers_ros.planners.heuristics import HeuristicPlanner  # noqa: E402
 from carruthers_ros.tools.plan_cli import table_row  # noqa: E402
 
 # The planner fixture alone builds the CP-SAT model for seconds: not in `make test-fast`.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.unit]
 
 SOLVE_S = 8.0
 

@@ -23,6 +23,8 @@ from typing import Dict, Iterator, List, Set, Tuple
 
 import pytest
 
+pytestmark = pytest.mark.unit
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGES = sorted([ROOT / 'README.md', ROOT / 'CHANGELOG.md', ROOT / 'policies' / 'README.md']
                + list((ROOT / 'docs').rglob('*.md')))

@@ -19,6 +19,8 @@ import pytest
 
 from carruthers_ros.tools import drl_cli
 
+pytestmark = pytest.mark.unit
+
 
 def test_cost_seed_lists():
     assert drl_cli._seed_list('10-13') == [10, 11, 12, 13]

@@ -19,40 +19,30 @@ constraint node (state file), an interrupted cycle is redone, and everything rec
 before a kill is still readable.
 """
 
-import copy
 import os
 import signal
 import subprocess
-import sys
 
 import pytest
-import yaml
-from conftest import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
-from carruthers_ros.interfaces.auth import new_key, write_key_file  # noqa: E402
-from carruthers_ros.model.scenario import load_config  # noqa: E402
+from support.keys import operator_keys  # noqa: E402
+from support.nodes import (END, HARD_CHECKS as HARD, SCIENCE_CHECKS, START, node,  # noqa: E402
+                           ros_env, short_horizon_config)
+from support.wait import wait_for  # noqa: E402
 
 # Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.system]
 
-START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE = 240.0
-HARD = ('[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'
-        'POWER-1,POWER-2,POWER-3,POWER-4,POWER-5,POWER-6]')
 
 
 class NodeSet:
     def __init__(self, tmp, env):
-        cfg = copy.deepcopy(load_config())
-        targets = yaml.safe_load(open(os.path.join(os.path.dirname(__file__), '..', 'config',
-                                                   'calibration_targets.yaml')))['targets']
-        cfg['calibration_targets'] = [t['name'] for t in targets if t['name'] != 'jupiter']
-        self.config = tmp / 'scenario.yaml'
-        self.config.write_text(yaml.safe_dump(cfg))
-        self.key = new_key()
-        self.keys = write_key_file(tmp / 'keys.yaml', {'ops': self.key})
+        self.config = short_horizon_config(tmp / 'scenario.yaml')
+        self.keys, keys = operator_keys(tmp / 'keys.yaml', 'ops')
+        self.key = keys['ops']
         self.audit = tmp / 'audit'
         self.state = tmp / 'blackouts.json'
         self.env = env
@@ -69,7 +59,7 @@ class NodeSet:
                             'approver:=true', 'required_validators:=[mission_ops,science_ops]',
                             f'restore_from:={self.audit}'],
             'science_ops': ['validator_node', 'validator_name:=science_ops',
-                            'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]'],
+                            f'checks:={SCIENCE_CHECKS}'],
         }
         self.procs = {}
         for name in self.args:
@@ -77,12 +67,7 @@ class NodeSet:
 
     def start(self, name):
         module, *params = self.args[name]
-        command = [sys.executable, '-m', f'carruthers_ros.nodes.{module}', '--ros-args']
-        for p in params:
-            command += ['-p', p]
-        self.procs[name] = subprocess.Popen(command, env=self.env, stdout=subprocess.PIPE,
-                                            stderr=subprocess.STDOUT, text=True,
-                                            start_new_session=True)
+        self.procs[name] = node(module, *params, env=self.env)
 
     def kill(self, name):
         p = self.procs[name]
@@ -102,8 +87,7 @@ class NodeSet:
 
 @pytest.fixture(scope='module')
 def nodes(tmp_path_factory):
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
-    ns = NodeSet(tmp_path_factory.mktemp('faults'), env)
+    ns = NodeSet(tmp_path_factory.mktemp('faults'), ros_env())
     rclpy.init()
     yield ns
     ns.stop()

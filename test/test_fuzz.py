@@ -30,6 +30,8 @@ from carruthers_ros.interfaces.convert import blackout_change_from_msg
 from carruthers_ros.model.blackouts import BlackoutUpdateError, apply_change
 from carruthers_ros.model.scenario import ScenarioError, load_config, load_scenario
 
+pytestmark = pytest.mark.unit
+
 T0 = 1762732800                      # 2025-11-10T00:00:00Z, the small scenario's start
 
 ids = st.text(alphabet='abcdefghijk-0123456789', min_size=0, max_size=12)

@@ -21,6 +21,8 @@ from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 from carruthers_ros.model.validator import PAPER, validate
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope='module')
 def setup(small_scenario):

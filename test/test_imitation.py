@@ -20,6 +20,8 @@ from carruthers_ros.drl.imitation import build_model, clone, replay
 from carruthers_ros.drl.training import ProblemSpec, make_env
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 
+pytestmark = pytest.mark.unit
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 
 

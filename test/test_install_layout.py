@@ -18,6 +18,7 @@ import os
 import pathlib
 import subprocess
 
+import pytest
 from ament_index_python.packages import get_package_prefix, get_packages_with_prefixes
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -35,6 +36,7 @@ def declared_executables():
     return names
 
 
+@pytest.mark.unit
 def test_ament_index_lists_both_packages():
     packages = get_packages_with_prefixes()
     assert 'carruthers_ros' in packages
@@ -51,6 +53,7 @@ def test_ament_index_lists_both_packages():
         assert (installed / 'training.json').is_file()
 
 
+@pytest.mark.unit
 def test_every_declared_executable_is_where_ros2_run_looks():
     names = declared_executables()
     assert names, 'setup.py declares no console_scripts'
@@ -61,6 +64,7 @@ def test_every_declared_executable_is_where_ros2_run_looks():
         assert os.access(exe, os.X_OK), f'{exe} not executable'
 
 
+@pytest.mark.integration
 def test_executable_runs_from_its_ros2_run_path(ros_env):
     exe = (pathlib.Path(get_package_prefix('carruthers_ros'))
            / 'lib/carruthers_ros/schedule_listener')
@@ -93,6 +97,7 @@ def imported_top_levels():
     return names
 
 
+@pytest.mark.unit
 def test_package_xml_lists_every_ros_package_and_heavy_dependency_it_imports():
     """`rosdep install` on a real install gets everything the code imports."""
     import xml.etree.ElementTree as ET

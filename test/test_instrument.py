@@ -23,6 +23,8 @@ import yaml
 from carruthers_ros.model.instrument import load_instrument, parse_instrument
 from carruthers_ros.model.schedule import CHANNELS
 
+pytestmark = pytest.mark.unit
+
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'instrument.yaml'
 
 

@@ -16,8 +16,12 @@
 import os
 import stat
 
+import pytest
+
 from carruthers_ros.interfaces.auth import load_keys
 from carruthers_ros.tools.operator_keygen import main
+
+pytestmark = pytest.mark.unit
 
 
 def test_keygen_writes_a_private_file_and_adds_operators(tmp_path, capsys):

@@ -28,6 +28,8 @@ import yaml
 
 from test_install_layout import declared_executables  # noqa: I100
 
+pytestmark = pytest.mark.integration
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 

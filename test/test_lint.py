@@ -36,6 +36,7 @@ def python_files():
             yield from sorted(p for p in path.rglob('*.py') if '__pycache__' not in p.parts)
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 @pytest.mark.parametrize('tool, options', [('flake8', FLAKE8_OPTIONS),
                                            ('pydocstyle', PEP257_OPTIONS)])
@@ -48,6 +49,7 @@ def test_linter_reports_nothing(tool, options):
     assert out.returncode == 0 and not report.strip(), f'{tool} found:\n{report}'
 
 
+@pytest.mark.unit
 def test_every_python_file_starts_with_the_licence_header():
     missing = []
     for path in python_files():

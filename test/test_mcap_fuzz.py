@@ -38,6 +38,8 @@ from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDU
                                               BLACKOUT_SET, CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               PLANNING_CYCLE)
 
+pytestmark = pytest.mark.unit
+
 S = 1_000_000_000
 
 

@@ -17,7 +17,6 @@ One module-scoped node set (constraint inputs, scheduler, two validators) on a
 four-day horizon; the tests drive it as an operator would, in order.
 """
 
-import copy
 import os
 import signal
 import subprocess
@@ -31,42 +30,29 @@ rclpy = pytest.importorskip('rclpy')
 
 from carruthers_interfaces.msg import Blackout, Schedule  # noqa: E402
 
-from carruthers_ros.model.scenario import load_config  # noqa: E402
+from support.keys import operator_keys  # noqa: E402
+from support.nodes import (END, HARD_CHECKS, SCIENCE_CHECKS, START, node,  # noqa: E402
+                           ros_env, short_horizon_config)
+from support.wait import still_after, wait_for  # noqa: E402
 
 # Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
 pytestmark = pytest.mark.slow
 
-START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE = 240.0   # seconds allowed for one planning cycle on a loaded 2-core machine
 
 
-def node(module, *params, env):
-    command = [sys.executable, '-m', f'carruthers_ros.nodes.{module}', '--ros-args']
-    for p in params:
-        command += ['-p', p]
-    return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
-
-
 @pytest.fixture(scope='module')
-def node_set(tmp_path_factory, ros_env_module):
-    cfg = copy.deepcopy(load_config())
-    # Four days cannot hold Jupiter's SCI-4 sequence (in reach from Nov 29): meet the rest.
-    targets = yaml.safe_load(open(os.path.join(os.path.dirname(__file__), '..', 'config',
-                                               'calibration_targets.yaml')))['targets']
-    cfg['calibration_targets'] = [t['name'] for t in targets if t['name'] != 'jupiter']
-    path = tmp_path_factory.mktemp('cfg') / 'scenario.yaml'
-    path.write_text(yaml.safe_dump(cfg))
-    env = ros_env_module
-    from carruthers_ros.interfaces.auth import new_key, write_key_file
-    key = new_key()
-    keys = write_key_file(tmp_path_factory.mktemp('keys') / 'operator_keys.yaml',
-                          {'test-operator': key, 'other-operator': new_key()})
+def node_set(tmp_path_factory):
+    path = short_horizon_config(tmp_path_factory.mktemp('cfg') / 'scenario.yaml')
+    env = ros_env()
+    keys, key = operator_keys(tmp_path_factory.mktemp('keys') / 'operator_keys.yaml',
+                              'test-operator', 'other-operator')
     # The test's client listens before any node exists: reports are volatile, and one sent
     # before DDS discovery matched a reader never reaches it (under load that takes seconds).
     rclpy.init()
     from carruthers_ros.tools.operator_client import OperatorClient
-    client = OperatorClient('test_operator', operator_id='test-operator', key=bytes.fromhex(key))
+    client = OperatorClient('test_operator', operator_id='test-operator',
+                            key=bytes.fromhex(key['test-operator']))
     procs = {
         'constraint_input_node': node('constraint_input_node', f'scenario_config:={path}',
                                       f'start_utc:={START}', f'end_utc:={END}',
@@ -75,12 +61,11 @@ def node_set(tmp_path_factory, ros_env_module):
         'scheduler_node': node('scheduler_node', 'variants:=1', 'heuristic:=baseline',
                                'use_sim_time:=true', env=env),
         'mission_ops': node('validator_node', 'validator_name:=mission_ops',
-                            'checks:=[INST-1,INST-2,INST-3,INST-4,INST-5,INST-6,INST-7,INST-8,'
-                            'POWER-1,POWER-2,POWER-3,POWER-4,POWER-5,POWER-6]',
+                            f'checks:={HARD_CHECKS}',
                             'approver:=true', 'required_validators:=[mission_ops,science_ops]',
                             'readings:=paper', env=env),
         'science_ops': node('validator_node', 'validator_name:=science_ops',
-                            'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]', env=env),
+                            f'checks:={SCIENCE_CHECKS}', env=env),
     }
     client.keys_path = str(keys)             # for the operator command's runs
     yield client, procs
@@ -91,14 +76,7 @@ def node_set(tmp_path_factory, ros_env_module):
             p.kill()
 
 
-@pytest.fixture(scope='module')
-def ros_env_module():
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
+@pytest.mark.system
 def test_first_approved_schedule(node_set):
     client, _ = node_set
     blackouts = client.current_blackouts(timeout=60)
@@ -113,6 +91,7 @@ def test_first_approved_schedule(node_set):
                                                                                  'mission')
 
 
+@pytest.mark.system
 @pytest.mark.parametrize('bad, reason', [
     (dict(add=[Blackout(id='x', duration_s=0)]), 'end is not after start'),
     (dict(remove=['no-such-window']), 'unknown window'),
@@ -129,11 +108,14 @@ def test_malformed_update_is_rejected_and_the_approved_plan_stays(node_set, bad,
     result = client.send_update(**bad)
     assert not result.accepted and reason in result.reason, result.reason
     assert result.revision == before.revision
-    time.sleep(1.0)      # an absence (no new revision, no new plan) has no event to wait for
-    assert client.current_blackouts().revision == before.revision
-    assert len(client.approved) == approved_before            # nothing new, the old one stays
+    # An absence (no new revision, no new plan: the old one stays) has no event to wait for:
+    # watched for a second.
+    still_after(lambda: client.current_blackouts().revision == before.revision
+                and len(client.approved) == approved_before, 1.0,
+                'a rejected update changed the revision or the plan')
 
 
+@pytest.mark.system
 def test_unsigned_forged_replayed_and_stale_updates_are_rejected(node_set):
     from carruthers_ros.interfaces.auth import sign
     from carruthers_ros.interfaces.msg_json import message_to_dict
@@ -170,6 +152,7 @@ def test_unsigned_forged_replayed_and_stale_updates_are_rejected(node_set):
     client.approved_for(back.revision, CYCLE)
 
 
+@pytest.mark.system
 def test_update_replans_a_validated_schedule_for_the_new_revision(node_set):
     client, _ = node_set
     blackouts = client.current_blackouts()
@@ -185,6 +168,7 @@ def test_update_replans_a_validated_schedule_for_the_new_revision(node_set):
                     or image.start.sec >= shifted_start + first.duration_s)
 
 
+@pytest.mark.system
 def test_two_quick_updates_end_with_a_schedule_for_the_latest(node_set):
     client, _ = node_set
     base = client.current_blackouts()
@@ -206,6 +190,7 @@ def rss_kib(pid):
         return next(int(line.split()[1]) for line in f if line.startswith('VmRSS'))
 
 
+@pytest.mark.system
 def test_a_burst_of_100_updates_is_applied_in_order(node_set):
     client, procs = node_set
     base = client.current_blackouts()
@@ -238,6 +223,7 @@ def test_a_burst_of_100_updates_is_applied_in_order(node_set):
     print(f'burst: 100 updates in {burst_s:.2f} s, constraint node RSS +{grown} KiB')
 
 
+@pytest.mark.system
 def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next_cycle(
         node_set):
     client, _ = node_set
@@ -260,7 +246,8 @@ def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next
     assert approved.method == 'heuristic-a-optimal'
 
 
-def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ros_env_module):
+@pytest.mark.system
+def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ros_env):
     client, _ = node_set
     window = client.current_blackouts().windows[0].id
     codes = []
@@ -272,7 +259,7 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
         proc = subprocess.run(
             [sys.executable, '-m', 'carruthers_ros.tools.blackout_update_cli', '--keys',
              client.keys_path, '--operator', 'test-operator', '--reason', f'run {run}',
-             *change], env=ros_env_module, capture_output=True, text=True, timeout=300)
+             *change], env=ros_env, capture_output=True, text=True, timeout=300)
         assert 'terminate called' not in proc.stderr, proc.stderr
         codes.append(proc.returncode)
         if proc.returncode not in (0, 1):
@@ -281,6 +268,7 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
     client.approved_for(client.current_blackouts().revision, CYCLE)
 
 
+@pytest.mark.system
 def test_the_replan_action_sends_feedback_and_ends_with_the_approval(node_set):
     client, _ = node_set
     base = client.current_blackouts()
@@ -299,6 +287,7 @@ def test_the_replan_action_sends_feedback_and_ends_with_the_approval(node_set):
     assert feedback[-1].phase == 'done' and feedback[-1].best_cost == pytest.approx(result.cost)
 
 
+@pytest.mark.system
 def test_the_replan_action_aborts_on_a_rejected_update_with_its_reason(node_set):
     client, _ = node_set
     before = client.current_blackouts()
@@ -309,6 +298,7 @@ def test_the_replan_action_aborts_on_a_rejected_update_with_its_reason(node_set)
     assert result.planning_cycle_id == 0
 
 
+@pytest.mark.system
 def test_cancelling_a_replan_goal_cancels_its_cycle_and_the_plan_stays(node_set):
     client, _ = node_set
     slow = _set_parameter(client, 'scheduler_node', 'variants', 12)   # a cycle worth cancelling
@@ -342,6 +332,7 @@ def test_cancelling_a_replan_goal_cancels_its_cycle_and_the_plan_stays(node_set)
     client.approved_for(again.revision, CYCLE)
 
 
+@pytest.mark.system
 def test_the_apply_service_judges_an_update_at_once(node_set):
     client, _ = node_set
     base = client.current_blackouts()
@@ -363,8 +354,9 @@ def _recorded_requests(path):
     return [m.msg for c in read_recording(path) for m in c.on(OPERATOR_REQUEST)]
 
 
+@pytest.mark.system
 def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revision_once(
-        node_set, ros_env_module, tmp_path):
+        node_set, ros_env, tmp_path):
     """Updates by service, action and topic, each sent twice, reach the audit recording with
     their operator, fields and signature; each changes the revision once."""
     import json
@@ -373,22 +365,27 @@ def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revisi
     from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
     client, _ = node_set
     recorder = node('audit_recorder_node', f'directory:={tmp_path}', 'session:=requests',
-                    'linger_s:=0.5', 'flush_s:=0.5', 'fsync:=false', env=ros_env_module)
+                    'linger_s:=0.5', 'flush_s:=0.5', 'fsync:=false', env=ros_env)
     try:
         # The recorder records before any request is sent: its subscription on the graph is
         # not yet its match with both publishers (seconds under load), so rejected goals (the
         # scheduler's record and the constraint node's) are sent until both are recorded.
         client.wait(lambda: client.node.count_subscribers(OPERATOR_REQUEST) >= 2, 60,
                     'the recorder to subscribe')
-        deadline = time.monotonic() + 90
-        while not {'replan_goal', 'apply_update'} <= {
+        def warmed_up():
+            return {'replan_goal', 'apply_update'} <= {
                 r.kind for r in _recorded_requests(tmp_path / 'requests')
-                if r.request_id.startswith('warm-up')}:
-            assert time.monotonic() < deadline, 'the recorder records no request'
+                if r.request_id.startswith('warm-up')}
+        deadline = time.monotonic() + 90
+        while True:
             warm = client.make_update(remove=['no-such-window'], reason='warm-up',
                                       update_id=f'warm-up-{time.monotonic_ns()}')
             client.replan_result(client.send_replan(warm), 30)
-            time.sleep(1.0)
+            try:                     # on disk within a flush (0.5 s), if it was recorded
+                wait_for(warmed_up, 3, 'the warm-up records')
+                break
+            except TimeoutError:
+                assert time.monotonic() < deadline, 'the recorder records no request'
         base = client.current_blackouts()
         window = base.windows[0].id
         # By service, twice: the repeat is answered with the first verdict, nothing changes.
@@ -422,7 +419,16 @@ def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revisi
         assert client.wait(lambda: client.blackouts.revision == t1.revision, 30,
                            'the latched revision')
         client.approved_for(t1.revision, CYCLE)
-        time.sleep(1.0)                      # the recorder's last records, then its files
+
+        def count(update, kind):
+            return sum(r.request_id == update.update_id and r.kind == kind
+                       for r in _recorded_requests(tmp_path / 'requests'))
+        K = OperatorRequest
+        wait_for(lambda: count(by_service, K.KIND_APPLY_UPDATE) >= 3
+                 and count(by_action, K.KIND_REPLAN_GOAL) >= 2
+                 and count(by_action, K.KIND_APPLY_UPDATE) >= 2
+                 and count(by_topic, K.KIND_BLACKOUT_UPDATE) >= 2, 30,
+                 'every request record on disk')
     finally:
         recorder.send_signal(signal.SIGINT)
         out = recorder.communicate(timeout=30)[0]
@@ -450,6 +456,7 @@ def test_every_request_is_recorded_and_the_same_request_twice_changes_the_revisi
     assert 'different update' in service[2].reason
 
 
+@pytest.mark.system
 def test_a_lost_goal_response_is_confirmed_and_the_goal_resent_applying_the_update_once(
         node_set):
     """rclpy's goal-response race, simulated: the goal reaches the scheduler but its response
@@ -476,10 +483,12 @@ def test_a_lost_goal_response_is_confirmed_and_the_goal_resent_applying_the_upda
     assert result.revision == base.revision + 1
     assert len(logged) == 1 and f'applied, blackout revision {result.revision}' in logged[0]
     assert 'sending the same goal again' in logged[0]
-    time.sleep(1.0)      # an absence (no second revision) has no event to wait for
-    assert client.current_blackouts().revision == base.revision + 1
+    # An absence (no second revision) has no event to wait for: watched for a second.
+    still_after(lambda: client.current_blackouts().revision == base.revision + 1, 1.0,
+                'the resent goal moved the revision again')
 
 
+@pytest.mark.system
 def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     from carruthers_interfaces.msg import PlanningStatus, ValidationReport
     from carruthers_ros.interfaces.qos import STATE, STATE_READER
@@ -510,7 +519,8 @@ def test_a_late_joiner_gets_the_planning_status_and_the_last_reports(node_set):
     assert {r.planning_cycle_id for r in last.values()} == {approved.planning_cycle_id}
 
 
-def test_a_signed_update_printed_as_yaml_is_accepted_as_published(node_set, ros_env_module):
+@pytest.mark.system
+def test_a_signed_update_printed_as_yaml_is_accepted_as_published(node_set, ros_env):
     from carruthers_interfaces.msg import BlackoutUpdate
     from carruthers_ros.interfaces.msg_json import dict_to_message
     client, _ = node_set
@@ -522,7 +532,7 @@ def test_a_signed_update_printed_as_yaml_is_accepted_as_published(node_set, ros_
              client.keys_path, '--operator', 'test-operator', '--sign-only', '--for', form,
              '--base-revision', str(base.revision), '--update-id', f'yaml-{form}',
              '--shift', base.windows[0].id, '-60', '--reason', 'typed by hand'],
-            env=ros_env_module, capture_output=True, text=True, timeout=60)
+            env=ros_env, capture_output=True, text=True, timeout=60)
         assert proc.returncode == 0, proc.stderr
         printed[form] = yaml.safe_load(proc.stdout)
     # What `ros2 topic pub` would publish from the YAML: the message, as printed.
@@ -545,6 +555,7 @@ def _set_parameter(client, node_name, name, value):
     return client.wait(lambda: future.done() and future.result(), 30, f'set {name}').results[0]
 
 
+@pytest.mark.system
 def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays(node_set):
     client, _ = node_set
     approved_before = len(client.approved)
@@ -564,6 +575,7 @@ def test_a_replan_after_the_horizon_end_fails_with_its_reason_and_the_plan_stays
     client.approved_for(again.revision, CYCLE)
 
 
+@pytest.mark.system
 def test_sigint_shuts_every_node_down_cleanly(node_set):
     client, procs = node_set
     # Every node up and spinning (an approved plan for the current revision needs them all):
@@ -587,20 +599,22 @@ def _children_of(pid):
     return {int(x) for x in out.split()}
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize('param, reason', [('readings:=lenient', 'unknown readings'),
                                            ('checks:=[INST-9]', 'unknown check ids')])
-def test_validator_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
-    proc = node('validator_node', 'validator_name:=mission_ops', param, env=ros_env_module)
+def test_validator_node_refuses_a_bad_parameter_with_a_reason(ros_env, param, reason):
+    proc = node('validator_node', 'validator_name:=mission_ops', param, env=ros_env)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and reason in out, out
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize('param, reason', [('planner:=bogus_planner', 'bogus_planner'),
                                            ('rollouts:=0', 'rollouts must be >= 1'),
                                            ('rollout_gain_prior:=-1.0',
                                             'rollout_gain_prior must be a finite number >= 0'),
                                            ('policy_path:=/no/such.zip', 'is not a file')])
-def test_scheduler_node_refuses_a_bad_parameter_with_a_reason(ros_env_module, param, reason):
-    proc = node('scheduler_node', param, env=ros_env_module)
+def test_scheduler_node_refuses_a_bad_parameter_with_a_reason(ros_env, param, reason):
+    proc = node('scheduler_node', param, env=ros_env)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and reason in out, out

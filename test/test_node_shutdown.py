@@ -23,6 +23,8 @@ import textwrap
 
 import pytest
 
+pytestmark = pytest.mark.integration
+
 SCRIPT = textwrap.dedent('''
     import sys
     import rclpy

@@ -29,6 +29,7 @@ def update(**over):
     return fields
 
 
+@pytest.mark.unit
 def test_a_new_request_is_new_and_its_first_verdict_is_kept():
     book = RequestBook()
     assert book.lookup(update()) is None
@@ -39,6 +40,7 @@ def test_a_new_request_is_new_and_its_first_verdict_is_kept():
     assert again == first and len(book) == 1
 
 
+@pytest.mark.unit
 def test_the_same_request_resent_or_resigned_is_a_repeat_with_its_first_verdict():
     book = RequestBook()
     book.remember(update(), True, '', 2, 1700000001.0)
@@ -51,6 +53,7 @@ def test_the_same_request_resent_or_resigned_is_a_repeat_with_its_first_verdict(
         assert 'repeat of update' in repeat.reason and 'revision 2' in repeat.reason
 
 
+@pytest.mark.unit
 def test_the_same_id_with_other_content_is_a_conflict_with_a_reason():
     book = RequestBook()
     book.remember(update(), True, '', 2, 1700000001.0)
@@ -61,6 +64,7 @@ def test_the_same_id_with_other_content_is_a_conflict_with_a_reason():
         assert 'different update' in repeat.reason and 'fd-1' in repeat.reason
 
 
+@pytest.mark.unit
 def test_ids_are_per_operator_and_an_empty_id_is_never_a_repeat():
     book = RequestBook()
     book.remember(update(), True, '', 2, 1.0)
@@ -69,6 +73,7 @@ def test_ids_are_per_operator_and_an_empty_id_is_never_a_repeat():
     assert book.lookup(update(update_id='')) is None and len(book) == 1
 
 
+@pytest.mark.unit
 def test_a_rejected_request_resent_is_rejected_again_with_its_reason():
     book = RequestBook()
     book.remember(update(), False, 'cannot remove unknown window w1', 1, 1.0)
@@ -77,6 +82,7 @@ def test_a_rejected_request_resent_is_rejected_again_with_its_reason():
     assert 'cannot remove unknown window w1' in repeat.reason
 
 
+@pytest.mark.unit
 def test_the_book_survives_a_round_trip_through_json_and_forgets_the_oldest():
     book = RequestBook(capacity=3)
     for k in range(5):
@@ -90,6 +96,7 @@ def test_the_book_survives_a_round_trip_through_json_and_forgets_the_oldest():
         RequestBook.from_state([{'operator_id': 'x'}])
 
 
+@pytest.mark.unit
 def test_fingerprint_ignores_transport_only_and_fields_json_keeps_everything():
     a, b = update(), update(sequence=7, signature='ff', header={'stamp': {'sec': 1}})
     assert content_sha256(a) == content_sha256(b)
@@ -97,6 +104,7 @@ def test_fingerprint_ignores_transport_only_and_fields_json_keeps_everything():
     assert json.loads(fields_json(a)) == a
 
 
+@pytest.mark.integration
 def test_the_constraint_node_answers_a_repeat_with_its_first_verdict_after_a_restart(tmp_path):
     """The node as a thin adapter: repeats by topic and service, a conflict, and a restart."""
     rclpy = pytest.importorskip('rclpy')

@@ -20,6 +20,8 @@ import pytest
 from carruthers_ros.model.schedule import Blackout
 from carruthers_ros.tools.plan_cli import main, mission_seconds, read_approved
 
+pytestmark = pytest.mark.integration
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'     # the small scenario's
 
 

@@ -25,6 +25,8 @@ from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import PlanningWorker
 from carruthers_ros.model.scenario import load_config
 
+pytestmark = pytest.mark.integration
+
 REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
                        end_utc='2025-11-12T00:00:00Z',
                        blackouts=((36000, 3600, 'maneuver', 'm1'),), revision=1, cycle=3,

@@ -27,7 +27,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -38,10 +37,12 @@ from carruthers_ros.drl.env import shared_problem
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, train
 
+from support.wait import wait_for
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.common import process_tree  # noqa: E402
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 EPISODES = 4
@@ -84,17 +85,16 @@ def head(ray_env):
          '--node-ip-address=127.0.0.1', f'--port={port}', '--num-cpus=2',
          f'--temp-dir={temp}', '--include-dashboard=false', '--block'],
         env=ray_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    def listening():
+        assert proc.poll() is None, proc.communicate()[0][-3000:]
+        try:
+            socket.create_connection(('127.0.0.1', port), timeout=1).close()
+            return True
+        except OSError:
+            return False
+
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            assert proc.poll() is None, proc.communicate()[0][-3000:]
-            try:
-                socket.create_connection(('127.0.0.1', port), timeout=1).close()
-                break
-            except OSError:
-                time.sleep(0.5)
-        else:
-            raise TimeoutError('the Ray head did not listen within 90 s')
+        wait_for(listening, 90, 'the Ray head to listen', interval=0.5)
         yield f'127.0.0.1:{port}', proc
     finally:
         proc.terminate()                  # SIGTERM to the one foreground pid: the node stops

@@ -89,6 +89,7 @@ def signoff(keys, operator, team, schedule_id='4/2', content=HASH_A, age_s=0.0, 
     return fields
 
 
+@pytest.mark.unit
 def test_one_sign_off_of_each_team_releases_the_schedule(book, keys):
     first = book.judge(signoff(keys, 'flight-director', 'mission_ops'), time.time())
     assert first.accepted and not first.released and 'waiting for science_ops' in first.reason
@@ -98,6 +99,7 @@ def test_one_sign_off_of_each_team_releases_the_schedule(book, keys):
                                  ['flight-director', 'science-lead'])
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('case, reason', [
     ('another hash', 'not the plan that would be uplinked'),
     ('another schedule', 'but the approved schedule is 4/2'),
@@ -127,6 +129,7 @@ def test_a_bad_sign_off_is_refused_with_its_reason(book, keys, case, reason):
     assert not book.signed and not book.released
 
 
+@pytest.mark.unit
 def test_a_replayed_or_second_sign_off_of_a_team_is_refused(book, keys):
     once = signoff(keys, 'science-lead', 'science_ops')
     assert book.judge(once, time.time()).accepted
@@ -136,6 +139,7 @@ def test_a_replayed_or_second_sign_off_of_a_team_is_refused(book, keys):
     assert not again.accepted and 'science_ops already signed 4/2 (science-lead)' in again.reason
 
 
+@pytest.mark.unit
 def test_a_newer_approval_voids_the_earlier_sign_offs(book, keys):
     assert book.judge(signoff(keys, 'flight-director', 'mission_ops'), time.time()).accepted
     book.blackouts_in_force(3)
@@ -153,6 +157,7 @@ def test_a_newer_approval_voids_the_earlier_sign_offs(book, keys):
     assert 'science_ops' in book.signed
 
 
+@pytest.mark.unit
 def test_the_same_sign_off_sent_again_changes_nothing_and_is_marked_a_duplicate(book, keys):
     once = signoff(keys, 'flight-director', 'mission_ops')
     first = book.judge(once, time.time())
@@ -169,6 +174,7 @@ def test_the_same_sign_off_sent_again_changes_nothing_and_is_marked_a_duplicate(
 
 # -- the approval: only a verified one, for the revisions in force, is signed and released -----
 
+@pytest.mark.unit
 @pytest.mark.parametrize('case, reason', [
     ('unsigned', "unsigned approval from 'mission_ops_validator': no signature"),
     ('no approver', 'unsigned approval: no approver id'),
@@ -214,6 +220,7 @@ def test_an_approval_that_fails_a_check_is_refused_and_nothing_can_be_signed(key
     assert not book.released
 
 
+@pytest.mark.unit
 def test_a_replayed_or_older_approval_leaves_the_plan_held(book, keys):
     held = book.approval
     replayed = approval(keys, '3/2', HASH_B, sequence=held.sequence - 1)
@@ -230,6 +237,7 @@ def test_a_replayed_or_older_approval_leaves_the_plan_held(book, keys):
     assert book.released and book.plan.schedule_id == '4/2'
 
 
+@pytest.mark.unit
 def test_a_newer_revision_in_force_makes_the_plan_stale_until_a_plan_for_it_is_approved(
         book, keys):
     assert book.judge(signoff(keys, 'flight-director', 'mission_ops'), time.time()).accepted
@@ -254,6 +262,7 @@ def test_a_newer_revision_in_force_makes_the_plan_stale_until_a_plan_for_it_is_a
     assert book.stale and 'released for uplink; now stale' in book.status()[2]
 
 
+@pytest.mark.unit
 def test_a_plan_is_not_signed_before_the_revisions_in_force_are_known(keys):
     book = ReleaseBook(keys, TEAMS, approvers={APPROVER})
     assert book.approve(plan(), approval(keys)).accepted        # its approval arrived first
@@ -269,12 +278,14 @@ def test_a_plan_is_not_signed_before_the_revisions_in_force_are_known(keys):
     assert not ahead.accepted and 'revision 2 is in force: waiting for it' in ahead.reason
 
 
+@pytest.mark.unit
 def test_a_re_approval_of_the_same_plan_keeps_its_sign_offs(book, keys):
     assert book.judge(signoff(keys, 'flight-director', 'mission_ops'), time.time()).accepted
     renewed = book.approve(plan(), approval(keys))             # e.g. a restarted approver
     assert renewed.accepted and renewed.voided == () and 'mission_ops' in book.signed
 
 
+@pytest.mark.unit
 def test_the_newest_approval_held_survives_a_restart_of_the_release_node(keys, tmp_path):
     state = tmp_path / 'approvals.json'
     first = approval(keys)
@@ -291,11 +302,13 @@ def test_the_newest_approval_held_survives_a_restart_of_the_release_node(keys, t
         ApprovalVerifier(keys, {APPROVER}, state_path=state)
 
 
+@pytest.mark.unit
 def test_a_book_needs_an_operator_of_every_team(keys):
     with pytest.raises(ValueError, match='no operator of team.*science_ops'):
         ReleaseBook(keys, {'mission_ops': {'flight-director'}})
 
 
+@pytest.mark.integration
 def test_keygen_enters_operators_in_teams_and_keeps_their_keys(tmp_path):
     path = tmp_path / 'keys.yaml'
     command = [sys.executable, '-m', 'carruthers_ros.tools.operator_keygen', '--keys', str(path)]
@@ -312,6 +325,7 @@ def test_keygen_enters_operators_in_teams_and_keeps_their_keys(tmp_path):
     assert os.stat(path).st_mode & 0o777 == 0o600
 
 
+@pytest.mark.unit
 def test_keygen_enters_the_approving_validator_in_the_approvers_team(tmp_path, capsys):
     from carruthers_ros.tools.operator_keygen import main
     path = tmp_path / 'keys.yaml'
@@ -445,6 +459,7 @@ class ReleaseNodeRun:
         return self.log
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_the_release_node_releases_a_schedule_signed_by_both_teams(tmp_path, ros_env):
     pytest.importorskip('rclpy')
@@ -517,6 +532,7 @@ def test_the_release_node_releases_a_schedule_signed_by_both_teams(tmp_path, ros
     assert 'released 5/3 for uplink' in log
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_forged_or_old_approval_is_never_released_and_the_status_says_why(tmp_path, ros_env):
     """Forged (bad signature, unknown approver, an operator's key), replayed (an earlier

@@ -36,6 +36,8 @@ from carruthers_ros.model.schedule import Blackout
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 
+pytestmark = pytest.mark.unit
+
 try:
     import ortools  # noqa: F401  (the CP-SAT tests below need it)
     HAVE_ORTOOLS = True

@@ -21,6 +21,8 @@ from carruthers_ros.model.blackouts import BlackoutSet
 from carruthers_ros.model.scenario import ScenarioError, load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout
 
+pytestmark = pytest.mark.unit
+
 
 def test_default_scenario_is_the_papers_one_month():
     s = load_scenario()

@@ -69,6 +69,7 @@ def leaves(d, path=''):
         yield path, d
 
 
+@pytest.mark.unit
 def test_every_field_is_set_in_the_test_message():
     # A default-valued field would survive a round trip even if it were dropped.
     sent = message_to_dict(make_schedule())
@@ -76,11 +77,13 @@ def test_every_field_is_set_in_the_test_message():
     assert defaults == ['.horizon_start.nanosec'] or not defaults, defaults
 
 
+@pytest.mark.unit
 def test_json_form_round_trips():
     sent = message_to_dict(make_schedule())
     assert message_to_dict(dict_to_message(json.loads(json.dumps(sent)), Schedule)) == sent
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_two_processes_exchange_a_nested_schedule(tmp_path, ros_env):
     sent = message_to_dict(make_schedule())
@@ -108,6 +111,7 @@ def test_two_processes_exchange_a_nested_schedule(tmp_path, ros_env):
     assert dict(leaves(got)) == dict(leaves(sent))
 
 
+@pytest.mark.unit
 def test_message_times_as_iso_utc():
     from builtin_interfaces.msg import Time
     from carruthers_ros.interfaces.convert import iso_utc

@@ -29,6 +29,8 @@ from gymnasium.utils.env_checker import check_env
 from carruthers_ros.drl import env as se
 from carruthers_ros.model.validator import PAPER, validate
 
+pytestmark = pytest.mark.unit
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 
 

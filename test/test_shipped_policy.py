@@ -28,6 +28,8 @@ from carruthers_ros.drl.policies import shipped_policy
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec
 
+pytestmark = pytest.mark.unit
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHIPPED = sorted(d for d in (ROOT / 'policies').glob('*') if (d / 'model.zip').exists())
 

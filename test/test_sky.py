@@ -26,6 +26,8 @@ from astropy.time import Time
 from carruthers_ros.model import sky
 from carruthers_ros.model.regimes import FORBIDDEN, PowerRegimeTable
 
+pytestmark = pytest.mark.unit
+
 T0 = '2025-11-10T00:00:00'
 T1 = '2026-01-10T00:00:00'
 STARS = Path(__file__).resolve().parents[1] / 'data' / 'stars.csv'

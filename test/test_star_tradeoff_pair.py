@@ -26,6 +26,8 @@ sys.path.insert(0, str(ROOT))
 from bench import star_tradeoff  # noqa: E402
 from bench.paired_j import interval  # noqa: E402
 
+pytestmark = pytest.mark.unit
+
 
 def _write(folder: pathlib.Path, key: str, j, seeds=(1, 2, 3, 4), pct=50.0) -> None:
     row = {'key': key, 'seeds': list(seeds), 'J': list(j), 'pct_time_on_stars': pct}

@@ -26,6 +26,8 @@ from carruthers_ros.model.stars import (
     reddening_prior, required_integration, required_seconds,
     teff_from_intrinsic_colour, too_faint, v_from_hp)
 
+pytestmark = pytest.mark.unit
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WL = np.arange(115.0, 181.0)
 

@@ -41,6 +41,8 @@ from carruthers_ros.drl.sweep import (STATUS, SweepConfigError, load_sweep, pars
                                       run_sweep, score_run, train_run)
 from carruthers_ros.tools import drl_cli
 
+from support.wait import wait_for
+
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / 'config' / 'sweeps' / 'smoke.yaml'
 
@@ -88,6 +90,7 @@ def ray_tmp():
 
 # ------------------------------------------------------------------ config (fast)
 
+@pytest.mark.unit
 def test_the_shipped_smoke_sweep_is_a_grid_of_seeds_variants_and_budgets():
     config = load_sweep(SMOKE)
     runs = config.runs()
@@ -97,6 +100,7 @@ def test_the_shipped_smoke_sweep_is_a_grid_of_seeds_variants_and_budgets():
     assert config.profile == 'smoke' and config.jprime is False
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize('change, reason', [
     ({'seeds': []}, 'seeds: expected a non-empty list'),
     ({'seeds': '3-1'}, 'range \'3-1\' is empty'),
@@ -116,12 +120,14 @@ def test_a_bad_sweep_is_refused_with_its_reason(tmp_path, change, reason):
     assert reason in str(exc.value)
 
 
+@pytest.mark.unit
 def test_a_variant_can_name_a_lever_file():
     config = _tiny('/tmp/unused', variants={
         'oed': {'file': str(ROOT / 'config' / 'drl_levers' / 'oed_objective.yaml')}})
     assert config.variants[0].env_overrides['reward']['oed_potential']['scale'] == 200.0
 
 
+@pytest.mark.unit
 def test_drl_sweep_exits_2_with_the_reason_for_a_bad_yaml(tmp_path, capsys):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('sweep:\n  storage: x\n  seeds: [0]\n  budgets: [10]\n  variants: 3\n')
@@ -133,6 +139,7 @@ def test_drl_sweep_exits_2_with_the_reason_for_a_bad_yaml(tmp_path, capsys):
     assert 'No such file' in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_an_address_that_does_not_answer_is_a_clear_error_within_seconds(tmp_path, capsys):
     port = _dead_port()
     started = time.monotonic()
@@ -147,6 +154,7 @@ def test_an_address_that_does_not_answer_is_a_clear_error_within_seconds(tmp_pat
     assert not list((tmp_path / 's').glob('*/model.zip')), 'nothing may train'
 
 
+@pytest.mark.unit
 def test_ray_addresses_are_parsed_and_a_bad_one_refused_by_the_planner_settings():
     assert split_address('127.0.0.1:6380') == ('', '127.0.0.1', 6380)
     assert split_address('head.example') == ('', 'head.example', 6379)
@@ -159,6 +167,7 @@ def test_ray_addresses_are_parsed_and_a_bad_one_refused_by_the_planner_settings(
         PlannerSettings(ray_address='127.0.0.1:sixty').check()
 
 
+@pytest.mark.unit
 def test_a_stored_result_of_another_sweep_definition_is_not_taken_as_done(tmp_path):
     config = _tiny(tmp_path, variants={'paper': {}})
     run = config.runs()[0]
@@ -172,6 +181,7 @@ def test_a_stored_result_of_another_sweep_definition_is_not_taken_as_done(tmp_pa
 
 # ---------------------------------------------------------------------- Ray (slow)
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, capsys,
                                                                    ray_tmp):
@@ -213,6 +223,7 @@ def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, caps
             for k in stamps} == stamps
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint(tmp_path,
                                                                                  ray_tmp):
@@ -222,18 +233,22 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
     folder = run.folder(config.with_storage(tmp_path).storage)
     killed = {}
 
+    def kill_once_it_has_two_checkpoints():
+        try:
+            status = json.loads((folder / STATUS).read_text())
+        except (OSError, ValueError):
+            status = {}
+        ckpts = list((folder / 'checkpoints').glob('model_*_steps.zip'))
+        if status.get('phase') == 'training' and len(ckpts) >= 2:
+            os.kill(int(status['pid']), signal.SIGKILL)
+            killed.update(pid=int(status['pid']), checkpoints=len(ckpts))
+        return killed
+
     def kill_after_a_checkpoint():
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and not killed:
-            try:
-                status = json.loads((folder / STATUS).read_text())
-            except (OSError, ValueError):
-                status = {}
-            ckpts = list((folder / 'checkpoints').glob('model_*_steps.zip'))
-            if status.get('phase') == 'training' and len(ckpts) >= 2:
-                os.kill(int(status['pid']), signal.SIGKILL)
-                killed.update(pid=int(status['pid']), checkpoints=len(ckpts))
-            time.sleep(0.1)
+        try:
+            wait_for(kill_once_it_has_two_checkpoints, 240, 'two checkpoints', interval=0.1)
+        except TimeoutError:
+            pass                       # `killed` stays empty: asserted below
 
     killer = threading.Thread(target=kill_after_a_checkpoint, daemon=True)
     killer.start()
@@ -251,6 +266,7 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
     assert (folder / 'logs_1').is_dir() and (folder / 'resume1.monitor.csv').exists()
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_run_that_raises_fails_alone_and_the_sweep_goes_on(tmp_path, ray_tmp):
     # A variant the env rejects only when it is built: the training raises, once.
@@ -277,6 +293,7 @@ def _results_module():
     return module
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_the_results_page_trains_its_independent_trainings_on_ray_and_its_steps_reuse_them(
         tmp_path, monkeypatch, ray_tmp):

@@ -25,11 +25,12 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
 from carruthers_ros.drl.training import ProblemSpec, latest_checkpoint, train
+
+from support.wait import wait_for
 
 # Every test here starts ROS processes, trains or solves for seconds: not in `make test-fast`.
 pytestmark = pytest.mark.slow
@@ -47,6 +48,26 @@ SCRIPT = textwrap.dedent('''
 ''' % EVERY)
 
 
+@pytest.mark.integration
+def _checkpoints(out):
+    return sorted((out / 'checkpoints').glob('model_*_steps.zip'))
+
+
+def _episodes(out):
+    """Rows of the run's monitor.csv: one per finished episode (two header lines)."""
+    try:
+        return max(0, len((out / 'monitor.csv').read_text().splitlines()) - 2)
+    except OSError:
+        return 0
+
+
+def _past(out, episodes, proc):
+    """Wait until the run has finished an episode more than ``episodes``: it is past the
+    checkpoint it had then, inside the next interval."""
+    wait_for(lambda: proc.poll() is not None or _episodes(out) > episodes, 120,
+             'an episode past the checkpoint')
+
+
 def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
     out = tmp_path / 'run'
     script = tmp_path / 'train_forever.py'
@@ -55,15 +76,10 @@ def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            ckpts = sorted((out / 'checkpoints').glob('model_*_steps.zip'))
-            if len(ckpts) >= 2 or proc.poll() is not None:
-                break
-            time.sleep(0.2)
+        wait_for(lambda: len(_checkpoints(out)) >= 2 or proc.poll() is not None, 120,
+                 'two checkpoints')
+        _past(out, _episodes(out), proc)   # somewhere inside the next interval
         assert proc.poll() is None, proc.communicate()[0][-3000:]
-        assert len(ckpts) >= 2, 'no two checkpoints within 120 s'
-        time.sleep(0.3)                    # somewhere inside the next interval
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
@@ -96,6 +112,7 @@ def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
         assert not any(c.startswith(('INST', 'POWER')) for c in e.constraints), e.constraints
 
 
+@pytest.mark.unit
 def test_a_torn_newest_checkpoint_falls_back_and_all_torn_is_a_clear_error(tmp_path):
     from carruthers_ros.drl.training import _resume_source
     out = tmp_path / 'run'
@@ -115,8 +132,9 @@ def test_a_torn_newest_checkpoint_falls_back_and_all_torn_is_a_clear_error(tmp_p
               cost=False, progress_bar=False, verbose=0)
 
 
+@pytest.mark.integration
 def test_drl_train_stopped_by_sigterm_saves_where_it_stopped(tmp_path):
-    # A background job ignores SIGINT, so SIGTERM is how it gets stopped (session 13): it
+    # A background job ignores SIGINT, so SIGTERM is how it gets stopped: it
     # must save the model and training.json at that step, as Ctrl-C does, not lose the steps
     # since the last checkpoint.
     out = tmp_path / 'run'
@@ -126,13 +144,9 @@ def test_drl_train_stopped_by_sigterm_saves_where_it_stopped(tmp_path):
          '--checkpoint-every', str(EVERY), '--no-progress', '--out', str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        deadline = time.monotonic() + 180
-        while time.monotonic() < deadline and proc.poll() is None:
-            if sorted((out / 'checkpoints').glob('model_*_steps.zip')):
-                break
-            time.sleep(0.2)
+        wait_for(lambda: _checkpoints(out) or proc.poll() is not None, 180, 'a checkpoint')
+        _past(out, _episodes(out), proc)   # past the checkpoint, inside the next interval
         assert proc.poll() is None, proc.communicate()[1][-3000:]
-        time.sleep(1.0)                    # past the checkpoint, inside the next interval
         proc.send_signal(signal.SIGTERM)   # the main process only, as `kill PID` does
         _, err = proc.communicate(timeout=120)
     finally:

@@ -30,6 +30,8 @@ from carruthers_ros.model.schedule import Blackout, Image, Schedule
 from carruthers_ros.model.validator import (BOTH, CHECK_IDS, ScheduleError, validate,
                                             validate_readings, ValidationReport, Violation)
 
+pytestmark = pytest.mark.unit
+
 
 STEP = 30
 TARGETS = ('earth', 'star:A', 'star:B', 'star:C', 'cal:moon', 'cal:lamp')

@@ -36,6 +36,8 @@ from carruthers_ros.model.rules import ImageTemplate, Limits, MissionRules, Stat
 from carruthers_ros.model.schedule import Blackout, Image, Schedule
 from carruthers_ros.model.validator import validate, validate_readings
 
+pytestmark = pytest.mark.unit
+
 STEP = 30
 T = 7200
 TARGETS = ('earth', 'star:A', 'star:B', 'cal:lamp')
