@@ -8,23 +8,27 @@ setup:
 run: setup
 	@bash scripts/with_env.sh python -m carruthers_ros.tools.readiness_demo
 
+# Two workers (pytest-xdist), each module on one (conftest.py groups them; the Ray modules
+# share one): a node set waits on DDS while the other worker computes.
+PYTEST_N ?= -n 2 --dist loadgroup
+
 test: setup
-	@bash scripts/with_env.sh python -m pytest -q test
+	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) test
 
 # The fast loop while working: everything but the tests marked slow (node sets, training,
 # rollouts, full-horizon planning).
 test-fast: setup
-	@bash scripts/with_env.sh python -m pytest -q -m "not slow" test
+	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) -m "not slow" test
 
 # One group at a time (setup.cfg declares them; every test is in exactly one).
 test-unit: setup
-	@bash scripts/with_env.sh python -m pytest -q -m unit test
+	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) -m unit test
 
 test-integration: setup
-	@bash scripts/with_env.sh python -m pytest -q -m integration test
+	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) -m integration test
 
 test-system: setup
-	@bash scripts/with_env.sh python -m pytest -q -m system test
+	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) -m system test
 
 clean:
 	rm -rf .venv build setup_env.sh

@@ -28,6 +28,12 @@ from support.wait import wait_for  # noqa: F401  (the helper's old home, for old
 # Set before any test imports rclpy: Fast DDS reads these at participant creation.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+if os.environ.get('PYTEST_XDIST_WORKER', '').startswith('gw'):
+    # Each pytest-xdist worker (make test runs two) on a domain of its own: two node sets
+    # in one domain would hear each other. Worker k is 50 k ids on, within 1..100.
+    worker = int(os.environ['PYTEST_XDIST_WORKER'][2:])
+    base = int(os.environ['ROS_DOMAIN_ID']) - 1
+    os.environ['ROS_DOMAIN_ID'] = str((base + 50 * worker) % 100 + 1)
 if 'ROS_HOME' not in os.environ:
     os.environ['ROS_HOME'] = tempfile.mkdtemp(prefix='carruthers-test-ros-home-')
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')
@@ -45,3 +51,18 @@ def small_scenario():
     """Four days from the default start: the real model on a horizon tests can afford."""
     from support.scenarios import four_days
     return four_days()
+
+
+# Modules whose tests start a Ray cluster: one at a time on this machine, so in one group.
+RAY_MODULES = {'test_ray_rollout', 'test_sweep'}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under `pytest -n N --dist loadgroup` (make test) a module's tests stay on one worker.
+
+    Its module-scoped fixtures (a node set, a trained policy) are then set up once, and the
+    modules that start Ray share a worker.
+    """
+    for item in items:
+        module = item.module.__name__.rpartition('.')[2] if item.module else item.nodeid
+        item.add_marker(pytest.mark.xdist_group('ray' if module in RAY_MODULES else module))

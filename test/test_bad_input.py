@@ -219,6 +219,7 @@ def _in_home(home: Path, module: str, *argv):
 
 
 @pytest.mark.integration
+@pytest.mark.slow
 def test_the_operator_commands_take_keygens_key_file_by_default(tmp_path):
     home = tmp_path / 'home'
     home.mkdir()
@@ -243,6 +244,7 @@ def test_the_operator_commands_take_keygens_key_file_by_default(tmp_path):
     assert f"no key for operator 'bob' in {operator_keygen.DEFAULT_KEYS}" in refused.stderr
 
 
+@pytest.mark.unit
 def test_the_operators_consent_to_change_the_frozen_window_is_signed_with_the_update(keys,
                                                                                       capsys):
     """--change-frozen goes into the update, and the signature covers it: no one can add it."""

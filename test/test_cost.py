@@ -279,6 +279,7 @@ def test_fast_scores_match_the_general_gains(cost, required, targets):
     assert before - state.d_value() == pytest.approx(d, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_rank_one_update_matches_the_reinversion(cost, required, targets):
     """OEDState.add_rank_one (Sherman-Morrison) agrees with add (re-inverted), repeats too."""
     exact, fast = cost.oed_state(), cost.oed_state()

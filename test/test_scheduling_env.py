@@ -825,6 +825,7 @@ def test_star_budget_masks_exactly_the_star_blocks_that_would_go_over_it(problem
             make(problem, star_budget=bad)
 
 
+@pytest.mark.slow
 def test_gains_are_each_star_blocks_drop_in_the_a_criterion_now(problem):
     """Issue #17: observation.gains, checked against OED states re-built from scratch.
 

@@ -48,7 +48,6 @@ SCRIPT = textwrap.dedent('''
 ''' % EVERY)
 
 
-@pytest.mark.integration
 def _checkpoints(out):
     return sorted((out / 'checkpoints').glob('model_*_steps.zip'))
 
@@ -68,6 +67,7 @@ def _past(out, episodes, proc):
              'an episode past the checkpoint')
 
 
+@pytest.mark.integration
 def test_training_killed_mid_run_resumes_from_its_newest_checkpoint(tmp_path):
     out = tmp_path / 'run'
     script = tmp_path / 'train_forever.py'
