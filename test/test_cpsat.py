@@ -207,15 +207,14 @@ def test_a_repair_keeps_every_approved_block_at_its_second(small_scenario, plann
     assert len(early) == repair.replacements       # only the builder's, for a dropped frozen
 
 
-def test_star_visits_cap_holds_in_the_cpsat_model(small_scenario):
+def test_star_visits_cap_holds_in_the_cpsat_model(small_scenario, planner):
     """Issue #17: CpsatConfig.star_visits caps each star's blocks in the model and the hint."""
     from collections import Counter
-    tables = MaskTables(small_scenario)
-    cost = ScienceCost(small_scenario.instrument, small_scenario.stars, seed=0)
-    planner = CpsatPlanner(small_scenario, cost, tables=tables,
-                           config=CpsatConfig(star_per_slot=3.0, j_every_s=1.0, star_visits=1))
-    assert planner.star_budget.visits == 1
-    r = planner.solve(SOLVE_S, workers=2)
+    # The module's mask tables and cost (read only): a planner of its own, with the cap.
+    capped = CpsatPlanner(small_scenario, planner.cost, tables=planner.tables,
+                          config=CpsatConfig(star_per_slot=3.0, j_every_s=1.0, star_visits=1))
+    assert capped.star_budget.visits == 1
+    r = capped.solve(SOLVE_S, workers=2)
     counts = Counter(small_scenario.blocks[b].target for b, _ in r.placements
                      if small_scenario.blocks[b].kind == 'star')
     assert counts and max(counts.values()) == 1, counts.most_common(3)
