@@ -30,6 +30,7 @@ from carruthers_ros.nodes.bringup import node_args
 rclpy = pytest.importorskip('rclpy')
 
 
+@pytest.mark.unit
 def test_the_defaults_come_before_every_parameter_the_caller_gives():
     args = node_args(['bringup', '--ros-args', '--params-file', 'one.yaml', '-p', 'x:=1'])
     at = args.index('--ros-args')
@@ -40,6 +41,7 @@ def test_the_defaults_come_before_every_parameter_the_caller_gives():
 
 
 @pytest.mark.slow
+@pytest.mark.system
 def test_a_partial_params_file_overlays_the_defaults(tmp_path, ros_env):
     from rcl_interfaces.srv import GetParameters
     from carruthers_ros.interfaces.auth import new_key, write_key_file

@@ -30,7 +30,7 @@ import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.system]
 
 RUNS = 10                 # SIGINTs, each during a replan's rollout
 EXIT_S = 10.0             # the most a SIGINTed node set may take to exit

@@ -18,7 +18,7 @@ import time
 from dataclasses import replace
 
 import pytest
-from conftest import wait_for
+from support.wait import wait_for
 
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings

@@ -33,7 +33,7 @@ rclpy = pytest.importorskip('rclpy')
 from lifecycle_msgs.msg import Transition  # noqa: E402
 from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.system]
 
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 CYCLE_S = 240.0

@@ -25,6 +25,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from carruthers_ros.cycle.request import NODE_PARAMETERS, PlannerSettings  # noqa: E402
 
+pytestmark = pytest.mark.integration
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 

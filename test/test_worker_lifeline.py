@@ -27,7 +27,9 @@ import textwrap
 import time
 
 import pytest
-from conftest import wait_for
+from support.wait import wait_for
+
+pytestmark = pytest.mark.integration
 
 NODE = textwrap.dedent('''
     import multiprocessing as mp
