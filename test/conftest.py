@@ -13,46 +13,56 @@
 # limitations under the License.
 """Test-session environment: DDS on loopback, a domain id and ROS_HOME of this run's own.
 
-Also `wait_for`, the one way a test waits for a condition (the `slow` marker, which
-`make test-fast` leaves out, is declared in setup.cfg).
+The markers are declared in setup.cfg: `slow` (which `make test-fast` leaves out) and the
+groups, `unit`, `integration` and `system`, of which every test has exactly one
+(test/test_groups.py checks). The helpers the tests share are in test/support/.
 """
 
 import os
 import tempfile
-import time
 
 import pytest
+
+from support.wait import wait_for  # noqa: F401  (the helper's old home, for older imports)
 
 # Set before any test imports rclpy: Fast DDS reads these at participant creation.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+if os.environ.get('PYTEST_XDIST_WORKER', '').startswith('gw'):
+    # Each pytest-xdist worker (make test runs two) on a domain of its own: two node sets
+    # in one domain would hear each other. Worker k is 50 k ids on, within 1..100.
+    worker = int(os.environ['PYTEST_XDIST_WORKER'][2:])
+    base = int(os.environ['ROS_DOMAIN_ID']) - 1
+    os.environ['ROS_DOMAIN_ID'] = str((base + 50 * worker) % 100 + 1)
 if 'ROS_HOME' not in os.environ:
     os.environ['ROS_HOME'] = tempfile.mkdtemp(prefix='carruthers-test-ros-home-')
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')
 
 
-def wait_for(predicate, timeout, what):
-    """Poll ``predicate`` until it returns something true (returned), or raise TimeoutError."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
-
-
 @pytest.fixture
 def ros_env():
     """Environment for child processes that join this test run's DDS domain."""
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+    from support.nodes import ros_env as environment
+    return environment()
 
 
 @pytest.fixture(scope='session')
 def small_scenario():
     """Four days from the default start: the real model on a horizon tests can afford."""
-    from carruthers_ros.model.scenario import load_scenario
-    return load_scenario(start_utc='2025-11-10T00:00:00Z', end_utc='2025-11-14T00:00:00Z')
+    from support.scenarios import four_days
+    return four_days()
+
+
+# Modules whose tests start a Ray cluster: one at a time on this machine, so in one group.
+RAY_MODULES = {'test_ray_rollout', 'test_sweep'}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under `pytest -n N --dist loadgroup` (make test) a module's tests stay on one worker.
+
+    Its module-scoped fixtures (a node set, a trained policy) are then set up once, and the
+    modules that start Ray share a worker.
+    """
+    for item in items:
+        module = item.module.__name__.rpartition('.')[2] if item.module else item.nodeid
+        item.add_marker(pytest.mark.xdist_group('ray' if module in RAY_MODULES else module))

@@ -27,6 +27,8 @@ from carruthers_ros.model.instrument import load_instrument
 from carruthers_ros.model.schedule import Image
 from carruthers_ros.model.stars import load_stars, required_integration
 
+pytestmark = pytest.mark.unit
+
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'cost.yaml'
 
 
@@ -277,6 +279,7 @@ def test_fast_scores_match_the_general_gains(cost, required, targets):
     assert before - state.d_value() == pytest.approx(d, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_rank_one_update_matches_the_reinversion(cost, required, targets):
     """OEDState.add_rank_one (Sherman-Morrison) agrees with add (re-inverted), repeats too."""
     exact, fast = cost.oed_state(), cost.oed_state()

@@ -18,12 +18,14 @@ import time
 from dataclasses import replace
 
 import pytest
-from conftest import wait_for
+from support.wait import wait_for
 
 from carruthers_ros.cycle.planning_cycle import run_planning_cycle
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.cycle.worker import CycleFailed, CycleProgress, PlanningWorker
 from carruthers_ros.model.scenario import load_config
+
+pytestmark = pytest.mark.integration
 
 REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
                        end_utc='2025-11-12T00:00:00Z',

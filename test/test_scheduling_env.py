@@ -29,6 +29,8 @@ from gymnasium.utils.env_checker import check_env
 from carruthers_ros.drl import env as se
 from carruthers_ros.model.validator import PAPER, validate
 
+pytestmark = pytest.mark.unit
+
 START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
 
 
@@ -823,6 +825,7 @@ def test_star_budget_masks_exactly_the_star_blocks_that_would_go_over_it(problem
             make(problem, star_budget=bad)
 
 
+@pytest.mark.slow
 def test_gains_are_each_star_blocks_drop_in_the_a_criterion_now(problem):
     """Issue #17: observation.gains, checked against OED states re-built from scratch.
 
