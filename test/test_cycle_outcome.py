@@ -46,6 +46,7 @@ def planned():
     return request, run_planning_cycle(request, lambda *a: None)
 
 
+@pytest.mark.unit
 def test_the_cycle_layer_reads_no_attribute_by_name():
     """Typed fields, not getattr/hasattr juggling, anywhere in carruthers_ros/cycle/."""
     found = []
@@ -56,6 +57,7 @@ def test_the_cycle_layer_reads_no_attribute_by_name():
     assert found == []
 
 
+@pytest.mark.unit
 def test_a_cycle_returns_a_frozen_typed_result(planned):
     request, result = planned
     assert isinstance(result, CycleResult)
@@ -78,6 +80,7 @@ def test_a_cycle_returns_a_frozen_typed_result(planned):
         for b in result.schedule['blocks'])
 
 
+@pytest.mark.unit
 def test_the_result_crosses_the_process_boundary_intact(planned):
     _, result = planned
     for message in (CycleDone(result), CycleProgress('rollout', 0.5, 'variant 1/2', 3.2),
@@ -86,6 +89,7 @@ def test_the_result_crosses_the_process_boundary_intact(planned):
     assert CycleFailed('died').trace == ''
 
 
+@pytest.mark.unit
 def test_a_candidate_has_the_fields_of_the_candidate_result_message():
     text = (ROOT / 'msg_defs' / 'msg' / 'CandidateResult.msg').read_text()
     fields = [line.split()[1] for line in text.splitlines()
@@ -93,6 +97,7 @@ def test_a_candidate_has_the_fields_of_the_candidate_result_message():
     assert [f.name for f in dataclasses.fields(Candidate)] == fields
 
 
+@pytest.mark.unit
 def test_the_drl_plan_is_a_plan_result():
     from carruthers_ros.model.validator import ValidationReport, Violation
     assert issubclass(CyclePlan, PlanResult)
@@ -101,6 +106,7 @@ def test_the_drl_plan_is_a_plan_result():
     assert not plan.feasible and plan.variant == 3 and plan.episodes == [] and plan.best is None
 
 
+@pytest.mark.unit
 @pytest.mark.slow
 def test_a_replan_result_carries_its_changes_and_the_frozen_window(planned):
     request, first = planned
@@ -122,6 +128,7 @@ def test_a_replan_result_carries_its_changes_and_the_frozen_window(planned):
     assert not result.change_frozen
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_the_worker_sends_progress_then_one_done_with_the_result(planned):
     from conftest import wait_for
