@@ -32,7 +32,9 @@ rclpy = pytest.importorskip('rclpy')
 
 pytestmark = [pytest.mark.slow, pytest.mark.system]
 
-RUNS = 10                 # SIGINTs, each during a replan's rollout
+# SIGINTs, each during a replan's rollout: 3 in the suite (about 40 s each);
+# CARRUTHERS_SIGINT_RUNS=10 for the soak (10 of 10 exited in 0.37-0.78 s, 410 s in all).
+RUNS = int(os.environ.get('CARRUTHERS_SIGINT_RUNS', '3'))
 EXIT_S = 10.0             # the most a SIGINTed node set may take to exit
 CYCLE_S = 300.0           # one planning cycle on a loaded 2-core machine
 DAY = 86400

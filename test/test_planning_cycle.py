@@ -274,7 +274,9 @@ def _slack_shift(scenario, approved, windows):
 @pytest.mark.slow
 @pytest.mark.parametrize('planner', ['drl', 'heuristic'])
 def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
-    """A 0 s shift, a shift into slack, the window moved back: no block has to move.
+    """Quiet replans in a row, 20 with the DRL and 6 with the heuristic: no block has to move.
+
+    A 0 s shift, a shift into slack, the window moved back.
 
     The DRL repair of a plan that fills the horizon has nothing left to decide: its episodes
     end at reset, and must be finished episodes, not stepped (the crash this guards against).
@@ -286,7 +288,9 @@ def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
     assert found is not None, 'no window with slack around it in this plan'
     k, slack = found
     kinds = ('0 s shift', 'slack shift', 'moved back')
-    for run in range(20):
+    # Twenty for the DRL repair, whose episodes end at reset (the crash); the heuristic
+    # repair never stepped an episode, and two of each kind cover it in a third of the time.
+    for run in range(20 if planner == 'drl' else 6):
         kind = kinds[run % 3]
         by = {'0 s shift': 0, 'slack shift': slack, 'moved back': -slack}[kind]
         start, length, reason, wid = windows[k]

@@ -107,10 +107,18 @@ def set_use_sim_time(client, value):
 
 
 def running_cycle(client, after=0):
-    return client.wait(lambda: next((s for s in reversed(client.statuses)
-                                     if s.planning_cycle_id > after
-                                     and s.phase in ('training', 'rollout')), None),
-                       CYCLE_S, 'a planning cycle in flight')
+    """The status of a cycle after `after` that is in flight now (its newest status says so).
+
+    Not any running status of the history: under load a cycle seen running a while ago may
+    have ended since.
+    """
+    def in_flight():
+        newest = client.statuses[-1] if client.statuses else None
+        if newest is not None and newest.planning_cycle_id > after \
+                and newest.phase in ('training', 'rollout'):
+            return newest
+        return None
+    return client.wait(in_flight, CYCLE_S, 'a planning cycle in flight')
 
 
 def test_the_scheduler_reports_its_lifecycle_state_and_starts_active(nodes):
