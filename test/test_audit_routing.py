@@ -261,6 +261,14 @@ def _blackouts(revision, maneuver_start):
                  reason='maneuver')])
 
 
+def _send_inputs(f):
+    """The latched inputs of a ten-day horizon: constraint set and blackout revision 1."""
+    f.send(CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64,
+                                         horizon_start=_time(T0),
+                                         horizon_end=_time(T0 + 10 * DAY)))
+    f.send(BLACKOUT_SET, _blackouts(1, T0 + 8 * DAY))
+
+
 @pytest.fixture
 def replan(tmp_path):
     """A recording of two planning cycles and a third left unfinished, without DDS:
@@ -270,10 +278,7 @@ def replan(tmp_path):
     from carruthers_interfaces.msg import ValidationReport
     f = Feed(tmp_path / 'rec')
     old, new = _plans()
-    f.send(CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64,
-                                         horizon_start=_time(T0),
-                                         horizon_end=_time(T0 + 10 * DAY)))
-    f.send(BLACKOUT_SET, _blackouts(1, T0 + 8 * DAY))
+    _send_inputs(f)
     f.wait(3.5)                                          # -> an idle file
     f.send(PLANNING_CYCLE, started(1))
     first = _schedule(1, 1, old, 11.6)
@@ -682,10 +687,7 @@ def test_review_names_who_asked_approved_and_signed_and_fills_the_method(tmp_pat
     from carruthers_ros.interfaces.topics import OPERATOR_REQUEST
     f = Feed(tmp_path / 'rec')
     old, new = _plans()
-    f.send(CONSTRAINT_SET, ConstraintSet(revision=1, config_sha256='c' * 64,
-                                         horizon_start=_time(T0),
-                                         horizon_end=_time(T0 + 10 * DAY)))
-    f.send(BLACKOUT_SET, _blackouts(1, T0 + 8 * DAY))
+    _send_inputs(f)
     # A rollout's episodes name no method of their own: the cycle's is shown for them.
     episodes = [CandidateResult(index=k, seed=k, method='', cost=11.6 + k, feasible=True,
                                 n_blocks=40) for k in range(2)]

@@ -38,13 +38,13 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from carruthers_interfaces.msg import (ActivityBlock, ApprovalDecision, BlackoutSet,  # noqa: E402
                                        ConstraintSet, PlanningCycle, PlanningStatus, Schedule)
 
-from carruthers_ros.audit import bag_format, bag_reader, bag_recorder, replay, review  # noqa: E402
+from carruthers_ros.audit import bag_format, bag_reader, replay, review  # noqa: E402
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE,  # noqa: E402
                                               BLACKOUT_SET, CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               PLANNING_CYCLE, PLANNING_STATUS)
-from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS,  # noqa: E402
-                                                      qos_to_dict, route_of, type_name)
+from carruthers_ros.nodes.audit_recorder_node import TOPICS, route_of  # noqa: E402
 
+from support.recording import offline_recorder  # noqa: E402
 from support.wait import wait_for  # noqa: E402
 
 S = 1_000_000_000
@@ -55,14 +55,7 @@ def _record(root: Path, cycles: int = 2) -> Path:
     """Record `cycles` approved planning cycles into root/bag; return the bag directory."""
     now = [1_800_000_000 * S]
 
-    def info(topic):
-        cls, qos = TOPICS[topic]
-        return bag_recorder.Topic(topic, type_name(cls), [qos_to_dict(qos)],
-                                  bag_format.type_hash(type_name(cls)))
-    bag = bag_recorder.BagDirectory(root / 'bag', info, fsync=False)
-    rec = bag_recorder.CycleRecorder(bag, LATCHED_TOPICS, list(TOPICS), linger_s=0.5,
-                                     idle_s=2.0, open_wait_s=0.2, clock=lambda: now[0],
-                                     log=lambda _: None)
+    bag, rec = offline_recorder(root, lambda: now[0])
 
     def send(topic, msg):
         now[0] += S // 10

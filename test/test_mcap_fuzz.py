@@ -31,12 +31,13 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from carruthers_interfaces.msg import (ActivityBlock, ApprovalDecision, BlackoutSet,  # noqa: E402
                                        ConstraintSet, PlanningCycle, Schedule)
 
-from carruthers_ros.audit import bag_format, bag_reader, bag_recorder, review  # noqa: E402
-from carruthers_ros.nodes.audit_recorder_node import (LATCHED_TOPICS, TOPICS,  # noqa: E402
-                                                      qos_to_dict, route_of, type_name)
+from carruthers_ros.audit import bag_reader, review  # noqa: E402
+from carruthers_ros.nodes.audit_recorder_node import route_of  # noqa: E402
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE,  # noqa: E402
                                               BLACKOUT_SET, CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               PLANNING_CYCLE)
+
+from support.recording import offline_recorder  # noqa: E402
 
 pytestmark = pytest.mark.unit
 
@@ -49,13 +50,7 @@ def recording(tmp_path_factory):
     root = tmp_path_factory.mktemp('mcap_fuzz')
     now = [1_800_000_000 * S]
 
-    def info(topic):
-        cls, qos = TOPICS[topic]
-        return bag_recorder.Topic(topic, type_name(cls), [qos_to_dict(qos)],
-                           bag_format.type_hash(type_name(cls)))
-    bag = bag_recorder.BagDirectory(root / 'bag', info, fsync=False)
-    rec = bag_recorder.CycleRecorder(bag, LATCHED_TOPICS, list(TOPICS), linger_s=0.5, idle_s=2.0,
-                              open_wait_s=0.2, clock=lambda: now[0], log=lambda _: None)
+    bag, rec = offline_recorder(root, lambda: now[0])
     blocks = [ActivityBlock(id=f'star:hip{k}', kind='star', target=f'star:hip{k}')
               for k in range(6)]
     schedule = Schedule(planning_cycle_id=1, blackout_revision=1, blocks=blocks, method='fuzz')
