@@ -43,7 +43,7 @@ SCRIPT = textwrap.dedent('''
         def add_node(self, node):
             pass
 
-        def spin(self):
+        def spin_once(self, timeout_sec=None):
             if sys.argv[1] == 'shutdown':
                 rclpy.shutdown()                 # what rclpy's SIGINT handler does
                 raise RuntimeError('Unable to convert call argument 0 to Python object')

@@ -92,6 +92,10 @@ def leave_no_callback_behind(name: str, executor, grace_s: float = EXIT_GRACE_S)
         os._exit(1)
 
 
+# The longest a node's main thread waits in the executor before it looks at SIGTERM's flag.
+SPIN_STEP_S = 0.25
+
+
 def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads: int = 1,
                bad_input: Tuple[Type[BaseException], ...] = (ValueError,),
                bad_input_exit: int = 2, context_args: Optional[list] = None) -> None:
@@ -106,10 +110,19 @@ def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads
     shutdown for more than `EXIT_GRACE_S` (`leave_no_callback_behind`).
     `threads` > 1 spins a MultiThreadedExecutor (actions and validation beside the inputs).
     """
+    import signal
+    import threading
     import rclpy                                # lazy: the package imports no ROS
     from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
                                  SingleThreadedExecutor)
-    rclpy.init(args=context_args if context_args is not None else args)
+    from rclpy.signals import SignalHandlerOptions
+    # SIGTERM is ours: rclpy's handler only trips a guard condition, and a wait that missed it
+    # kept a node spinning past SIGTERM under load. A flag the spin loop reads every
+    # SPIN_STEP_S cannot be missed. SIGINT stays rclpy's (it shuts the context down).
+    rclpy.init(args=context_args if context_args is not None else args,
+               signal_handler_options=SignalHandlerOptions.SIGINT)
+    terminated = threading.Event()
+    signal.signal(signal.SIGTERM, lambda signum, frame: terminated.set())
     nodes = []
     executor = (MultiThreadedExecutor(num_threads=threads) if threads > 1
                 else SingleThreadedExecutor())
@@ -122,7 +135,8 @@ def spin_nodes(name: str, make_nodes: Callable[[], Iterable], args=None, threads
         except bad_input as exc:        # only while making them: a callback's error is a bug
             print(f'{name}: {exc}', file=sys.stderr, flush=True)
             raise SystemExit(bad_input_exit)
-        executor.spin()
+        while rclpy.ok() and not terminated.is_set():
+            executor.spin_once(timeout_sec=SPIN_STEP_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:
