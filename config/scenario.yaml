@@ -19,6 +19,17 @@
 
 default: one_month
 
+# The mission's calendar (model/mission.py). Carruthers launched with IMAP on 2025-09-24;
+# a horizon may start from launch and end within the first two years. The epoch is the
+# first day of the paper's month: POWER-4's 4-week blocks and the blackout cadences count
+# from it, so every horizon of the mission shares one calendar.
+mission:
+  launch_utc: '2025-09-24T00:00:00Z'
+  epoch_utc: '2025-11-10T00:00:00Z'
+  end_utc: '2027-09-24T00:00:00Z'
+  month_days: 30                 # a rolling chain's horizon (the paper's month)
+  history_days: 2                # executed history replayed before each horizon
+
 horizons:
   one_month:                     # paper Table 1
     start_utc: '2025-11-10T00:00:00Z'

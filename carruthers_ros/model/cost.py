@@ -32,6 +32,7 @@ gamma means the same on every filter); curves handed out are in cm^2.
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -601,6 +602,26 @@ class ScienceCost:
         self._by_name: Dict[Combo, _Combo] = {(c.channel, c.filter): c for c in self._combos}
         self._combo_index = {k: c.index for k, c in self._by_name.items()}
         self._draws = _Draws(config, self.seed, self._hips, len(self._combos))
+        # The star data the mission gathered before the scheduled timeline (model/mission.py):
+        # J and the OED state count it, so a planner optimises the marginal gain.
+        self.prior: Dict[Combo, List[Tuple[str, float]]] = {}
+
+    def with_prior(self, observations: Observations) -> 'ScienceCost':
+        """The same cost (noise draws included) over the mission's earlier data too."""
+        other = copy.copy(self)
+        other.prior = {k: list(v) for k, v in observations.items() if v}
+        unknown = sorted({t for v in other.prior.values() for t, _ in v} - set(self._star_index))
+        if unknown:
+            raise ValueError(f'earlier star data names stars outside the catalog: {unknown[:5]}')
+        return other
+
+    def _with_prior(self, observations: Optional[Observations]) -> Observations:
+        if not self.prior:
+            return observations or {}
+        merged: Dict[Combo, List[Tuple[str, float]]] = {k: list(v) for k, v in self.prior.items()}
+        for k, v in (observations or {}).items():
+            merged.setdefault(k, []).extend(v)
+        return merged
 
     # ---------------------------------------------------------------- lookup
 
@@ -701,16 +722,17 @@ class ScienceCost:
     # ---------------------------------------------------------------- public cost
 
     def J(self, observations: Observations) -> float:
-        """Eq. 2 over every open combination and every ground truth."""
+        """Eq. 2 over every open combination and every ground truth (and the prior data)."""
         gsel = np.arange(len(self.config.ground_truths))
-        return float(sum(v.sum() for v in self._table(observations, gsel, False).values()))
+        return float(sum(v.sum() for v in self._table(self._with_prior(observations), gsel,
+                                                      False).values()))
 
     def J_breakdown(self, observations: Observations) -> Dict[Tuple[str, str, str], float]:
         """(channel, filter, ground truth) -> sum over Lambda_f of mean + 1/4 std; sums to J."""
         gsel = np.arange(len(self.config.ground_truths))
         names = self.ground_truth_names
         out = {}
-        for ci, v in self._table(observations, gsel, False).items():
+        for ci, v in self._table(self._with_prior(observations), gsel, False).items():
             c = self._combos[ci]
             for g, row in enumerate(v):
                 out[(c.channel, c.filter, names[g])] = float(row.sum())
@@ -796,6 +818,7 @@ class ScienceCost:
     def oed_state(self, observations: Optional[Observations] = None) -> 'OEDState':
         """Prior precision plus the Fisher information of `observations`."""
         state = OEDState(self)
+        observations = self._with_prior(observations)
         if observations:
             state.add_observations(observations)
         return state

@@ -73,6 +73,67 @@ class StaticSequence:
         return max(i.offset + i.duration for i in self.images)
 
 
+@dataclass(frozen=True)
+class HorizonStart:
+    """What the mission's history leaves at a scenario's t0, for the rules that reach further
+    back than the history replayed inside the scenario (model/mission.py).
+
+    The replayed history (the last days before the planned horizon, frozen blocks inside the
+    scenario) carries every rule that looks back at most a day; these carry the rest. All
+    zero / empty: the start of the mission (and the paper's months).
+
+    :param earth_since_calibration_s: SCI-5, (channel, seconds): Earth imaging on the channel
+        since its last calibration sequence ended, up to t0, including the held Earth pointing
+        of an Earth image before t0 up to the first event after t0 (the scenario does not see
+        that image). A channel not named: 0.
+    :param day_offset_s: t0 lies this far into its UTC day. SCI-3's and POWER-3's days are
+        UTC days: day k of the scenario is [k*24 h - offset, (k+1)*24 h - offset), so with an
+        offset the first day is partial.
+    :param regime2_used_s: POWER-3, (reading, channel, seconds): regime-2 time already used in
+        t0's day before t0 on the held pointing of that reading, including a star held across
+        t0 up to the first event after it.
+    :param earth_sequence_today: SCI-3: t0's day already holds its Earth sequence (before t0),
+        so its partial first day needs none.
+    :param regime3_block_offset_s: POWER-4: t0 lies this far into its 4-week block (blocks are
+        counted from the mission epoch, not from each horizon).
+    :param regime3_used_s: POWER-4, (reading, channel, seconds): regime-3 time already used in
+        that block before t0 on the held pointing of that reading ('mission' or 'paper'),
+        including a star held across t0 up to the first event after it.
+    :param calibrations_done: SCI-4: sequence names (``cal:<target>``) executed earlier in
+        the mission. "Exactly once" is over the mission: they are never due again, and one
+        more occurrence is a violation.
+    """
+
+    earth_since_calibration_s: Tuple[Tuple[str, int], ...] = ()
+    day_offset_s: int = 0
+    regime2_used_s: Tuple[Tuple[str, str, int], ...] = ()
+    earth_sequence_today: bool = False
+    regime3_block_offset_s: int = 0
+    regime3_used_s: Tuple[Tuple[str, str, int], ...] = ()
+    calibrations_done: Tuple[str, ...] = ()
+
+    def earth_since_calibration(self, channel: str) -> int:
+        return next((s for c, s in self.earth_since_calibration_s if c == channel), 0)
+
+    def regime3_used(self, reading: str, channel: str) -> int:
+        return next((s for r, c, s in self.regime3_used_s if r == reading and c == channel), 0)
+
+    def regime3_used_most(self) -> int:
+        """The largest carried regime-3 use (a mask that reads one span for both channels)."""
+        return max((s for _, _, s in self.regime3_used_s), default=0)
+
+    def regime2_used(self, reading: str, channel: str) -> int:
+        return next((s for r, c, s in self.regime2_used_s if r == reading and c == channel), 0)
+
+    def regime2_used_most(self) -> int:
+        """The largest carried regime-2 use of t0's day."""
+        return max((s for _, _, s in self.regime2_used_s), default=0)
+
+    @property
+    def is_mission_start(self) -> bool:
+        return self == HorizonStart()
+
+
 @dataclass
 class MissionRules:
     """What a validator needs to judge a schedule, beyond the schedule itself."""
@@ -87,3 +148,8 @@ class MissionRules:
     # SCI-2: (star target, channel, filter) -> required integration seconds.
     star_required: Dict[Tuple[str, str, str], int] = field(default_factory=dict)
     limits: Limits = field(default_factory=Limits)
+    # The state the mission's history leaves at t0 (SCI-5, POWER-3/4, SCI-3/4 over the mission).
+    start: HorizonStart = field(default_factory=HorizonStart)
+    # SCI-4 sequences done earlier in the mission (start.calibrations_done): one more
+    # occurrence of any of them is a violation.
+    calibration_done_sequences: Tuple[StaticSequence, ...] = ()

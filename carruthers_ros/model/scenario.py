@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import yaml
@@ -38,7 +38,7 @@ from .blocks import (CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, Activ
                      sequence_from_steps, star_block, static_block)
 from .instrument import Instrument, load_instrument
 from .regimes import PowerRegimeTable
-from .rules import Limits, MissionRules, StaticSequence
+from .rules import HorizonStart, Limits, MissionRules, StaticSequence
 from .schedule import EARTH
 from .paths import find_data_file
 from .stars import Star, load_stars, required_integration
@@ -67,6 +67,17 @@ class Scenario:
     blackout_rules: BlackoutRules
     rules: MissionRules
     config: Dict[str, Any]
+    # The executed history replayed at the start of the scenario (model/mission.py): (block
+    # index, start s) of each block executed before the planned horizon, frozen, and where the
+    # planned horizon starts (seconds from t0; no new block starts before it). Empty and 0:
+    # the horizon is the whole scenario (the mission's start, the paper's months).
+    history: Tuple[Tuple[int, int], ...] = ()
+    plan_start_s: int = 0
+
+    @property
+    def plan_start(self) -> datetime:
+        """The start of the planned horizon (t0 when no history is replayed)."""
+        return self.t0 + timedelta(seconds=self.plan_start_s)
 
     @property
     def t_end(self) -> datetime:
@@ -134,13 +145,20 @@ def load_scenario(horizon: Optional[str] = None,
                   config: Union[str, Path, Mapping[str, Any], None] = None,
                   start_utc: Optional[str] = None, end_utc: Optional[str] = None,
                   cache_dir: Union[str, Path, None] = 'default',
-                  max_stars: Optional[int] = None) -> Scenario:
+                  max_stars: Optional[int] = None,
+                  include_stars: Sequence[str] = (),
+                  start: Optional[HorizonStart] = None) -> Scenario:
     """Build a scenario: a named horizon of the config, or explicit start/end times.
 
     cache_dir: where the regime arrays are cached ('default': sky.default_cache_dir(),
     None: no cache). max_stars caps the candidate list (brightest-needed first is not
     implied: the first visible stars in catalog order), for small tests.
+    include_stars: star targets kept as candidates even when their block fits no visible
+    stretch of this span (the replayed history executed them: their blocks must exist).
+    start: what the mission's history leaves at t0 (rules.HorizonStart); its SCI-4
+    sequences done are left out of the blocks and the rules.
     """
+    start = start or HorizonStart()
     cfg = dict(config) if isinstance(config, Mapping) else load_config(config)
     name = horizon or str(cfg.get('default', 'one_month'))
     if start_utc is None or end_utc is None:
@@ -197,6 +215,9 @@ def load_scenario(horizon: Optional[str] = None,
         if unknown:
             raise ScenarioError(f'scenario config calibration_targets: unknown {unknown}')
         cal_targets = {n: cal_targets[n] for n in names}
+    done = set(start.calibrations_done)
+    done_targets = {n: spec for n, spec in cal_targets.items() if n in done}
+    cal_targets = {n: spec for n, spec in cal_targets.items() if n not in done}
     star_specs = sky.load_star_targets(find_data_file('data/stars.csv'))
     targets = dict(sky.earth_target())
     targets.update({s.target: star_specs[s.target] for s in candidates})
@@ -206,7 +227,12 @@ def load_scenario(horizon: Optional[str] = None,
 
     # A star stays a candidate only if its whole block fits one non-forbidden stretch.
     longest = dict(zip(full.targets, sky.longest_visible_run(full)))
-    visible = [s for s in candidates if longest[s.target] >= star_blocks[s.target].duration]
+    forced = set(include_stars)
+    unknown_forced = sorted(forced - set(star_blocks))
+    if unknown_forced:
+        raise ScenarioError(f'history names stars that are not candidates: {unknown_forced}')
+    visible = [s for s in candidates if longest[s.target] >= star_blocks[s.target].duration
+               or s.target in forced]
     if max_stars is not None:
         visible = visible[:max_stars]
     with _section('stars.max_candidates'):
@@ -220,6 +246,7 @@ def load_scenario(horizon: Optional[str] = None,
     cal_steps = _need(cfg, 'sequences.calibration_target.steps')
     with _section('sequences.calibration_target'):
         sci4 = tuple(sequence_from_steps(t, t, cal_steps, limits) for t in cal_targets)
+        sci4_done = tuple(sequence_from_steps(t, t, cal_steps, limits) for t in done_targets)
     _check_filters(instrument, (earth, sci5) + sci4)
 
     blocks: List[ActivityBlock] = [star_blocks[s.target] for s in visible]
@@ -249,7 +276,7 @@ def load_scenario(horizon: Optional[str] = None,
         blocked_filter=blocked, earth_sequence=earth, calibration_sequences=sci4,
         cal_sequence=sci5,
         star_required={k: v for k, v in required.items() if k[0] in visible_targets},
-        limits=limits)
+        limits=limits, start=start, calibration_done_sequences=sci4_done)
     return Scenario(name, t0, horizon_s, step, instrument, visible, blocks, regimes,
                     blackouts, blackout_rules, rules, cfg_used)
 
