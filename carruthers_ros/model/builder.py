@@ -52,6 +52,19 @@ a new uplink for the day) may a required sequence that had to go start again els
 after mission time. The planner fills only the time in between, from the state the kept blocks
 leave behind.
 
+The mission's history (``Scenario.history``, model/mission.py): the blocks executed before the
+planned horizon are run first, at their executed starts and regardless of the mask (they are
+the past, never dropped nor given up), and the clock then starts at ``Scenario.plan_start_s``:
+no new block starts before it. A KeptPlan of a replan is kept around them (its copies of
+the history blocks are the history). The clocks the history carries into t0
+(``MissionRules.start``, rules.HorizonStart) start the builder's bookkeeping: SCI-5's Earth
+imaging per channel, POWER-3's UTC days (``day_offset_s``: day k is [k 24 h - offset,
+(k+1) 24 h - offset)) with the regime-2 time already used in the first, SCI-3's Earth sequence
+of the first day, POWER-4's 4-week blocks counted from the mission epoch with the regime-3
+time already used in the first. The mask reads one pointing span for both channels, so it
+charges the largest carried use of either channel and reading. With a history the mask keeps
+the mission reading of the held pointing, as in a replan.
+
 Cell arithmetic: regime counts are per-target cumulative sums in uint16 taken
 modulo 2**16; a difference over a span shorter than 2**16 cells (546 h) is exact.
 """
@@ -126,6 +139,17 @@ class MaskTables:
         self.day = DAY // step
         limits = scenario.rules.limits
         self.period = limits.regime3_period // step
+        # POWER-3's / SCI-3's UTC days and POWER-4's 4-week blocks need not start at t0
+        # (rules.HorizonStart): t0 lies this many cells into its day and its block.
+        start = scenario.rules.start
+        if start.day_offset_s % step or start.regime3_block_offset_s % step:
+            raise ValueError(f'the horizon start clocks (day offset {start.day_offset_s} s, '
+                             f'4-week block offset {start.regime3_block_offset_s} s) must lie '
+                             f'on the {step} s grid')
+        self.day_offset = (start.day_offset_s % DAY) // step
+        self.period_offset = (start.regime3_block_offset_s % limits.regime3_period) // step
+        # The clock of a scenario with history starts where the planned horizon does.
+        self.plan_cell = -(-int(scenario.plan_start_s) // step)
         blocks = scenario.blocks
         self.n_blocks = len(blocks)
         regimes = scenario.regimes
@@ -157,6 +181,26 @@ class MaskTables:
             c[:, self.n_cells + 1:] = c[:, self.n_cells:self.n_cells + 1]
             self.cum[k] = c
         self._static(scenario)
+
+    def day_of(self, cell):
+        """The UTC day (POWER-3, SCI-3) of cell(s), counted from t0's day (day 0)."""
+        return (cell + self.day_offset) // self.day
+
+    def day_start(self, day):
+        """The first cell of a day (negative for a first day that began before t0)."""
+        return day * self.day - self.day_offset
+
+    def period_of(self, cell):
+        """The POWER-4 4-week block of cell(s), counted from t0's block (block 0)."""
+        return (cell + self.period_offset) // self.period
+
+    def period_start(self, k):
+        return k * self.period - self.period_offset
+
+    @property
+    def n_day_slots(self) -> int:
+        """Enough per-day entries for every day the horizon touches, and one more."""
+        return (self.n_cells + self.day_offset) // self.day + 2
 
     def _static(self, scenario: Scenario) -> None:
         """Fill the static tables per (start cell, block).
@@ -207,8 +251,8 @@ class MaskTables:
             ok &= bad[e] == bad[a]
             if self.kind[b] == EARTH_KIND:
                 # SCI-3: the daily sequence must lie wholly inside one UTC day block.
-                ok &= ((starts + self.first[b]) // self.day
-                       == (starts + self.end[b] - 1) // self.day)
+                ok &= (self.day_of(starts + self.first[b])
+                       == self.day_of(starts + self.end[b] - 1))
             self.static_ok[:, b] = ok
             self.all_r1[:, b] = all_r1
             self.last_r1[:, b] = last_r1
@@ -344,8 +388,13 @@ class ScheduleBuilder:
         self.cell = 0
         self.placements: List[Placement] = []
         self.executed = np.zeros(t.n_blocks, dtype=np.int64)
-        self.used2 = np.zeros(t.n_cells // t.day + 2, dtype=np.int64)
-        self.used3 = np.zeros(t.n_cells // t.period + 2, dtype=np.int64)
+        start = self.scenario.rules.start
+        self.used2 = np.zeros(t.n_day_slots, dtype=np.int64)
+        self.used3 = np.zeros((t.n_cells + t.period_offset) // t.period + 2, dtype=np.int64)
+        # What t0's day and 4-week block already used before t0 (the largest of either
+        # channel and reading: the mask's one span serves both), in cells, rounded up.
+        self.used2[0] = -(-start.regime2_used_most() // t.step)
+        self.used3[0] = -(-start.regime3_used_most() // t.step)
         self.chain_start: Optional[int] = None     # first image cell of an open POWER-2 chain
         self.run_start = 0                         # Regime-1 pointing since (Earth from t0)
         self.last_qual_end = self.recovery         # see _power5_ok: a virtual stretch before t0
@@ -360,15 +409,42 @@ class ScheduleBuilder:
         # Not in a replan: there the mask keeps the mission reading. Measured on the readiness
         # test's repair (shipped one-month policy): with the held pointing every rollout broke
         # SCI-5, the freed maneuver time filled with Earth imaging before a kept calibration.
-        self._held = self.hold_to_next_event and self.kept is None
+        # With a history too (its blocks were placed by a mask of the mission reading).
+        self._held = (self.hold_to_next_event and self.kept is None
+                      and not self.scenario.history and t.plan_cell == 0)
         self.last_r1_image_end = 0                 # for the observation's recovery metric
         # SCI-5: cumulative Earth imaging per channel since the last calibration sequence.
-        self.earth_closed = {c: 0 for c in CHANNELS}
+        # At t0 it is what the mission's history carried (rules.HorizonStart).
+        self.earth_closed = {c: int(start.earth_since_calibration(c)) for c in CHANNELS}
         self.earth_open: Dict[str, Optional[int]] = {c: None for c in CHANNELS}
-        self.earth_days = set()
+        self.earth_days = {0} if start.earth_sequence_today else set()
         self.cal_count = 0
         self._pins_from(self.kept)
         self._process_blackouts()
+        self._run_history()
+
+    def _run_history(self) -> None:
+        """Execute the scenario's history and move the clock to the planned horizon's start.
+
+        The history is what the spacecraft did: each block runs at its executed start
+        whatever the mask says now (a mask stricter than the validator may refuse what
+        was executed), and its bookkeeping counts for everything after it.
+        """
+        t = self.tables
+        for b, start in sorted(self.scenario.history, key=lambda p: p[1]):
+            cell = int(start) // t.step
+            if start % t.step or not 0 <= b < t.n_blocks or cell < self.cell:
+                raise ValueError(f'history block {b} at {start} s is not a block on the '
+                                 f'{t.step} s grid of this scenario after the one before it')
+            self._move_to(cell)
+            self._apply(int(b))
+        self._move_to(max(self.cell, t.plan_cell))
+
+    def _move_to(self, cell: int) -> None:
+        if cell > self.cell:
+            self.cell = cell
+            self._process_blackouts()
+            self._extend_hold(self.cell)
 
     def keep(self, kept: Optional[KeptPlan]) -> None:
         """Start over with ``kept``'s blocks pinned at their approved starts (None: none)."""
@@ -377,13 +453,17 @@ class ScheduleBuilder:
 
     def _pins_from(self, kept: Optional[KeptPlan]) -> None:
         t = self.tables
-        pins = sorted(kept.pins if kept else (), key=lambda p: p[1])
+        # A replan's copies of the history blocks are the history (executed in `reset`).
+        history = set(self.scenario.history)
+        pins = sorted((p for p in (kept.pins if kept else ()) if tuple(p) not in history),
+                      key=lambda p: p[1])
+        self.kept_pins = pins
         for b, start in pins:
             if start % t.step or not 0 <= b < t.n_blocks:
                 raise ValueError(f'kept block {b} at {start} s is not a block on the '
                                  f'{t.step} s grid of this scenario')
-        self.freeze_cell = -(-int(kept.freeze_s) // t.step) if kept else 0
-        self.now_cell = -(-max(0, int(kept.now_s)) // t.step) if kept else 0
+        self.freeze_cell = max(-(-int(kept.freeze_s) // t.step), t.plan_cell) if kept else 0
+        self.now_cell = max(-(-max(0, int(kept.now_s)) // t.step), t.plan_cell) if kept else 0
         self.dropped: List[DroppedBlock] = []
         self.frozen_dropped = False
         # The required sequences dropped from the frozen window: with the operator's consent
@@ -471,9 +551,9 @@ class ScheduleBuilder:
                 if not np.any((ahead_blocks == t.cal_block) & (ahead_cells <= c + slack)):
                     due.append(t.cal_block)
         e = t.earth_block
-        day = c // t.day
+        day = t.day_of(c)
         if (mask[e] and day not in self.earth_days
-                and not np.any((ahead_blocks == e) & ((ahead_cells + t.first[e]) // t.day
+                and not np.any((ahead_blocks == e) & (t.day_of(ahead_cells + t.first[e])
                                                       == day))):
             due.append(e)
         for b in np.flatnonzero(t.is_sci4 & mask):
@@ -611,8 +691,9 @@ class ScheduleBuilder:
         # POWER-3 and POWER-4: the part of the span in the current day / 4-week block, and
         # with hold_to_next_event what the held star's charge changes by when the block's
         # first image ends the hold (`_hold_change`).
-        day_end = (c // t.day + 1) * t.day
-        period_end = (c // t.period + 1) * t.period
+        day, period = t.day_of(c), t.period_of(c)
+        day_end = t.day_start(day + 1)
+        period_end = t.period_start(period + 1)
         hold = self._hold_change(span_s, day_end, period_end) if held else None
         # A block that adds nothing to a budget is not refused by it (an idle hold charged
         # as it passed may have overspent one; Earth must still be able to end the hold).
@@ -620,12 +701,12 @@ class ScheduleBuilder:
         b = np.minimum(span_e, day_end)
         add = _diff(t.cum[2], rows, a, b)
         more = add + (hold[0] if hold else 0)
-        ok &= (add == 0) | (self.used2[c // t.day] + more <= self.r2_max)
+        ok &= (add == 0) | (self.used2[day] + more <= self.r2_max)
         a = np.minimum(span_s, period_end)
         b = np.minimum(span_e, period_end)
         add = _diff(t.cum[3], rows, a, b)
         more = add + (hold[1] if hold else 0)
-        ok &= (add == 0) | (self.used3[c // t.period] + more <= self.r3_max)
+        ok &= (add == 0) | (self.used3[period] + more <= self.r3_max)
         if hold:
             ok &= hold[2]                              # POWER-6 on the held star's extension
             span_s = np.where(hold[3], self.charged_until, span_s)
@@ -654,7 +735,6 @@ class ScheduleBuilder:
     # --------------------------------------------------------------- actions
     def execute(self, b: int) -> Placement:
         """Run block b now; the clock moves to the block's end."""
-        t = self.tables
         c = self.cell
         pinned = (self.next_pin < len(self.pin_cells) and self.pin_cells[self.next_pin] == c
                   and self.pin_blocks[self.next_pin] == b)
@@ -663,6 +743,12 @@ class ScheduleBuilder:
                              f't = {self.time} s')
         if pinned:
             self.next_pin += 1
+        return self._apply(b)
+
+    def _apply(self, b: int) -> Placement:
+        """Run block b now (the mask's verdict already taken), with all its bookkeeping."""
+        t = self.tables
+        c = self.cell
         block = self.scenario.blocks[b]
         row = t.target_index[b]
         span_s = c + t.first[b]
@@ -700,7 +786,7 @@ class ScheduleBuilder:
             self.earth_open = {ch: None for ch in CHANNELS}
             self.cal_count += 1
         if block.kind == EARTH_KIND:
-            self.earth_days.add((start + block.first_image_offset) // DAY)
+            self.earth_days.add(int(t.day_of(c + t.first[b])))
         self.executed[b] += 1
         placement = Placement(int(b), int(start))
         self.placements.append(placement)
@@ -717,10 +803,11 @@ class ScheduleBuilder:
     def _charge(self, row: int, a: int, e: int, sign: int = 1) -> None:
         """Add (or, with sign -1, take back) target ``row``'s Regime-2/3 cells in [a, e)."""
         t = self.tables
-        for cum, used, size in ((t.cum[2], self.used2, t.day), (t.cum[3], self.used3, t.period)):
-            k = a // size
-            while k * size < e:
-                x, y = max(a, k * size), min(e, (k + 1) * size)
+        for cum, used, size, off in ((t.cum[2], self.used2, t.day, t.day_offset),
+                                     (t.cum[3], self.used3, t.period, t.period_offset)):
+            k = (a + off) // size
+            while k * size - off < e:
+                x, y = max(a, k * size - off), min(e, (k + 1) * size - off)
                 used[k] += sign * int(_diff(cum, np.array([row]), np.array([x]),
                                             np.array([y]))[0])
                 k += 1

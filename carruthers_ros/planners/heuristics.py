@@ -37,6 +37,11 @@ kept SCI-4 target is not done early. Where the result still breaks a constraint,
 kept blocks (after the freeze) within a few hours of each violation are given up and
 the time around them planned again.
 
+A scenario with the mission's history (model/mission.py) is planned around it: the builder
+executes the history first and the clock starts at the planned horizon's start, so every
+pass, reservation and repair round plans only after it, and no repair round gives a history
+block up (a replan's copies of them are no approved blocks).
+
 Time on stars is a second objective: with a `StarBudget` (config/planners.yaml)
 a star block is a candidate only while it keeps the star time within the budget.
 """
@@ -53,7 +58,7 @@ from carruthers_ros.model.blocks import CALIBRATION_TARGET, STAR
 from carruthers_ros.model.builder import (DroppedBlock, KeptPlan, MaskTables, ScheduleBuilder,
                                          _diff)
 from carruthers_ros.model.cost import observations_from_images
-from carruthers_ros.model.rules import DAY, HOUR
+from carruthers_ros.model.rules import HOUR
 from carruthers_ros.model.scenario import Scenario
 from carruthers_ros.model.validator import ValidationReport, validate_readings
 from carruthers_ros.planners.result import PlanResult
@@ -174,8 +179,8 @@ class HeuristicPlanner:
         selector = StarSelector(self.rule, self.scenario, self.cost, rng)
         # Perturbation: each day's Earth sequence waits until a random offset into the
         # day, and the SCI-4 targets are tried in a random order (variant 0: none).
-        earth_delay = (rng.integers(0, 8 * HOUR // t.step, size=t.n_cells // t.day + 2)
-                       if variant else np.zeros(t.n_cells // t.day + 2, dtype=np.int64))
+        earth_delay = (rng.integers(0, 8 * HOUR // t.step, size=t.n_day_slots)
+                       if variant else np.zeros(t.n_day_slots, dtype=np.int64))
         sci4_order = list(rng.permutation(self.sci4_blocks)) if variant else list(self.sci4_blocks)
         cal_trigger = self.scenario.rules.limits.earth_cal_min
         reserved = sorted(reservations)
@@ -246,11 +251,11 @@ class HeuristicPlanner:
                     due.append(self.cal)
         # SCI-3: the day's Earth sequence as soon as it is available (after the variant's delay),
         # unless the day keeps its approved one.
-        day = c // t.day
+        day = t.day_of(c)
         if (mask[self.earth] and day not in builder.earth_days
-                and c - day * t.day >= earth_delay[day]
+                and c - t.day_start(day) >= earth_delay[day]
                 and not np.any((ahead_blocks == self.earth)
-                               & ((ahead_cells + t.first[self.earth]) // t.day == day))):
+                               & (t.day_of(ahead_cells + t.first[self.earth]) == day))):
             due.append(self.earth)
         # SCI-4: each calibration target once, as soon as it can be done (a repaired one
         # waits for its reservation, a kept one for its approved start).
@@ -322,9 +327,10 @@ class HeuristicPlanner:
         """Turn SCI-3/4/5 findings into reservations for the next pass; returns how many."""
         t = self.tables
         added = 0
+        lo = t.plan_cell                    # the history before it is the past
         missing_sci4 = [b for b in self.sci4_blocks if builder.executed[b] == 0]
         for b in missing_sci4:
-            cells = np.flatnonzero(t.static_ok[:, b])
+            cells = np.flatnonzero(t.static_ok[lo:, b]) + lo
             free = [int(x) for x in cells if x not in reservations
                     and not _overlaps(x, b, reservations, t)]
             if free:
@@ -332,16 +338,17 @@ class HeuristicPlanner:
                 added += 1
         for v in report.violations:
             if v.constraint == 'SCI-3':
-                day = v.time // DAY
-                cells = np.flatnonzero(t.static_ok[day * t.day:(day + 1) * t.day, self.earth])
-                for x in cells + day * t.day:
+                day = int(t.day_of(v.time // t.step))
+                a = max(lo, t.day_start(day))
+                cells = np.flatnonzero(t.static_ok[a:max(a, t.day_start(day + 1)), self.earth])
+                for x in cells + a:
                     if not _overlaps(int(x), self.earth, reservations, t):
                         reservations[int(x)] = self.earth
                         added += 1
                         break
             elif v.constraint == 'SCI-5':
                 # Calibrate earlier: a reservation at the first feasible cell after the gap start.
-                start = v.time // t.step + 1
+                start = max(lo, v.time // t.step + 1)
                 cells = np.flatnonzero(t.static_ok[start:, self.cal]) + start
                 for x in cells:
                     if not _overlaps(int(x), self.cal, reservations, t):
@@ -410,7 +417,7 @@ class HeuristicPlanner:
         """SCI-4 targets with no feasible slot at all in this horizon (no planner can help)."""
         t = self.tables
         return [self.scenario.blocks[b].block_id for b in self.sci4_blocks
-                if not t.static_ok[:, b].any()]
+                if not t.static_ok[t.plan_cell:, b].any()]
 
     def plan_variant(self, variant: int) -> PlanResult:
         started = time.perf_counter()
@@ -454,6 +461,9 @@ class HeuristicPlanner:
         """
         started = time.perf_counter()
         t = self.tables
+        # The mission's history is no approved block: it is executed, never given up.
+        history = set(self.scenario.history)
+        kept = replace(kept, pins=tuple(p for p in kept.pins if tuple(p) not in history))
         best: Optional[PlanResult] = None
         self.repairs_tried: List[PlanResult] = []        # every variant's, for the audit trail
         for variant in range(max(1, variants)):
