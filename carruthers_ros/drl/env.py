@@ -141,6 +141,11 @@ approved start when the mask still allows it (passed over without a decision, wi
 rewards); the agent decides only in the time the kept blocks leave free, and before the
 freeze not at all.
 
+A scenario with the mission's history (model/mission.py) starts after it: the schedule
+builder executes the history blocks at reset (their rewards are not the agent's) and the
+first decision is at ``plan_start_s``; its days are UTC days (``day_offset_s``). The shipped
+policies were trained on the paper's month only.
+
 A replan whose kept blocks leave no decision at all (a quiet replan of a plan that fills
 the horizon) ends at reset: the reset info then holds ``terminated`` True, the
 ``episode_summary`` and the episode's ``episode_return``, and `step` must not be called
@@ -597,7 +602,7 @@ class ScheduleEnv(gym.Env):
         # SCI-3 counts the day of the sequence's first image: the last start cell whose first
         # image falls in day d and that is statically possible (-1: none that day).
         starts = np.flatnonzero(t.static_ok[:, e])
-        days = (starts + t.first[e]) // t.day
+        days = t.day_of(starts + t.first[e])
         self.earth_last = np.full(self.n_days + 2, -1, dtype=np.int64)
         keep = days < len(self.earth_last)
         np.maximum.at(self.earth_last, days[keep], starts[keep])
@@ -634,7 +639,7 @@ class ScheduleEnv(gym.Env):
         urgent = np.zeros(self.n_blocks, dtype=bool)
         e = self.earth_block
         if self.guard_sci3:
-            d0 = c // t.day
+            d0 = int(t.day_of(c))
             for d in (d0, d0 + 1):
                 last = self.earth_last[d] if d < len(self.earth_last) else -1
                 if last < c or d in b.earth_days:
@@ -746,8 +751,8 @@ class ScheduleEnv(gym.Env):
         b, t, o = self.builder, self.tables, self._obs
         c = min(b.cell, t.n_cells)
         o[0] = c / t.n_cells
-        o[1] = 1.0 - b.used2[min(c, t.n_cells - 1) // t.day] / b.r2_max
-        o[2] = 1.0 - b.used3[min(c, t.n_cells - 1) // t.period] / b.r3_max
+        o[1] = 1.0 - b.used2[t.day_of(min(c, t.n_cells - 1))] / b.r2_max
+        o[2] = 1.0 - b.used3[t.period_of(min(c, t.n_cells - 1))] / b.r3_max
         rec = b.recovery
         run = c - b.run_start
         o[3] = run / rec
@@ -765,8 +770,8 @@ class ScheduleEnv(gym.Env):
         o[k:k + self.n_blocks] = np.minimum(b.executed, self.count_cap) / self.count_cap
         k += self.n_blocks
         if self.extras:
-            o[k] = (c % t.day) / t.day
-            o[k + 1] = float((c * t.step) // DAY in b.earth_days)
+            o[k] = (c - t.day_start(t.day_of(c))) / t.day
+            o[k + 1] = float(t.day_of(c) in b.earth_days)
             o[k + 2] = 0.0 if b.chain_start is None else (c - b.chain_start) / b.chain_max
             o[k + 3] = float(min(earth.values()) >= self.cal_min)
             k += 4

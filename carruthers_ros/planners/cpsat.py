@@ -61,6 +61,14 @@ seconds, off the slot grid, with their effects on every constraint above (marks 
 slot for POWER-2 and SCI-5); candidates lie only in the time they leave free after the
 freeze, on a grid as fine as that freed time allows, hinted with that heuristic repair,
 which the result is never worse than.
+
+A scenario with the mission's history (model/mission.py: ``Scenario.history``, the clocks of
+``MissionRules.start``) is always planned as such a repair: the history blocks, executed by the
+schedule builder in the heuristic repair that judges the kept blocks, are fixed blocks before
+a freeze at the planned horizon's start (``plan_start_s``), and the result's notes say so. The
+start clocks enter the model: POWER-3's UTC days and POWER-4's 4-week blocks start where
+they do with what was used before t0 in the first, SCI-3's first day may already hold its
+sequence, and SCI-5's accumulator starts at the Earth imaging carried into t0.
 """
 
 from __future__ import annotations
@@ -253,6 +261,7 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         """Judge the kept blocks (a repair), make the hint, the candidates and the model."""
         self.grid_result: Optional[PlanResult] = None       # set when the grid is the hint
         self.extra_slots: List[Tuple[int, int]] = []
+        kept = self._around_history(kept)
         self._judge(kept)
         self._fixed_geometry()
         self.config = replace(self.config, slot_s=self._repair_slot() if kept is not None
@@ -270,6 +279,27 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         self.hint_placements = self._unfixed(_placements_of(hint))
         self._candidates()
         self._build()
+
+    def _around_history(self, kept: Optional[KeptPlan]) -> Optional[KeptPlan]:
+        """The kept plan of a scenario with history: the history frozen before the horizon.
+
+        Without a replan's KeptPlan, an empty one frozen at ``plan_start_s`` (the builder
+        executes the history; the repair fixes what it placed before the freeze). A replan's
+        copies of the history blocks are left to the history.
+        """
+        sc = self.scenario
+        self.history_note = None
+        if not sc.history and not sc.plan_start_s:
+            return kept
+        history = set(sc.history)
+        start = int(sc.plan_start_s)
+        kept = kept or KeptPlan((), start, False, start)
+        self.history_note = (f'CP-SAT: the mission history ({len(history)} executed blocks '
+                             f'before the planned horizon at {start} s) is planned around as '
+                             'frozen kept blocks (the repair model)')
+        return replace(kept, pins=tuple(p for p in kept.pins if tuple(p) not in history),
+                       freeze_s=max(int(kept.freeze_s), start),
+                       now_s=max(int(kept.now_s), start))
 
     def _unfixed(self, placements: Placements) -> List[Tuple[int, int]]:
         """Placements less the fixed blocks: those are constants, not hinted decisions."""
@@ -308,7 +338,8 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         # first): the builder's replacement there is fixed too, the solver adds nothing.
         self.fixed = sorted((p for p in placed if p in pins or p[1] < kept.freeze_s),
                             key=lambda p: (p[1], p[0]))
-        self.replacements = sum(1 for p in self.fixed if p not in pins)
+        history = set(self.scenario.history)
+        self.replacements = sum(1 for p in self.fixed if p not in pins and p not in history)
         self.dropped = [d for d in judged.dropped if (d.block, d.start) in pins]
         named = {(d.block, d.start) for d in self.dropped}
         self.dropped += [DroppedBlock(b, s, s < kept.freeze_s, 'not kept by the heuristic repair')
@@ -391,7 +422,7 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         for i in range(self.n_cand):
             by_block[int(self.cb[i])].append(i)
         self.by_block = by_block
-        self.notes: List[str] = []
+        self.notes: List[str] = [self.history_note] if self.history_note else []
         self._no_overlap()
         self._sci3()
         self._sci4()
@@ -509,7 +540,7 @@ class _GridBuilder(ScheduleBuilder):
     def _pins_from(self, kept: Optional[KeptPlan]) -> None:
         super()._pins_from(kept)
         if self.forced and kept is not None:
-            pins = sorted(kept.pins, key=lambda p: p[1])
+            pins = self.kept_pins                           # the history is executed apart
             self.pin_cells = np.array([s // self.tables.step for _, s in pins], dtype=np.int64)
             self.pin_blocks = np.array([b for b, _ in pins], dtype=np.int64)
             self.dropped = []

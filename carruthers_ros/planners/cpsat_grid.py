@@ -52,7 +52,7 @@ class CandidateGrid:
                                     dtype=np.int64)
         self.sci4_blocks = [n for n, b in enumerate(sc.blocks) if b.kind == CALIBRATION_TARGET]
         self.unobservable = [sc.blocks[b].block_id for b in self.sci4_blocks
-                             if not t.static_ok[:, b].any()]
+                             if not t.static_ok[t.plan_cell:, b].any()]
 
     def _fixed_geometry(self) -> None:
         """Cells of the fixed blocks (a repair): footprint, first image, kinds, POWER-2 flags.
@@ -116,10 +116,12 @@ class CandidateGrid:
             e = np.minimum(starts + t.end[b], len(occupied))
             ok[:, b] &= cum[e] == cum[starts]
         ok[starts < self.freeze_cell] = False
-        earth_days = {int(f // t.day) for f, k in zip(self.f_first, self.f_kind)
+        earth_days = {int(t.day_of(f)) for f, k in zip(self.f_first, self.f_kind)
                       if k == EARTH_KIND}
-        day_of = (starts + t.first[t.earth_block]) // t.day
-        ok[np.isin(day_of, sorted(earth_days)), t.earth_block] = False
+        if self.scenario.rules.start.earth_sequence_today:
+            earth_days.add(0)                   # t0's day had its sequence before t0
+        days = t.day_of(starts + t.first[t.earth_block])
+        ok[np.isin(days, sorted(earth_days)), t.earth_block] = False
         for b in {int(b) for b in self.f_block if t.is_sci4[b]}:
             ok[:, b] = False
         return ok
@@ -157,7 +159,7 @@ class CandidateGrid:
             f = np.flatnonzero(grid_ok[:, b])
             if b == t.earth_block and stride > 1:
                 # Keep every day's first and last slot so no day loses its Earth block.
-                day = (f * G + t.first[b]) // t.day
+                day = t.day_of(f * G + t.first[b])
                 keep = np.zeros(len(f), dtype=bool)
                 keep[::stride] = True
                 keep[np.r_[True, day[1:] != day[:-1]]] = True
@@ -227,7 +229,7 @@ class CandidateGrid:
             after = np.r_[self.f_start, np.array([t.n_cells], dtype=np.int64)][k]
             follow = np.minimum(follow, after)
         self.span_b = np.minimum(follow + t.tail, t.n_cells)
-        self.c_day = self.span_a // t.day
+        self.c_day = t.day_of(self.span_a)
 
 
 def _spread(cells: np.ndarray, k: int) -> np.ndarray:

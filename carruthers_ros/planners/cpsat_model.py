@@ -31,6 +31,7 @@ import numpy as np
 
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, EARTH_KIND
 from carruthers_ros.model.builder import MaskTables, _diff
+from carruthers_ros.model.schedule import CHANNELS
 from carruthers_ros.model.validator import PAPER
 from carruthers_ros.planners.star_budget import star_seconds
 
@@ -62,18 +63,21 @@ class SchedulingConstraints:
     def _sci3(self) -> None:
         """Require one Earth block per full day, at most one in a partial last day."""
         t, m, x, by_kind = self.tables, self.model, self.x, self.by_kind
-        full_days = t.n_cells // t.day
         earth_by_day = defaultdict(list)
         for i in by_kind[EARTH_KIND]:
             earth_by_day[int(self.c_day[i])].append(x[i])
-        # A day whose Earth sequence is fixed has no Earth candidate (`_free_slots`).
-        kept_days = {int(f // t.day) for f, k in zip(self.f_first, self.f_kind)
+        # A day whose Earth sequence is fixed has no Earth candidate (`_free_slots`), nor
+        # t0's day when it had its sequence before t0 (rules.HorizonStart). The days are UTC
+        # days (t0 may lie into its day): a partial first or last day needs none.
+        kept_days = {int(t.day_of(f)) for f, k in zip(self.f_first, self.f_kind)
                      if k == EARTH_KIND}
-        for d in range(-(-t.n_cells // t.day)):
+        if self.scenario.rules.start.earth_sequence_today:
+            kept_days.add(0)
+        for d in range(int(t.day_of(t.n_cells - 1)) + 1):
             lits = earth_by_day.get(d, [])
             if d in kept_days:
                 continue
-            if d < full_days:
+            if t.day_start(d) >= 0 and t.day_start(d + 1) <= t.n_cells:
                 if lits:
                     m.AddExactlyOne(lits)
                 else:
@@ -123,15 +127,25 @@ class PowerConstraints:
     # POWER-3 / POWER-4: regime seconds of each candidate's span per fixed block.
     def _power_budgets(self) -> None:
         t, lim, m, x = self.tables, self.limits, self.model, self.x
-        for k, size, limit in ((2, t.day, lim.regime2_per_day // t.step),
-                               (3, t.period, lim.regime3_per_period // t.step)):
+        start = self.scenario.rules.start
+        # The days and 4-week blocks need not start at t0, and the first ones may carry what
+        # was used before t0 (rules.HorizonStart; the largest of either channel and reading:
+        # one span serves both), in cells rounded up.
+        for k, size, off, limit, carried in (
+                (2, t.day, t.day_offset, lim.regime2_per_day // t.step,
+                 -(-start.regime2_used_most() // t.step)),
+                (3, t.period, t.period_offset, lim.regime3_per_period // t.step,
+                 -(-start.regime3_used_most() // t.step))):
             terms = defaultdict(list)
-            for i, blk, cells in _split_spans(t, k, size, self.cb, self.span_a, self.span_b):
+            for i, blk, cells in _split_spans(t, k, size, self.cb, self.span_a, self.span_b,
+                                              off):
                 terms[blk].append((x[i], cells))
             # The fixed blocks' regime time is a constant part of each budget.
             used = defaultdict(int)
+            if carried:
+                used[0] += carried
             for _, blk, cells in _split_spans(t, k, size, self.f_block, self.f_span_a,
-                                              self.f_span_b):
+                                              self.f_span_b, off):
                 used[blk] += cells
             for blk in sorted(set(terms) | set(used)):
                 tl, room = terms.get(blk, []), limit - used.get(blk, 0)
@@ -329,10 +343,15 @@ class Sci5Constraints:
             marks[at // slot_s].append((at % slot_s, 'earth' if kind == EARTH_KIND else
                                         'cal' if kind == CALIBRATION_SEQUENCE else 'off', k))
         lo, hi = lim.earth_cal_min, lim.earth_cal_max
+        # The Earth imaging carried into t0 (rules.HorizonStart) opens the first gap: the
+        # accumulator starts at the larger channel's, and while the first gap may still be
+        # open a calibration needs the difference to the smaller one more (conservative).
+        carried = [self.scenario.rules.start.earth_since_calibration(c) for c in CHANNELS]
+        self.sci5_shift = max(carried) - min(carried)
         h_prev = 0
         acc_base = None                     # IntVar, or None for 0
         terms: Dict[object, int] = {}
-        const = 0                           # seconds accrued after marks (constants)
+        const = max(carried)                # seconds accrued after marks (constants)
         self.h = []
         for j in range(self.n_slots):
             # h: Earth imaging is being counted through slot j (an Earth block's first image
@@ -361,9 +380,9 @@ class Sci5Constraints:
             if cal is not None:
                 pre = self._accrued(acc_base, terms, const)
                 if not isinstance(pre, int):
-                    m.Add(pre >= lo).OnlyEnforceIf(cal)
+                    m.Add(pre >= lo + self.sci5_shift).OnlyEnforceIf(cal)
                     m.Add(pre <= hi)
-                elif pre < lo:
+                elif pre < lo + self.sci5_shift:
                     m.AddBoolOr([_not(cal)])
                 acc = m.NewIntVar(0, hi, f'acc{j}')
                 m.Add(acc == 0).OnlyEnforceIf(cal)
@@ -375,6 +394,7 @@ class Sci5Constraints:
                 if kind == 'cal':
                     self._fixed_calibration(k, self._accrued(acc_base, terms, const))
                     acc_base, terms, const = None, {}, 0
+                    self.sci5_shift = 0           # the first gap is closed
                 h = 1 if kind == 'earth' else 0
                 until = inside[n + 1][0] if n + 1 < len(inside) else length
                 const += (until - offset) * h
@@ -397,13 +417,13 @@ class Sci5Constraints:
         """Constrain a fixed calibration: the Earth imaging before it lies in [21 h, 24 h]."""
         lim, m = self.limits, self.model
         if isinstance(pre, int):
-            if not lim.earth_cal_min <= pre <= lim.earth_cal_max:
+            if not lim.earth_cal_min + self.sci5_shift <= pre <= lim.earth_cal_max:
                 self.notes.append(f'SCI-5: the fixed calibration at '
                                   f'{int(self.f_start[k]) * self.tables.step} s follows '
                                   f'{pre / 3600:.1f} h of Earth imaging')
                 m.AddBoolOr([])
             return
-        m.Add(pre >= lim.earth_cal_min)
+        m.Add(pre >= lim.earth_cal_min + self.sci5_shift)
         m.Add(pre <= lim.earth_cal_max)
 
 
@@ -512,17 +532,18 @@ def _literal(m, terms: List[object]):
 
 
 def _split_spans(t: MaskTables, regime: int, size: int, blocks: np.ndarray, a: np.ndarray,
-                 b: np.ndarray) -> List[Tuple[int, int, int]]:
+                 b: np.ndarray, offset: int = 0) -> List[Tuple[int, int, int]]:
     """Split each span's regime-``regime`` cells over the fixed budget blocks it touches.
 
     Returns (index, budget block, cells) for each fixed budget block of ``size`` cells a span
-    touches (a span is shorter than a day: at most two).
+    touches (a span is shorter than a day: at most two). Budget block k is
+    [k size - offset, (k + 1) size - offset): t0 lies ``offset`` cells into block 0.
     """
     if not len(blocks):
         return []
     rows = t.target_index[blocks]
-    blk = a // size
-    edge = (blk + 1) * size
+    blk = (a + offset) // size
+    edge = (blk + 1) * size - offset
     first = _diff(t.cum[regime], rows, a, np.minimum(b, edge)).astype(np.int64)
     second = np.where(b > edge, _diff(t.cum[regime], rows, np.minimum(edge, b), b), 0)
     out = [(i, int(blk[i]), int(first[i])) for i in np.flatnonzero(first > 0).tolist()]

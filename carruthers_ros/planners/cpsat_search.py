@@ -280,13 +280,16 @@ class SearchAndRepair:
 
     def _repair_note(self, dropped: List[DroppedBlock]) -> str:
         """Return a repair's note: the approved blocks fixed, frozen, replaced and dropped."""
-        frozen = sum(1 for _, start in self.fixed if start < self.kept.freeze_s)
-        return (f'repair: {len(self.fixed) - self.replacements} of '
+        history = set(self.scenario.history)
+        fixed = [p for p in self.fixed if p not in history]
+        frozen = sum(1 for _, start in fixed if start < self.kept.freeze_s)
+        return (f'repair: {len(fixed) - self.replacements} of '
                 f'{len(self.kept.pins)} approved blocks fixed at their seconds '
                 f'({frozen - self.replacements} frozen'
                 + (f'; {self.replacements} replacements in the frozen window, fixed '
                    'as the builder placed them' if self.replacements else '')
                 + f'), {len(dropped)} dropped'
+                + (f', {len(self.fixed) - len(fixed)} history blocks fixed' if history else '')
                 + (f' ({_reasons(dropped)})' if dropped else '')
                 + f'; the heuristic repair that judged them: J = '
                 f'{self.judged.cost:.4f}; new blocks may start in '
@@ -327,7 +330,7 @@ class SearchAndRepair:
         notes): the caller falls back, as the planning cycle does to a plan after the
         freeze. A planner built with another (or no) kept plan builds the model anew.
         """
-        if self.kept != kept:
+        if self.kept != self._around_history(kept):
             started = time.perf_counter()
             self.left_out.clear()
             self._setup(kept, 'grid' if self.hint_source != 'none' else None)

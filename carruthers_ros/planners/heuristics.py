@@ -201,7 +201,7 @@ class HeuristicPlanner:
             mask = builder.mask()
             if next_res == c:
                 b = reservations[c]
-                if mask[b]:
+                if mask[b] and self._may_take(builder, b):
                     self._execute(builder, selector, b)
                     continue
             # Nothing may run into a reservation, so a repaired observation keeps its slot.
@@ -218,6 +218,19 @@ class HeuristicPlanner:
             else:
                 self._execute(builder, selector, b)
         return builder
+
+    def _may_take(self, builder: ScheduleBuilder, b: int) -> bool:
+        """Whether a reservation's block may run now.
+
+        After a history (or with carried clocks), a reserved calibration runs only once the
+        builder counts 21 h of Earth imaging (the carry included): a finding against the first
+        gap may come from a judgement that does not count the carry.
+        """
+        sc = self.scenario
+        if b != self.cal or (not sc.history and sc.rules.start.is_mission_start):
+            return True
+        at = builder.time + sc.blocks[b].first_image_offset
+        return min(builder.earth_imaging(at).values()) >= sc.rules.limits.earth_cal_min
 
     def _execute(self, builder: ScheduleBuilder, selector: StarSelector, b: int) -> None:
         builder.execute(b)
