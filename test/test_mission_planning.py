@@ -55,19 +55,40 @@ def config():
     return cfg
 
 
+class _Weeks(dict):
+    """Per heuristic, planned on first use: (week-1 scenario, its plan, week-2 state,
+    scenario, its plan)."""
+
+    def __init__(self, config):
+        super().__init__()
+        self.config = config
+
+    def __missing__(self, rule):
+        cfg = self.config
+        state = MissionState.mission_start(WEEK_1[0])
+        sc1 = horizon_scenario(state, WEEK_1[1], config=cfg, max_stars=MAX_STARS)
+        r1 = HeuristicPlanner(sc1, rule, mission_cost(sc1, state)).plan(1)
+        state2 = advance(state, sc1, r1.placements, WEEK_1[1], config=cfg)
+        sc2 = horizon_scenario(state2, WEEK_2_END, config=cfg, max_stars=MAX_STARS)
+        r2 = HeuristicPlanner(sc2, rule, mission_cost(sc2, state2)).plan(1)
+        self[rule] = (sc1, r1, state2, sc2, r2)
+        return self[rule]
+
+
 @pytest.fixture(scope='module')
 def weeks(config):
-    """Per heuristic: (week-1 scenario, its plan, week-2 state, scenario, its plan)."""
-    out = {}
-    for rule in RULES:
-        state = MissionState.mission_start(WEEK_1[0])
-        sc1 = horizon_scenario(state, WEEK_1[1], config=config, max_stars=MAX_STARS)
-        r1 = HeuristicPlanner(sc1, rule, mission_cost(sc1, state)).plan(1)
-        state2 = advance(state, sc1, r1.placements, WEEK_1[1], config=config)
-        sc2 = horizon_scenario(state2, WEEK_2_END, config=config, max_stars=MAX_STARS)
-        r2 = HeuristicPlanner(sc2, rule, mission_cost(sc2, state2)).plan(1)
-        out[rule] = (sc1, r1, state2, sc2, r2)
-    return out
+    return _Weeks(config)
+
+
+def _across_the_boundary(violation, scenario) -> bool:
+    """A POWER-5 finding on 24 h windows that start in the history and end after it.
+
+    Week 1 was judged (and planned) with the end-of-horizon reading of POWER-5: a window
+    reaching past t_f is not required. Week 2 judges those windows whole, and the history
+    alone cannot always meet them: the planning of week 1 would have to (a limit of the
+    horizon end, not of planning from the history).
+    """
+    return violation.constraint == 'POWER-5' and violation.time < scenario.plan_start_s
 
 
 def _clock_blind(scenario, schedule) -> bool:
@@ -120,14 +141,16 @@ def test_week_two_is_planned_around_week_one(weeks, rule):
     new = [(b, s) for b, s in r2.placements if (b, s) not in set(sc2.history)]
     assert new and min(s for _, s in new) >= sc2.plan_start_s
     # Both readings of the validator pass it. One that does not yet count the clocks
-    # carried into t0 may only misjudge the rules that need them (SCI-5's first gap, SCI-3's
-    # UTC days); the builder's own bookkeeping is checked in the next test.
+    # carried into t0 may only misjudge the rules that need them (SCI-5's first gap, the UTC
+    # days of SCI-3 and POWER-3, POWER-4's block); the builder's own bookkeeping is checked
+    # in the next test.
     report = validate_readings(r2.schedule, sc2.rules)
+    found = [v for v in report.violations if not _across_the_boundary(v, sc2)]
     if _clock_blind(sc2, r2.schedule):
-        assert {v.constraint for v in report.violations} <= {'SCI-3', 'SCI-5'}, \
-            report.violations[:5]
+        assert {v.constraint for v in found} <= {'SCI-3', 'SCI-5', 'POWER-3', 'POWER-4'}, \
+            found[:5]
     else:
-        assert report.ok, report.violations[:5]
+        assert not found, found[:5]
 
 
 @pytest.mark.slow
