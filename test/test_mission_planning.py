@@ -24,6 +24,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from carruthers_ros.drl.env import ScheduleEnv
 from carruthers_ros.model import sky
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE
 from carruthers_ros.model.builder import KeptPlan, MaskTables, ScheduleBuilder
@@ -210,7 +211,6 @@ def test_history_blocks_are_executed_first_and_never_dropped(config):
 
 
 def test_an_episode_on_a_scenario_with_history_starts_after_it(weeks):
-    from carruthers_ros.drl.env import ScheduleEnv
     _, _, state2, sc2, _ = weeks['baseline']
     env = ScheduleEnv(scenario=sc2, tables=MaskTables(sc2), cost=mission_cost(sc2, state2))
     obs, info = env.reset(seed=0)
