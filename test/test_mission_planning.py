@@ -29,12 +29,13 @@ from carruthers_ros.model import sky
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE
 from carruthers_ros.model.builder import KeptPlan, MaskTables, ScheduleBuilder
 from carruthers_ros.model.cost import ScienceCost
-from carruthers_ros.model.mission import (MissionState, advance, horizon_scenario,
-                                          mission_cost)
+from carruthers_ros.model.mission import (MissionState, _earth_since_calibration, advance,
+                                          horizon_scenario, mission_cost)
 from carruthers_ros.model.rules import HorizonStart
 from carruthers_ros.model.scenario import load_config, load_scenario
-from carruthers_ros.model.schedule import CHANNELS
+from carruthers_ros.model.schedule import CHANNELS, schedule_of
 from carruthers_ros.model.validator import validate_readings
+from carruthers_ros.planners.cpsat import CpsatConfig, plan_cpsat
 from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 
 pytestmark = pytest.mark.unit
@@ -154,6 +155,27 @@ def test_week_two_is_planned_around_week_one(weeks, rule):
         assert not found, found[:5]
 
 
+def _sci5_from_the_timeline(scenario, placements):
+    """SCI-5 at each calibration after the history, counted as model/mission.py counts it.
+
+    (start s, min and max over the channels of the Earth imaging, image to next event, since
+    the last calibration or, before the first, since t0 plus the carry): the mission state's
+    own arithmetic, which shares no code with the builder.
+    """
+    order = sorted(placements, key=lambda p: p[1])
+    out = []
+    for n, (b, s) in enumerate(order):
+        block = scenario.blocks[b]
+        if block.kind != CALIBRATION_SEQUENCE or s < scenario.plan_start_s:
+            continue
+        done = order[:n + 1]
+        at = s + block.first_image_offset
+        schedule = schedule_of(scenario, done)
+        e = [_earth_since_calibration(scenario, schedule, done, c, at) for c in CHANNELS]
+        out.append((s, min(e), max(e)))
+    return out
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('rule', RULES)
 def test_week_two_keeps_the_clocks_week_one_left(weeks, rule):
@@ -172,6 +194,10 @@ def test_week_two_keeps_the_clocks_week_one_left(weeks, rule):
     # SCI-5 at each calibration of week 2, the carry counted: within [21 h, 24 h].
     assert cals
     for s, lo, hi in cals:
+        assert limits.earth_cal_min <= lo and hi <= limits.earth_cal_max, (s, lo, hi)
+    assert [s for s, _, _ in cals] == [s for s, _, _ in _sci5_from_the_timeline(
+        sc2, r2.placements)]
+    for s, lo, hi in _sci5_from_the_timeline(sc2, r2.placements):
         assert limits.earth_cal_min <= lo and hi <= limits.earth_cal_max, (s, lo, hi)
     # POWER-3 / POWER-4 budgets with what was used before t0, and SCI-3 in every full UTC
     # day of the planned horizon.
@@ -226,6 +252,33 @@ def test_an_episode_on_a_scenario_with_history_starts_after_it(weeks):
             break
     new = [p for p in env.builder.placements if (p.block, p.start) not in set(sc2.history)]
     assert new and min(p.start for p in new) >= sc2.plan_start_s
+
+
+@pytest.mark.slow
+def test_cpsat_plans_week_two_around_the_history(weeks):
+    """CP-SAT on a scenario with history: the repair model with the history frozen."""
+    _, _, state2, sc2, _ = weeks['baseline']
+    result = plan_cpsat(sc2, mission_cost(sc2, state2), time_limit_s=20,
+                        config=CpsatConfig(repair_heuristic='baseline'))
+    assert any('mission history' in n and 'frozen kept blocks' in n for n in result.notes)
+    history = set(sc2.history)
+    assert history <= set(result.placements)
+    new = [(b, s) for b, s in result.placements if (b, s) not in history]
+    assert new and min(s for _, s in new) >= sc2.plan_start_s
+    # Its verdict is the validator's (never a silent wrong one), and SCI-5 holds with the
+    # carry counted, as the mission state counts it.
+    assert result.report == validate_readings(result.schedule, sc2.rules)
+    found = [v for v in result.report.violations if not _across_the_boundary(v, sc2)]
+    if _clock_blind(sc2, result.schedule):
+        assert {v.constraint for v in found} <= {'SCI-3', 'SCI-5', 'POWER-3', 'POWER-4'}, \
+            found[:5]
+    else:
+        assert not found, found[:5]
+    limits = sc2.rules.limits
+    cals = _sci5_from_the_timeline(sc2, result.placements)
+    assert cals
+    for s, lo, hi in cals:
+        assert limits.earth_cal_min <= lo and hi <= limits.earth_cal_max, (s, lo, hi)
 
 
 @pytest.mark.slow

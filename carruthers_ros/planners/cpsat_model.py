@@ -170,6 +170,7 @@ class PowerConstraints:
         [s + 8 h - 24 h, e - 8 h] (the validator's reading), so: s_0 <= 16 h; the next starts
         at most 8 h after one ends; the last ends at >= t_f - 16 h. The stretches are
         disjoint (maximal stretches are), and optional (a prefix) so that their number varies.
+        After a history only the windows from the planned horizon's start on are modelled.
         """
         t, lim, m, x = self.tables, self.limits, self.model, self.x
         step = t.step
@@ -213,7 +214,11 @@ class PowerConstraints:
             starts.append(s)
             ends.append(e)
             present.append(p)
-        m.Add(starts[0] <= D - L)
+        # The first stretch serves the first window; after a history, the windows that start
+        # in it are the history's (the validator still judges them, so its verdict says so
+        # where the history alone breaks one): the first stretch serves the window at the
+        # planned horizon's start.
+        m.Add(starts[0] <= max(D - L, t.plan_cell + D - L))
         for r in range(R - 1):
             nxt = present[r + 1]
             if r:
