@@ -970,7 +970,7 @@ class ScheduleEnv(gym.Env):
             self._sci5_violations += 1
             reward += self.rw['sci5_violation']
         if self.rw['sci3_missing_at'] == 'day_end':
-            reward += self._charge_days(min(b.cell * self.step_s // DAY, self.n_days))
+            reward += self._charge_days(min(int(self.tables.day_of(b.cell)), self.n_days))
         if self.rw['sci4_missing_at'] == 'last_chance':
             reward += self._charge_sci4(b.cell)
         if b.cell >= self._next_eval and not b.done:

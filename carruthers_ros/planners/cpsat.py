@@ -35,8 +35,8 @@ The model (docs/cpsat.md gives the reasoning and the measured results):
   otherwise it is treated as negative throughout. An open-chain flag and the chain's start
   slot are carried slot by slot; positive first images and blackouts close the chain, and a
   negative block's end must lie within 8 h of its chain's start. Sufficient.
-* **SCI-3/4.** Exactly one Earth block per full day (at most one in a partial last day);
-  each SCI-4 target exactly once where it has a slot at all (the rest are reported).
+* **SCI-3/4.** Exactly one Earth block per full UTC day (at most one in a partial first or
+  last day); each SCI-4 target exactly once where it has a slot at all (the rest are reported).
 * **SCI-5.** Exact on the grid: with every first image on a slot boundary, the Earth imaging
   the validator counts (an Earth image's held span up to the next event on the channel) is
   a per-slot Earth-hold flag h[j], set by an Earth block's first image and cleared by any

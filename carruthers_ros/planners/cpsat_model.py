@@ -61,7 +61,7 @@ class SchedulingConstraints:
             m.AddNoOverlap(intervals)
 
     def _sci3(self) -> None:
-        """Require one Earth block per full day, at most one in a partial last day."""
+        """Require one Earth block per full UTC day, at most one in a partial first or last day."""
         t, m, x, by_kind = self.tables, self.model, self.x, self.by_kind
         earth_by_day = defaultdict(list)
         for i in by_kind[EARTH_KIND]:
