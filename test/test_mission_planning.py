@@ -229,6 +229,12 @@ def test_history_blocks_are_executed_first_and_never_dropped(config):
     replan = ScheduleBuilder(sc2, kept=kept)
     assert [(p.block, p.start) for p in replan.placements] == list(sc2.history)
     assert not replan.dropped and replan.freeze_cell * sc2.step >= sc2.plan_start_s
+    # An approved block before the planned horizon that is not in the history never ran.
+    cal = MaskTables(sc2).cal_block
+    stale = (cal, sc2.plan_start_s - 600)
+    replan = ScheduleBuilder(sc2, kept=KeptPlan(tuple(sc2.history) + (stale,)))
+    assert [(d.block, d.start, d.frozen) for d in replan.dropped] == [stale + (True,)]
+    assert 'before the planned horizon' in replan.dropped[0].reason
     # A heuristic repair never gives the history up.
     result = HeuristicPlanner(sc2, 'baseline').repair(kept)
     assert set(sc2.history) <= set(result.placements)

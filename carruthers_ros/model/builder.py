@@ -475,6 +475,11 @@ class ScheduleBuilder:
         possible = []
         for b, start in pins:
             cell = start // t.step
+            if cell < t.plan_cell:
+                # Before the planned horizon only the executed history ran.
+                self.dropped.append(DroppedBlock(b, start, True, 'it lies before the planned '
+                                                 'horizon, where the executed history is'))
+                continue
             if cell < t.n_cells and t.static_ok[cell, b]:
                 possible.append((b, start))
                 continue
