@@ -289,10 +289,10 @@ def test_cpsat_plans_week_two_around_the_history(weeks):
 
 @pytest.mark.slow
 def test_a_scenario_without_history_plans_as_before():
-    """The mission's first month through MissionState plans exactly as the plain scenario."""
-    plain = load_scenario(max_stars=MAX_STARS)
+    """The paper's month through MissionState plans exactly as the plain scenario."""
+    plain = load_scenario()
     state = MissionState.mission_start(plain.t0)
-    mission = horizon_scenario(state, plain.t_end, max_stars=MAX_STARS)
+    mission = horizon_scenario(state, plain.t_end)
     assert not mission.history and mission.plan_start_s == 0
     assert mission.rules.start == plain.rules.start == HorizonStart()
     cost = ScienceCost(plain.instrument, plain.stars, seed=0)
