@@ -325,6 +325,10 @@ def write_results(scenario: Scenario, results: Sequence[PlanResult], out: Path) 
 
 
 def main(argv=None) -> int:
+    if '--rolling' in (sys.argv[1:] if argv is None else argv):
+        # consecutive months from the mission state: its own options (tools/rolling_cli.py)
+        from carruthers_ros.tools.rolling_cli import main as rolling_main
+        return rolling_main(argv)
     parser = argparse.ArgumentParser(
         description='Plan a horizon with the heuristic planners or CP-SAT, or repair an '
                     'approved plan (docs/replanning.md).')
