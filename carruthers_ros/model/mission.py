@@ -258,9 +258,15 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
     start = dataclasses.replace(
         state.start, regime3_block_offset_s=dates.regime3_block_offset(state.history_start),
         day_offset_s=_day_offset(state.history_start))
-    scenario = load_scenario(config=cfg, start_utc=_iso(state.history_start) + 'Z',
-                             end_utc=_iso(end_t) + 'Z', cache_dir=cache_dir, max_stars=max_stars,
-                             include_stars=stars, start=start)
+    try:
+        scenario = load_scenario(config=cfg, start_utc=_iso(state.history_start) + 'Z',
+                                 end_utc=_iso(end_t) + 'Z', cache_dir=cache_dir,
+                                 max_stars=max_stars, include_stars=stars, start=start)
+    except ScenarioError as exc:
+        if 'history names' in str(exc):
+            raise MissionStateError(f'mission history: {exc} (not an activity block of any '
+                                    'scenario)') from None
+        raise
     plan_start = int((state.at - state.history_start).total_seconds())
     if plan_start == 0 and not state.executed:
         return scenario

@@ -239,6 +239,8 @@ def load_scenario(horizon: Optional[str] = None,
         cap = int(_need(cfg, 'stars').get('max_candidates', 0) or 0)
     if cap:
         visible = visible[:cap]
+    # A cap never drops a star the replayed history executed (its block must exist).
+    visible += [s for s in candidates if s.target in forced and s not in visible]
 
     sequences = _need(cfg, 'sequences')
     earth = _sequence(sequences, 'earth', EARTH_BLOCK, limits)
