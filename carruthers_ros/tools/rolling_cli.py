@@ -86,31 +86,38 @@ def paired(a: np.ndarray, b: np.ndarray) -> List[Dict[str, float]]:
 
 def summary_picture(chains: Sequence[RollingChain], j: Dict[str, np.ndarray], path: Path,
                     title: str) -> None:
+    """The mission's J, stars observed and star time per month, infeasible months crossed."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     for ch in chains:
         label = METHOD_NAMES.get(ch.method, ch.method)
         x = [m.index + 1 for m in ch.months]
-        y = j[ch.method].mean(axis=1) if ch.method in j else [m.result.cost for m in ch.months]
+        y = (j[ch.method].mean(axis=1) if ch.method in j
+             else np.array([m.result.cost for m in ch.months]))
         axes[0].plot(x, y, marker='o', label=label)
         axes[1].plot(x, [m.stars_observed() for m in ch.months], marker='o', label=label)
         axes[2].plot(x, [100 * m.star_time_fraction() for m in ch.months], marker='o',
                      label=label)
         bad = [m.index + 1 for m in ch.months if not m.result.feasible]
         if bad:
-            axes[0].scatter(bad, [y[k - 1] for k in bad], marker='x', color='red', zorder=5)
+            axes[0].scatter(bad, [y[k - 1] for k in bad], marker='x', s=80, color='red',
+                            zorder=5, label=f'{label}: infeasible month')
     if chains:
-        axes[1].plot([m.index + 1 for m in chains[0].months],
-                     [m.stars_visible() for m in chains[0].months], color='grey',
-                     linestyle='--', label='stars visible')
-    axes[0].set_title("mission's J at the month's end (lower is better)")
+        months = chains[0].months
+        axes[1].plot([m.index + 1 for m in months], [m.stars_visible() for m in months],
+                     color='grey', linestyle='--', label='stars visible')
+        for ax in axes:
+            ax.set_xticks([m.index + 1 for m in months])
+            ax.set_xticklabels([f'{m.start:%b %y}' for m in months], rotation=45, fontsize=8)
+    axes[0].set_title("mission's J at the month's end (lower is better)"
+                      + (f'\nmean of {next(iter(j.values())).shape[1]} noise seeds' if j else ''))
     axes[1].set_title('stars observed in the month')
     axes[2].set_title('% of the month on star images')
     for ax in axes:
-        ax.set_xlabel('month of the chain')
         ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
     axes[1].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
@@ -218,8 +225,10 @@ def main(argv=None) -> int:
                     lines.append(f'| {METHOD_NAMES.get(method, method)} | {p["month"]} | '
                                  f'{p["mean_a"]:.3f} | {p["mean_b"]:.3f} | {p["mean"]:+.3f} | '
                                  f'±{p["half_width"]:.3f} |')
+    verdict = '; '.join(f'{METHOD_NAMES.get(m, m)} stitched timeline '
+                        f'{"valid" if s["ok"] else "INVALID"}' for m, s in stitched.items())
     summary_picture(chains, j, out / 'summary.png',
-                    f'Rolling chain from {start:%Y-%m-%d}: {options.months} months')
+                    f'Rolling chain from {start:%Y-%m-%d}, {options.months} months: {verdict}')
     lines += ['', '![summary](summary.png)', '',
               f'Command: `plan --rolling --start {options.start} --months {options.months} '
               + ' '.join(f'--method {m}' for m in methods)
