@@ -433,10 +433,25 @@ class _Context:
                                     f'{r.blocked_filter.get(c)!r} is not one of its filters '
                                     f'{tuple(r.filters[c])}')
         seqs = [r.earth_sequence, r.cal_sequence, *r.calibration_sequences]
-        for seq in seqs:
+        # SCI-4 sequences done before t0 may target what the regime table leaves out (no
+        # image can point there then); their templates must still be well formed.
+        done = list(r.calibration_done_sequences)
+        st = r.start
+        for what, v, top in (('day_offset_s', st.day_offset_s, DAY),
+                             ('regime3_block_offset_s', st.regime3_block_offset_s,
+                              self.lim.regime3_period)):
+            if not 0 <= _int(v, f'rules.start.{what}') < top:
+                raise ScheduleError(f'rules.start.{what} must lie in [0, {top}), got {v}')
+        for what, rows in (('earth_since_calibration_s', st.earth_since_calibration_s),
+                           ('regime2_used_s', st.regime2_used_s),
+                           ('regime3_used_s', st.regime3_used_s)):
+            for row in rows:
+                if _int(row[-1], f'rules.start.{what}') < 0:
+                    raise ScheduleError(f'rules.start.{what}: negative carried time {row}')
+        for seq in seqs + done:
             if not seq.images:
                 raise ScheduleError(f'rules: static sequence {seq.name!r} has no images')
-            if seq.target not in self.tindex:
+            if seq.target not in self.tindex and not any(seq is d for d in done):
                 raise ScheduleError(f'rules: sequence {seq.name!r} targets unknown '
                                     f'{seq.target!r}')
             for tpl in seq.images:
@@ -864,52 +879,65 @@ def _power2(ctx: _Context) -> Iterator[Violation]:
                                 time=int(na[i]), amount=span - limit)
 
 
-def _regime_budget(ctx: _Context, cid: str, k: int, block: int, limit: int, what: str
-                   ) -> Iterator[Violation]:
-    """Per channel, the regime-k seconds in each fixed block from t0 stay within ``limit``.
+def _regime_budget(ctx: _Context, cid: str, k: int, block: int, limit: int, what: str,
+                   offset: int, carried: Callable[[str], int]) -> Iterator[Violation]:
+    """Per channel, the regime-k seconds in each fixed block stay within ``limit``.
 
-    Blocks are [n*block, (n+1)*block) (a partial last block too); the sum over events i of
-    p_k(tau_i, max(s_i, n*block), min(s_c(i), (n+1)*block)) must be <= limit. Held time
-    counts (the sum runs to s_c(i) on the held pointing: the image's target for up to 600 s,
-    Earth after that); the Earth stretch before the first event is not an
-    event, so it is not counted (the equation sums over I u B).
+    t0 lies ``offset`` s into its block: block n is [n*block - offset, (n+1)*block - offset)
+    clipped to [0, t_f] (so with an offset the first block is partial; a partial last block
+    is a block too). The sum over events i of p_k(tau_i, max(s_i, block start),
+    min(s_c(i), block end)) must be <= limit, and the first block starts with
+    ``carried(channel)`` s already used before t0. Held time counts (the sum runs to s_c(i) on
+    the held pointing: the image's target for up to 600 s, Earth after that); the Earth
+    stretch before the first event is not an event, so it is not counted (the equation sums
+    over I u B).
     """
-    n_blocks = -(-ctx.T // block)
+    T = ctx.T
+    n_blocks = -(-(T + offset) // block)
     for c in ctx.channels:
         ch = ctx.ch[c]
-        sa, sb, tid, pos = ch.segments(ctx.T, False, ctx.earth)
-        if not len(sa):
-            continue
-        ka, kb = sa // block, (sb - 1) // block
-        cnt = kb - ka + 1
-        rep = np.repeat(np.arange(len(sa)), cnt)
-        kk = ka[rep] + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        pa = np.maximum(sa[rep], kk * block)
-        pb = np.minimum(sb[rep], (kk + 1) * block)
-        sec = ctx.regime.seconds(tid[rep], k, pa, pb)
+        sa, sb, tid, pos = ch.segments(T, False, ctx.earth)
+        before = int(carried(c))
         total = np.zeros(n_blocks, np.int64)
-        np.add.at(total, kk, sec)
+        total[0] = before
+        if len(sa):
+            ka, kb = (sa + offset) // block, (sb - 1 + offset) // block
+            cnt = kb - ka + 1
+            rep = np.repeat(np.arange(len(sa)), cnt)
+            kk = ka[rep] + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            pa = np.maximum(sa[rep], kk * block - offset)
+            pb = np.minimum(sb[rep], (kk + 1) * block - offset)
+            sec = ctx.regime.seconds(tid[rep], k, pa, pb)
+            np.add.at(total, kk, sec)
+        else:
+            kk = sec = rep = np.zeros(0, np.int64)
         for n in np.flatnonzero(total > limit).tolist():
             contrib = pos[rep[(kk == n) & (sec > 0)]]
             imgs, wins = ctx.refs(ch, contrib.tolist())
-            end = min((n + 1) * block, ctx.T)
+            a, b = max(n * block - offset, 0), min((n + 1) * block - offset, T)
+            carry = (f', {_hms(before)} of it used before t0' if n == 0 and before else '')
             yield Violation(cid, f'{c}: {_hms(int(total[n]))} pointed in power regime {k} '
-                            f'during {what} {n} [{n * block}, {end}) (limit {_hms(limit)})',
-                            images=imgs, windows=wins, time=n * block,
-                            amount=int(total[n] - limit))
+                            f'during {what} {n} [{a}, {b}){carry} (limit {_hms(limit)})',
+                            images=imgs, windows=wins, time=a, amount=int(total[n] - limit))
 
 
 @_check('POWER-3')
 def _power3(ctx: _Context) -> Iterator[Violation]:
-    """Regime 2 at most 8 h per 24 h block (blocks fixed from t0, held time counts)."""
-    return _regime_budget(ctx, 'POWER-3', 2, DAY, ctx.lim.regime2_per_day, 'day')
+    """Regime 2 at most 8 h per UTC day (rules.start: t0's offset into its day and the
+    regime-2 time that day used before t0; held time counts)."""
+    st = ctx.rules.start
+    return _regime_budget(ctx, 'POWER-3', 2, DAY, ctx.lim.regime2_per_day, 'day',
+                          st.day_offset_s, lambda c: st.regime2_used(ctx.readings, c))
 
 
 @_check('POWER-4')
 def _power4(ctx: _Context) -> Iterator[Violation]:
-    """Regime 3 at most 12 h per 4-week block n_m (the equation's index is read as blocks)."""
+    """Regime 3 at most 12 h per 4-week block n_m (the equation's index is read as blocks;
+    rules.start: t0's offset into its block and the regime-3 time it used before t0)."""
+    st = ctx.rules.start
     return _regime_budget(ctx, 'POWER-4', 3, ctx.lim.regime3_period,
-                          ctx.lim.regime3_per_period, '4-week block')
+                          ctx.lim.regime3_per_period, '4-week block',
+                          st.regime3_block_offset_s, lambda c: st.regime3_used(ctx.readings, c))
 
 
 def _regime1_runs(ctx: _Context, ch: _Channel) -> Tuple[np.ndarray, np.ndarray]:
@@ -1176,37 +1204,61 @@ def _sci2(ctx: _Context) -> Iterator[Violation]:
 
 @_check('SCI-3')
 def _sci3(ctx: _Context) -> Iterator[Violation]:
-    """Check that the Earth sequence occurs at least once, wholly, inside every full day.
+    """Check that the Earth sequence occurs at least once, wholly, inside every UTC day.
 
-    Reading: days [k*day, (k+1)*day] lying wholly inside [0, t_f] (a partial last day cannot be
-    required to hold a sequence it might not fit); matching as in _Context.match.
+    Reading: t0 lies rules.start.day_offset_s into its UTC day, so day k is
+    [k*day - offset, (k+1)*day - offset) clipped to [0, t_f]. Every day that ends inside the
+    horizon is required: the full days, and a partial first day [0, day - offset) unless
+    rules.start.earth_sequence_today (it had its sequence before t0). A partial last day
+    cannot be required to hold a sequence it might not fit. Matching as in _Context.match.
     """
     seq = ctx.rules.earth_sequence
-    days = ctx.T // DAY
+    st = ctx.rules.start
+    off = st.day_offset_s
+    days = (ctx.T + off) // DAY
+    first = 1 if off and st.earth_sequence_today else 0
     served = set()
     for a, b, _ in ctx.occurrences(seq):
-        k = a // DAY
-        if a >= 0 and b <= (k + 1) * DAY:
+        k = (a + off) // DAY
+        if a >= 0 and b <= (k + 1) * DAY - off:
             served.add(k)
     cands = ctx.candidates(seq)
-    for k in range(days):
+    for k in range(first, days):
         if k in served:
             continue
-        near = cands[bisect.bisect_left(cands, k * DAY):
-                     bisect.bisect_left(cands, (k + 1) * DAY)]
+        lo, hi = max(k * DAY - off, 0), (k + 1) * DAY - off
+        near = cands[bisect.bisect_left(cands, lo):bisect.bisect_left(cands, hi)]
         why = ''
         if near:
             imgs, why = ctx.match(seq, near[0])
             if imgs is not None:
                 why = f'the occurrence at {near[0]} does not end inside the day'
             why = f'; {len(near)} partial candidate(s), first at {near[0]}: {why}'
+        part = ' (partial: t0 lies inside it)' if k == 0 and off else ''
         yield Violation('SCI-3', f'no complete {seq.name!r} sequence inside day {k} '
-                        f'[{k * DAY}, {(k + 1) * DAY}){why}', time=k * DAY, amount=1)
+                        f'[{lo}, {hi}){part}{why}', time=lo, amount=1)
 
 
 @_check('SCI-4')
 def _sci4(ctx: _Context) -> Iterator[Violation]:
-    """Each non-stellar calibration sequence occurs exactly once, wholly inside the horizon."""
+    """Each non-stellar calibration sequence occurs exactly once over the mission.
+
+    Those still due (rules.calibration_sequences) occur exactly once, wholly inside the
+    horizon; those done before t0 (rules.calibration_done_sequences) do not occur at all, not
+    even partly outside the horizon. A done sequence whose target the regime table leaves out
+    cannot occur (an image on an unknown target is a ScheduleError), so it is not matched.
+    """
+    for seq in ctx.rules.calibration_done_sequences:
+        if seq.target not in ctx.tindex:
+            continue
+        occ = ctx.occurrences(seq)
+        if occ:
+            imgs = tuple(sorted(i for o in occ for i in o[2]))
+            starts = ', '.join(str(o[0]) for o in occ)
+            yield Violation('SCI-4', f'calibration sequence {seq.name!r} occurs {len(occ)} '
+                            f'time(s) (at {starts}) but was done earlier in the mission '
+                            '(before t0); exactly once is required', images=imgs,
+                            time=occ[0][0], amount=len(occ))
     for seq in ctx.rules.calibration_sequences:
         occ = [o for o in ctx.occurrences(seq) if o[0] >= 0 and o[1] <= ctx.T]
         if len(occ) == 1:
@@ -1237,8 +1289,11 @@ def _sci5(ctx: _Context) -> Iterator[Violation]:
     q_{m+1} = t_f). The gap after q_k formally starts at s_c(q_k); the calibration images are
     left out of the sum, which gives the same total, since between q_k's end and s_c(q_k)
     only q_k's own sticky span lies. Every gap <= 24 h; every gap but the last (to t_f) >= 21 h.
+    The first gap also holds rules.start.earth_since_calibration(channel): the Earth imaging
+    since the last calibration before t0, so both bounds apply to the sum.
     """
     lo_lim, hi_lim = ctx.lim.earth_cal_min, ctx.lim.earth_cal_max
+    start = ctx.rules.start
     occ = sorted(o for o in ctx.occurrences(ctx.rules.cal_sequence)
                  if o[0] >= 0 and o[1] <= ctx.T)
     cal_images = {i for o in occ for i in o[2]}
@@ -1260,17 +1315,26 @@ def _sci5(ctx: _Context) -> Iterator[Violation]:
                 return 0
             return int(cum[j] + min(max(t - es[j], 0), ee[j] - es[j]))
 
+        carried = start.earth_since_calibration(c)
         for k, (a, b) in enumerate(gaps):
             got = earth_before(b) - earth_before(a) if b > a else 0
+            if k == 0:
+                got += carried
             last = k == len(gaps) - 1
             to = 't_f' if last else f'calibration {k + 1} at {b}'
-            frm = 't0' if k == 0 else f'calibration {k} ending {a}'
+            if k:
+                span = f'between calibration {k} ending {a} and {to}'
+            elif carried:
+                span = (f'since the last calibration before t0 ({_hms(carried)} of it before '
+                        f't0) up to {to}')
+            else:
+                span = f'between t0 and {to}'
             if got > hi_lim:
-                yield Violation('SCI-5', f'{c}: {_hms(got)} of Earth imaging between {frm} and '
-                                f'{to} (limit {_hms(hi_lim)})', time=a, amount=got - hi_lim)
+                yield Violation('SCI-5', f'{c}: {_hms(got)} of Earth imaging {span} '
+                                f'(limit {_hms(hi_lim)})', time=a, amount=got - hi_lim)
             if not last and got < lo_lim:
-                yield Violation('SCI-5', f'{c}: only {_hms(got)} of Earth imaging between {frm} '
-                                f'and {to} (need {_hms(lo_lim)})', time=a, amount=lo_lim - got)
+                yield Violation('SCI-5', f'{c}: only {_hms(got)} of Earth imaging {span} '
+                                f'(need {_hms(lo_lim)})', time=a, amount=lo_lim - got)
 
 
 assert tuple(_CHECKS) == CHECK_IDS, 'every paper id has exactly one check, in order'
