@@ -923,8 +923,10 @@ def _regime_budget(ctx: _Context, cid: str, k: int, block: int, limit: int, what
 
 @_check('POWER-3')
 def _power3(ctx: _Context) -> Iterator[Violation]:
-    """Regime 2 at most 8 h per UTC day (rules.start: t0's offset into its day and the
-    regime-2 time that day used before t0; held time counts)."""
+    """Regime 2 at most 8 h per UTC day (held time counts).
+
+    rules.start gives t0's offset into its day and the regime-2 time used that day before t0.
+    """
     st = ctx.rules.start
     return _regime_budget(ctx, 'POWER-3', 2, DAY, ctx.lim.regime2_per_day, 'day',
                           st.day_offset_s, lambda c: st.regime2_used(ctx.readings, c))
@@ -932,8 +934,10 @@ def _power3(ctx: _Context) -> Iterator[Violation]:
 
 @_check('POWER-4')
 def _power4(ctx: _Context) -> Iterator[Violation]:
-    """Regime 3 at most 12 h per 4-week block n_m (the equation's index is read as blocks;
-    rules.start: t0's offset into its block and the regime-3 time it used before t0)."""
+    """Regime 3 at most 12 h per 4-week block n_m (the equation's index is read as blocks).
+
+    rules.start gives t0's offset into its block and the regime-3 time it used before t0.
+    """
     st = ctx.rules.start
     return _regime_budget(ctx, 'POWER-4', 3, ctx.lim.regime3_period,
                           ctx.lim.regime3_per_period, '4-week block',
