@@ -27,12 +27,15 @@ image's target until the next event with no cap, and POWER-5 counts only seconds
 whose whole span is in regime 1. SCI-1 is checked over all image pairs (wall-clock spans).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, HealthCheck, settings, strategies as st
 
 from carruthers_ros.model.regimes import PowerRegimeTable
-from carruthers_ros.model.rules import ImageTemplate, Limits, MissionRules, StaticSequence
+from carruthers_ros.model.rules import (HorizonStart, ImageTemplate, Limits, MissionRules,
+                                        StaticSequence)
 from carruthers_ros.model.schedule import Blackout, Image, Schedule
 from carruthers_ros.model.validator import validate, validate_readings
 
@@ -196,14 +199,17 @@ class Reference:
                     worst = max(worst, ej - si - LIM.power_negative_max)
         return worst
 
-    def budget(self, c, k, block, limit):
+    def budget(self, c, k, block, limit, offset=0, carried=0):
+        """Blocks [n*block - offset, (n+1)*block - offset) clipped to [0, T], the first one
+        starting with ``carried`` seconds used."""
         _, own, tgt = self.owner(c)
         hit = (self.regime_of(tgt) == k) & (own >= 0)
         out = set()
-        for n in range(-(-T // block)):
-            tot = int(hit[n * block:(n + 1) * block].sum())
+        for n in range(-(-(T + offset) // block)):
+            a, b = max(n * block - offset, 0), min((n + 1) * block - offset, T)
+            tot = int(hit[a:b].sum()) + (carried if n == 0 else 0)
             if tot > limit:
-                out.add((n * block, tot - limit))
+                out.add((a, tot - limit))
         return out
 
     def power5(self, c):
@@ -267,8 +273,9 @@ class Reference:
                 worst = max(worst, b.end - a.start - LIM.dark_every + 1)
         return pairs, worst
 
-    def sci5(self, c, occ, cal_imgs):
-        """Seconds owned by Earth images other than the calibration sequences' own images."""
+    def sci5(self, c, occ, cal_imgs, carried=0):
+        """Seconds owned by Earth images other than the calibration sequences' own images
+        (the first gap starting with ``carried``)."""
         ev, own, _ = self.owner(c)
         earth_img = np.array([ev[p][2] == 0 and ev[p][4] == self.tix['earth']
                               and ev[p][3] not in cal_imgs if p >= 0
@@ -277,7 +284,7 @@ class Reference:
         out = set()
         for k in range(len(occ) + 1):
             a, b = edges[2 * k], edges[2 * k + 1]
-            got = int(earth_img[a:max(a, b)].sum())
+            got = int(earth_img[a:max(a, b)].sum()) + (carried if k == 0 else 0)
             if got > LIM.earth_cal_max:
                 out.add((a, got - LIM.earth_cal_max))
             if k < len(occ) and got < LIM.earth_cal_min:
@@ -308,11 +315,14 @@ def _agree(schedule, rules, readings):
             ref.inst7_any(c), c
         got2 = [v.amount for v in _by(rep, 'POWER-2') if _chan(v) == c]
         assert max(got2, default=0) == ref.power2_max(c), c
-        for cid, k, block, limit in (('POWER-3', 2, 86400, LIM.regime2_per_day),
-                                     ('POWER-4', 3, LIM.regime3_period,
-                                      LIM.regime3_per_period)):
+        start = rules.start
+        for cid, k, block, limit, off, used in (
+                ('POWER-3', 2, 86400, LIM.regime2_per_day, start.day_offset_s,
+                 start.regime2_used(readings, c)),
+                ('POWER-4', 3, LIM.regime3_period, LIM.regime3_per_period,
+                 start.regime3_block_offset_s, start.regime3_used(readings, c))):
             got = {(v.time, v.amount) for v in _by(rep, cid) if _chan(v) == c}
-            assert got == ref.budget(c, k, block, limit), (cid, c)
+            assert got == ref.budget(c, k, block, limit, off, used), (cid, c)
         assert {(v.time, v.amount) for v in _by(rep, 'POWER-5') if _chan(v) == c} == \
             ref.power5(c), c
         assert {(v.images[0], v.windows[0], v.amount) for v in _by(rep, 'POWER-6')
@@ -326,7 +336,7 @@ def _agree(schedule, rules, readings):
                     and im.start >= 0 and im.end <= T):
                 cal.setdefault((im.start, im.end), n)
         assert {(v.time, v.amount) for v in _by(rep, 'SCI-5') if _chan(v) == c} == \
-            ref.sci5(c, sorted(cal), set(cal.values())), c
+            ref.sci5(c, sorted(cal), set(cal.values()), start.earth_since_calibration(c)), c
 
         rows = [v for v in _by(rep, 'SCI-1') if _chan(v) == c]
         pairs, worst = ref.sci1(c)
@@ -351,3 +361,27 @@ def test_paper_reading_matches_brute_force(scenario):
     both = validate_readings(*scenario)
     assert both.ok == (validate(*scenario).ok and paper.ok)
     assert ('paper' in both.passed) == paper.ok
+
+
+@st.composite
+def starts(draw):
+    """What a history leaves at t0: offsets that put block edges inside the 2 h horizon (or
+    not), and carried use around each limit."""
+    day = draw(st.one_of(st.just(0), st.integers(86400 - T, 86399), st.integers(0, 86399)))
+    used = st.integers(0, 1000)
+    return HorizonStart(
+        earth_since_calibration_s=tuple((c, draw(st.integers(0, 2000))) for c in CHANNELS),
+        day_offset_s=day,
+        regime2_used_s=tuple((r, c, draw(used)) for r in ('mission', 'paper')
+                             for c in CHANNELS),
+        regime3_block_offset_s=draw(st.integers(0, LIM.regime3_period - 1)),
+        regime3_used_s=tuple((r, c, draw(st.integers(0, 400))) for r in ('mission', 'paper')
+                             for c in CHANNELS))
+
+
+@pytest.mark.slow
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios(), starts(), st.sampled_from(['mission', 'paper']))
+def test_validator_matches_brute_force_from_a_history(scenario, start, readings):
+    schedule, rules = scenario
+    _agree(schedule, dataclasses.replace(rules, start=start), readings)
