@@ -379,6 +379,34 @@ def _rows(report, shift, keep):
             for v in report.violations if keep(v)}
 
 
+def _power_negative_extras(first, second, shift):
+    """The same two star blocks added to the history in both frames (week-1 and week-2 block
+    indices): one on t0's UTC day and one a day later, after the history's first block (so
+    the pointing held across t0, which the carried clocks account for, is not cut short).
+    The star is the one with the most regime-2 and regime-3 time there: the history's own
+    blocks may have none."""
+    ids1 = {b.block_id: n for n, b in enumerate(first.blocks)}
+    b0, s0 = min(second.history, key=lambda p: p[1])
+    step = second.step
+    at = -(-(s0 + second.blocks[b0].duration + 600) // step) * step
+    table = second.regimes
+    stars = [n for n, b in enumerate(second.blocks)
+             if b.kind == 'star' and b.block_id in ids1]
+
+    def negative(n):
+        row = table.regime[table.index[second.blocks[n].target]]
+        span = second.blocks[n].duration + 600
+        return sum(int(((row[a // step:(a + span) // step] == 2)
+                        | (row[a // step:(a + span) // step] == 3)).sum())
+                   for a in (at, at + DAY))
+    best = max(stars, key=negative)
+    starts = [at, at + DAY]
+    assert all(a + second.blocks[best].duration < second.plan_start_s for a in starts)
+    extra2 = [(best, a) for a in starts]
+    extra1 = [(ids1[second.blocks[best].block_id], a + shift) for a in starts]
+    return extra1, extra2
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('readings', ['mission', 'paper'])
 def test_next_weeks_history_is_judged_as_the_stitched_timeline(two_weeks, readings):
@@ -393,10 +421,11 @@ def test_next_weeks_history_is_judged_as_the_stitched_timeline(two_weeks, readin
     tight = Limits(regime2_per_day=0, regime3_per_period=0, earth_cal_max=0,
                    earth_cal_min=10 ** 9)
     checks = ['POWER-3', 'POWER-4', 'SCI-5']
-    stitched = validate(schedule_of(first, placements),
+    extra1, extra2 = _power_negative_extras(first, second, shift)
+    stitched = validate(schedule_of(first, list(placements) + extra1),
                         dataclasses.replace(first.rules, limits=tight), checks=checks,
                         readings=readings)
-    history, rules = _truncated(second, schedule_of(second, second.history))
+    history, rules = _truncated(second, schedule_of(second, list(second.history) + extra2))
     mine = validate(history, dataclasses.replace(rules, limits=tight), checks=checks,
                     readings=readings)
     # The SCI-5 gap under way at the history's start begins at the last calibration before it.
@@ -414,7 +443,8 @@ def test_next_weeks_history_is_judged_as_the_stitched_timeline(two_weeks, readin
             return (v.time + r3) // period * period - r3 + period > shift
         return v.time >= gap
     want = _rows(stitched, shift, reaches_history)
-    assert want and _rows(mine, 0, lambda v: True) == want
+    assert {r[0] for r in want} == {'POWER-3', 'POWER-4', 'SCI-5'}
+    assert _rows(mine, 0, lambda v: True) == want
     # SCI-3: without the history's Earth sequences both frames miss the same UTC days.
     no_earth = [(b, s) for b, s in placements if first.blocks[b].kind != EARTH_KIND
                 or s < shift]
