@@ -48,6 +48,7 @@ from .blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND
 from .rules import DAY, HorizonStart
 from .scenario import Scenario, ScenarioError, load_config, load_scenario
 from .schedule import CHANNELS, EARTH, Blackout, Image, Schedule, schedule_of
+from .stars import load_stars
 
 READINGS = ('mission', 'paper')   # the validator's two readings of the held pointing
 
@@ -307,8 +308,8 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
 
 def mission_cost(scenario: Scenario, state: MissionState, seed: int = 0):
     """ScienceCost over the scenario's stars and those of the earlier data, with that data."""
+    # lazy: the cost model (scipy, the filter curves) is not needed to build a scenario
     from .cost import ScienceCost
-    from .stars import load_stars
     have = {s.target for s in scenario.stars}
     wanted = {d.target for d in state.star_data} - have
     extra = [s for s in load_stars() if s.target in wanted]
@@ -327,8 +328,9 @@ def advance(state: MissionState, scenario: Scenario, placements: Sequence[Tuple[
     ``until``.
 
     Blocks that start before ``until`` are executed (the history replayed in the scenario is
-    among them). The new history starts at the latest 00:00 UTC at least ``history_days``
-    before ``until`` that no block straddles.
+    among them). The new history starts ``history_days`` before ``until``, or at the start of
+    the executed block under way then (a block is replayed whole), so it need not be 00:00:
+    the clocks say how far into its UTC day and 4-week block it lies.
     """
     cfg = dict(config) if isinstance(config, Mapping) else load_config(config)
     dates = MissionDates.from_config(cfg)

@@ -29,17 +29,20 @@ import argparse
 import json
 import sys
 import time
+from datetime import timedelta
 from pathlib import Path
 from typing import Dict, List, Sequence
 
 import numpy as np
 
+from carruthers_ros.audit.plots import schedule_timeline
 from carruthers_ros.model.blackouts import parse_utc
 from carruthers_ros.model.mission import MissionStateError, load_dates
 from carruthers_ros.model.scenario import ScenarioError, load_config
 from carruthers_ros.planners.heuristics import METHOD_NAMES, RULES
 from carruthers_ros.planners.rolling import (CPSAT, RollingChain, mission_j, rolling_chain,
                                              stitched_timeline)
+from carruthers_ros.tools.plan_cli import schedule_json
 
 HELD_OUT_SEEDS = 5000       # first noise seed of the paired comparison: no planner selects on it
 
@@ -153,7 +156,6 @@ def main(argv=None) -> int:
         cfg = load_config(options.config)
         dates = load_dates(cfg)
         start = parse_utc(options.start)
-        from datetime import timedelta
         dates.check_horizon(start, start + timedelta(days=dates.month_days * options.months))
     except (ValueError, OSError, ScenarioError, MissionStateError) as exc:
         print(f'plan: {exc}', file=sys.stderr)
@@ -164,8 +166,6 @@ def main(argv=None) -> int:
     chains: List[RollingChain] = []
     rows: List[Dict[str, object]] = []
     stitched: Dict[str, Dict[str, object]] = {}
-    from carruthers_ros.audit.plots import schedule_timeline
-    from carruthers_ros.tools.plan_cli import schedule_json
     for method in methods:
         chain = rolling_chain(start, options.months, method, seed=options.seed,
                               variants=options.variants, time_limit_s=options.time_limit,
