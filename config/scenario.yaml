@@ -29,6 +29,9 @@ mission:
   end_utc: '2027-09-24T00:00:00Z'
   month_days: 30                 # a rolling chain's horizon (the paper's month)
   history_days: 2                # executed history replayed before each horizon
+  # A rolling chain plans each month a day past its end and executes only the month: the
+  # rules that look a day ahead (POWER-5's 24 h window) then hold across the boundary.
+  lookahead_days: 1
 
 horizons:
   one_month:                     # paper Table 1

@@ -66,6 +66,7 @@ class MissionDates:
     end: datetime               # the last instant a horizon may end
     month_days: int = 30        # a rolling chain's horizon: the paper's month
     history_days: int = 2       # executed history replayed before each horizon
+    lookahead_days: int = 1     # a chain plans each month this far past its end (not executed)
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> 'MissionDates':
@@ -76,13 +77,14 @@ class MissionDates:
         try:
             dates = cls(parse_utc(str(spec['launch_utc'])), parse_utc(str(spec['epoch_utc'])),
                         parse_utc(str(spec['end_utc'])), int(spec.get('month_days', 30)),
-                        int(spec.get('history_days', 2)))
+                        int(spec.get('history_days', 2)), int(spec.get('lookahead_days', 1)))
         except (KeyError, ValueError, TypeError) as exc:
             raise ScenarioError(f'scenario config mission: {exc}') from None
         if not dates.launch <= dates.epoch < dates.end:
             raise ScenarioError('scenario config mission: need launch <= epoch < end')
-        if dates.month_days < 1 or dates.history_days < 1:
-            raise ScenarioError('scenario config mission: month_days and history_days >= 1')
+        if dates.month_days < 1 or dates.history_days < 1 or dates.lookahead_days < 0:
+            raise ScenarioError('scenario config mission: month_days and history_days >= 1, '
+                                'lookahead_days >= 0')
         for name, t in (('launch_utc', dates.launch), ('epoch_utc', dates.epoch)):
             if t.hour or t.minute or t.second or t.microsecond:
                 raise ScenarioError(f'scenario config mission.{name}: must be 00:00 UTC')

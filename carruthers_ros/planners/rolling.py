@@ -53,10 +53,10 @@ class MonthPlan:
     """One horizon of a rolling chain: its scenario, plan and the state it leaves."""
 
     index: int
-    scenario: Scenario
+    scenario: Scenario                 # planned through end + the lookahead
     result: PlanResult
     state_before: MissionState
-    state_after: MissionState
+    state_after: MissionState          # at end: what the month executed
 
     @property
     def start(self) -> datetime:
@@ -64,22 +64,32 @@ class MonthPlan:
 
     @property
     def end(self) -> datetime:
-        return self.scenario.t_end
+        return self.state_after.at
+
+    @property
+    def end_s(self) -> int:
+        return int((self.end - self.scenario.t0).total_seconds())
 
     @property
     def new_placements(self) -> List[Tuple[int, int]]:
-        """The blocks this month planned (not the replayed history)."""
-        return [(b, s) for b, s in self.result.placements if s >= self.scenario.plan_start_s]
+        """The blocks this month planned and executed (not the history, not the lookahead)."""
+        return [(b, s) for b, s in self.result.placements
+                if self.scenario.plan_start_s <= s < self.end_s]
+
+    @property
+    def lookahead_placements(self) -> List[Tuple[int, int]]:
+        """The blocks planned past the month's end (the next month plans that time again)."""
+        return [(b, s) for b, s in self.result.placements if s >= self.end_s]
 
     def stars_visible(self) -> int:
         """Candidate stars whose block fits a visible stretch of the planned horizon."""
         sc = self.scenario
-        first = sc.plan_start_s // sc.step
+        first, last = sc.plan_start_s // sc.step, self.end_s // sc.step
         rows = [sc.regimes.index[s.target] for s in sc.stars]
         if not rows:
             return 0
         table = PowerRegimeTable([s.target for s in sc.stars],
-                                 sc.regimes.regime[rows, first:], sc.step)
+                                 sc.regimes.regime[rows, first:last], sc.step)
         longest = sky.longest_visible_run(table)
         need = {b.target: b.duration for b in sc.blocks if b.kind == STAR}
         return int(sum(1 for s, run in zip(sc.stars, longest) if run >= need[s.target]))
@@ -90,7 +100,7 @@ class MonthPlan:
 
     def star_time_fraction(self) -> float:
         blocks = self.scenario.blocks
-        span = self.scenario.horizon - self.scenario.plan_start_s
+        span = self.end_s - self.scenario.plan_start_s
         used = sum(blocks[b].duration - blocks[b].first_image_offset
                    for b, _ in self.new_placements if blocks[b].kind == STAR)
         return used / span if span else 0.0
@@ -110,6 +120,11 @@ class RollingChain:
     @property
     def end(self) -> datetime:
         return self.months[-1].end
+
+    @property
+    def planned_end(self) -> datetime:
+        """The last month's end plus its lookahead."""
+        return self.months[-1].scenario.t_end
 
     @property
     def feasible(self) -> bool:
@@ -142,7 +157,10 @@ def rolling_chain(start: datetime, months: int, method: str, seed: int = 0, vari
                   progress: Optional[Callable[[str], None]] = None) -> RollingChain:
     """Plan ``months`` consecutive horizons of the mission's month length from ``start``.
 
-    ``state``: the history to start from (default: a fresh spacecraft at ``start``).
+    ``state``: the history to start from (default: a fresh spacecraft at ``start``). Each
+    month is planned ``lookahead_days`` (config mission) past its end and validated over all
+    of it, so a 24 h window that starts in the month is judged inside one plan; only the
+    month is executed, and the next month plans the lookahead again.
     """
     cfg = dict(config) if config is not None else load_config()
     dates = load_dates(cfg)
@@ -153,8 +171,8 @@ def rolling_chain(start: datetime, months: int, method: str, seed: int = 0, vari
     for k in range(months):
         end = state.at + timedelta(days=dates.month_days)
         started = time.perf_counter()
-        scenario, result = plan_month(state, end, method, seed, variants, time_limit_s, cfg,
-                                      progress)
+        scenario, result = plan_month(state, end + timedelta(days=dates.lookahead_days), method,
+                                      seed, variants, time_limit_s, cfg, progress)
         after = advance(state, scenario, result.placements, end, cfg)
         plans.append(MonthPlan(k, scenario, result, state, after))
         if progress:
@@ -192,10 +210,13 @@ class StitchedTimeline:
 
 
 def stitched_timeline(chain: RollingChain, cache_dir='default') -> StitchedTimeline:
-    """The chain's executed timeline with rules over its whole span (only the used targets)."""
+    """The chain's executed timeline with rules over its whole span (only the used targets).
+
+    It ends with the last month's lookahead, as planned (no block is cut at the chain's end).
+    """
     first = chain.months[0].scenario
     t0 = chain.start
-    span = int((chain.end - t0).total_seconds())
+    span = int((chain.planned_end - t0).total_seconds())
     images: List[Image] = []
     blackouts: Dict[Tuple[int, str], Blackout] = {}
     sequences = {}
@@ -203,11 +224,12 @@ def stitched_timeline(chain: RollingChain, cache_dir='default') -> StitchedTimel
     for m in chain.months:
         sc = m.scenario
         shift = int((sc.t0 - t0).total_seconds())
-        for b, s in m.new_placements:
+        last = m is chain.months[-1]
+        for b, s in m.new_placements + (m.lookahead_placements if last else []):
             images += [Image(i.start + shift, i.duration, i.channel, i.filter, i.target, -1)
                        for i in sc.blocks[b].place(s)]
         for w in sc.blackouts.windows:
-            if w.start >= sc.plan_start_s:
+            if w.start >= sc.plan_start_s and (last or w.start < m.end_s):
                 blackouts[(w.start + shift, w.window_id)] = Blackout(
                     w.start + shift, w.duration, w.reason, w.window_id)
         for seq in sc.rules.calibration_sequences + sc.rules.calibration_done_sequences:
@@ -223,7 +245,7 @@ def stitched_timeline(chain: RollingChain, cache_dir='default') -> StitchedTimel
         elif t in cals:
             specs[t] = cals[t]
     iso = '%Y-%m-%dT%H:%M:%S'
-    table = sky.build_regime_table(t0.strftime(iso), chain.end.strftime(iso), specs,
+    table = sky.build_regime_table(t0.strftime(iso), chain.planned_end.strftime(iso), specs,
                                    step=first.step,
                                    cache_dir=sky.default_cache_dir() if cache_dir == 'default'
                                    else cache_dir)

@@ -15,7 +15,9 @@
 
     plan --rolling --start 2025-11-10 --months 12 [--method a_optimal ...] [--seeds 40]
 
-Per method and month it writes the month's schedule and timeline picture; then one table
+Each month is planned a day past its end (config mission.lookahead_days) and executed up to
+its end; the next month starts from the state that leaves. Per method and month it writes the
+month's schedule and timeline picture; then one table
 (stars visible and observed, the mission's J so far, time on stars, feasible in both
 readings), the stitched timeline's verdict (every executed block from the chain's start,
 validated as one schedule), a summary picture, and with ``--seeds`` the mission's J per
@@ -47,14 +49,16 @@ from carruthers_ros.tools.plan_cli import schedule_json
 HELD_OUT_SEEDS = 5000       # first noise seed of the paired comparison: no planner selects on it
 
 
-def month_rows(chain: RollingChain) -> List[Dict[str, object]]:
+def month_rows(chain: RollingChain, mission_j_at_end: np.ndarray) -> List[Dict[str, object]]:
+    """One row per month; ``mission_j_at_end``: the mission's J at each month's end."""
     rows = []
-    for m in chain.months:
+    for m, j_end in zip(chain.months, mission_j_at_end):
         r = m.result
         rows.append({'method': chain.method, 'month': m.index + 1,
                      'start': m.start.strftime('%Y-%m-%d'), 'end': m.end.strftime('%Y-%m-%d'),
                      'stars_visible': m.stars_visible(), 'stars_observed': m.stars_observed(),
-                     'mission_j': r.cost, 'pct_time_on_stars': 100 * m.star_time_fraction(),
+                     'mission_j': float(j_end), 'planned_j': r.cost,
+                     'pct_time_on_stars': 100 * m.star_time_fraction(),
                      'readings': list(r.report.passed), 'feasible': r.feasible,
                      'violations': [f'{v.constraint} at {v.time} s: {v.message}'
                                     for v in r.report.violations[:10]],
@@ -98,7 +102,7 @@ def summary_picture(chains: Sequence[RollingChain], j: Dict[str, np.ndarray], pa
         label = METHOD_NAMES.get(ch.method, ch.method)
         x = [m.index + 1 for m in ch.months]
         y = (j[ch.method].mean(axis=1) if ch.method in j
-             else np.array([m.result.cost for m in ch.months]))
+             else mission_j(ch, [0])[:, 0])
         axes[0].plot(x, y, marker='o', label=label)
         axes[1].plot(x, [m.stars_observed() for m in ch.months], marker='o', label=label)
         axes[2].plot(x, [100 * m.star_time_fraction() for m in ch.months], marker='o',
@@ -172,7 +176,7 @@ def main(argv=None) -> int:
                               config=cfg, progress=lambda m: print(m, flush=True)
                               if m.startswith('month') else None)
         chains.append(chain)
-        rows += month_rows(chain)
+        rows += month_rows(chain, mission_j(chain, [options.seed])[:, 0])
         for m in chain.months:
             d = out / method / f'month-{m.index + 1:02d}'
             d.mkdir(parents=True, exist_ok=True)
