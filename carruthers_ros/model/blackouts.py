@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
-from typing import Iterable, List, Mapping, Sequence, Tuple
+from typing import Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from .schedule import Blackout
 
@@ -172,18 +172,23 @@ def parse_utc(text: str) -> datetime:
 
 
 def cadence_windows(t0: datetime, horizon: int, cadence: Iterable[Mapping],
-                    step: int = 30) -> List[Blackout]:
+                    step: int = 30, epoch: Optional[datetime] = None) -> List[Blackout]:
     """Expand the configured cadence (config: scenario blackouts) into windows.
 
     Each entry: {reason, duration_h, every_h, first_h} for a repeating window, or
     {reason, id, start_utc, duration_h} for a single dated one (e.g. a maneuver).
+    A repeating window's occurrences are at epoch + first_h + n * every_h for every
+    integer n (epoch: the mission's, config mission.epoch_utc; None: t0), so every
+    horizon of the mission sees the same windows under the same ids.
     Dated windows are placed first; a repeating occurrence that would overlap a window
     already placed is skipped (operations would not book a pass during a maneuver).
-    Windows that would cross the horizon end are dropped, not truncated, since a
-    truncated maneuver is not the maneuver.
+    Only windows wholly inside [t0, t0 + horizon) are kept: one that the horizon's start
+    or end cuts is dropped, not truncated, since a truncated maneuver is not the maneuver
+    (the history before a horizon records the window that was under way).
     """
     entries = list(cadence)
     out: List[Blackout] = []
+    offset = 0 if epoch is None else _grid((epoch - t0).total_seconds(), step)
 
     def free(start: int, duration: int) -> bool:
         return all(start + duration <= w.start or w.end <= start for w in out)
@@ -203,11 +208,12 @@ def cadence_windows(t0: datetime, horizon: int, cadence: Iterable[Mapping],
             raise ValueError(f'blackout cadence {reason}: every_h must be positive')
         if duration <= 0:
             raise ValueError(f'blackout cadence {reason}: duration_h must be positive')
-        start = _grid(float(entry.get('first_h', 0)) * 3600, step)
-        if start < 0:
-            # A phase before t0: step to the first occurrence inside the horizon at once
-            # (walking there one period at a time can take minutes for a far-off phase).
-            start += -(-(-start) // every) * every
+        start = offset + _grid(float(entry.get('first_h', 0)) * 3600, step)
+        if start < 0 or epoch is not None:
+            # The first occurrence at or after t0, found at once (walking there one period
+            # at a time can take minutes for a far-off phase or epoch). Without an epoch a
+            # phase after t0 is the first occurrence, as configured.
+            start %= every
         while start + duration <= horizon:
             if free(start, duration):
                 day = (t0 + timedelta(seconds=start)).strftime('%Y%m%dT%H%M')

@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import yaml
@@ -42,6 +42,9 @@ from .rules import HorizonStart, Limits, MissionRules, StaticSequence
 from .schedule import EARTH
 from .paths import find_data_file
 from .stars import Star, load_stars, required_integration
+
+if TYPE_CHECKING:
+    from .mission import MissionDates
 
 SCI5_BLOCK = 'calibration'
 EARTH_BLOCK = 'earth'
@@ -73,6 +76,11 @@ class Scenario:
     # the horizon is the whole scenario (the mission's start, the paper's months).
     history: Tuple[Tuple[int, int], ...] = ()
     plan_start_s: int = 0
+    # SCI-4 is a mission requirement: a calibration target is due in this scenario only if its
+    # sequence fits a non-forbidden stretch of [t0, t_end) (and it was not done earlier). The
+    # targets of the SCI-4 set left out because they are not visible here (each is visible in
+    # some other horizon of the mission; one that no horizon sees is a ScenarioError).
+    sci4_not_visible: Tuple[str, ...] = ()
 
     @property
     def plan_start(self) -> datetime:
@@ -157,6 +165,9 @@ def load_scenario(horizon: Optional[str] = None,
     stretch of this span (the replayed history executed them: their blocks must exist).
     start: what the mission's history leaves at t0 (rules.HorizonStart); its SCI-4
     sequences done are left out of the blocks and the rules.
+    SCI-4 targets whose sequence fits no non-forbidden stretch of the span are not due in it
+    (Scenario.sci4_not_visible); one that fits none in the whole mission (config mission:
+    launch to end) is a ScenarioError. The blackout cadences count from mission.epoch_utc.
     """
     start = start or HorizonStart()
     cfg = dict(config) if isinstance(config, Mapping) else load_config(config)
@@ -183,6 +194,7 @@ def load_scenario(horizon: Optional[str] = None,
             name = f'{start_utc}..{end_utc}'
             cfg_used = dict(cfg, horizons={name: {'start_utc': start_utc, 'end_utc': end_utc}})
     t0, t_end = parse_utc(start_utc), parse_utc(end_utc)
+    dates = _mission_dates(cfg)
     with _section('step_s'):
         step = int(cfg.get('step_s', 30))
         if step <= 0:
@@ -227,6 +239,15 @@ def load_scenario(horizon: Optional[str] = None,
 
     # A star stays a candidate only if its whole block fits one non-forbidden stretch.
     longest = dict(zip(full.targets, sky.longest_visible_run(full)))
+    sequences = _need(cfg, 'sequences')
+    cal_steps = _need(cfg, 'sequences.calibration_target.steps')
+    with _section('sequences.calibration_target'):
+        sci4_all = {t: sequence_from_steps(t, t, cal_steps, limits) for t in cal_targets}
+    # SCI-4 over the mission: due here only where the sequence fits a visible stretch.
+    unseen = tuple(t for t, seq in sci4_all.items()
+                   if longest[t] < static_block(t, CALIBRATION_TARGET, seq, limits).duration)
+    _check_sci4_mission(unseen, sci4_all, dates, limits, cache)
+    cal_targets = {t: spec for t, spec in cal_targets.items() if t not in unseen}
     forced = set(include_stars)
     unknown_forced = sorted(forced - set(star_blocks))
     if unknown_forced:
@@ -240,12 +261,10 @@ def load_scenario(horizon: Optional[str] = None,
     if cap:
         visible = visible[:cap]
 
-    sequences = _need(cfg, 'sequences')
     earth = _sequence(sequences, 'earth', EARTH_BLOCK, limits)
     sci5 = _sequence(sequences, 'calibration', SCI5_BLOCK, limits)
-    cal_steps = _need(cfg, 'sequences.calibration_target.steps')
     with _section('sequences.calibration_target'):
-        sci4 = tuple(sequence_from_steps(t, t, cal_steps, limits) for t in cal_targets)
+        sci4 = tuple(sci4_all[t] for t in cal_targets)
         sci4_done = tuple(sequence_from_steps(t, t, cal_steps, limits) for t in done_targets)
     _check_filters(instrument, (earth, sci5) + sci4)
 
@@ -263,7 +282,8 @@ def load_scenario(horizon: Optional[str] = None,
                                        allow_overlap=bool(_need(cfg, 'blackouts').get(
                                        'allow_overlap', False)))
     with _section('blackouts.cadence'):
-        windows = cadence_windows(t0, horizon_s, _need(cfg, 'blackouts.cadence'), step)
+        windows = cadence_windows(t0, horizon_s, _need(cfg, 'blackouts.cadence'), step,
+                                  epoch=dates.epoch)
     try:
         check_windows(windows, blackout_rules)
     except ValueError as exc:
@@ -278,7 +298,39 @@ def load_scenario(horizon: Optional[str] = None,
         star_required={k: v for k, v in required.items() if k[0] in visible_targets},
         limits=limits, start=start, calibration_done_sequences=sci4_done)
     return Scenario(name, t0, horizon_s, step, instrument, visible, blocks, regimes,
-                    blackouts, blackout_rules, rules, cfg_used)
+                    blackouts, blackout_rules, rules, cfg_used, sci4_not_visible=unseen)
+
+
+def _mission_dates(cfg: Mapping[str, Any]) -> 'MissionDates':
+    """Return the config's mission calendar (model/mission.py MissionDates), or raise."""
+    from .mission import MissionDates  # lazy: mission.py imports this module
+    return MissionDates.from_config(cfg)
+
+
+def _check_sci4_mission(unseen: Sequence[str], sequences: Mapping[str, StaticSequence],
+                        dates: 'MissionDates', limits: Limits,
+                        cache_dir: Union[str, Path, None]) -> None:
+    """Raise ScenarioError for an SCI-4 target that no horizon of the mission can see.
+
+    Judged on sky.mission_visibility's hourly grid over launch..end (cached): the target's
+    longest non-forbidden stretch there must hold its sequence.
+    """
+    if not unseen:
+        return
+    every = sky.load_calibration_targets()
+    runs = sky.mission_visibility(_iso(dates.launch), _iso(dates.end), every,
+                                  cache_dir=cache_dir)
+    need = {t: static_block(t, CALIBRATION_TARGET, sequences[t], limits).duration
+            for t in unseen}
+    never = [t for t in unseen if runs[t] < need[t]]
+    if never:
+        d = need[never[0]]
+        raise ScenarioError(
+            f'calibration target {never[0]} can never meet SCI-4: its {d} s sequence fits no '
+            f'stretch outside the forbidden zone (panel angle beyond regime 3) anywhere from '
+            f'launch {_iso(dates.launch)} to mission end {_iso(dates.end)} (longest '
+            f'{runs[never[0]]} s); move or drop it in config/calibration_targets.yaml'
+            + (f' (also never visible: {", ".join(never[1:])})' if len(never) > 1 else ''))
 
 
 def _iso(t: datetime) -> str:

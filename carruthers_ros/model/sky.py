@@ -543,6 +543,31 @@ def visible_targets(table: PowerRegimeTable, min_seconds: int = 3 * 3600) -> Lis
     return [t for t, r in zip(table.targets, runs) if r >= min_seconds]
 
 
+# mission_visibility's results in this process, by everything they depend on.
+_MISSION_RUNS: Dict[str, Dict[str, int]] = {}
+
+
+def mission_visibility(t0_utc: str, t_end_utc: str, targets: Mapping[str, TargetSpec],
+                       geometry: Union[Geometry, str, None] = None, step: int = 3600,
+                       cache_dir: Union[str, os.PathLike, None] = None) -> Dict[str, int]:
+    """Per target, its longest non-forbidden stretch (s) over a long span on a coarse grid.
+
+    For the mission's whole calendar (launch to end: two years), where the 30 s planning
+    grid is not needed: an hourly cell takes the worse panel angle of its two ends, like the
+    planning grid's (the angle of a fixed target moves < 0.05 deg in an hour, so the two
+    grids find the same stretches to within a cell). Kept in memory for the process and,
+    with cache_dir, on disk (build_regime_table's cache).
+    """
+    g = load_geometry(geometry)
+    key = cache_key(t0_utc, t_end_utc, targets, g, step)
+    if key not in _MISSION_RUNS:
+        table = build_regime_table(t0_utc, t_end_utc, targets, g, step=step,
+                                   cache_dir=cache_dir)
+        _MISSION_RUNS[key] = {t: int(r) for t, r in zip(table.targets,
+                                                         longest_visible_run(table))}
+    return dict(_MISSION_RUNS[key])
+
+
 def earth_target() -> Dict[str, Dict[str, Any]]:
     """Return the Earth target spec under the schedule's name for it."""
     return {EARTH: {'kind': 'earth'}}
@@ -553,7 +578,8 @@ __all__ = [
     'body_position_km', 'build_regime_table', 'cache_key', 'classify',
     'classify_cos', 'default_cache_dir', 'earth_target', 'exact_panel_angles',
     'halo_offset_km', 'interpolation_error_bound_deg', 'load_calibration_targets',
-    'load_geometry', 'load_star_targets', 'longest_visible_run', 'panel_angles',
+    'load_geometry', 'load_star_targets', 'longest_visible_run', 'mission_visibility',
+    'panel_angles',
     'radec_to_unit', 'spacecraft_position_km', 'sun_position_km',
     'visible_targets',
 ]

@@ -53,9 +53,11 @@ from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from carruthers_ros.audit.plots import schedule_timeline
+from carruthers_ros.model.blackouts import parse_utc
 from carruthers_ros.model.blocks import STAR
 from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.cost import ScienceCost
+from carruthers_ros.model.mission import MissionStateError, load_dates
 from carruthers_ros.model.plan_changes import (PlanChanges, changed_windows, compare_plans,
                                                frozen_changes, kept_plan_of)
 from carruthers_ros.model.scenario import Scenario, ScenarioError, load_scenario
@@ -94,6 +96,9 @@ def scenario_summary(scenario: Scenario) -> str:
             f'{scenario.horizon // scenario.step} steps of {scenario.step} s\n'
             f'      {len(scenario.stars)} calibration stars visible, {len(scenario.blocks)} '
             f'activity blocks ({", ".join(f"{v} {k}" for k, v in kinds.items())})\n'
+            + (f'      SCI-4: {len(scenario.sci4_not_visible)} calibration targets not visible '
+               f'in this horizon, not due here: {", ".join(scenario.sci4_not_visible)}\n'
+               if scenario.sci4_not_visible else '') +
             f'      blackout revision {scenario.blackouts.revision}: '
             f'{len(scenario.blackouts.windows)} windows '
             f'({", ".join(f"{v} {k}" for k, v in reasons.items())})')
@@ -324,6 +329,18 @@ def write_results(scenario: Scenario, results: Sequence[PlanResult], out: Path) 
     return table
 
 
+def check_dates(start_utc: str, end_utc: str, config: Optional[str] = None) -> None:
+    """Refuse a --start/--end the mission cannot plan, with the reason.
+
+    A horizon inside the mission's dates, from 00:00 UTC, at least a day long
+    (MissionDates.check_horizon); MissionStateError or ValueError (not a time) otherwise.
+    """
+    start, end = parse_utc(start_utc), parse_utc(end_utc)
+    if end <= start:
+        raise MissionStateError(f'--end {end_utc} is not after --start {start_utc}')
+    load_dates(config).check_horizon(start, end)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         description='Plan a horizon with the heuristic planners or CP-SAT, or repair an '
@@ -359,16 +376,20 @@ def main(argv=None) -> int:
         bad.append(f'--uplink-lead must be >= 0, got {options.uplink_lead}')
     if (options.approved is None) != (options.now is None):
         bad.append('a replan needs both --approved and --now')
+    if (options.start is None) != (options.end is None):
+        bad.append('a custom horizon needs both --start and --end')
     if bad:
         print('plan: ' + '; '.join(bad), file=sys.stderr)
         return 2
     try:
+        if options.start is not None:
+            check_dates(options.start, options.end, options.config)
         scenario = load_scenario(options.horizon, config=options.config,
                                  start_utc=options.start, end_utc=options.end)
         if options.approved is not None:
             approved = read_approved(Path(options.approved), scenario)
             now_s = mission_seconds(scenario, options.now)
-    except (ValueError, OSError, ScenarioError) as exc:
+    except (ValueError, OSError, ScenarioError, MissionStateError) as exc:
         print(f'plan: {exc}', file=sys.stderr)
         return 2
     print(scenario_summary(scenario), flush=True)
