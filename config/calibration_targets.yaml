@@ -22,6 +22,13 @@
 # Selection rule: every target must be imageable (panel angle <= the forbidden
 # limit in config/geometry.yaml) for a good part of the one-month horizon
 # 2025-11-10..2025-12-10, so SCI-4 can be met; test/test_sky.py checks it.
+# SCI-4 is a mission requirement (each sequence exactly once in the mission): a
+# horizon's due set is the targets visible in it and not yet done (the rest wait
+# for their season: in March or June only the Moon is), and a target no horizon
+# from launch to mission end can see is a configuration error
+# (test/test_mission_dates.py). Seen from L1 the fixed targets below are in
+# reach from about October to January, Jupiter from late November to February
+# and Andromeda from mid-September to late November of each year.
 # With the Sun behind the spacecraft only the anti-Sun half-cone (~47 deg)
 # is reachable, so in Nov-Dec the sky near Taurus/Orion/Auriga is. Dropped
 # for that reason: Venus, Mars, Mercury (near conjunction), Saturn and

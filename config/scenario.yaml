@@ -41,6 +41,8 @@ horizons:
 step_s: 30                       # the paper's 30 s grid (DRL section)
 
 # The SCI-4 set to meet: empty means every target of config/calibration_targets.yaml.
+# Over the mission: a horizon is due only the targets of the set visible in it (and not
+# done earlier); the scenario names the others (Scenario.sci4_not_visible).
 calibration_targets: []
 
 # A star is a candidate only if its block fits at least once inside a single
@@ -50,6 +52,8 @@ stars:
 
 blackouts:
   allow_overlap: false           # an overlap is almost always a typing error in an update
+  # A repeating window n is at mission.epoch_utc + first_h + n * every_h (any integer n), so
+  # every horizon shares one calendar; a horizon gets the windows wholly inside it.
   cadence:
     # Ground contacts: L1 missions downlink through DSN 34 m antennas a few times a
     # week (DSCOVR/ACE-class); 4 h passes every 56 h (~3 per week).

@@ -53,19 +53,16 @@ def test_small_horizon_schedule_is_validator_clean(small_scenario, planner, solv
     # in time) the grid hint, which passes both readings: the status says which.
     assert isinstance(result, CpsatResult)
     assert result.status.split(',')[0] in ('FEASIBLE', 'OPTIMAL'), result.status
-    # Four days are too short for every SCI-4 target: those, and only those, may be missing,
-    # and the planner says which (the same ones the heuristics report).
-    impossible = set(HeuristicPlanner(small_scenario, tables=planner.tables).unobservable())
-    assert impossible and set(result.unobservable) == impossible
-    assert any('cannot be met' in n for n in result.notes)
-    for v in result.report.violations:
-        assert v.constraint == 'SCI-4' and any(t in v.message for t in impossible), v
-    # The solver's FEASIBLE is the model's word: the status also says what the validator
-    # finds broken, here the SCI-4 targets four days cannot hold, in both readings.
-    assert result.status.endswith('breaks both readings (SCI-4)'), result.status
+    # Every SCI-4 target due in four days has a slot (Jupiter, out of reach until later in
+    # November, is not due): the planner, like the heuristics, finds none it cannot place.
+    assert not HeuristicPlanner(small_scenario, tables=planner.tables).unobservable()
+    assert not result.unobservable and not any('cannot be met' in n for n in result.notes)
+    # The solver's FEASIBLE is the model's word: the status would also say what the validator
+    # finds broken in either reading; here it finds nothing.
+    assert not result.report.violations and 'breaks' not in result.status, result.status
     kinds = [small_scenario.blocks[b].kind for b, _ in result.placements]
     assert kinds.count('earth') == 4 and kinds.count('star') > 10
-    assert kinds.count('calibration_target') == 18 - len(impossible)
+    assert kinds.count('calibration_target') == 18 - len(small_scenario.sci4_not_visible)
     assert all(start % planner.config.slot_s == 0 for _, start in result.placements)
     assert math.isfinite(result.cost) and result.cost < 20.0
 
@@ -190,10 +187,9 @@ def test_a_repair_keeps_every_approved_block_at_its_second(small_scenario, plann
     assert set(approved.placements) <= set(result.placements) and not result.dropped
     added = set(result.placements) - set(approved.placements)
     assert all(s >= freeze and s % repair.config.slot_s == 0 for _, s in added)
-    # Four days hold no slot for every SCI-4 target, so no schedule is validator-clean: the
-    # repair says so, for its caller to fall back, rather than call it feasible.
-    assert {v.constraint for v in result.report.violations} == {'SCI-4'}
-    assert not result.feasible and any('fall back' in n for n in result.notes)
+    # The approved plan meets every due SCI-4 target, and so does its repair: validator-clean
+    # (a repair that is not says so, for its caller to fall back: plan_cli.run_cpsat).
+    assert not result.report.violations and result.feasible, result.report.summary()
     # The same planner repairs another kept plan by building its model anew: each kept
     # block is in the result at its second, or dropped with the reason.
     fewer = KeptPlan(tuple(approved.placements[:len(approved.placements) // 2]), freeze)

@@ -36,16 +36,14 @@ def test_each_heuristic_plans_a_validator_clean_schedule(small_scenario, setup, 
     tables, cost = setup
     planner = HeuristicPlanner(small_scenario, rule, cost=cost, tables=tables)
     result = planner.plan(variants=2)
-    # Four days are too short for every SCI-4 target (Jupiter rises into reach later in
-    # November): those, and only those, may be missing, and the planner says so.
-    impossible = set(planner.unobservable())
-    assert impossible and any('cannot be met' in n for n in result.notes)
-    for v in result.report.violations:
-        assert v.constraint == 'SCI-4' and any(t in v.message for t in impossible), v
+    # SCI-4 is the mission's: Jupiter rises into reach later in November, so it is not due in
+    # these four days, and every target that is has a slot.
+    assert small_scenario.sci4_not_visible == ('cal:jupiter',) and not planner.unobservable()
+    assert result.feasible and not result.report.violations, result.report.summary()
     # ... in both readings: the planner's report is validate_readings', and the paper's
-    # reading alone (uncapped hold, POWER-5 on whole event spans) finds nothing else.
+    # reading alone (uncapped hold, POWER-5 on whole event spans) finds nothing either.
     paper = validate(result.schedule, small_scenario.rules, readings=PAPER)
-    assert paper.constraints == ('SCI-4',), paper.summary()
+    assert paper.constraints == (), paper.summary()
     assert np.isfinite(result.cost)
     kinds = [small_scenario.blocks[b].kind for b, _ in result.placements]
     assert kinds.count('star') > 5 and kinds.count('earth') >= 4

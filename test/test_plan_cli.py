@@ -59,9 +59,9 @@ def test_mission_time_is_seconds_from_the_horizon_start(small_scenario):
 def test_plan_then_replan_with_cpsat_and_a_heuristic(small_scenario, tmp_path, capsys):
     pytest.importorskip('ortools')
     first = tmp_path / 'first'
-    # Four days hold no slot for every SCI-4 target: no plan is validator-clean (exit 1).
+    # Every SCI-4 target due in four days has a slot (Jupiter, out of reach, is not due).
     assert main(['--start', START, '--end', END, '--method', 'baseline', '--variants', '1',
-                 '--out', str(first)]) == 1
+                 '--out', str(first)]) == 0
     approved = read_approved(first / 'heuristic-baseline.schedule.json', small_scenario)
     assert approved.blocks and approved.blackouts == small_scenario.blackouts.windows
     again = tmp_path / 'again'
@@ -69,7 +69,7 @@ def test_plan_then_replan_with_cpsat_and_a_heuristic(small_scenario, tmp_path, c
                  '--variants', '1', '--time-limit', '8', '--approved',
                  str(first / 'heuristic-baseline.schedule.json'), '--now',
                  '2025-11-10T12:00:00Z', '--out', str(again)])
-    assert code == 1
+    assert code == 0                                     # both repairs validator-clean
     out = capsys.readouterr().out
     assert 'frozen: ' in out and 'elsewhere: ' in out
     for method in ('cpsat', 'heuristic-baseline'):

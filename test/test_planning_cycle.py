@@ -51,9 +51,10 @@ def test_cycle_returns_a_checked_schedule_message():
     msg = result.schedule
     assert msg['planning_cycle_id'] == 3 and msg['blackout_revision'] == 1
     assert len(msg['blocks']) > 3
-    # Two days cannot meet every SCI-4 target: the cycle says so instead of calling it feasible.
-    assert not result.feasible and result.n_violations > 0
-    assert msg['feasibility'] == 2                       # FEASIBILITY_INFEASIBLE
+    # Every SCI-4 target due in two days has a slot (Jupiter, out of reach, is not due): the
+    # validator finds nothing, and the message says feasible.
+    assert result.feasible and result.n_violations == 0
+    assert msg['feasibility'] == 1                       # FEASIBILITY_FEASIBLE
 
 
 def wait_for_message(worker, kind, timeout=120):

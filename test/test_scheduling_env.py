@@ -178,11 +178,10 @@ def test_guard_makes_required_sequences_hold_for_a_random_policy(problem, seed):
     env = make(problem)
     _, _, info = random_episode(env, seed)
     report = validate(env.schedule(), problem[0].rules)
-    # Only a target with no possible start in the horizon may be missed (Jupiter is not
-    # visible before day 19): no schedule could hold it.
+    # Only a target with no possible start in the horizon may be missed: no schedule could
+    # hold it. (None here: Jupiter, not visible before day 19, is not due in these 4 days.)
     never = {env.scenario.blocks[b].target for k, b in enumerate(env.sci4_blocks)
              if not len(env.sci4_chances[k])}
-    assert never, 'expected an impossible SCI-4 target on this 4-day horizon'
     left = [v for v in report.violations
             if not (v.constraint == 'SCI-4' and any(repr(t) in v.message for t in never))]
     assert not left, report.summary()
