@@ -342,6 +342,10 @@ def check_dates(start_utc: str, end_utc: str, config: Optional[str] = None) -> N
 
 
 def main(argv=None) -> int:
+    if '--rolling' in (sys.argv[1:] if argv is None else argv):
+        # consecutive months from the mission state: its own options (tools/rolling_cli.py)
+        from carruthers_ros.tools.rolling_cli import main as rolling_main
+        return rolling_main(argv)
     parser = argparse.ArgumentParser(
         description='Plan a horizon with the heuristic planners or CP-SAT, or repair an '
                     'approved plan (docs/replanning.md).')
