@@ -306,9 +306,32 @@ def _digest(report, with_reading=False):
     return hashlib.sha256(repr(rows).encode()).hexdigest()
 
 
+def _every_sci4(scenario):
+    """The scenario's rules with the SCI-4 sequences of the targets not visible in it put back
+    (in the configured order), as every target was due before SCI-4 became the mission's."""
+    import numpy as np
+    from carruthers_ros.model import sky
+    from carruthers_ros.model.blocks import sequence_from_steps
+    from carruthers_ros.model.regimes import PowerRegimeTable
+    rules = scenario.rules
+    steps = scenario.config['sequences']['calibration_target']['steps']
+    unseen = scenario.sci4_not_visible
+    by = {q.name: q for q in rules.calibration_sequences}
+    by.update({t: sequence_from_steps(t, t, steps, rules.limits) for t in unseen})
+    specs = sky.load_calibration_targets()
+    iso = '%Y-%m-%dT%H:%M:%S'
+    extra = sky.build_regime_table(scenario.t0.strftime(iso), scenario.t_end.strftime(iso),
+                                   {t: specs[t] for t in unseen}, step=scenario.step)
+    table = rules.regimes
+    regimes = PowerRegimeTable(list(table.targets) + list(unseen),
+                               np.vstack([table.regime, extra.regime]), step=table.step)
+    return dataclasses.replace(rules, regimes=regimes, calibration_sequences=tuple(
+        by[t] for t in specs if t in by))
+
+
 def test_mission_start_gives_the_recorded_verdicts(small_scenario):
     s = _recorded_schedule(small_scenario)
-    rules = small_scenario.rules
+    rules = _every_sci4(small_scenario)
     assert rules.start.is_mission_start and not rules.calibration_done_sequences
     for r in (rules, started(rules), started(rules, regime2_used_s=(('mission', 'NFI', 0),))):
         mission = validate(s, r)
@@ -356,6 +379,12 @@ def test_next_weeks_history_passes_but_for_the_missing_plan(two_weeks):
     for v in rep.violations:
         if v.constraint == 'SCI-3':          # a day after the history: nothing planned yet
             assert v.time >= second.plan_start_s, v.message
+        elif v.constraint.startswith('POWER-'):
+            # Judged over the plan, empty yet: the paper's reading holds the last history
+            # star's pointing over it, and a POWER-5 day that reaches into it finds no
+            # recovery there. The truncated check below judges the history alone.
+            assert v.only_in == 'paper' or (v.constraint == 'POWER-5' and
+                                            v.time + DAY > second.plan_start_s), v.message
         else:
             assert v.constraint == 'SCI-4' and 'never occurs' in v.message, v.message
             assert v.message.split("'")[1] in due
