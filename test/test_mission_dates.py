@@ -131,6 +131,22 @@ def test_every_calibration_target_is_visible_somewhere_in_the_mission():
     assert runs['cal:moon'] == int((DATES.end - DATES.launch).total_seconds())
 
 
+def test_the_sky_model_runs_from_launch_to_mission_end_without_warnings():
+    import warnings
+    iso = '%Y-%m-%dT%H:%M:%S'
+    with warnings.catch_warnings():
+        # An IERS table or ephemeris out of its range would warn (or try the network).
+        warnings.simplefilter('error')
+        table = sky.build_regime_table(DATES.launch.strftime(iso), DATES.end.strftime(iso),
+                                       sky.earth_target(), step=3600, cache_dir=None)
+        angles = sky.exact_panel_angles(DATES.launch.strftime(iso),
+                                        [0, (DATES.end - DATES.launch).total_seconds()],
+                                        sky.earth_target())
+    # The halo keeps Earth 4-25 deg from the anti-Sun point: Regime 1 all mission long.
+    assert (table.regime == 1).all() and table.regime.shape[1] == 730 * 24
+    assert ((angles > 4) & (angles < 25)).all(), angles
+
+
 def test_a_target_no_horizon_can_see_is_a_configuration_error(monkeypatch):
     specs = dict(sky.load_calibration_targets())
     # The north ecliptic pole is 90 deg from the anti-Sun point all year (beyond 47 deg).
@@ -138,8 +154,7 @@ def test_a_target_no_horizon_can_see_is_a_configuration_error(monkeypatch):
     monkeypatch.setattr(sky, 'load_calibration_targets', lambda path=None: dict(specs))
     with pytest.raises(ScenarioError, match=r'cal:ecliptic_pole can never meet SCI-4.*'
                                             r'2025-09-24.*2027-09-24'):
-        load_scenario(start_utc='2025-11-10T00:00:00Z', end_utc='2025-11-12T00:00:00Z',
-                      cache_dir=None)
+        load_scenario(start_utc='2025-11-10T00:00:00Z', end_utc='2025-11-12T00:00:00Z')
 
 
 def test_a_scenario_may_start_off_midnight_but_a_planned_horizon_may_not():
