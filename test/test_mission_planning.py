@@ -15,8 +15,8 @@
 
 Every heuristic plans week 2 around week 1's executed history (frozen, unchanged), starts
 nothing before the planned horizon, and keeps the clocks the history carries (SCI-5's Earth
-imaging, POWER-3's UTC days, POWER-4's block) in the builder's bookkeeping. A scenario
-without history plans exactly as before.
+imaging, POWER-3's UTC days, POWER-4's block) in the builder's bookkeeping; each plan is
+validator-clean in both readings. A scenario without history plans exactly as before.
 """
 
 import dataclasses
@@ -25,14 +25,13 @@ import numpy as np
 import pytest
 
 from carruthers_ros.drl.env import ScheduleEnv
-from carruthers_ros.model import sky
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE
 from carruthers_ros.model.builder import KeptPlan, MaskTables, ScheduleBuilder
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.mission import (MissionState, _earth_since_calibration, advance,
                                           horizon_scenario, mission_cost)
-from carruthers_ros.model.rules import HorizonStart
-from carruthers_ros.model.scenario import load_config, load_scenario
+from carruthers_ros.model.rules import DAY, HorizonStart
+from carruthers_ros.model.scenario import load_scenario
 from carruthers_ros.model.schedule import CHANNELS, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.cpsat import CpsatConfig, plan_cpsat
@@ -40,65 +39,32 @@ from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 
 pytestmark = pytest.mark.unit
 
-WEEK_1 = ('2025-11-10T00:00:00Z', '2025-11-17T00:00:00Z')
-WEEK_2_END = '2025-11-24T00:00:00Z'
+# Week 1 is planned a day past the week (as the rolling chain plans each horizon): POWER-5's
+# 24 h windows that start in the week are then judged inside its plan, and the history it
+# leaves can meet them in week 2's scenario.
+WEEK_1 = ('2025-11-10T00:00:00Z', '2025-11-17T00:00:00Z', '2025-11-18T00:00:00Z')
+WEEK_2_END = '2025-11-25T00:00:00Z'
 MAX_STARS = 40
-
-
-@pytest.fixture(scope='module')
-def config():
-    """The shipped configuration, less the SCI-4 targets week 1 cannot see (Jupiter)."""
-    cfg = load_config()
-    scenario = horizon_scenario(MissionState.mission_start(WEEK_1[0]), WEEK_1[1], config=cfg,
-                                max_stars=MAX_STARS)
-    unseen = set(HeuristicPlanner(scenario).unobservable())
-    cfg['calibration_targets'] = sorted(n for n in sky.load_calibration_targets()
-                                        if n not in unseen)
-    return cfg
 
 
 class _Weeks(dict):
     """Per heuristic, planned on first use: (week-1 scenario, its plan, week-2 state,
     scenario, its plan)."""
 
-    def __init__(self, config):
-        super().__init__()
-        self.config = config
-
     def __missing__(self, rule):
-        cfg = self.config
         state = MissionState.mission_start(WEEK_1[0])
-        sc1 = horizon_scenario(state, WEEK_1[1], config=cfg, max_stars=MAX_STARS)
+        sc1 = horizon_scenario(state, WEEK_1[2], max_stars=MAX_STARS)
         r1 = HeuristicPlanner(sc1, rule, mission_cost(sc1, state)).plan(1)
-        state2 = advance(state, sc1, r1.placements, WEEK_1[1], config=cfg)
-        sc2 = horizon_scenario(state2, WEEK_2_END, config=cfg, max_stars=MAX_STARS)
+        state2 = advance(state, sc1, r1.placements, WEEK_1[1])
+        sc2 = horizon_scenario(state2, WEEK_2_END, max_stars=MAX_STARS)
         r2 = HeuristicPlanner(sc2, rule, mission_cost(sc2, state2)).plan(1)
         self[rule] = (sc1, r1, state2, sc2, r2)
         return self[rule]
 
 
 @pytest.fixture(scope='module')
-def weeks(config):
-    return _Weeks(config)
-
-
-def _across_the_boundary(violation, scenario) -> bool:
-    """A POWER-5 finding on 24 h windows that start in the history and end after it.
-
-    Week 1 was judged (and planned) with the end-of-horizon reading of POWER-5: a window
-    reaching past t_f is not required. Week 2 judges those windows whole, and the history
-    alone cannot always meet them: the planning of week 1 would have to (a limit of the
-    horizon end, not of planning from the history).
-    """
-    return violation.constraint == 'POWER-5' and violation.time < scenario.plan_start_s
-
-
-def _clock_blind(scenario, schedule) -> bool:
-    """Whether the validator ignores the clocks carried into t0 (it judges both alike)."""
-    plain = dataclasses.replace(scenario.rules, start=HorizonStart())
-    a = validate_readings(schedule, scenario.rules)
-    b = validate_readings(schedule, plain)
-    return [str(v) for v in a.violations] == [str(v) for v in b.violations]
+def weeks():
+    return _Weeks()
 
 
 def _replay(scenario, placements):
@@ -142,17 +108,10 @@ def test_week_two_is_planned_around_week_one(weeks, rule):
                            for b in state2.executed]
     new = [(b, s) for b, s in r2.placements if (b, s) not in set(sc2.history)]
     assert new and min(s for _, s in new) >= sc2.plan_start_s
-    # Both readings of the validator pass it. One that does not yet count the clocks
-    # carried into t0 may only misjudge the rules that need them (SCI-5's first gap, the UTC
-    # days of SCI-3 and POWER-3, POWER-4's block); the builder's own bookkeeping is checked
-    # in the next test.
+    # Both readings of the validator pass it, the clocks carried into t0 counted.
     report = validate_readings(r2.schedule, sc2.rules)
-    found = [v for v in report.violations if not _across_the_boundary(v, sc2)]
-    if _clock_blind(sc2, r2.schedule):
-        assert {v.constraint for v in found} <= {'SCI-3', 'SCI-5', 'POWER-3', 'POWER-4'}, \
-            found[:5]
-    else:
-        assert not found, found[:5]
+    assert report.ok, report.violations[:5]
+    assert r2.feasible
 
 
 def _sci5_from_the_timeline(scenario, placements):
@@ -206,16 +165,16 @@ def test_week_two_keeps_the_clocks_week_one_left(weeks, rule):
     full = [d for d in range(tables.n_day_slots)
             if tables.day_start(d) >= tables.plan_cell
             and tables.day_start(d + 1) <= tables.n_cells]
-    assert len(full) == 7 and set(full) <= builder.earth_days
+    assert len(full) == (sc2.horizon - sc2.plan_start_s) // DAY and set(full) <= builder.earth_days
 
 
-def test_history_blocks_are_executed_first_and_never_dropped(config):
+def test_history_blocks_are_executed_first_and_never_dropped():
     """The builder runs the history whatever the mask says; the clock starts after it."""
     state = MissionState.mission_start(WEEK_1[0])
-    sc1 = horizon_scenario(state, WEEK_1[1], config=config, max_stars=MAX_STARS)
+    sc1 = horizon_scenario(state, WEEK_1[2], max_stars=MAX_STARS)
     r1 = HeuristicPlanner(sc1, 'baseline').plan(1)
-    state2 = advance(state, sc1, r1.placements, WEEK_1[1], config=config)
-    sc2 = horizon_scenario(state2, WEEK_2_END, config=config, max_stars=MAX_STARS)
+    state2 = advance(state, sc1, r1.placements, WEEK_1[1])
+    sc2 = horizon_scenario(state2, WEEK_2_END, max_stars=MAX_STARS)
     builder = ScheduleBuilder(sc2)
     assert [(p.block, p.start) for p in builder.placements] == list(sc2.history)
     assert builder.time >= sc2.plan_start_s
@@ -271,15 +230,10 @@ def test_cpsat_plans_week_two_around_the_history(weeks):
     assert history <= set(result.placements)
     new = [(b, s) for b, s in result.placements if (b, s) not in history]
     assert new and min(s for _, s in new) >= sc2.plan_start_s
-    # Its verdict is the validator's (never a silent wrong one), and SCI-5 holds with the
-    # carry counted, as the mission state counts it.
+    # Its verdict is the validator's (never a silent wrong one): clean, in both readings,
+    # and SCI-5 holds with the carry counted, as the mission state counts it.
     assert result.report == validate_readings(result.schedule, sc2.rules)
-    found = [v for v in result.report.violations if not _across_the_boundary(v, sc2)]
-    if _clock_blind(sc2, result.schedule):
-        assert {v.constraint for v in found} <= {'SCI-3', 'SCI-5', 'POWER-3', 'POWER-4'}, \
-            found[:5]
-    else:
-        assert not found, found[:5]
+    assert result.feasible, result.report.violations[:5]
     limits = sc2.rules.limits
     cals = _sci5_from_the_timeline(sc2, result.placements)
     assert cals
