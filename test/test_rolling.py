@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 
 from carruthers_ros.model.blackouts import parse_utc
+from carruthers_ros.model.cost import observations_from_images
+from carruthers_ros.model.mission import mission_cost
 from carruthers_ros.model.scenario import load_config
 from carruthers_ros.planners.rolling import mission_j, rolling_chain, stitched_timeline
 from carruthers_ros.tools import plan_cli
@@ -71,9 +73,15 @@ def test_the_mission_j_falls_as_the_mission_gathers_data(chain):
     j = mission_j(chain, [5000, 5001, 5002])
     assert j.shape == (3, 3)
     assert np.all(np.diff(j.mean(axis=1)) < 0)
-    # The planners' own score (seed 0) counts the lookahead too: at most the month's end J.
+    # The same quantity as each month's planner scores (the earlier data as the cost's prior,
+    # the replayed history in its schedule), up to the month's end.
     at_end = mission_j(chain, [0])[:, 0]
-    assert all(m.result.cost <= j + 1e-9 for m, j in zip(chain.months, at_end))
+    for m, j_end in zip(chain.months, at_end):
+        cost = mission_cost(m.scenario, m.state_before, seed=0)
+        executed = [i for b, s in m.result.placements if s < m.end_s
+                    for i in m.scenario.blocks[b].place(s)]
+        assert cost.J(observations_from_images(executed, m.scenario.instrument)) == \
+            pytest.approx(j_end)
 
 
 def test_plan_rolling_writes_the_table_the_pictures_and_refuses_bad_input(tmp_path, capsys):
@@ -93,7 +101,7 @@ def test_plan_rolling_writes_the_table_the_pictures_and_refuses_bad_input(tmp_pa
         for k in (1, 2):
             assert (out / method / f'month-{k:02d}' / 'timeline.png').stat().st_size > 10000
     assert (out / 'summary.png').stat().st_size > 10000
-    assert 'stitched timeline' in (out / 'rolling.md').read_text()
+    assert 'Stitched timelines' in (out / 'rolling.md').read_text()
     for bad, why in ((['--start', '2025-08-01'], 'outside the mission'),
                      (['--start', '2025-11-10T06:00:00Z'], '00:00 UTC'),
                      (['--start', '2025-11-10', '--months', '0'], 'months')):

@@ -264,7 +264,9 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
     try:
         scenario = load_scenario(config=cfg, start_utc=_iso(state.history_start) + 'Z',
                                  end_utc=_iso(end_t) + 'Z', cache_dir=cache_dir,
-                                 max_stars=max_stars, include_stars=stars, start=start)
+                                 max_stars=max_stars, include_stars=stars, start=start,
+                                 plan_from_s=int((state.at - state.history_start)
+                                                 .total_seconds()))
     except ScenarioError as exc:
         if 'history names' in str(exc):
             raise MissionStateError(f'mission history: {exc} (not an activity block of any '

@@ -155,12 +155,15 @@ def load_scenario(horizon: Optional[str] = None,
                   cache_dir: Union[str, Path, None] = 'default',
                   max_stars: Optional[int] = None,
                   include_stars: Sequence[str] = (),
-                  start: Optional[HorizonStart] = None) -> Scenario:
+                  start: Optional[HorizonStart] = None,
+                  plan_from_s: int = 0) -> Scenario:
     """Build a scenario: a named horizon of the config, or explicit start/end times.
 
     cache_dir: where the regime arrays are cached ('default': sky.default_cache_dir(),
     None: no cache). max_stars caps the candidate list (brightest-needed first is not
     implied: the first visible stars in catalog order), for small tests.
+    plan_from_s: where the planned horizon starts (seconds from t0; before it lies replayed
+    history): a SCI-4 target is due only if its sequence fits a visible stretch after it.
     include_stars: star targets kept as candidates even when their block fits no visible
     stretch of this span (the replayed history executed them: their blocks must exist).
     start: what the mission's history leaves at t0 (rules.HorizonStart); its SCI-4
@@ -244,8 +247,13 @@ def load_scenario(horizon: Optional[str] = None,
     with _section('sequences.calibration_target'):
         sci4_all = {t: sequence_from_steps(t, t, cal_steps, limits) for t in cal_targets}
     # SCI-4 over the mission: due here only where the sequence fits a visible stretch.
+    if plan_from_s:
+        ahead = PowerRegimeTable(full.targets, full.regime[:, plan_from_s // step:], step=step)
+        longest_ahead = dict(zip(full.targets, sky.longest_visible_run(ahead)))
+    else:
+        longest_ahead = longest
     unseen = tuple(t for t, seq in sci4_all.items()
-                   if longest[t] < static_block(t, CALIBRATION_TARGET, seq, limits).duration)
+                   if longest_ahead[t] < static_block(t, CALIBRATION_TARGET, seq, limits).duration)
     _check_sci4_mission(unseen, sci4_all, dates, limits, cache)
     cal_targets = {t: spec for t, spec in cal_targets.items() if t not in unseen}
     forced = set(include_stars)
