@@ -607,7 +607,7 @@ class ScienceCost:
         self.prior: Dict[Combo, List[Tuple[str, float]]] = {}
 
     def with_prior(self, observations: Observations) -> 'ScienceCost':
-        """The same cost (noise draws included) over the mission's earlier data too."""
+        """Return the same cost (noise draws included) over the mission's earlier data too."""
         other = copy.copy(self)
         other.prior = {k: list(v) for k, v in observations.items() if v}
         unknown = sorted({t for v in other.prior.values() for t, _ in v} - set(self._star_index))

@@ -91,7 +91,7 @@ class MissionDates:
         return dates
 
     def check_horizon(self, start: datetime, end: datetime) -> None:
-        """A horizon the mission can plan: inside its dates, whole days, at least a day."""
+        """Refuse a horizon the mission cannot plan (outside its dates, off 00:00 UTC, < a day)."""
         if start < self.launch or end > self.end:
             raise MissionStateError(
                 f'horizon {_iso(start)}..{_iso(end)} is outside the mission '
@@ -162,7 +162,7 @@ class MissionState:
         return tuple(sorted(set(self.start.calibrations_done) | set(inside)))
 
     def star_observations(self) -> Dict[Tuple[str, str], List[Tuple[str, float]]]:
-        """The star data before the history as J's input ((channel, filter) -> [(star, s)])."""
+        """Return the star data before the history as J's input (combo: [(star, s)])."""
         out: Dict[Tuple[str, str], List[Tuple[str, float]]] = {}
         for d in self.star_data:
             out.setdefault((d.channel, d.filter), []).append((d.target, float(d.seconds)))
@@ -246,7 +246,7 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
                      config: Union[str, Path, Mapping[str, Any], None] = None,
                      cache_dir: Union[str, Path, None] = 'default',
                      max_stars: Optional[int] = None) -> Scenario:
-    """The scenario of the horizon [state.at, end), with the history replayed before it.
+    """Build the scenario of the horizon [state.at, end), with the history replayed before it.
 
     Its t0 is ``state.history_start``; the executed blocks are frozen history
     (``Scenario.history``), no new block starts before ``state.at`` (``plan_start_s``); the
@@ -311,7 +311,7 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
 
 
 def mission_cost(scenario: Scenario, state: MissionState, seed: int = 0):
-    """ScienceCost over the scenario's stars and those of the earlier data, with that data."""
+    """Return the science cost over the scenario's and the earlier data's stars, with that data."""
     # lazy: the cost model (scipy, the filter curves) is not needed to build a scenario
     from .cost import ScienceCost
     have = {s.target for s in scenario.stars}
@@ -328,8 +328,9 @@ def mission_cost(scenario: Scenario, state: MissionState, seed: int = 0):
 def advance(state: MissionState, scenario: Scenario, placements: Sequence[Tuple[int, int]],
             until: Union[str, datetime],
             config: Union[str, Path, Mapping[str, Any], None] = None) -> MissionState:
-    """The state after executing ``placements`` of ``scenario`` (planned from ``state``) up to
-    ``until``.
+    """Return the state after executing ``placements`` of ``scenario`` up to ``until``.
+
+    ``scenario`` was planned from ``state``.
 
     Blocks that start before ``until`` are executed (the history replayed in the scenario is
     among them). The new history starts ``history_days`` before ``until``, or at the start of
@@ -475,7 +476,7 @@ def _regime_used(scenario: Scenario, schedule: Schedule, channel: str, h: int, r
 
 def _star_data(state: MissionState, scenario: Scenario, schedule: Schedule, h: int
                ) -> Tuple[StarData, ...]:
-    """The state's star data plus the open-filter star images that start before h."""
+    """Return the state's star data plus the open-filter star images that start before h."""
     blocked = {(c.name, c.blocked_filter.name) for c in scenario.instrument.channels}
     acc: Dict[Tuple[str, str, str], int] = {}
     for d in state.star_data:

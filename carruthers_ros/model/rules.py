@@ -75,8 +75,10 @@ class StaticSequence:
 
 @dataclass(frozen=True)
 class HorizonStart:
-    """What the mission's history leaves at a scenario's t0, for the rules that reach further
-    back than the history replayed inside the scenario (model/mission.py).
+    """What the mission's history leaves at a scenario's t0.
+
+    For the rules that reach further back than the history replayed inside the scenario
+    (model/mission.py).
 
     The replayed history (the last days before the planned horizon, frozen blocks inside the
     scenario) carries every rule that looks back at most a day; these carry the rest. All
@@ -119,14 +121,14 @@ class HorizonStart:
         return next((s for r, c, s in self.regime3_used_s if r == reading and c == channel), 0)
 
     def regime3_used_most(self) -> int:
-        """The largest carried regime-3 use (a mask that reads one span for both channels)."""
+        """Return the largest carried regime-3 use (a mask that reads one span for both channels)."""
         return max((s for _, _, s in self.regime3_used_s), default=0)
 
     def regime2_used(self, reading: str, channel: str) -> int:
         return next((s for r, c, s in self.regime2_used_s if r == reading and c == channel), 0)
 
     def regime2_used_most(self) -> int:
-        """The largest carried regime-2 use of t0's day."""
+        """Return the largest carried regime-2 use of t0's day."""
         return max((s for _, _, s in self.regime2_used_s), default=0)
 
     @property

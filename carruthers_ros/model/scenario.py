@@ -107,8 +107,11 @@ class Scenario:
 
         The block library is what a policy acts on, and it is made by code (blocks.py) as well
         as by configuration, so a change to how blocks are laid out changes the fingerprint too.
+        The mission's calendar (config ``mission``) is not part of it: it says which horizons
+        may be planned, not what this one is (its blackouts and blocks are in the hash).
         """
-        blob = json.dumps({'config': self.config, 'blackouts': [
+        config = {k: v for k, v in self.config.items() if k != 'mission'}
+        blob = json.dumps({'config': config, 'blackouts': [
             dataclasses.astuple(w) for w in self.blackouts.windows],
             'blocks': [(b.block_id, b.kind, b.target, [dataclasses.astuple(i) for i in b.images])
                        for b in self.blocks]}, sort_keys=True, default=str)

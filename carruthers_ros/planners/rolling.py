@@ -210,7 +210,7 @@ class StitchedTimeline:
 
 
 def stitched_timeline(chain: RollingChain, cache_dir='default') -> StitchedTimeline:
-    """The chain's executed timeline with rules over its whole span (only the used targets).
+    """Return the chain's executed timeline with rules over its whole span (only the used targets).
 
     It ends with the last month's lookahead, as planned (no block is cut at the chain's end).
     """
@@ -265,7 +265,7 @@ def stitched_timeline(chain: RollingChain, cache_dir='default') -> StitchedTimel
 
 
 def mission_j(chain: RollingChain, seeds: Sequence[int]) -> np.ndarray:
-    """The mission's J at the end of each month (rows) under each noise seed (columns).
+    """Return the mission's J at the end of each month (rows) under each noise seed (columns).
 
     J over every star image executed from the chain's start to that month's end.
     """

@@ -93,7 +93,7 @@ def paired(a: np.ndarray, b: np.ndarray) -> List[Dict[str, float]]:
 
 def summary_picture(chains: Sequence[RollingChain], j: Dict[str, np.ndarray], path: Path,
                     title: str) -> None:
-    """The mission's J, stars observed and star time per month, infeasible months crossed."""
+    """Draw the mission's J, stars observed and star time per month, infeasible months crossed."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
