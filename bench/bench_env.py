@@ -22,7 +22,7 @@
 
     .venv/bin/python bench/bench_env.py [--horizon one_month] [--episodes 10]
         [--train-profile small] [--train-steps 20480] [--skip-train]
-        [--env-config config/drl_levers/oed_objective.yaml ...]
+        [--env-config config/drl_levers/oed_objective.yaml ...] [--slot-env]
 
 Figures go to stdout.
 """
@@ -43,10 +43,15 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from carruthers_ros.drl import env as se  # noqa: E402
 
 
-def env_speed(horizon: str, episodes: int, with_cost: bool, config=None) -> dict:
+def env_speed(horizon: str, episodes: int, with_cost: bool, config=None,
+              slots: bool = False) -> dict:
     scenario, tables = se.shared_problem(horizon)
-    env = se.ScheduleEnv(scenario=scenario, tables=tables, cost=None if with_cost else False,
-                         config=config)
+    kind = se.ScheduleEnv
+    if slots:
+        from carruthers_ros.drl.slots import SlotScheduleEnv as kind
+        config = se.deep_merge({'slots': {}}, config)
+    env = kind(scenario=scenario, tables=tables, cost=None if with_cost else False,
+               config=config)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
     steps, t0 = 0, time.perf_counter()
@@ -82,6 +87,9 @@ def main(argv=None) -> int:
     p.add_argument('--skip-train', action='store_true')
     p.add_argument('--env-config', action='append', default=[], metavar='YAML',
                    help='also time the env with these overrides (e.g. config/drl_levers/*.yaml)')
+    p.add_argument('--slot-env', action='store_true',
+                   help='also time the slot env (carruthers/SlotScheduleEnv-v1, drl/slots.py), '
+                        "J' off and on, in the same run")
     o = p.parse_args(argv)
     t = time.perf_counter()
     scenario, _ = se.shared_problem(o.horizon)
@@ -93,6 +101,12 @@ def main(argv=None) -> int:
         print(f"env, random masked policy, J' {'on ' if with_cost else 'off'}: "
               f"{r['steps_per_s']:,.0f} steps/s ({r['steps']} steps, "
               f"{r['steps_per_episode']:.0f} per episode, {r['wall_s']:.1f} s)", flush=True)
+    if o.slot_env:
+        for with_cost in (False, True):
+            r = env_speed(o.horizon, o.episodes, with_cost, slots=True)
+            print(f"slot env, random masked policy, J' {'on ' if with_cost else 'off'}: "
+                  f"{r['steps_per_s']:,.0f} steps/s ({r['steps']} steps, "
+                  f"{r['steps_per_episode']:.0f} per episode, {r['wall_s']:.1f} s)", flush=True)
     for path in o.env_config:
         import yaml
         with open(path, encoding='utf-8') as f:
@@ -100,6 +114,10 @@ def main(argv=None) -> int:
         r = env_speed(o.horizon, o.episodes, True, over)
         print(f"env, random masked policy, {path}: {r['steps_per_s']:,.0f} steps/s "
               f"({r['steps']} steps, {r['wall_s']:.1f} s)", flush=True)
+        if o.slot_env:
+            r = env_speed(o.horizon, o.episodes, True, over, slots=True)
+            print(f"slot env, random masked policy, {path}: {r['steps_per_s']:,.0f} steps/s "
+                  f"({r['steps']} steps, {r['wall_s']:.1f} s)", flush=True)
     if not o.skip_train:
         for profile in o.train_profile or ['small']:
             r = train_speed(o.horizon, profile, o.train_steps)

@@ -63,7 +63,9 @@ def trained_env(policy: str) -> Dict[str, Any]:
 def check_policy(policy: str, scenario) -> None:
     """Check that a policy fits a scenario.
 
-    A policy fits a scenario only if its action space is the scenario's block library.
+    A policy fits a scenario only if its action space is the scenario's block library, or
+    it was trained on the slot env (``slots`` in its training.json's env settings), whose
+    actions fit any scenario.
     """
     # Lazy: stable_baselines3 imports torch, which a caller that only asks for a
     # fingerprint should not pay for.
@@ -72,6 +74,15 @@ def check_policy(policy: str, scenario) -> None:
         raise ValueError(f'policy {policy} does not exist')
     data, _, _ = load_from_zip_file(policy, device='cpu', load_data=True)
     n = getattr(data.get('action_space'), 'n', None)
+    slots = trained_env(policy).get('slots')
+    if slots is not None:
+        # The slot env's actions are slots, not blocks: it fits any scenario (drl/slots.py).
+        from carruthers_ros.drl.slots import DEFAULT_K
+        k = int(slots.get('k', DEFAULT_K)) if isinstance(slots, dict) else DEFAULT_K
+        if n is not None and int(n) != k + 4:
+            raise ValueError(f'policy {policy} has {int(n)} actions, its slot env '
+                             f'{k + 4} (k = {k}): its training.json does not match it')
+        return
     if n is not None and int(n) != len(scenario.blocks) + 1:
         raise ValueError(f'policy {policy} has {int(n) - 1} block actions, scenario '
                          f'{scenario.name} has {len(scenario.blocks)} blocks: retrain it '

@@ -123,8 +123,16 @@ class ProblemSpec:
 
 def make_env(spec: ProblemSpec, env_overrides: Optional[Mapping[str, Any]] = None,
              cost: Any = None, cost_seed: int = 0) -> ScheduleEnv:
-    """One ScheduleEnv on the process's shared scenario, tables and cost."""
+    """One ScheduleEnv on the process's shared scenario, tables and cost.
+
+    Env settings with a ``slots`` mapping give the candidate-independent
+    `carruthers_ros.drl.slots.SlotScheduleEnv` (one policy for any horizon) instead.
+    """
     scenario, tables = spec.problem()
+    if (env_overrides or {}).get('slots') is not None:
+        from carruthers_ros.drl.slots import SlotScheduleEnv
+        return SlotScheduleEnv(scenario=scenario, tables=tables, cost=cost,
+                               config=env_overrides, cost_seed=cost_seed)
     return ScheduleEnv(scenario=scenario, tables=tables, cost=cost, config=env_overrides,
                        cost_seed=cost_seed)
 

@@ -1,0 +1,329 @@
+# Copyright 2026 The carruthers_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+"""The slot env (candidate-independent spaces): slots, masks, windows, draws, one policy.
+
+Short horizons and few stars; the science cost of the J' rewards is off (the slots' gains
+are the mission ScienceCost's noise-free OED state, as ScheduleEnv's gains).
+"""
+
+import json
+import math
+from datetime import datetime, timedelta
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from gymnasium.utils.env_checker import check_env
+
+from carruthers_ros.drl import env as se
+from carruthers_ros.drl import slots as sl
+from carruthers_ros.model.paths import find_data_file
+from carruthers_ros.model.validator import validate_readings
+
+pytestmark = pytest.mark.unit
+
+START, END = '2025-11-10T00:00:00Z', '2025-11-14T00:00:00Z'
+K = 8
+
+
+@pytest.fixture(scope='module')
+def problem():
+    return se.shared_problem(None, START, END)
+
+
+def make(problem, k=K, **config):
+    scenario, tables = problem
+    return sl.SlotScheduleEnv(scenario=scenario, tables=tables, cost=False,
+                              config={'slots': {'k': k}, **config})
+
+
+def test_check_env_and_registered_id(problem):
+    check_env(make(problem), skip_render_check=True)
+    env = gym.make(sl.SLOT_ENV_ID, start_utc=START, end_utc=END, cost=False,
+                   config={'slots': {'k': K}})
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert env.action_space.n == K + 4
+    assert info['horizon'] == (START, END)
+    names = env.unwrapped.observation_names()
+    assert len(names) == len(set(names)) == env.observation_space.shape[0]
+
+
+def test_slots_hold_the_best_allowed_stars_by_gain_per_second(problem):
+    env = make(problem)
+    inner = env.inner
+    rng = np.random.default_rng(3)
+    env.reset(seed=3)
+    checked = 0
+    done = False
+    while not done:
+        mask, blocks, inner_mask = env.action_masks(), env.slot_blocks(), inner.action_masks()
+        # Star slots: the K allowed star blocks with the largest gain per second, best first.
+        allowed = inner.star_blocks[inner_mask[inner.star_blocks]]
+        rate = {int(b): g / max(s, 1.0) for b, g, s in zip(
+            inner.star_blocks, inner.star_gains(), inner.star_span_s[inner.star_blocks])}
+        ranked = sorted(allowed, key=lambda b: -rate[int(b)])
+        want = ranked[:K]
+        got = [int(b) for b in blocks[:K] if b >= 0]
+        assert len(got) == min(K, len(allowed))
+        assert [rate[b] for b in got] == pytest.approx([rate[int(b)] for b in want])
+        assert sorted(rate[b] for b in got) == [rate[b] for b in reversed(got)]
+        # The required sequences and do-nothing, each in its own slot, when allowed.
+        assert (blocks[K] >= 0) == inner_mask[inner.earth_block]
+        assert (blocks[K + 1] >= 0) == inner_mask[inner.cal_block]
+        sci4 = [b for b in inner.sci4_blocks if inner_mask[b]]
+        if sci4:
+            last = dict(zip(inner.sci4_blocks, inner.sci4_last))
+            assert last[blocks[K + 2]] == min(last[b] for b in sci4)
+        else:
+            assert blocks[K + 2] == -1
+        assert blocks[-1] == inner.noop and mask[-1] == inner_mask[inner.noop]
+        # A slot is allowed exactly when it holds a block the wrapped env allows.
+        assert (mask[:-1] == (blocks[:-1] >= 0)).all()
+        assert all(inner_mask[b] for b in blocks[:-1] if b >= 0)
+        checked += int(len(got) > 1)
+        a = int(rng.choice(np.flatnonzero(mask)))
+        before = len(env.placements())
+        _, _, done, _, _ = env.step(a)
+        if a != env.noop_slot:
+            assert env.placements()[before][0] == blocks[a], 'a slot executes its block'
+    assert checked > 10
+
+
+def test_slot_features_say_the_block_they_hold(problem):
+    env = make(problem)
+    inner, t = env.inner, env.tables
+    obs, _ = env.reset(seed=1)
+    width = len(sl.SLOT_FEATURES)
+    n_global = len(env.observation_names()) - env.n_slots * width
+    col = {f: i for i, f in enumerate(sl.SLOT_FEATURES)}
+    rng = np.random.default_rng(1)
+    seen = 0
+    for _ in range(60):
+        c = env.builder.cell
+        feats = obs[n_global:].reshape(env.n_slots, width)
+        for slot, b in enumerate(env.slot_blocks()[:-1]):
+            if b < 0:
+                assert feats[slot, col['filled']] == 0
+                continue
+            seen += 1
+            assert feats[slot, col['filled']] == 1
+            run = np.flatnonzero(~t.static_ok[c:, b])
+            visible = run[0] if run.size else t.n_cells - c
+            assert feats[slot, col['visible']] == pytest.approx(min(1, visible / t.day), abs=1e-6)
+            n2 = t.span_cells_in(b, 2)[c] / (t.end[b] - t.first[b])
+            n3 = t.span_cells_in(b, 3)[c] / (t.end[b] - t.first[b])
+            assert feats[slot, col['regime2']] == pytest.approx(n2, abs=1e-6)
+            assert feats[slot, col['regime3']] == pytest.approx(n3, abs=1e-6)
+            assert feats[slot, col['new']] == float(env.builder.executed[b] == 0)
+            kind = 'star' if slot < K else sl.SLOT_KINDS[slot - K + 1]
+            assert feats[slot, col[f'kind_{kind}']] == 1
+            assert feats[slot, [col[f'kind_{k}'] for k in sl.SLOT_KINDS]].sum() == 1
+        if (env.slot_blocks()[:K] >= 0).sum() > 1:
+            rates = feats[:K, col['gain_rate']]
+            assert rates[0] == 1 and (np.diff(rates[rates > 0]) <= 1e-6).all()
+        obs, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+        if done:
+            break
+    assert seen > 50
+
+
+def test_start_windows_count_the_static_starts_of_each_block(problem):
+    t = problem[1]
+    w = sl.StartWindows(t)
+    rng = np.random.default_rng(0)
+    blocks = rng.integers(t.n_blocks, size=300)
+    cells = rng.integers(t.n_cells, size=300)
+    for b, c in zip(blocks, cells):
+        visible, left = w.at(np.array([b]), int(c))
+        ok = t.static_ok[c:, b]
+        stop = np.flatnonzero(~ok)
+        assert visible[0] == (stop[0] if stop.size else ok.size)
+        assert left[0] == ok.sum()
+    # Many blocks in one call agree with one at a time.
+    c = int(cells[0])
+    vis, left = w.at(np.arange(t.n_blocks), c)
+    for b in range(0, t.n_blocks, 7):
+        one = w.at(np.array([b]), c)
+        assert (vis[b], left[b]) == (one[0][0], one[1][0])
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_slot_episodes_pass_the_validator_but_sci4(problem, seed):
+    # A 4-day horizon cannot hold all 18 SCI-4 targets; everything else holds by the mask.
+    env = make(problem)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    done = False
+    while not done:
+        _, _, done, _, info = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+    report = validate_readings(env.schedule(), env.scenario.rules)
+    assert set(report.constraints) <= {'SCI-4'}
+    assert info['episode_summary']['sci3_missing'] == 0
+    assert info['episode_summary']['sci5_violations'] == 0
+
+
+def test_an_empty_slot_waits_or_raises(problem):
+    env = make(problem)
+    env.reset(seed=0)
+    while (env.slot_blocks()[:K] >= 0).all():
+        env.step(int(np.flatnonzero(env.action_masks())[-1]))
+    empty = int(np.flatnonzero(env.slot_blocks()[:K] < 0)[0])
+    cell = env.builder.cell
+    _, reward, _, _, info = env.step(empty)
+    assert info['invalid_action'] and env.builder.cell >= cell + 1
+    assert reward <= env.inner.rw['invalid_action'] + 1e-9 or env.builder.cell > cell + 1
+    strict = make(problem, invalid_action='raise')
+    strict.reset(seed=0)
+    while (strict.slot_blocks()[:K] >= 0).all():
+        strict.step(int(np.flatnonzero(strict.action_masks())[-1]))
+    with pytest.raises(ValueError, match='empty'):
+        strict.step(int(np.flatnonzero(strict.slot_blocks()[:K] < 0)[0]))
+
+
+def test_same_seed_same_episode(problem):
+    runs = []
+    for _ in range(2):
+        env = make(problem)
+        rng = np.random.default_rng(7)
+        obs, _ = env.reset(seed=7)
+        trace = [obs]
+        done = False
+        while not done:
+            obs, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+            trace.append(obs)
+        runs.append((np.array(trace), env.placements()))
+    assert (runs[0][0] == runs[1][0]).all() and runs[0][1] == runs[1][1]
+
+
+# ------------------------------------------------------------------------- draws
+
+def draws(**kw):
+    base = dict(first_start_utc='2025-11-10T00:00:00Z', last_start_utc='2025-11-19T00:00:00Z',
+                month_days=3, held_out_starts=('2025-11-13T00:00:00Z',),
+                horizon_days=(2, 3), start_step_days=1, episodes_per_draw=2, cache=2,
+                max_stars=6)
+    base.update(kw)
+    return sl.MissionDraws(**base)
+
+
+def test_draws_keep_clear_of_the_held_out_months():
+    d = draws()
+    assert d.months() == ['2025-11-10T00:00:00Z', '2025-11-13T00:00:00Z',
+                          '2025-11-16T00:00:00Z', '2025-11-19T00:00:00Z']
+    assert d.training_months() == ['2025-11-10T00:00:00Z', '2025-11-16T00:00:00Z',
+                                   '2025-11-19T00:00:00Z']
+    held = datetime(2025, 11, 13), datetime(2025, 11, 16)
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(200):
+        a, b = (datetime.strptime(x, '%Y-%m-%dT%H:%M:%SZ') for x in d.draw(rng))
+        assert (b - a).days in (2, 3)
+        assert b <= held[0] or a >= held[1]
+        month = max(m for m in d.training_months()
+                    if datetime.strptime(m, '%Y-%m-%dT%H:%M:%SZ') <= a)
+        assert b <= datetime.strptime(month, '%Y-%m-%dT%H:%M:%SZ') + timedelta(days=3)
+        seen.add((a, b))
+    assert len(seen) == 3 + 3 * 2       # each month: one 3-day horizon, two 2-day ones
+
+
+@pytest.mark.parametrize('bad, match', [
+    (dict(last_start_utc='2025-11-18T00:00:00Z'), 'whole number'),
+    (dict(horizon_days=(4,)), 'horizon_days'),
+    (dict(horizon_weights=(1.0,)), 'horizon_weights'),
+    (dict(held_out_starts=('2025-11-10T00:00:00Z', '2025-11-13T00:00:00Z',
+                           '2025-11-16T00:00:00Z', '2025-11-19T00:00:00Z')), 'nothing to train'),
+    (dict(episodes_per_draw=0), 'episodes_per_draw'),
+])
+def test_draws_refuse_bad_settings(bad, match):
+    with pytest.raises(ValueError, match=match):
+        draws(**bad)
+    with pytest.raises(ValueError, match='unknown keys'):
+        sl.MissionDraws.from_mapping({'first_start_utc': START, 'last_start_utc': START,
+                                      'month': 30})
+
+
+def test_env_with_draws_changes_horizon_every_few_episodes(problem):
+    d = draws()
+    cfg = {'slots': {'k': K, 'draws': {f: getattr(d, f) for f in sl.MissionDraws.KEYS}}}
+    scenario, tables = problem
+    env = sl.SlotScheduleEnv(scenario=scenario, tables=tables, cost=False, config=cfg)
+    shape = env.observation_space.shape
+    horizons = []
+    rng = np.random.default_rng(0)
+    for episode in range(6):
+        obs, info = env.reset(seed=episode)
+        horizons.append(info['horizon'])
+        assert obs.shape == shape
+        done = False
+        while not done:
+            obs, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+            assert obs.shape == shape
+    assert horizons[0] == horizons[1] and horizons[2] == horizons[3]
+    assert len(set(horizons)) > 1
+    assert len(sl._DRAWN) <= d.cache
+    with pytest.raises(ValueError, match='its own cost'):
+        sl.SlotScheduleEnv(scenario=scenario, tables=tables, cost=object(), config=cfg)
+
+
+def test_the_general_training_config():
+    with open(find_data_file('config/training_general.yaml'), encoding='utf-8') as f:
+        cfg = yaml.safe_load(f)
+    d = sl.MissionDraws.from_mapping(cfg['slots']['draws'])
+    held = d.held_out_starts
+    assert len(held) >= 6 and set(held) <= set(d.months())
+    # One held-out month per season at least (the month's middle decides).
+    season = {12: 'winter', 1: 'winter', 2: 'winter', 3: 'spring', 4: 'spring', 5: 'spring',
+              6: 'summer', 7: 'summer', 8: 'summer', 9: 'autumn', 10: 'autumn', 11: 'autumn'}
+    mids = [datetime.strptime(h, '%Y-%m-%dT%H:%M:%SZ') + timedelta(days=d.month_days / 2)
+            for h in held]
+    assert {season[m.month] for m in mids} == {'winter', 'spring', 'summer', 'autumn'}
+    assert '2025-11-10T00:00:00Z' in d.training_months()      # the paper's month
+    assert not set(held) & set(d.training_months())
+    assert sorted(d.horizon_days) == [7, 30]
+    # The file is env settings: the env config takes it as a lever file.
+    env = se.env_config(cfg)
+    assert env['slots']['k'] == cfg['slots']['k'] and env['star_visits'] == 2
+
+
+# -------------------------------------------------------------------- one policy
+
+def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
+    from carruthers_ros.drl.policies import check_policy
+    from carruthers_ros.drl.rollout import rollout
+    from carruthers_ros.drl.training import ProblemSpec, make_env, train
+    over = {'slots': {'k': K}, 'reward': {'partial': {'scale': 0.0}}}
+    month = ProblemSpec(None, '2025-11-10T00:00:00Z', '2025-12-10T00:00:00Z', max_stars=8)
+    result = train(month, profile='smoke', out=tmp_path, env_overrides=over, progress_bar=False,
+                   verbose=0)
+    meta = json.loads((tmp_path / 'training.json').read_text())
+    assert meta['env_overrides']['slots'] == {'k': K}
+    others = [ProblemSpec(None, '2025-12-10T00:00:00Z', '2026-01-09T00:00:00Z', max_stars=12),
+              ProblemSpec(None, '2026-03-10T00:00:00Z', '2026-03-17T00:00:00Z', max_stars=5)]
+    for spec in others:
+        scenario = spec.problem()[0]
+        assert len(scenario.blocks) != len(month.problem()[0].blocks)
+        check_policy(result.model_path, scenario)
+        env = make_env(spec, meta['env_overrides'], cost=False)
+        assert isinstance(env, sl.SlotScheduleEnv)
+        ro = rollout(spec, result.model_path, episodes=1, workers=1,
+                     env_overrides=meta['env_overrides'], progress=False)
+        (episode,) = ro.episodes
+        # Feasible or not (an untrained policy), it plans the whole horizon: the validator
+        # judged a schedule of the new scenario's blocks.
+        assert episode.placements and episode.decisions > 0
+        assert isinstance(episode.feasible, bool) and math.isfinite(episode.cost)
+        assert max(start for _, start in episode.placements) < scenario.horizon
+        assert all(0 <= b < len(scenario.blocks) for b, _ in episode.placements)
