@@ -104,7 +104,7 @@ def test_slots_hold_the_best_allowed_stars_by_gain_per_second(problem):
 
 def test_slot_features_say_the_block_they_hold(problem):
     env = make(problem)
-    inner, t = env.inner, env.tables
+    t = env.tables
     obs, _ = env.reset(seed=1)
     width = len(sl.SLOT_FEATURES)
     n_global = len(env.observation_names()) - env.n_slots * width

@@ -77,6 +77,7 @@ def check_policy(policy: str, scenario) -> None:
     slots = trained_env(policy).get('slots')
     if slots is not None:
         # The slot env's actions are slots, not blocks: it fits any scenario (drl/slots.py).
+        # Lazy: the slot env loads gymnasium, which a fingerprint lookup need not.
         from carruthers_ros.drl.slots import DEFAULT_K
         k = int(slots.get('k', DEFAULT_K)) if isinstance(slots, dict) else DEFAULT_K
         if n is not None and int(n) != k + 4:

@@ -62,7 +62,7 @@ Per slot, 15 entries:
 | gain_rate | its gain per second of star time | the best star slot's |
 | visible | static starts left in its current window | 1 day |
 | starts_left | static starts left in the horizon | log1p(cells of 60 days) |
-| regime2, regime3 | share of its span (first image to end) in Regime 2, in Regime 3, if started now | 1 |
+| regime2, regime3 | share of its span (first image to end) in Regime 2, 3, started now | 1 |
 | length | its duration | 8 h |
 | visits | its executions so far | 4 (stars, SCI-4), days (SCI-3, SCI-5) |
 | new | not executed yet | 1 |
@@ -103,9 +103,9 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -113,7 +113,6 @@ from gymnasium import spaces
 
 from carruthers_ros.drl import env as base
 from carruthers_ros.drl.env import ScheduleEnv, env_config
-from carruthers_ros.model.blocks import CALIBRATION_TARGET, STAR
 from carruthers_ros.model.builder import MaskTables
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
@@ -174,7 +173,7 @@ class StartWindows:
         self.block_end[has] = self.cum_before[first[has]] + total[has]
 
     def at(self, blocks: np.ndarray, cell: int) -> Tuple[np.ndarray, np.ndarray]:
-        """Return (starts left in the current run, static starts left) of ``blocks`` at ``cell``."""
+        """Return (starts left in the run holding ``cell``, static starts left) of ``blocks``."""
         blocks = np.asarray(blocks, dtype=np.int64)
         key = blocks * self.stride + cell
         i = np.searchsorted(self.end_key, key, side='right')
@@ -291,13 +290,13 @@ class MissionDraws:
         return cls(**kw)
 
     def months(self) -> List[str]:
-        """Every month's start from the first to the last (held out or not)."""
+        """Return every month's start from the first to the last (held out or not)."""
         first, last = _utc(self.first_start_utc), _utc(self.last_start_utc)
         n = (last - first).days // self.month_days + 1
         return [_text(first + timedelta(days=k * self.month_days)) for k in range(n)]
 
     def training_months(self) -> List[str]:
-        """The months drawn from: every month whose span overlaps no held-out month."""
+        """Return the months drawn from: every month whose span overlaps no held-out month."""
         held = [_utc(s) for s in self.held_out_starts]
         span = timedelta(days=self.month_days)
         out = []

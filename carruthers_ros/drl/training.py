@@ -57,6 +57,7 @@ from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_tr
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
+from carruthers_ros.drl.slots import SlotScheduleEnv
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
@@ -130,7 +131,6 @@ def make_env(spec: ProblemSpec, env_overrides: Optional[Mapping[str, Any]] = Non
     """
     scenario, tables = spec.problem()
     if (env_overrides or {}).get('slots') is not None:
-        from carruthers_ros.drl.slots import SlotScheduleEnv
         return SlotScheduleEnv(scenario=scenario, tables=tables, cost=cost,
                                config=env_overrides, cost_seed=cost_seed)
     return ScheduleEnv(scenario=scenario, tables=tables, cost=cost, config=env_overrides,
