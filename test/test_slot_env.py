@@ -327,3 +327,22 @@ def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
         assert isinstance(episode.feasible, bool) and math.isfinite(episode.cost)
         assert max(start for _, start in episode.placements) < scenario.horizon
         assert all(0 <= b < len(scenario.blocks) for b, _ in episode.placements)
+
+
+def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
+    from carruthers_ros.drl.policies import trained_env
+    from carruthers_ros.drl.training import ProblemSpec, make_env, train
+    d = draws()
+    drawn = {f: getattr(d, f) for f in sl.MissionDraws.KEYS}
+    over = {'slots': {'k': K, 'draws': drawn}, 'reward': {'partial': {'scale': 0.0}}}
+    spec = ProblemSpec(None, START, END, max_stars=6)
+    result = train(spec, profile='smoke', out=tmp_path, env_overrides=over, progress_bar=False,
+                   verbose=0)
+    meta = json.loads((tmp_path / 'training.json').read_text())
+    assert meta['draws']['held_out_starts'] == list(d.held_out_starts)
+    assert meta['env_overrides']['slots'] == {'k': K}
+    assert meta['segments'][-1]['env_overrides']['slots']['draws'] == meta['draws']
+    # Its rollouts plan the horizon they are given, not a drawn one.
+    env = make_env(spec, trained_env(result.model_path), cost=False)
+    _, info = env.reset(seed=0)
+    assert env.draws is None and info['horizon'] == (START, END)

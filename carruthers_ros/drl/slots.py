@@ -81,6 +81,8 @@ The wrapped env's reset (``options`` pass through: ``kept_plan``, ``ground_truth
 config/training_general.yaml) the scenario itself is drawn at reset: the horizon's start
 among the training months and its length; a worker keeps a draw for
 ``episodes_per_draw`` episodes, since a scenario and its tables take seconds to build.
+A policy's training.json keeps the draws apart (``draws``) from its env settings
+(``env_overrides``, `without_draws`): its rollouts and warm starts plan the horizon given.
 
 ## Episode End
 
@@ -315,6 +317,25 @@ class MissionDraws:
         offsets = (self.month_days - days) // self.start_step_days + 1
         start = month + timedelta(days=int(rng.integers(offsets)) * self.start_step_days)
         return _text(start), _text(start + timedelta(days=days))
+
+
+def draws_of(cfg: Optional[Mapping[str, Any]]) -> Optional[Dict[str, Any]]:
+    """Return the ``slots.draws`` mapping of env settings (None without one)."""
+    slots = (cfg or {}).get('slots')
+    draws = slots.get('draws') if isinstance(slots, Mapping) else None
+    return dict(draws) if draws else None
+
+
+def without_draws(cfg: Mapping[str, Any]) -> Dict[str, Any]:
+    """Return env settings without ``slots.draws``: what a trained policy's rollouts use.
+
+    The draws are the training's (horizons drawn per episode); a rollout, a warm start or a
+    fine-tuning run plans the horizon it is given.
+    """
+    out = dict(cfg)
+    if isinstance(out.get('slots'), Mapping) and 'draws' in out['slots']:
+        out['slots'] = {k: v for k, v in out['slots'].items() if k != 'draws'}
+    return out
 
 
 _DRAWN: 'OrderedDict[Tuple[str, str, Optional[int]], Tuple[Scenario, MaskTables]]' = OrderedDict()
@@ -619,5 +640,5 @@ def register() -> None:
 register()
 
 __all__ = ['DEFAULT_K', 'GLOBAL_NAMES', 'MissionDraws', 'SLOT_ENV_ID', 'SLOT_FEATURES',
-           'SLOT_KINDS', 'SlotScheduleEnv', 'StartWindows', 'drawn_problem', 'register',
-           'shared_windows']
+           'SLOT_KINDS', 'SlotScheduleEnv', 'StartWindows', 'drawn_problem', 'draws_of',
+           'register', 'shared_windows', 'without_draws']

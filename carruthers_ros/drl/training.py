@@ -57,7 +57,7 @@ from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_tr
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
-from carruthers_ros.drl.slots import SlotScheduleEnv
+from carruthers_ros.drl.slots import SlotScheduleEnv, draws_of, without_draws
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
@@ -711,7 +711,9 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                 'fingerprint': scenario.fingerprint(), 'seed': seed, 'masking': masking,
                 # The whole effective env section, so a rollout rebuilds this exact env
                 # even if config/training.yaml changes later.
-                'profile_config': cfg, 'env_overrides': env_config(env_over),
+                # A rollout or warm start plans its own horizon: not the training's draws.
+                'profile_config': cfg, 'env_overrides': without_draws(env_config(env_over)),
+                'draws': draws_of(env_over),
                 'algorithm': algo.__name__, 'argv': list(sys.argv),
                 'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
                 'commit': _git_commit()}
