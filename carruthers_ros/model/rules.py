@@ -121,7 +121,7 @@ class HorizonStart:
         return next((s for r, c, s in self.regime3_used_s if r == reading and c == channel), 0)
 
     def regime3_used_most(self) -> int:
-        """Return the largest carried regime-3 use (a mask that reads one span for both channels)."""
+        """Return the largest carried regime-3 use (the mask reads one span for both)."""
         return max((s for _, _, s in self.regime3_used_s), default=0)
 
     def regime2_used(self, reading: str, channel: str) -> int:
