@@ -57,6 +57,7 @@ from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_tr
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
+from carruthers_ros.drl.slots import SlotScheduleEnv, draws_of, without_draws
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
@@ -123,8 +124,15 @@ class ProblemSpec:
 
 def make_env(spec: ProblemSpec, env_overrides: Optional[Mapping[str, Any]] = None,
              cost: Any = None, cost_seed: int = 0) -> ScheduleEnv:
-    """One ScheduleEnv on the process's shared scenario, tables and cost."""
+    """One ScheduleEnv on the process's shared scenario, tables and cost.
+
+    Env settings with a ``slots`` mapping give the candidate-independent
+    `carruthers_ros.drl.slots.SlotScheduleEnv` (one policy for any horizon) instead.
+    """
     scenario, tables = spec.problem()
+    if (env_overrides or {}).get('slots') is not None:
+        return SlotScheduleEnv(scenario=scenario, tables=tables, cost=cost,
+                               config=env_overrides, cost_seed=cost_seed)
     return ScheduleEnv(scenario=scenario, tables=tables, cost=cost, config=env_overrides,
                        cost_seed=cost_seed)
 
@@ -703,7 +711,9 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                 'fingerprint': scenario.fingerprint(), 'seed': seed, 'masking': masking,
                 # The whole effective env section, so a rollout rebuilds this exact env
                 # even if config/training.yaml changes later.
-                'profile_config': cfg, 'env_overrides': env_config(env_over),
+                # A rollout or warm start plans its own horizon: not the training's draws.
+                'profile_config': cfg, 'env_overrides': without_draws(env_config(env_over)),
+                'draws': draws_of(env_over),
                 'algorithm': algo.__name__, 'argv': list(sys.argv),
                 'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
                 'commit': _git_commit()}
