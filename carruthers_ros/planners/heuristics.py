@@ -19,7 +19,8 @@ as soon as they are available (SCI-5 once 21 h of Earth imaging have accrued, th
 daily SCI-3 Earth sequence, the SCI-4 calibration targets), and filling the gaps
 with stellar blocks: before the final required observation (the last SCI-4
 sequence) only do-no-harm stars, whose whole pointing span is Regime 1; after it,
-every star the mask allows. Three selection rules choose among the candidates:
+every star the mask allows. SCI-4 is over the mission: while a target is due in a later
+horizon (``Scenario.sci4_not_visible``), the final required observation is still to come. Three selection rules choose among the candidates:
 uniform random (baseline), A-optimal and D-optimal.
 
 Where the first pass misses a required observation the planner repairs itself
@@ -307,8 +308,12 @@ class HeuristicPlanner:
             return self.earth
         if len(stars) == 0:
             return None
-        if any(builder.executed[b] == 0 for b in self.sci4_blocks):
+        if (any(builder.executed[b] == 0 for b in self.sci4_blocks)
+                or self.scenario.sci4_not_visible):
             # Before the final required observation: do-no-harm stars only (Regime 1 throughout).
+            # SCI-4 is over the mission: a target due in a later horizon (not visible in this
+            # one) is still to come, and the Regime-2/3 budgets its horizon may share with this
+            # one (POWER-4's 4-week block) must be left to it.
             rows = t.target_index[stars]
             s = c + t.first[stars]
             e = c + t.end[stars] + t.tail
