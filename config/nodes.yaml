@@ -16,7 +16,12 @@
 constraint_input_node:
   ros__parameters:
     scenario_config: ''          # empty: the embedded default (config/scenario.yaml)
-    horizon: ''                  # empty: the config's default horizon (one_month)
+    horizon: clock               # clock: the horizon that contains now on the ROS clock (wall
+                                 # time; /clock with use_sim_time): from 00:00 UTC of today,
+                                 # horizon_days long. A named horizon of the scenario config
+                                 # instead (one_month: the paper's 2025-11-10 month; empty: the
+                                 # config's default), or start_utc and end_utc
+    horizon_days: 30
     start_utc: ''
     end_utc: ''
     # Mission configuration: blackout updates must be HMAC-signed by a known operator.
@@ -45,7 +50,8 @@ scheduler_node:
                                  # only the freed time (docs/replanning.md)
     uplink_lead_s: 86400         # blocks starting before now + 24 h are frozen (uplinked). "now"
                                  # is the ROS clock: wall time here; /clock with use_sim_time in
-                                 # the demo and the tests
+                                 # the demo and the tests. A first plan puts nothing before it
+                                 # either: it starts at the first 00:00 UTC after now + 24 h
     reoptimise_gain: 0.0         # > 0: plan everything after the freeze anew too, and take it when
                                  # its J is lower by more than this share (0: keep the plan)
     ray_address: ''              # e.g. 10.0.0.5:6379: the rollout's episodes on that Ray cluster;

@@ -47,7 +47,8 @@ def small_params(tmp_path):
     path = tmp_path / 'small.yaml'
     path.write_text(yaml.safe_dump({
         'constraint_input_node': {'ros__parameters': {'authentication': False,
-                                                      'operator_keys': str(keys)}},
+                                                      'operator_keys': str(keys),
+                                                      'horizon': 'one_month'}},
         'scheduler_node': {'ros__parameters': {
             'planner': 'drl', 'rollouts': 8, 'warm_start_steps': 0, 'settle_s': 0.2,
             'policy_dir': str(tmp_path / 'drl'), 'use_sim_time': True}},
@@ -114,8 +115,9 @@ def into_replan_rollout(client, timeout=CYCLE_S):
     from carruthers_ros.tools.readiness_demo import _epoch
     blackouts = client.current_blackouts(timeout=120)
     config = load_config()
-    client.mission_clock(_epoch(config['horizons'][config['default']]['start_utc']) + 5 * DAY)
+    # The first plan before the month (no /clock yet) covers all of it; the replan is at day 5.
     first = client.approved_for(blackouts.revision, timeout)
+    client.mission_clock(_epoch(config['horizons']['one_month']['start_utc']) + 5 * DAY)
     maneuver = next(w for w in blackouts.windows if w.reason == 'maneuver')
     update = client.make_update(sign=False, shift=[(maneuver.id, 3 * DAY)],
                                 reason='moved while the test interrupts the replan')

@@ -389,7 +389,6 @@ def replan_nodes(tmp_path_factory):
     rclpy.init()
     client = OperatorClient('test_frozen_operator', operator_id='test-operator',
                             key=bytes.fromhex(key))
-    client.mission_clock(NODE_T0 + NOW)      # noon on day 0: frozen until noon on day 1
     procs = [
         node('constraint_input_node', f'scenario_config:={path}', f'start_utc:={NODE_START}',
              f'end_utc:={NODE_END}', 'authentication:=true', f'operator_keys:={keys}'),
@@ -402,7 +401,10 @@ def replan_nodes(tmp_path_factory):
              'checks:=[SCI-1,SCI-2,SCI-3,SCI-4,SCI-5]'),
     ]
     try:
+        # The first plan before the horizon (no /clock yet: mission time 0) covers all of it;
+        # then noon on day 0, by /clock: a replan freezes until noon on day 1.
         client.approved_for(client.current_blackouts(timeout=60).revision, NODE_CYCLE)
+        client.mission_clock(NODE_T0 + NOW)
         yield client, key
     finally:
         client.close()

@@ -24,9 +24,17 @@ Every update is also recorded as received, with its verdict, as an OperatorReque
 asked, every field, the signature). An update has an id: the same update sent again is
 answered with its first verdict and changes nothing, the same id with other content is
 refused (carruthers_ros/interfaces/requests.py; kept in the state file across restarts).
+
+The horizon: ``horizon: clock`` (config/nodes.yaml) follows the node's ROS clock, the wall
+clock or /clock with use_sim_time: 00:00 UTC of the day that contains now, ``horizon_days``
+long (cycle/horizon.py ``clock_horizon``); a now outside the mission's dates stops the node
+with the reason. A named horizon of the scenario config (``one_month``: the paper's month) or
+``start_utc``/``end_utc`` give a fixed one instead.
 """
 
 import hmac
+import time
+from datetime import datetime, timezone
 
 from rclpy.node import Node
 import yaml
@@ -43,7 +51,9 @@ from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, c
                                             check_windows)
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.requests import RequestBook, fields_json
+from carruthers_ros.cycle.horizon import clock_horizon
 from carruthers_ros.model.digests import sha256_text
+from carruthers_ros.model.mission import MissionDates
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.nodes import read_only, spin_nodes
@@ -51,6 +61,9 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CONSTRAINT_SET, OPERATOR_REQUEST)
+
+
+CLOCK = 'clock'     # the horizon parameter's value for the horizon that follows the clock
 
 
 class ConstraintInputNode(Node):
@@ -62,7 +75,15 @@ class ConstraintInputNode(Node):
             description='scenario YAML (config/scenario.yaml form); empty: the embedded default'
         )).value
         horizon = self.declare_parameter('horizon', '', read_only(
-            description='named horizon of the scenario config; empty: its default')).value
+            description="'clock': the horizon that contains the ROS clock's now (00:00 UTC of "
+                        "its day, horizon_days long); else a named horizon of the scenario "
+                        'config; empty: its default')).value
+        days = self.declare_parameter('horizon_days', 0, read_only(
+            description="horizon 'clock': its length in days; 0: the scenario config's "
+                        'mission.month_days (30)')).value
+        clock_wait_s = self.declare_parameter('clock_wait_s', 30.0, read_only(
+            description="horizon 'clock' with use_sim_time: wait this long for the first "
+                        '/clock message before giving up')).value
         start = self.declare_parameter('start_utc', '', read_only(
             description='custom horizon start (ISO-8601 UTC); needs end_utc')).value
         end = self.declare_parameter('end_utc', '', read_only(
@@ -89,6 +110,14 @@ class ConstraintInputNode(Node):
                 'set (demo configuration; the mission configuration turns it on)')
         # A broken config must stop the node with the reason, not start it half-configured.
         self.config = load_config(config_path or None)
+        if horizon == CLOCK and not (start or end):
+            span = clock_horizon(self.clock_now(float(clock_wait_s)),
+                                 int(days) or MissionDates.from_config(self.config).month_days,
+                                 MissionDates.from_config(self.config))
+            start, end, horizon = span.start_utc, span.end_utc, ''
+            self.get_logger().info(f'the horizon follows the clock: {start}..{end}')
+        elif horizon == CLOCK:
+            horizon = ''                       # start_utc/end_utc given: they are the horizon
         self.scenario = load_scenario(horizon or None, config=self.config,
                                       start_utc=start or None, end_utc=end or None)
         self.blackouts = self.scenario.blackouts
@@ -121,6 +150,30 @@ class ConstraintInputNode(Node):
         self.get_logger().info(
             f'scenario {self.scenario.name}: {len(self.scenario.blocks)} activity blocks, '
             f'blackout revision {self.blackouts.revision} ({len(self.blackouts.windows)} windows)')
+
+    def clock_now(self, wait_s: float) -> datetime:
+        """The ROS clock's now; with use_sim_time, once the first /clock message came.
+
+        ValueError when none came within ``wait_s``: a simulated clock that never started has
+        no day to plan.
+        """
+        from rclpy.executors import SingleThreadedExecutor   # lazy: only a clock horizon
+        clock = self.get_clock()
+        deadline = time.monotonic() + max(0.0, wait_s)
+        if clock.now().nanoseconds == 0:
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self)
+            try:
+                while clock.now().nanoseconds == 0 and time.monotonic() < deadline:
+                    executor.spin_once(timeout_sec=0.1)
+            finally:
+                executor.remove_node(self)
+                executor.shutdown()
+        ns = clock.now().nanoseconds
+        if ns == 0:
+            raise ValueError(f'horizon {CLOCK!r} with use_sim_time: no /clock message within '
+                             f'{wait_s:g} s, so no day to plan')
+        return datetime.fromtimestamp(ns * 1e-9, timezone.utc)
 
     def _state_key(self):
         return {'scenario': self.scenario.name, 'horizon_s': self.scenario.horizon,

@@ -32,6 +32,7 @@ import json
 import os
 import time
 from dataclasses import asdict, replace
+from datetime import datetime, timezone
 from typing import Optional
 
 from rclpy.clock import Clock, ClockType
@@ -42,10 +43,10 @@ import yaml
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, CandidateResult,
                                        ConstraintSet, PlanningCycle, PlanningStatus, Schedule)
 
-from carruthers_ros.interfaces.convert import iso_utc
 from carruthers_ros.interfaces.msg_json import dict_to_message
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.nodes.replan_action import CycleLedger, ReplanServer
+from carruthers_ros.cycle.horizon import Span, first_plan_start, windows_in
 from carruthers_ros.cycle.policy_check import load_policies
 from carruthers_ros.cycle.request import NODE_PARAMETERS, CycleRequest, PlannerSettings
 from carruthers_ros.cycle.outcome import CycleResult
@@ -165,18 +166,29 @@ class SchedulerNode(LifecycleNode):
     def cycle_request(self, cs: ConstraintSet, bs: BlackoutSet) -> CycleRequest:
         """Return the request of the next cycle.
 
-        The inputs as the model reads them, and the settings.
+        The inputs as the model reads them, and the settings. The span planned: a replan's is
+        the approved schedule's; a first plan's starts no earlier than mission time + the
+        uplink lead (cycle/horizon.py ``first_plan_start``). ValueError when a first plan has
+        nothing left to plan.
         """
-        t0 = cs.horizon_start.sec + cs.horizon_start.nanosec * 1e-9
         stamp = self.get_clock().now()           # mission time: wall, or /clock (use_sim_time)
         self.mission_time = stamp.to_msg()
         now = stamp.nanoseconds * 1e-9
         previous = tuple(self.previous_blocks(cs))
+        horizon = Span(_utc(cs.horizon_start), _utc(cs.horizon_end))
+        if previous:
+            span = Span(_utc(self.approved.horizon_start), horizon.end)
+        else:
+            span = first_plan_start(horizon, datetime.fromtimestamp(now, timezone.utc),
+                                    int(self.settings.uplink_lead_s))
+        t0 = span.start.timestamp()
+        length = span.end.timestamp() - t0
         return CycleRequest(
-            config=yaml.safe_load(cs.config_yaml), start_utc=iso_utc(cs.horizon_start),
-            end_utc=iso_utc(cs.horizon_end),
-            blackouts=tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)),
-                             int(w.duration_s), w.reason, w.id) for w in bs.windows),
+            config=yaml.safe_load(cs.config_yaml), start_utc=span.start_utc,
+            end_utc=span.end_utc,
+            blackouts=windows_in(length, [(w.start.sec + w.start.nanosec * 1e-9 - t0,
+                                           int(w.duration_s), w.reason, w.id)
+                                          for w in bs.windows]),
             revision=bs.revision, cycle=self.cycle, scenario_name=cs.scenario_name,
             reason=bs.reason, previous_blocks=previous,
             settings=replace(self.settings, last_policy=self.last_policy, run_dir=os.path.join(
@@ -192,8 +204,10 @@ class SchedulerNode(LifecycleNode):
         Empty if this node did not see them.
         """
         windows = self.revisions.get(int(self.approved.blackout_revision), ())
-        return tuple((int(round(w.start.sec + w.start.nanosec * 1e-9 - t0)), int(w.duration_s),
-                      w.reason, w.id) for w in windows)
+        end = self.approved.horizon_end
+        return windows_in(end.sec + end.nanosec * 1e-9 - t0,
+                          [(w.start.sec + w.start.nanosec * 1e-9 - t0, int(w.duration_s),
+                            w.reason, w.id) for w in windows])
 
     def on_constraints(self, msg: ConstraintSet):
         self.constraint_set = msg
@@ -203,10 +217,14 @@ class SchedulerNode(LifecycleNode):
         self.approved = msg                           # what a replan should disturb least
 
     def previous_blocks(self, cs: ConstraintSet):
-        """Return the approved plan's (block id, start s from t0), if it is for this horizon."""
+        """Return the approved plan's (block id, start s from its start), if it is of this horizon.
+
+        Of this horizon: it ends at the horizon end and starts inside it (a first plan made
+        after the horizon start covers its tail).
+        """
         a = self.approved
-        if a is None or (a.horizon_start.sec, a.horizon_end.sec) != (cs.horizon_start.sec,
-                                                                      cs.horizon_end.sec):
+        if a is None or a.horizon_end.sec != cs.horizon_end.sec or not (
+                cs.horizon_start.sec <= a.horizon_start.sec < cs.horizon_end.sec):
             return []
         return [(b.id, int(b.start.sec - a.horizon_start.sec)) for b in a.blocks]
 
@@ -267,9 +285,18 @@ class SchedulerNode(LifecycleNode):
         self.pending_since = None
         self.cycle += 1
         cs, bs = self.constraint_set, self.blackout_set
-        request = self.cycle_request(cs, bs)
-        self.running = (self.cycle, bs.revision)
         self.running_inputs = (cs, bs)
+        try:
+            request = self.cycle_request(cs, bs)
+        except ValueError as exc:                # nothing left to plan: said, never silent
+            why = f'{exc}; blackout revision {bs.revision} is in force but unplanned'
+            self.record(PlanningCycle.EVENT_STARTED, self.cycle)
+            self.get_logger().error(f'planning cycle {self.cycle} failed: {why}')
+            self.status('failed', 1.0, f'planning cycle {self.cycle} FAILED: {why}', self.cycle,
+                        bs.revision)
+            self.record(PlanningCycle.EVENT_FAILED, self.cycle, message=why)
+            return
+        self.running = (self.cycle, bs.revision)
         self.worker.start(request)
         self.record(PlanningCycle.EVENT_STARTED, self.cycle)
         self.status('training', 0.0, f'planning cycle {self.cycle} against blackout revision '
@@ -534,6 +561,11 @@ class SchedulerNode(LifecycleNode):
         if self.configured:
             self._tidy('the scheduler shut down')
         return super().destroy_node()
+
+
+def _utc(t) -> datetime:
+    """A message time as an aware UTC datetime."""
+    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc)
 
 
 def _run_id() -> str:

@@ -37,6 +37,7 @@ from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, Constraint
                                        ScheduleApproval, ValidationReport)
 
 from carruthers_ros.audit.bag_reader import latest_message
+from carruthers_ros.cycle.horizon import DAY_S, windows_in
 from carruthers_ros.interfaces.auth import AuthError, load_keys, sign
 from carruthers_ros.interfaces.content_hash import schedule_content_hash
 from carruthers_ros.interfaces.convert import (blackout_set_from_msg, images_from_msg, iso_utc,
@@ -47,6 +48,8 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
                                               VALIDATION_REPORT)
+from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
+from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.model.schedule import Schedule as ModelSchedule
 from carruthers_ros.model.validator import CHECK_IDS, READINGS, ScheduleError, validate
 
@@ -169,17 +172,36 @@ class ValidatorNode(Node):
             for old in sorted(self.blackout_sets)[:-8]:
                 del self.blackout_sets[old]
 
-    def scenario_for(self, revision: int):
+    def scenario_for(self, revision: int, candidate: Optional[Schedule] = None):
+        """The scenario a candidate is judged on: the span of the horizon it covers.
+
+        A first plan made after the horizon start covers its tail from a later 00:00 UTC
+        (cycle/horizon.py); any other span is malformed (ValueError).
+        """
         # lazy: loads astropy; the node needs it only once it builds a scenario
         from carruthers_ros.model.scenario import load_scenario
         cs = self.constraint_set
-        key = (cs.config_sha256, iso_utc(cs.horizon_start), iso_utc(cs.horizon_end))
+        start = cs.horizon_start if candidate is None else candidate.horizon_start
+        if candidate is not None and (
+                candidate.horizon_end.sec != cs.horizon_end.sec
+                or not cs.horizon_start.sec <= start.sec < cs.horizon_end.sec
+                or (start.sec - cs.horizon_start.sec) % DAY_S or start.nanosec):
+            raise ValueError(f'the schedule covers {iso_utc(start)}..'
+                             f'{iso_utc(candidate.horizon_end)}, not a span of the horizon '
+                             f'{iso_utc(cs.horizon_start)}..{iso_utc(cs.horizon_end)} from one '
+                             'of its 00:00 UTC to its end')
+        key = (cs.config_sha256, iso_utc(start), iso_utc(cs.horizon_end))
         if key not in self._scenarios:
             self._scenarios = {key: load_scenario(cs.scenario_name,
                                                   config=yaml.safe_load(cs.config_yaml),
                                                   start_utc=key[1], end_utc=key[2])}
         base = self._scenarios[key]
         blackouts = blackout_set_from_msg(base, self.blackout_sets[revision])
+        if start.sec != cs.horizon_start.sec:      # the part of each window inside the span
+            blackouts = ModelBlackoutSet(blackouts.revision, tuple(
+                ModelBlackout(*w) for w in windows_in(base.horizon, [
+                    (w.start, w.duration, w.reason, w.window_id) for w in blackouts.windows])),
+                blackouts.reason, blackouts.change_frozen)
         return base.with_blackouts(blackouts)
 
     def on_candidate(self, msg: Schedule):
@@ -197,7 +219,7 @@ class ValidatorNode(Node):
             return
         started = time.perf_counter()
         try:
-            scenario = self.scenario_for(msg.blackout_revision)
+            scenario = self.scenario_for(msg.blackout_revision, msg)
             schedule = ModelSchedule(images_from_msg(scenario, msg),
                                      list(scenario.blackouts.windows))
             report = validate(schedule, scenario.rules, checks=self.checks,

@@ -90,7 +90,9 @@ def main(argv=None) -> int:
                '-p', f'audit_recorder_node:directory:={out / "audit"}',
                # Warm-started policies (drl planner) too.
                '-p', f'scheduler_node:policy_dir:={out / "drl"}',
-               # Mission time from the demo's /clock: a date inside the horizon.
+               # The paper's month (config/nodes.yaml follows the clock), and mission time
+               # from the demo's /clock: a date inside it.
+               '-p', f'constraint_input_node:horizon:={DEMO_HORIZON}',
                '-p', 'scheduler_node:use_sim_time:=true']
     log = open(out / 'nodes.log', 'w')
     print(f'[1/5] starting the node set (log: {out / "nodes.log"})', flush=True)
@@ -112,16 +114,18 @@ def main(argv=None) -> int:
         # lazy: loads astropy, which the node set loads anyway
         from carruthers_ros.model.scenario import load_config
         cfg = load_config()
-        horizon = cfg['horizons'][cfg['default']]
+        horizon = cfg['horizons'][DEMO_HORIZON]
         t0 = _epoch(horizon['start_utc'])
         now = t0 + MISSION_DAY * DAY
-        operator.mission_clock(now)
-        print(f'      mission time (/clock): {iso(now)}, day {MISSION_DAY} of the horizon; '
-              f'blocks before it + 24 h are frozen in a replan', flush=True)
+        # The first plan is made before the month (no /clock yet: mission time 0), so it
+        # covers all of it; a first plan made at mission time would start after now + 24 h.
         print(f'[2/5] first planning cycle against blackout revision {blackouts.revision} '
               f'({len(blackouts.windows)} windows)', flush=True)
         first = operator.approved_for(blackouts.revision, options.timeout)
         _report(first, time.perf_counter() - started)
+        operator.mission_clock(now)
+        print(f'      mission time (/clock): {iso(now)}, day {MISSION_DAY} of the horizon; '
+              f'blocks before it + 24 h are frozen in a replan', flush=True)
         _write(out / 'approved-rev1.json', message_to_dict(first))
 
         maneuver = next((w for w in blackouts.windows if w.reason == 'maneuver'), None)
@@ -191,6 +195,7 @@ def main(argv=None) -> int:
 
 
 MISSION_DAY = 5          # the demo's mission time: five days into the horizon
+DEMO_HORIZON = 'one_month'   # the demo's horizon: the paper's month (config/scenario.yaml)
 # The demo's release signers (operator id, team): keys made by the demo, thrown away after it.
 SIGNERS = (('demo-flight-director', 'mission_ops'), ('demo-science-lead', 'science_ops'))
 # The approving validator's key id (the mission-operations validator approves).
