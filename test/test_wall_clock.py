@@ -139,7 +139,8 @@ def wall_clock(tmp_path_factory):
     cfg = load_config()
     cfg['calibration_targets'] = ['moon']
     (tmp / 'scenario.yaml').write_text(yaml.safe_dump(cfg))
-    keys, key = operator_keys(tmp / 'operator_keys.yaml', 'test-operator')
+    keys, key = operator_keys(tmp / 'operator_keys.yaml', 'test-operator', 'flight', 'science',
+                              teams={'mission_ops': ['flight'], 'science_ops': ['science']})
     params = tmp / 'test_nodes.yaml'
     params.write_text(yaml.safe_dump({
         # No horizon, start or end: config/nodes.yaml's default, the horizon of the clock.
@@ -166,7 +167,10 @@ def wall_clock(tmp_path_factory):
                             stderr=subprocess.STDOUT, start_new_session=True, cwd=tmp)
     try:
         blackouts = client.current_blackouts(timeout=120)
-        first = client.approved_for(blackouts.revision, CYCLE)
+        first = client.wait(lambda: proc.poll() is not None or next(
+            (s for s in client.approved if s.blackout_revision == blackouts.revision), None),
+            CYCLE, 'the first approved schedule')
+        assert proc.poll() is None, (tmp / 'bringup.log').read_text()[-3000:]
         took = time.monotonic() - started
         print(f'bringup to the first approved schedule on the wall clock: {took:.1f} s')
         yield dict(client=client, seen=seen, first=first, started_at=started_at,

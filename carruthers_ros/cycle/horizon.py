@@ -65,7 +65,7 @@ def day_start(t: datetime) -> datetime:
 
 
 def clock_horizon(now: datetime, days: int, dates: MissionDates) -> Span:
-    """The horizon that contains ``now``: from 00:00 UTC of its day, ``days`` days long.
+    """Return the horizon that contains ``now``: from 00:00 UTC of its day, ``days`` long.
 
     Cut at the mission's end. ``MissionStateError`` (a ValueError) when ``now`` lies outside
     the mission's dates, or what is left of it is shorter than a day.
@@ -83,7 +83,7 @@ def clock_horizon(now: datetime, days: int, dates: MissionDates) -> Span:
 
 
 def first_plan_start(horizon: Span, now: Optional[datetime], uplink_lead_s: int) -> Span:
-    """The span of a first plan of ``horizon``: nothing in it before ``now`` + the uplink lead.
+    """Return the span of a first plan of ``horizon``: nothing before ``now`` + the lead.
 
     It starts at the horizon start, or at the first 00:00 UTC at or after now + lead when that
     is later. ``now`` None (unknown: a simulated clock not started yet) is no constraint.

@@ -152,7 +152,7 @@ class ConstraintInputNode(Node):
             f'blackout revision {self.blackouts.revision} ({len(self.blackouts.windows)} windows)')
 
     def clock_now(self, wait_s: float) -> datetime:
-        """The ROS clock's now; with use_sim_time, once the first /clock message came.
+        """Return the ROS clock's now; with use_sim_time, once the first /clock message came.
 
         ValueError when none came within ``wait_s``: a simulated clock that never started has
         no day to plan.

@@ -564,7 +564,7 @@ class SchedulerNode(LifecycleNode):
 
 
 def _utc(t) -> datetime:
-    """A message time as an aware UTC datetime."""
+    """Return a message time as an aware UTC datetime."""
     return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc)
 
 

@@ -173,7 +173,7 @@ class ValidatorNode(Node):
                 del self.blackout_sets[old]
 
     def scenario_for(self, revision: int, candidate: Optional[Schedule] = None):
-        """The scenario a candidate is judged on: the span of the horizon it covers.
+        """Return the scenario a candidate is judged on: the span of the horizon it covers.
 
         A first plan made after the horizon start covers its tail from a later 00:00 UTC
         (cycle/horizon.py); any other span is malformed (ValueError).
