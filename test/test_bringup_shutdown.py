@@ -151,6 +151,10 @@ def client_factory():
     made = []
 
     def make(name):
+        # One client at a time, made before its node set: an earlier run's client would go on
+        # publishing its /clock, and the next first plan would be made at that mission time.
+        while made:
+            made.pop().close()
         made.append(OperatorClient(name))
         return made[-1]
     yield make
@@ -166,9 +170,10 @@ def test_sigint_during_a_replans_rollout_exits_within_10_s_leaving_no_process(
     for run in range(RUNS):
         log_path = tmp_path / f'bringup-{run}.log'
         with open(log_path, 'w') as log:
+            client = client_factory(f'sigint_test_{run}')     # before the run's node set
             proc = start_bringup(params, ros_env, log)
             try:
-                status = into_replan_rollout(client_factory(f'sigint_test_{run}'))
+                status = into_replan_rollout(client)
                 tree = process_tree(proc.pid)
                 assert len(tree) >= 2, f'run {run}: no planning process in {tree}'
                 code, seconds, left = stop_and_check(proc, signal.SIGINT, tree, 2.0)
