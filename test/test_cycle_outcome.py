@@ -35,7 +35,9 @@ H = 3600
 
 REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
                        end_utc='2025-11-12T00:00:00Z',
-                       blackouts=((36000, 3600, 'maneuver', 'm1'),), revision=1, cycle=3,
+                       # A maneuver over most of the second day: its Earth sequence (SCI-3)
+                       # cannot run, so the plan has violations to carry.
+                       blackouts=((87000, 85200, 'maneuver', 'm1'),), revision=1, cycle=3,
                        settings=PlannerSettings(planner='heuristic', heuristic='baseline',
                                                 variants=2))
 
