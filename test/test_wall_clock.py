@@ -50,6 +50,7 @@ def _dates():
 
 # -- the rules, fast ------------------------------------------------------------------------
 
+@pytest.mark.unit
 def test_the_clock_horizon_starts_at_midnight_of_the_day_that_contains_now():
     now = datetime(2026, 12, 24, 13, 7, 5, tzinfo=UTC)
     span = clock_horizon(now, 30, _dates())
@@ -65,6 +66,7 @@ def test_the_clock_horizon_starts_at_midnight_of_the_day_that_contains_now():
     assert clock_horizon(east, 4, _dates()).start == datetime(2026, 12, 24, tzinfo=UTC)
 
 
+@pytest.mark.unit
 def test_a_now_outside_the_mission_is_a_clear_error():
     for now in (datetime(2025, 9, 23, 23, 59, tzinfo=UTC), datetime(2027, 9, 24, tzinfo=UTC),
                 datetime(2031, 1, 1, tzinfo=UTC)):
@@ -77,6 +79,7 @@ def test_a_now_outside_the_mission_is_a_clear_error():
         clock_horizon(datetime(2026, 1, 1, tzinfo=UTC), 0, _dates())
 
 
+@pytest.mark.unit
 def test_a_first_plan_starts_at_the_first_midnight_after_now_plus_the_lead():
     horizon = Span(datetime(2026, 12, 24, tzinfo=UTC), datetime(2027, 1, 23, tzinfo=UTC))
     noon = datetime(2026, 12, 24, 12, tzinfo=UTC)
@@ -95,6 +98,7 @@ def test_a_first_plan_starts_at_the_first_midnight_after_now_plus_the_lead():
         (0, 1800, 'b', 'cut'), (600, 60, 'c', 'kept'), (2 * DAY - 60, 60, 'd', 'end'))
 
 
+@pytest.mark.integration
 def test_a_simulated_clock_outside_the_mission_stops_the_constraint_node_with_the_reason(
         tmp_path):
     """With use_sim_time the horizon follows /clock: a date outside the mission exits 2."""
@@ -253,6 +257,7 @@ def test_the_node_set_log_has_no_traceback(wall_clock):
 ROOT_CONFIG = ROOT / 'config' / 'nodes.yaml'
 
 
+@pytest.mark.unit
 def test_nodes_yaml_follows_the_clock_by_default():
     params = yaml.safe_load(ROOT_CONFIG.read_text())['constraint_input_node']['ros__parameters']
     assert params['horizon'] == 'clock' and params['horizon_days'] == 30

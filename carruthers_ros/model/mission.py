@@ -377,11 +377,20 @@ def advance(state: MissionState, scenario: Scenario, placements: Sequence[Tuple[
 
 def _history_start(scenario: Scenario, done: Sequence[Tuple[int, int]], u: int,
                    history_days: int) -> int:
-    """``history_days`` before u, or the start of the executed block under way then."""
+    """``history_days`` before u, moved back to the start of what is under way then.
+
+    An executed block or a blackout window under way at the history's start is replayed
+    whole, so the history starts with it (and again with whatever is under way then).
+    """
+    spans = [(s, s + scenario.blocks[b].duration) for b, s in done]
+    spans += [(w.start, w.end) for w in scenario.blackouts.windows]
     h = max(0, u - history_days * DAY)
-    for b, s in done:
-        if s < h < s + scenario.blocks[b].duration:
-            return s
+    moved = True
+    while moved and h > 0:
+        moved = False
+        for a, b in spans:
+            if a < h < b:
+                h, moved = max(0, a), True
     return h
 
 
