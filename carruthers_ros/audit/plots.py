@@ -30,10 +30,11 @@ REGIME_COLOURS = ['#444444', '#2ca02c', '#ffbf00', '#ff6a00']   # forbidden, 1, 
 
 
 def schedule_timeline(scenario, placements: Sequence[Tuple[int, int]], path: Path,
-                      title: str = '') -> Path:
+                      title: str = '', marks: Sequence[Tuple[int, str]] = ()) -> Path:
     """Both channels against time, blocks coloured by kind, blackouts shaded.
 
-    And the power regime of the pointed target as a strip underneath.
+    And the power regime of the pointed target as a strip underneath. ``marks``: (seconds
+    from t0, label) drawn as dashed lines (where the replayed history ends, a month's end).
     """
     import matplotlib
     matplotlib.use('Agg')
@@ -63,6 +64,11 @@ def schedule_timeline(scenario, placements: Sequence[Tuple[int, int]], path: Pat
         a = (start + block.first_image_offset) // scenario.step
         e = (start + block.duration) // scenario.step
         regime_of_time[a:e] = scenario.regimes.regime[row, a:e]
+    for t, label in marks:
+        for a in (ax, strip):
+            a.axvline(t / day, color='black', linestyle='--', lw=1.2)
+        ax.annotate(label, (t / day, 0.5), xytext=(3, 0), textcoords='offset points',
+                    fontsize=8, va='center', backgroundcolor='white')
     ax.set_yticks(list(rows.values()), list(rows))
     ax.set_xlim(0, horizon_days)
     ax.set_title(title or f'{scenario.name}: {len(placements)} activity blocks')

@@ -46,6 +46,7 @@ from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
 
 CPSAT = 'cpsat'
+CPSAT_FALLBACK = 'a_optimal'     # the heuristic a CP-SAT month falls back to, named in the result
 
 
 @dataclass(frozen=True)
@@ -140,9 +141,31 @@ def plan_month(state: MissionState, end: datetime, method: str, seed: int = 0,
     cost = mission_cost(scenario, state, seed=seed)
     if method == CPSAT:
         # lazy: CP-SAT needs OR-Tools, which the heuristics do not
-        from carruthers_ros.planners.cpsat import CpsatConfig, plan_cpsat
-        result = plan_cpsat(scenario, cost, time_limit_s, progress=progress,
-                            config=CpsatConfig(seed=seed))
+        from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner
+        planner = CpsatPlanner(scenario, cost, config=CpsatConfig(seed=seed), progress=progress)
+        result = planner.solve(time_limit_s)
+        result.wall_s = planner.build_s + result.solve_s
+        judged = planner.judged
+        if not result.feasible and judged is not None and judged.feasible:
+            # After a history CP-SAT solves the repair model; where it finds nothing valid in
+            # its time, the heuristic repair that judged the history is the month's plan,
+            # named as the fallback (as a replan's CP-SAT does).
+            judged.fallback = (f'CP-SAT to the {judged.method} repair: CP-SAT found no '
+                               f'validator-clean plan in {time_limit_s:g} s')
+            judged.notes = list(result.notes) + list(judged.notes)
+            judged.wall_s = result.wall_s
+            result = judged
+        elif not result.feasible:
+            # The repair that judged the history found none either: the A-optimal heuristic
+            # plans the month around the history, as its own chain does.
+            fallback = HeuristicPlanner(scenario, CPSAT_FALLBACK, cost=cost, seed=seed,
+                                        progress=progress).plan(variants)
+            fallback.fallback = (f'CP-SAT to {fallback.method}: CP-SAT found no '
+                                 f'validator-clean plan in {time_limit_s:g} s'
+                                 + (' and its repair heuristic none' if judged else ''))
+            fallback.notes = list(result.notes) + list(fallback.notes)
+            fallback.wall_s += result.wall_s
+            result = fallback
     elif method in RULES:
         result = HeuristicPlanner(scenario, method, cost=cost, tables=MaskTables(scenario),
                                   seed=seed, progress=progress).plan(variants)

@@ -63,17 +63,20 @@ def month_rows(chain: RollingChain, mission_j_at_end: np.ndarray) -> List[Dict[s
                      'violations': [f'{v.constraint} at {v.time} s: {v.message}'
                                     for v in r.report.violations[:10]],
                      'sci4_done_before': len(m.state_before.sci4_done),
+                     'fallback': r.fallback,
                      'wall_s': r.wall_s})
     return rows
 
 
 def format_rows(rows: Sequence[Dict[str, object]]) -> str:
     lines = ['| method | month | start | stars visible | stars observed | mission J so far | '
-             '% time on stars | feasible (both readings) | wall s |',
+             '% time on stars | feasible (both readings) | plan s |',
              '|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         feasible = 'yes' if r['feasible'] else (
             f'NO ({" and ".join(r["readings"])} only)' if r['readings'] else 'NO')
+        if r.get('fallback'):
+            feasible += f' (fallback: {r["fallback"]})'
         lines.append(f'| {r["method"]} | {r["month"]} | {r["start"]} | {r["stars_visible"]} | '
                      f'{r["stars_observed"]} | {r["mission_j"]:.3f} | '
                      f'{r["pct_time_on_stars"]:.1f} | {feasible} | {r["wall_s"]:.1f} |')
@@ -184,10 +187,14 @@ def main(argv=None) -> int:
                                                         indent=1))
             (d / 'report.txt').write_text(m.result.report.summary(limit=200) + '\n')
             (d / 'state_after.json').write_text(json.dumps(m.state_after.to_json(), indent=1))
+            marks = ([(m.scenario.plan_start_s, 'history | planned')] if m.scenario.history
+                     else []) + [(m.end_s, 'month end | lookahead')]
             schedule_timeline(m.scenario, m.result.placements, d / 'timeline.png',
                               f'{METHOD_NAMES.get(method, method)} month {m.index + 1} '
-                              f'({m.start:%Y-%m-%d}): mission J {m.result.cost:.3f}, '
-                              f'{"feasible" if m.result.feasible else "INFEASIBLE"}')
+                              f'({m.start:%Y-%m-%d} to {m.end:%Y-%m-%d}): mission J '
+                              f'{rows[-len(chain.months) + m.index]["mission_j"]:.3f} at its '
+                              f'end, {"feasible" if m.result.feasible else "INFEASIBLE"} in '
+                              'both readings', marks=marks)
         t = time.perf_counter()
         timeline = stitched_timeline(chain)
         report = timeline.validate()
@@ -229,8 +236,9 @@ def main(argv=None) -> int:
                     lines.append(f'| {METHOD_NAMES.get(method, method)} | {p["month"]} | '
                                  f'{p["mean_a"]:.3f} | {p["mean_b"]:.3f} | {p["mean"]:+.3f} | '
                                  f'±{p["half_width"]:.3f} |')
-    verdict = '; '.join(f'{METHOD_NAMES.get(m, m)} stitched timeline '
-                        f'{"valid" if s["ok"] else "INVALID"}' for m, s in stitched.items())
+    invalid = [METHOD_NAMES.get(m, m) for m, s in stitched.items() if not s['ok']]
+    verdict = ('every stitched timeline valid in both readings' if not invalid else
+               'stitched timeline INVALID: ' + ', '.join(invalid))
     summary_picture(chains, j, out / 'summary.png',
                     f'Rolling chain from {start:%Y-%m-%d}, {options.months} months: {verdict}')
     lines += ['', '![summary](summary.png)', '',
