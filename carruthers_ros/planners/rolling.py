@@ -46,7 +46,8 @@ from carruthers_ros.planners.heuristics import RULES, HeuristicPlanner
 from carruthers_ros.planners.result import PlanResult
 
 CPSAT = 'cpsat'
-CPSAT_FALLBACK = 'a_optimal'     # the heuristic a CP-SAT month falls back to, named in the result
+# The heuristics a CP-SAT month falls back to (the best feasible one), named in the result.
+CPSAT_FALLBACKS = ('a_optimal', 'd_optimal', 'baseline')
 
 
 @dataclass(frozen=True)
@@ -156,15 +157,19 @@ def plan_month(state: MissionState, end: datetime, method: str, seed: int = 0,
             judged.wall_s = result.wall_s
             result = judged
         elif not result.feasible:
-            # The repair that judged the history found none either: the A-optimal heuristic
-            # plans the month around the history, as its own chain does.
-            fallback = HeuristicPlanner(scenario, CPSAT_FALLBACK, cost=cost, seed=seed,
-                                        progress=progress).plan(variants)
+            # The repair that judged the history found none either: the heuristics plan the
+            # month around the history, as their own chains do; the best feasible one is it.
+            tried = [HeuristicPlanner(scenario, rule, cost=cost, seed=seed,
+                                      progress=progress).plan(variants)
+                     for rule in CPSAT_FALLBACKS]
+            feasible = [r for r in tried if r.feasible]
+            fallback = min(feasible, key=lambda r: r.cost) if feasible else tried[0]
             fallback.fallback = (f'CP-SAT to {fallback.method}: CP-SAT found no '
                                  f'validator-clean plan in {time_limit_s:g} s'
-                                 + (' and its repair heuristic none' if judged else ''))
+                                 + (' nor did its repair heuristic' if judged else '')
+                                 + (f'; {len(feasible)} of {len(tried)} heuristics feasible'))
             fallback.notes = list(result.notes) + list(fallback.notes)
-            fallback.wall_s += result.wall_s
+            fallback.wall_s = result.wall_s + sum(r.wall_s for r in tried)
             result = fallback
     elif method in RULES:
         result = HeuristicPlanner(scenario, method, cost=cost, tables=MaskTables(scenario),
