@@ -183,15 +183,15 @@ class MaskTables:
         self._static(scenario)
 
     def day_of(self, cell):
-        """The UTC day (POWER-3, SCI-3) of cell(s), counted from t0's day (day 0)."""
+        """Return the UTC day (POWER-3, SCI-3) of cell(s), counted from t0's day (day 0)."""
         return (cell + self.day_offset) // self.day
 
     def day_start(self, day):
-        """The first cell of a day (negative for a first day that began before t0)."""
+        """Return the first cell of a day (negative for a first day that began before t0)."""
         return day * self.day - self.day_offset
 
     def period_of(self, cell):
-        """The POWER-4 4-week block of cell(s), counted from t0's block (block 0)."""
+        """Return the POWER-4 4-week block of cell(s), counted from t0's block (block 0)."""
         return (cell + self.period_offset) // self.period
 
     def period_start(self, k):

@@ -281,7 +281,7 @@ class CpsatPlanner(CandidateGrid, SchedulingConstraints, PowerConstraints, Sci5C
         self._build()
 
     def _around_history(self, kept: Optional[KeptPlan]) -> Optional[KeptPlan]:
-        """The kept plan of a scenario with history: the history frozen before the horizon.
+        """Return the kept plan of a scenario with history: the history frozen before it.
 
         Without a replan's KeptPlan, an empty one frozen at ``plan_start_s`` (the builder
         executes the history; the repair fixes what it placed before the freeze). A replan's

@@ -20,7 +20,8 @@ daily SCI-3 Earth sequence, the SCI-4 calibration targets), and filling the gaps
 with stellar blocks: before the final required observation (the last SCI-4
 sequence) only do-no-harm stars, whose whole pointing span is Regime 1; after it,
 every star the mask allows. SCI-4 is over the mission: while a target is due in a later
-horizon (``Scenario.sci4_not_visible``), the final required observation is still to come. Three selection rules choose among the candidates:
+horizon (``Scenario.sci4_not_visible``), the final required observation is still to come. Three
+selection rules choose among the candidates:
 uniform random (baseline), A-optimal and D-optimal.
 
 Where the first pass misses a required observation the planner repairs itself
