@@ -92,6 +92,8 @@ def test_a_first_plan_starts_at_the_first_midnight_after_now_plus_the_lead():
     assert first_plan_start(horizon, None, LEAD) == horizon
     with pytest.raises(ValueError, match='leaves nothing of the horizon'):
         first_plan_start(horizon, datetime(2027, 1, 22, 1, tzinfo=UTC), LEAD)
+    # A horizon wholly in the past (the paper's month on today's clock): a reproduction, whole.
+    assert first_plan_start(horizon, datetime(2027, 2, 1, tzinfo=UTC), LEAD) == horizon
     # The span's blackouts: the part of each window inside it.
     assert windows_in(2 * DAY, [(-7200, 3600, 'a', 'gone'), (-1800, 3600, 'b', 'cut'),
                                 (600, 60, 'c', 'kept'), (2 * DAY - 60, 600, 'd', 'end')]) == (

@@ -86,10 +86,13 @@ def first_plan_start(horizon: Span, now: Optional[datetime], uplink_lead_s: int)
     """Return the span of a first plan of ``horizon``: nothing before ``now`` + the lead.
 
     It starts at the horizon start, or at the first 00:00 UTC at or after now + lead when that
-    is later. ``now`` None (unknown: a simulated clock not started yet) is no constraint.
-    ValueError when that day boundary is at or past the horizon end: nothing is left to plan.
+    is later. ``now`` None (unknown: a simulated clock not started yet) is no constraint, and
+    neither is a now at or past the horizon's end: a horizon wholly in the past (the paper's
+    month on today's wall clock) is a reproduction, planned whole as before.
+    ValueError when that day boundary is at or past the end of a horizon that contains now:
+    nothing is left to plan.
     """
-    if now is None:
+    if now is None or now >= horizon.end:
         return horizon
     earliest = now.astimezone(timezone.utc) + timedelta(seconds=int(uplink_lead_s))
     boundary = day_start(earliest)
