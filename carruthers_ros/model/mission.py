@@ -349,16 +349,16 @@ def advance(state: MissionState, scenario: Scenario, placements: Sequence[Tuple[
     h = _history_start(scenario, done, u, dates.history_days)
     hs = scenario.t0 + timedelta(seconds=h)
     schedule = schedule_of(scenario, done)
+    day_offset, block_offset = _day_offset(hs), dates.regime3_block_offset(hs)
     start = HorizonStart(
         earth_since_calibration_s=tuple(
             (c, _earth_since_calibration(scenario, schedule, done, c, h)) for c in CHANNELS),
-        day_offset_s=_day_offset(hs),
-        regime2_used_s=tuple((r, c, _regime_used(scenario, schedule, c, h, r, 2, _day_offset(hs)))
+        day_offset_s=day_offset,
+        regime2_used_s=tuple((r, c, _regime_used(scenario, schedule, c, h, r, 2, day_offset))
                              for r in READINGS for c in CHANNELS),
-        earth_sequence_today=_earth_sequence_today(scenario, done, h, _day_offset(hs)),
-        regime3_block_offset_s=dates.regime3_block_offset(hs),
-        regime3_used_s=tuple((r, c, _regime_used(scenario, schedule, c, h, r, 3,
-                                                 dates.regime3_block_offset(hs)))
+        earth_sequence_today=_earth_sequence_today(scenario, done, h, day_offset),
+        regime3_block_offset_s=block_offset,
+        regime3_used_s=tuple((r, c, _regime_used(scenario, schedule, c, h, r, 3, block_offset))
                              for r in READINGS for c in CHANNELS),
         calibrations_done=tuple(sorted(set(scenario.rules.start.calibrations_done) | {
             blocks[b].block_id for b, s in done if s < h
