@@ -22,6 +22,12 @@ constraint_input_node:
                                  # instead (one_month: the paper's 2025-11-10 month; empty: the
                                  # config's default), or start_utc and end_utc
     horizon_days: 30
+    # The weekly cycle: every planning_period_days the horizon rolls on, planned after the
+    # executed history (what the released plan put before the new period); the roll comes
+    # planning_lead_s before the period starts (more than the scheduler's uplink_lead_s:
+    # time to plan, sign off and uplink). 0: one horizon, never rolled.
+    planning_period_days: 7
+    planning_lead_s: 172800
     start_utc: ''
     end_utc: ''
     # Mission configuration: blackout updates must be HMAC-signed by a known operator.

@@ -42,12 +42,14 @@ from typing import Callable, List, Optional, Sequence, Tuple
 from carruthers_ros.cycle.outcome import Candidate, CyclePlan, CycleResult
 from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.interfaces.convert import schedule_message_dict
-from carruthers_ros.model.blackouts import BlackoutSet
+from carruthers_ros.model.blackouts import BlackoutSet, parse_utc
 from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.plan_changes import (FrozenChange, PlanChanges, changed_windows,
                                                compare_plans, frozen_changes, kept_plan_of)
-from carruthers_ros.model.scenario import load_scenario
+from carruthers_ros.model.mission import (MissionState, MissionStateError, horizon_scenario,
+                                          with_planned_blackouts)
+from carruthers_ros.model.scenario import Scenario, load_scenario
 from carruthers_ros.model.schedule import Blackout, schedule_of
 from carruthers_ros.model.validator import validate_readings
 from carruthers_ros.planners.heuristics import HeuristicPlanner
@@ -62,11 +64,7 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> CycleResult
     started = time.perf_counter()
     settings = request.settings
     progress('training', 0.02, 'building the scenario')
-    scenario = load_scenario(request.scenario_name, config=request.config,
-                             start_utc=request.start_utc, end_utc=request.end_utc)
-    windows = tuple(Blackout(*w) for w in request.blackouts)
-    scenario = scenario.with_blackouts(BlackoutSet(int(request.revision), windows,
-                                                   request.reason))
+    scenario, request = scenario_of(request)
     planner = settings.planner
     if planner not in ('heuristic', 'drl'):
         raise ValueError(f'unknown planner {planner!r} (heuristic or drl)')
@@ -123,6 +121,37 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> CycleResult
         training_config_yaml=drl.training_config_yaml if drl is not None else '',
         changes=changes, frozen=tuple(frozen), fallback='; '.join(fallbacks),
         change_frozen=bool(request.change_frozen))
+
+
+def scenario_of(request: CycleRequest) -> Tuple[Scenario, CycleRequest]:
+    """Build the request's scenario; return it and the request in seconds from its t0.
+
+    With a mission state the scenario replays the executed history before the planned span
+    (``model.mission.horizon_scenario``): its t0 is the history's start, so the request's
+    times (from the span's start) move by the planned start. ValueError (a MissionStateError)
+    when the state does not fit the request.
+    """
+    windows = tuple(Blackout(*w) for w in request.blackouts)
+    if request.mission_state is None:
+        scenario = load_scenario(request.scenario_name, config=request.config,
+                                 start_utc=request.start_utc, end_utc=request.end_utc)
+        return scenario.with_blackouts(BlackoutSet(int(request.revision), windows,
+                                                   request.reason)), request
+    state = MissionState.from_json(request.mission_state)
+    if parse_utc(request.start_utc) != state.at:
+        raise MissionStateError(
+            f'the span planned starts {request.start_utc}, but the mission state is at '
+            f'{state.at:%Y-%m-%dT%H:%M:%SZ}: a week is planned from where the executed '
+            'timeline ends (the weekly cycle began too late for the uplink lead?)')
+    scenario = horizon_scenario(state, request.end_utc, config=request.config)
+    scenario = with_planned_blackouts(scenario, windows, int(request.revision), request.reason)
+    p = scenario.plan_start_s
+    return scenario, replace(
+        request,
+        previous_blocks=tuple((b, s + p) for b, s in request.previous_blocks),
+        previous_blackouts=tuple((a + p, d, why, i) for a, d, why, i in
+                                 request.previous_blackouts),
+        now_s=None if request.now_s is None else int(request.now_s) + p)
 
 
 def _drl_failure(exc: BaseException) -> str:
@@ -206,7 +235,8 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
         notes.append(f'no feasible continuation after the freeze at {freeze_s} s: '
                      'the last approved plan stays in force')
     before = [(str(b), int(s)) for b, s in request.previous_blocks]
-    after = [(scenario.blocks[b].block_id, int(s)) for b, s in result.placements]
+    after = [(scenario.blocks[b].block_id, int(s)) for b, s in result.placements
+             if s >= scenario.plan_start_s]           # not the replayed history
     changed = changed_windows(tuple(Blackout(*w) for w in request.previous_blackouts),
                               scenario.blackouts.windows)
     changes = compare_plans(scenario, before, after, changed, freeze_s,

@@ -191,6 +191,9 @@ class CycleRequest:
     :param previous_blackouts: the windows the approved plan was planned against (for the
         change report: which blocks lie near a changed window).
     :param previous_cost: J of the approved plan (None: unknown).
+    :param mission_state: the mission state at the span's start (``MissionState.to_json``),
+        from the constraint set: the executed history replayed before the span (None: a
+        fresh spacecraft, nothing before the span).
     :param change_frozen: the operator's consent, in the update that made this revision, to
         move or add blocks inside the frozen window (False: a replan only removes there what
         the new blackouts rule out).
@@ -210,6 +213,7 @@ class CycleRequest:
     previous_blackouts: Tuple[Window, ...] = ()
     previous_cost: Optional[float] = None
     change_frozen: bool = False
+    mission_state: Optional[Dict[str, Any]] = None
 
 
 __all__ = ['CycleRequest', 'HEURISTICS', 'PLANNERS', 'PlacedBlock', 'PlannerSettings', 'Window']

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from datetime import datetime, timezone
 from typing import TYPE_CHECKING, Dict, List, Sequence, Tuple
 
@@ -54,14 +55,17 @@ def seconds_from(scenario, t: Time) -> float:
 
 def schedule_to_msg(scenario, placements: Sequence[Tuple[int, int]], method: str,
                     cost: float, feasible: bool, cycle: int = 0) -> ScheduleMsg:
+    """The schedule of the planned span as a message (a replayed history is left out)."""
     msg = ScheduleMsg(planning_cycle_id=int(cycle),
                       blackout_revision=int(scenario.blackouts.revision),
-                      horizon_start=stamp(scenario, 0),
+                      horizon_start=stamp(scenario, scenario.plan_start_s),
                       horizon_end=stamp(scenario, scenario.horizon),
                       cost=float(cost), method=method,
                       feasibility=(ScheduleMsg.FEASIBILITY_FEASIBLE if feasible
                                    else ScheduleMsg.FEASIBILITY_INFEASIBLE))
     for b, start in placements:
+        if start < scenario.plan_start_s:
+            continue        # the replayed history: executed, not this schedule's to uplink
         block = scenario.blocks[b]
         out = ActivityBlockMsg(id=block.block_id, kind=block.kind, target=block.target,
                                start=stamp(scenario, start), duration_s=int(block.duration))
@@ -146,12 +150,21 @@ def placements_from_msg(scenario, msg) -> List[Tuple[int, int]]:
 
 
 def images_from_msg(scenario, msg):
-    """Every image of a Schedule message as model Images (seconds from t0)."""
+    """Every image of a Schedule message as model Images (seconds from t0).
+
+    With a replayed history (``scenario.history``: a week planned from the mission state) its
+    executed blocks' images follow the message's, numbered as blocks after the message's: the
+    schedule judged is the executed history and the plan, so every rule that looks back is
+    judged across the boundary.
+    """
     images = []
     for k, block in enumerate(msg.blocks):
         for m in list(block.nfi_images) + list(block.wfi_images):
             start = _whole_seconds(seconds_from(scenario, m.start), f'block {k} image start')
             images.append(Image(start, int(m.duration_s), m.channel, m.filter, m.target, k))
+    for n, (b, start) in enumerate(scenario.history):
+        images += [replace(i, block_id=len(msg.blocks) + n)
+                   for i in scenario.blocks[b].place(start)]
     return images
 
 

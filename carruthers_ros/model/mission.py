@@ -310,6 +310,73 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
                                name=f'{_iso(state.at)}..{_iso(end_t)}')
 
 
+def with_planned_blackouts(scenario: Scenario, windows: Sequence[Blackout], revision: int,
+                          reason: str = '', change_frozen: bool = False) -> Scenario:
+    """Return ``scenario`` planned against ``windows`` (seconds from its planned start).
+
+    The recorded windows before the planned start stay (what was in force then); ``windows``
+    (a blackout revision of the planned horizon) replace everything from it. Without a history
+    this is ``Scenario.with_blackouts`` of ``windows``.
+    """
+    p = scenario.plan_start_s
+    recorded = [w for w in scenario.blackouts.windows if w.start < p] if p else []
+    ahead = [Blackout(w.start + p, w.duration, w.reason, w.window_id) for w in windows]
+    # A window under way at the planned start is recorded: the revision's copy (cut to
+    # start there) is the same window.
+    ids = {w.window_id for w in recorded if w.window_id and w.end > p}
+    ahead = [w for w in ahead if not (w.window_id in ids and w.start == p)]
+    return scenario.with_blackouts(BlackoutSet(int(revision), tuple(
+        sorted(recorded + ahead, key=lambda w: w.start)), reason, bool(change_frozen)))
+
+
+def executed_state(state: MissionState, released: Sequence[Tuple[str, datetime]],
+                   windows: Sequence[RecordedBlackout], until: Union[str, datetime],
+                   config: Union[str, Path, Mapping[str, Any], None] = None,
+                   cache_dir: Union[str, Path, None] = 'default') -> MissionState:
+    """Return the state at ``until`` after executing the released blocks from ``state.at``.
+
+    ``released`` is the released plan in force, (block id, UTC start); its blocks that start
+    in [state.at, until) are what the spacecraft executed (or will: uplinked, frozen).
+    ``windows`` are the blackouts as they were in force (UTC). What a weekly cycle calls
+    before it plans the next week. MissionStateError when a released block is not an activity
+    block of the mission, or the blocks overlap.
+    """
+    cfg = dict(config) if isinstance(config, Mapping) else load_config(config)
+    dates = MissionDates.from_config(cfg)
+    until_t = parse_utc(until) if isinstance(until, str) else until
+    if until_t <= state.at:
+        raise MissionStateError(f'executed up to {_iso(until_t)}: not after the state\'s '
+                                f'{_iso(state.at)}')
+    # A block under way at `until` is placed whole: the scenario reaches a day past it.
+    end = min(until_t + timedelta(days=1), dates.end)
+    scenario = horizon_scenario(state, max(end, state.at + timedelta(days=1)), cfg,
+                                cache_dir=cache_dir)
+    t0, p = scenario.t0, scenario.plan_start_s
+    ahead = []
+    for w in windows:          # each part inside [state.at, the scenario's end)
+        a = max(int((w.start - t0).total_seconds()), p)
+        b = min(int((w.start - t0).total_seconds()) + w.duration_s, scenario.horizon)
+        if b > a:
+            ahead.append(Blackout(a - p, b - a, w.reason, w.window_id))
+    scenario = with_planned_blackouts(scenario, ahead, 0, 'as in force')
+    index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
+    placements = list(scenario.history)
+    for block_id, start in released:
+        if not state.at <= start < until_t:
+            continue
+        if block_id not in index:
+            raise MissionStateError(f'released block {block_id} at {_iso(start)} is not an '
+                                    f'activity block of the horizon {scenario.name}')
+        placements.append((index[block_id], int((start - t0).total_seconds())))
+    placements.sort(key=lambda q: q[1])
+    for (b0, s0), (b1, s1) in zip(placements, placements[1:]):
+        if s1 < s0 + scenario.blocks[b0].duration:
+            raise MissionStateError(
+                f'released plan: {scenario.blocks[b1].block_id} at '
+                f'{_iso(t0 + timedelta(seconds=s1))} starts inside {scenario.blocks[b0].block_id}')
+    return advance(state, scenario, placements, until_t, cfg)
+
+
 def mission_cost(scenario: Scenario, state: MissionState, seed: int = 0):
     """Return the science cost over the scenario's and the earlier data's stars, with that data."""
     # lazy: the cost model (scipy, the filter curves) is not needed to build a scenario
@@ -505,4 +572,4 @@ def _iso(t: datetime) -> str:
 
 __all__ = ['MissionDates', 'MissionState', 'MissionStateError', 'ExecutedBlock',
            'RecordedBlackout', 'StarData', 'advance', 'horizon_scenario', 'load_dates',
-           'mission_cost']
+           'executed_state', 'mission_cost', 'with_planned_blackouts']

@@ -30,17 +30,31 @@ clock or /clock with use_sim_time: 00:00 UTC of the day that contains now, ``hor
 long (cycle/horizon.py ``clock_horizon``); a now outside the mission's dates stops the node
 with the reason. A named horizon of the scenario config (``one_month``: the paper's month) or
 ``start_utc``/``end_utc`` give a fixed one instead.
+
+The weekly cycle (``horizon: clock`` with ``planning_period_days``): operations never stop.
+Each planning period (weekly) the horizon rolls on: ``planning_lead_s`` before the next week
+starts, what the released plan in force put before that week becomes the executed timeline
+(``model.mission.executed_state``: released and uplinked, so frozen), and the next constraint
+set revision carries that mission state and the horizon [week start, + ``horizon_days``).
+The blackout set moves with it (a new revision: the windows in force from the week's start,
+and the configured cadence beyond the old horizon). The scheduler plans it, the validators
+judge it with the history replayed before it, the two teams sign it off, the release node
+releases it, and its first week is the history of the next. Each constraint set (with its
+mission state) is on a latched topic the audit recorder records.
 """
 
 import hmac
+import json
 import time
-from datetime import datetime, timezone
+from datetime import datetime, timedelta, timezone
+from typing import Optional
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
-                                       ConstraintSet, OperatorRequest)
+                                       ConstraintSet, OperatorRequest, ReleasedSchedule)
 from carruthers_interfaces.srv import ApplyBlackoutUpdate
 
 from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, load_operator_keys,
@@ -51,16 +65,18 @@ from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, c
                                             check_windows)
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.requests import RequestBook, fields_json
-from carruthers_ros.cycle.horizon import clock_horizon
+from carruthers_ros.cycle.horizon import clock_horizon, windows_in
 from carruthers_ros.model.digests import sha256_text
-from carruthers_ros.model.mission import MissionDates
+from carruthers_ros.model.mission import (MissionDates, MissionState, RecordedBlackout,
+                                          executed_state)
 from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
 from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                              CONSTRAINT_SET, OPERATOR_REQUEST)
+                                              CONSTRAINT_SET, OPERATOR_REQUEST,
+                                              RELEASED_SCHEDULE)
 
 
 CLOCK = 'clock'     # the horizon parameter's value for the horizon that follows the clock
@@ -110,7 +126,8 @@ class ConstraintInputNode(Node):
                 'set (demo configuration; the mission configuration turns it on)')
         # A broken config must stop the node with the reason, not start it half-configured.
         self.config = load_config(config_path or None)
-        if horizon == CLOCK and not (start or end):
+        clock_horizon_used = horizon == CLOCK and not (start or end)
+        if clock_horizon_used:
             span = clock_horizon(self.clock_now(float(clock_wait_s)),
                                  int(days) or MissionDates.from_config(self.config).month_days,
                                  MissionDates.from_config(self.config))
@@ -145,11 +162,126 @@ class ConstraintInputNode(Node):
         # late discovery the way a `ros2 topic pub --once` can, and it gets its answer.
         self.apply_service = self.create_service(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE,
                                                  self.on_apply)
+        # The weekly cycle: the horizon rolls on each planning period (module doc).
+        self.period_days = int(self.declare_parameter('planning_period_days', 0, read_only(
+            description="horizon 'clock': roll the horizon on every this many days, planning "
+                        'each period after the executed history (7: weekly operations; 0: one '
+                        'horizon, never rolled)')).value)
+        self.planning_lead_s = int(self.declare_parameter('planning_lead_s', 172800, read_only(
+            description='the weekly cycle: roll to the next period this long before it starts '
+                        '(more than the scheduler\'s uplink_lead_s, so that its plan can be '
+                        'made, signed off and uplinked in time)')).value)
+        if self.period_days < 0 or self.planning_lead_s < 0:
+            raise ValueError('planning_period_days and planning_lead_s must be >= 0')
+        if self.period_days and not clock_horizon_used:
+            self.get_logger().info(f'planning_period_days {self.period_days}: no weekly cycle, '
+                                   'the horizon is fixed (it rolls on only with horizon '
+                                   "'clock')")
+            self.period_days = 0
+        self.horizon_days = int(days) or MissionDates.from_config(self.config).month_days
+        self.mission_state: Optional[MissionState] = None
+        self.released: Optional[ReleasedSchedule] = None
+        self.next_period = (self.scenario.t0 + timedelta(days=self.period_days)
+                            if self.period_days else None)
+        self.roll_retry_at = 0.0
+        if self.period_days:
+            self.released_subscription = self.create_subscription(
+                ReleasedSchedule, RELEASED_SCHEDULE, self.on_released, LATCHED)
+            # On the steady clock, reading the ROS clock: a simulated clock may jump a week.
+            self.roll_timer = self.create_timer(0.5, self.roll_if_due,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(
+                f'weekly cycle: every {self.period_days} days, the next period from '
+                f'{_utc_text(self.next_period)} rolled to at '
+                f'{_utc_text(self.next_period - timedelta(seconds=self.planning_lead_s))}')
         self.constraint_publisher.publish(self.constraint_set)
         self.publish_blackouts()
         self.get_logger().info(
             f'scenario {self.scenario.name}: {len(self.scenario.blocks)} activity blocks, '
             f'blackout revision {self.blackouts.revision} ({len(self.blackouts.windows)} windows)')
+
+    def on_released(self, msg: ReleasedSchedule):
+        self.released = msg                  # the plan in force: what the spacecraft executes
+
+    def roll_if_due(self):
+        """Roll the horizon on to the next period once the ROS clock reaches its planning lead."""
+        ns = self.get_clock().now().nanoseconds
+        if not ns or self.next_period is None or time.monotonic() < self.roll_retry_at:
+            return
+        now = datetime.fromtimestamp(ns * 1e-9, timezone.utc)
+        if now < self.next_period - timedelta(seconds=self.planning_lead_s):
+            return
+        try:
+            self.roll(self.next_period)
+        except (ValueError, KeyError) as exc:        # MissionStateError, ScenarioError
+            # The constraint set in force stays; said, and tried again in a minute.
+            self.roll_retry_at = time.monotonic() + 60.0
+            self.get_logger().error(f'weekly cycle: cannot roll on to '
+                                    f'{_utc_text(self.next_period)}: {exc}; the constraint '
+                                    f'set revision {self.constraint_set.revision} stays in force')
+
+    def executed_until(self, until: datetime) -> MissionState:
+        """Return the mission state at ``until``: the released plan's blocks before it executed."""
+        blocks = []
+        if self.released is not None:
+            blocks = [(b.id, _utc(b.start)) for b in self.released.schedule.blocks]
+        state = self.mission_state
+        if state is None:
+            # The first roll: the executed timeline starts with the first released plan.
+            if self.released is None:
+                return MissionState.mission_start(until)
+            state = MissionState.mission_start(_utc(self.released.schedule.horizon_start))
+            if state.at >= until:
+                return MissionState.mission_start(until)
+        t0 = self.scenario.t0
+        windows = [RecordedBlackout(t0 + timedelta(seconds=w.start), int(w.duration), w.reason,
+                                    w.window_id) for w in self.blackouts.windows]
+        return executed_state(state, blocks, windows, until, self.config)
+
+    def roll(self, start: datetime) -> None:
+        """Roll on to the period from ``start``: the next constraint set and blackout set."""
+        dates = MissionDates.from_config(self.config)
+        end = min(start + timedelta(days=self.horizon_days), dates.end)
+        state = self.executed_until(start)
+        scenario = load_scenario(config=self.config, start_utc=_utc_text(start),
+                                 end_utc=_utc_text(end))
+        # The windows in force from the new start (updates included), then the configured
+        # cadence past the old horizon's end.
+        old_t0, old_end = self.scenario.t0, self.scenario.t_end
+        shift = int((start - old_t0).total_seconds())
+        carried = [ModelBlackout(*w) for w in windows_in(scenario.horizon, [
+            (w.start - shift, w.duration, w.reason, w.window_id)
+            for w in self.blackouts.windows])]
+        tail = int((old_end - start).total_seconds())
+        fresh = [w for w in scenario.blackouts.windows if w.end > tail]
+        # A configured window across the old end was cut there: the whole one replaces it.
+        crossing = {w.window_id for w in fresh if w.start < tail}
+        carried = [w for w in carried if w.window_id not in crossing]
+        fresh = [w for w in fresh if w.start >= tail or w.window_id in crossing]
+        revision = self.blackouts.revision + 1
+        blackouts = ModelBlackoutSet(revision, tuple(sorted(carried + fresh,
+                                                            key=lambda w: w.start)),
+                                     f'weekly cycle: the period from {_utc_text(start)}')
+        self.scenario = scenario.with_blackouts(blackouts)
+        self.blackouts = blackouts
+        self.mission_state = state
+        self.next_period = start + timedelta(days=self.period_days)
+        state_json = json.dumps(state.to_json(), sort_keys=True)
+        cs = self.constraint_set
+        self.constraint_set = ConstraintSet(
+            revision=cs.revision + 1, scenario_name=scenario.name,
+            horizon_start=stamp(scenario, 0), horizon_end=stamp(scenario, scenario.horizon),
+            config_yaml=cs.config_yaml, config_sha256=cs.config_sha256,
+            mission_state_json=state_json, mission_state_sha256=sha256_text(state_json))
+        self.constraint_set.header.stamp = self.get_clock().now().to_msg()
+        self.save_state()
+        self.constraint_publisher.publish(self.constraint_set)
+        self.publish_blackouts()
+        self.get_logger().info(
+            f'weekly cycle: constraint set revision {self.constraint_set.revision}, horizon '
+            f'{_utc_text(start)}..{_utc_text(end)} after {len(state.executed)} executed blocks '
+            f'in the history from {_utc_text(state.history_start)}; blackout revision '
+            f'{revision} ({len(blackouts.windows)} windows)')
 
     def clock_now(self, wait_s: float) -> datetime:
         """Return the ROS clock's now; with use_sim_time, once the first /clock message came.
@@ -313,6 +445,14 @@ class ConstraintInputNode(Node):
             return hmac.compare_digest(sign(fields, key), signature.lower())
         except AuthError:
             return False
+
+
+def _utc(t) -> datetime:
+    return datetime.fromtimestamp(t.sec + t.nanosec * 1e-9, timezone.utc)
+
+
+def _utc_text(t: datetime) -> str:
+    return t.astimezone(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
 
 
 def main(args=None):

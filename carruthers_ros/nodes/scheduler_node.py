@@ -196,7 +196,9 @@ class SchedulerNode(LifecycleNode):
             now_s=int(now - t0) if previous else None,
             previous_blackouts=self.approved_windows(t0) if previous else (),
             previous_cost=float(self.approved.cost) if previous else None,
-            change_frozen=bool(bs.change_frozen))
+            change_frozen=bool(bs.change_frozen),
+            mission_state=(json.loads(cs.mission_state_json) if cs.mission_state_json
+                           else None))
 
     def approved_windows(self, t0: float):
         """Return the blackout windows the approved plan was planned against.

@@ -25,6 +25,7 @@ key from the operator key file, `interfaces/auth.py`); the release node releases
 else. Without a key the approver still approves, unsigned, and the release node refuses it.
 """
 
+import json
 import threading
 import time
 from typing import Dict, Optional, Tuple
@@ -179,6 +180,8 @@ class ValidatorNode(Node):
         (cycle/horizon.py); any other span is malformed (ValueError).
         """
         # lazy: loads astropy; the node needs it only once it builds a scenario
+        from carruthers_ros.model.mission import (MissionState, horizon_scenario,
+                                                  with_planned_blackouts)
         from carruthers_ros.model.scenario import load_scenario
         cs = self.constraint_set
         start = cs.horizon_start if candidate is None else candidate.horizon_start
@@ -190,11 +193,29 @@ class ValidatorNode(Node):
                              f'{iso_utc(candidate.horizon_end)}, not a span of the horizon '
                              f'{iso_utc(cs.horizon_start)}..{iso_utc(cs.horizon_end)} from one '
                              'of its 00:00 UTC to its end')
-        key = (cs.config_sha256, iso_utc(start), iso_utc(cs.horizon_end))
+        key = (cs.config_sha256, cs.mission_state_sha256, iso_utc(start),
+               iso_utc(cs.horizon_end))
+        if cs.mission_state_json:
+            # A week of the mission: judged with the executed history before it, as planned.
+            if start.sec != cs.horizon_start.sec:
+                raise ValueError(f'the schedule starts {iso_utc(start)}, not where the mission '
+                                 f'state leaves off ({iso_utc(cs.horizon_start)})')
+            if key not in self._scenarios:
+                state = MissionState.from_json(json.loads(cs.mission_state_json))
+                self._scenarios = {key: horizon_scenario(
+                    state, key[3], config=yaml.safe_load(cs.config_yaml))}
+            base = self._scenarios[key]
+            windows = blackout_set_from_msg(base, self.blackout_sets[revision])
+            p = base.plan_start_s
+            return with_planned_blackouts(base, [ModelBlackout(w.start - p, w.duration,
+                                                               w.reason, w.window_id)
+                                                 for w in windows.windows],
+                                          windows.revision, windows.reason,
+                                          windows.change_frozen)
         if key not in self._scenarios:
             self._scenarios = {key: load_scenario(cs.scenario_name,
                                                   config=yaml.safe_load(cs.config_yaml),
-                                                  start_utc=key[1], end_utc=key[2])}
+                                                  start_utc=key[2], end_utc=key[3])}
         base = self._scenarios[key]
         blackouts = blackout_set_from_msg(base, self.blackout_sets[revision])
         if start.sec != cs.horizon_start.sec:      # the part of each window inside the span

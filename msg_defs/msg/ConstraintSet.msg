@@ -14,3 +14,10 @@ builtin_interfaces/Time horizon_end
 string config_yaml
 # SHA-256 of config_yaml, to name the configuration in logs and audit records.
 string config_sha256
+# The mission state at horizon_start (model/mission.py MissionState, as JSON): the executed
+# history the horizon is planned after (its last days replayed as frozen blocks, the clocks
+# that reach further back, the star data so far). Empty: a fresh spacecraft, nothing before
+# the horizon (a fixed horizon, or the first week of the node set's operations).
+string mission_state_json
+# SHA-256 of mission_state_json (empty with it).
+string mission_state_sha256
