@@ -31,7 +31,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ReleaseStatus.msg"
   "msg/ReleasedSchedule.msg"
   "msg/OperatorRequest.msg"
+  "msg/ConstraintUpdate.msg"
+  "msg/ConstraintUpdateResult.msg"
   "srv/ApplyBlackoutUpdate.srv"
+  "srv/ApplyConstraintUpdate.srv"
   "srv/SignSchedule.srv"
   "action/Replan.action"
   DEPENDENCIES builtin_interfaces std_msgs action_msgs

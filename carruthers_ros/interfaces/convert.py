@@ -55,7 +55,7 @@ def seconds_from(scenario, t: Time) -> float:
 
 def schedule_to_msg(scenario, placements: Sequence[Tuple[int, int]], method: str,
                     cost: float, feasible: bool, cycle: int = 0) -> ScheduleMsg:
-    """The schedule of the planned span as a message (a replayed history is left out)."""
+    """Return the schedule of the planned span as a message (a replayed history left out)."""
     msg = ScheduleMsg(planning_cycle_id=int(cycle),
                       blackout_revision=int(scenario.blackouts.revision),
                       horizon_start=stamp(scenario, scenario.plan_start_s),

@@ -30,12 +30,15 @@ PLANNING_CYCLE = '/carruthers/planning_cycle'
 APPROVAL_DECISION = '/carruthers/approval_decision'
 # Every operator request as received (who, what, signature) and its verdict: OperatorRequest.
 OPERATOR_REQUEST = '/carruthers/operator_request'
+CONSTRAINT_UPDATE = '/carruthers/constraints/update'
+CONSTRAINT_UPDATE_RESULT = '/carruthers/constraints/update_result'
 
 # Requests with an answer: the replan action (goal: a signed update; feedback: the planning
 # status; result: the approval decision) on the scheduler, and the service that only applies
 # an update, on the constraint input node.
 REPLAN_ACTION = '/carruthers/replan'
 APPLY_BLACKOUT_UPDATE = '/carruthers/blackouts/apply'
+APPLY_CONSTRAINT_UPDATE = '/carruthers/constraints/apply'
 
 # Release for uplink (release node): sign-offs are judged through the service, each verdict is
 # recorded on SIGNOFF, the state is latched on RELEASE_STATUS, and a schedule signed by every

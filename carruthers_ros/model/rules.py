@@ -19,8 +19,8 @@ calibration targets, SCI-5 calibration). Pure data; every planner, mask and vali
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Dict, Mapping, Tuple
+from dataclasses import dataclass, field, replace
+from typing import Any, Dict, Mapping, Tuple
 
 from .regimes import PowerRegimeTable
 
@@ -48,6 +48,48 @@ class Limits:
     dark_min: int = 5 * 60              # SCI-1 dark image length
     earth_cal_min: int = 21 * HOUR      # SCI-5 lower bound
     earth_cal_max: int = 24 * HOUR      # SCI-5 upper bound
+
+    def with_changes(self, changes: Mapping[str, Any]) -> 'Limits':
+        """Return these limits with ``changes`` (name: seconds) of ``ADJUSTABLE_LIMITS``.
+
+        ValueError names each change refused: a limit that may not change, a value that is not
+        whole seconds on the planning grid, or one outside its physical range.
+        """
+        bad, values = [], {}
+        for name, value in dict(changes).items():
+            if name not in ADJUSTABLE_LIMITS:
+                bad.append(f'{name}: not a limit that may change (one of '
+                           f'{", ".join(sorted(ADJUSTABLE_LIMITS))})')
+                continue
+            rule, low, high = ADJUSTABLE_LIMITS[name]
+            if isinstance(value, bool) or not isinstance(value, int):
+                bad.append(f'{name} ({rule}): {value!r} is not whole seconds')
+            elif not low <= value <= high:
+                bad.append(f'{name} ({rule}): {value} s is outside its physical range '
+                           f'[{low}, {high}] s')
+            elif value % self.step:
+                bad.append(f'{name} ({rule}): {value} s is off the {self.step} s grid')
+            else:
+                values[name] = value
+        if bad:
+            raise ValueError('; '.join(bad))
+        return replace(self, **values)
+
+
+#: The limits a signed constraint update (or the scenario config's ``limits``) may change,
+#: name: (the paper's constraint, the lowest and highest value accepted, s). The physical
+#: ranges: POWER-2 a battery discharge of 1-12 h (the paper: 8 h); POWER-3 up to the whole day;
+#: POWER-4 up to 3 days of a 4-week block (12 h); POWER-5 a recovery of 1 h up to its 24 h
+#: window (8 h); POWER-6 a guard up to a day (8 h). Those that shape the activity blocks
+#: (INST-3's image length, SCI-1's dark cadence) are not among them: a change would replace
+#: the block library the approved plan is made of.
+ADJUSTABLE_LIMITS: Dict[str, Tuple[str, int, int]] = {
+    'power_negative_max': ('POWER-2', HOUR, 12 * HOUR),
+    'regime2_per_day': ('POWER-3', 0, DAY),
+    'regime3_per_period': ('POWER-4', 0, 3 * DAY),
+    'recovery_min': ('POWER-5', HOUR, DAY),
+    'blackout_guard': ('POWER-6', 0, DAY),
+}
 
 
 @dataclass(frozen=True)

@@ -209,7 +209,12 @@ def load_scenario(horizon: Optional[str] = None,
     if horizon_s <= 0 or horizon_s % step:
         raise ScenarioError(f'scenario {name}: horizon must be a positive multiple of {step} s, '
                             f'got {horizon_s} s')
-    limits = Limits(step=step)
+    with _section('limits'):
+        # The paper's limits, with the changes a signed constraint update made (optional).
+        changes = cfg.get('limits') or {}
+        if not isinstance(changes, Mapping):
+            raise ValueError(f'must be a mapping of limit: seconds, got {changes!r}')
+        limits = Limits(step=step).with_changes(changes)
     instrument = load_instrument()
     stars = load_stars()
     required = required_integration(stars, instrument)

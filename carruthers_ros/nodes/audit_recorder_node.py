@@ -35,7 +35,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
 from carruthers_interfaces.msg import (ApprovalDecision, BlackoutSet, BlackoutUpdate,
-                                       BlackoutUpdateResult, ConstraintSet, OperatorRequest,
+                                       BlackoutUpdateResult, ConstraintSet, ConstraintUpdate,
+                                       ConstraintUpdateResult, OperatorRequest,
                                        PlanningCycle, PlanningStatus, ReleasedSchedule,
                                        ReleaseStatus, Schedule, SignOffDecision,
                                        ValidationReport)
@@ -47,6 +48,7 @@ from carruthers_ros.interfaces.qos import EVENTS, LATCHED, STATE
 from carruthers_ros.interfaces.topics import (APPROVAL_DECISION, APPROVED_SCHEDULE, BLACKOUT_SET,
                                               BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
                                               CANDIDATE_SCHEDULE, CONSTRAINT_SET,
+                                              CONSTRAINT_UPDATE, CONSTRAINT_UPDATE_RESULT,
                                               OPERATOR_REQUEST, PLANNING_CYCLE, PLANNING_STATUS,
                                               RELEASE_STATUS, RELEASED_SCHEDULE, SIGNOFF,
                                               VALIDATION_REPORT)
@@ -57,6 +59,8 @@ TOPICS = {
     BLACKOUT_SET: (BlackoutSet, LATCHED),
     BLACKOUT_UPDATE: (BlackoutUpdate, EVENTS),
     BLACKOUT_UPDATE_RESULT: (BlackoutUpdateResult, EVENTS),
+    CONSTRAINT_UPDATE: (ConstraintUpdate, EVENTS),
+    CONSTRAINT_UPDATE_RESULT: (ConstraintUpdateResult, EVENTS),
     # Every operator request as received (update, apply call, replan goal and cancel,
     # sign-off): who asked, every field, the signature, the verdict.
     OPERATOR_REQUEST: (OperatorRequest, EVENTS),

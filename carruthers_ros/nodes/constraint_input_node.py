@@ -54,8 +54,9 @@ from rclpy.node import Node
 import yaml
 
 from carruthers_interfaces.msg import (BlackoutSet, BlackoutUpdate, BlackoutUpdateResult,
-                                       ConstraintSet, OperatorRequest, ReleasedSchedule)
-from carruthers_interfaces.srv import ApplyBlackoutUpdate
+                                       ConstraintSet, ConstraintUpdate, ConstraintUpdateResult,
+                                       OperatorRequest, ReleasedSchedule)
+from carruthers_interfaces.srv import ApplyBlackoutUpdate, ApplyConstraintUpdate
 
 from carruthers_ros.interfaces.auth import (AuthError, UpdateVerifier, load_operator_keys,
                                             sign)
@@ -66,6 +67,8 @@ from carruthers_ros.model.blackouts import (BlackoutUpdateError, apply_change, c
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.requests import RequestBook, fields_json
 from carruthers_ros.cycle.horizon import clock_horizon, windows_in
+from carruthers_ros.model.constraint_changes import (ConstraintChange, ConstraintUpdateError,
+                                                     apply_constraint_change)
 from carruthers_ros.model.digests import sha256_text
 from carruthers_ros.model.mission import (MissionDates, MissionState, RecordedBlackout,
                                           executed_state)
@@ -73,10 +76,11 @@ from carruthers_ros.model.scenario import load_config, load_scenario
 from carruthers_ros.model.schedule import Blackout as ModelBlackout
 from carruthers_ros.nodes import read_only, spin_nodes
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, BLACKOUT_SET,
-                                              BLACKOUT_UPDATE, BLACKOUT_UPDATE_RESULT,
-                                              CONSTRAINT_SET, OPERATOR_REQUEST,
-                                              RELEASED_SCHEDULE)
+from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, APPLY_CONSTRAINT_UPDATE,
+                                              BLACKOUT_SET, BLACKOUT_UPDATE,
+                                              BLACKOUT_UPDATE_RESULT, CONSTRAINT_SET,
+                                              CONSTRAINT_UPDATE, CONSTRAINT_UPDATE_RESULT,
+                                              OPERATOR_REQUEST, RELEASED_SCHEDULE)
 
 
 CLOCK = 'clock'     # the horizon parameter's value for the horizon that follows the clock
@@ -194,6 +198,15 @@ class ConstraintInputNode(Node):
                 f'weekly cycle: every {self.period_days} days, the next period from '
                 f'{_utc_text(self.next_period)} rolled to at '
                 f'{_utc_text(self.next_period - timedelta(seconds=self.planning_lead_s))}')
+        # Constraint updates (the limits, the SCI-4 set): signed like blackout updates, with a
+        # request book of their own (an update id names one kind of request).
+        self.constraint_requests = RequestBook()
+        self.constraint_result_publisher = self.create_publisher(
+            ConstraintUpdateResult, CONSTRAINT_UPDATE_RESULT, EVENTS)
+        self.constraint_update_subscription = self.create_subscription(
+            ConstraintUpdate, CONSTRAINT_UPDATE, self.on_constraint_update, EVENTS)
+        self.apply_constraint_service = self.create_service(
+            ApplyConstraintUpdate, APPLY_CONSTRAINT_UPDATE, self.on_apply_constraints)
         self.constraint_publisher.publish(self.constraint_set)
         self.publish_blackouts()
         self.get_logger().info(
@@ -432,6 +445,96 @@ class ConstraintInputNode(Node):
             self.save_state()
         if result.accepted:
             self.publish_blackouts()
+
+    def on_constraint_update(self, msg: ConstraintUpdate):
+        self.judge_constraints(msg, OperatorRequest.KIND_CONSTRAINT_UPDATE)
+
+    def on_apply_constraints(self, request, response):
+        """Serve ApplyConstraintUpdate: judge the update and answer at once."""
+        response.result = self.judge_constraints(request.update,
+                                                 OperatorRequest.KIND_APPLY_CONSTRAINT_UPDATE)
+        return response
+
+    def judge_constraints(self, msg: ConstraintUpdate, kind: str) -> ConstraintUpdateResult:
+        """Authenticate, check and apply one constraint update (or answer a repeat of one).
+
+        Accepted: the next ConstraintSet revision (the same horizon, blackouts and mission
+        state; the changed configuration), which the scheduler replans. Refused: the
+        constraint set in force stays. Either way the request is recorded with its verdict.
+        """
+        result = ConstraintUpdateResult(update_id=msg.update_id)
+        now = self.get_clock().now()
+        result.header.stamp = now.to_msg()
+        fields = message_to_dict(msg)
+        repeat = self.constraint_requests.lookup(fields)
+        duplicate = False
+        if repeat is not None and self._signed(fields):
+            duplicate = repeat.same_content
+            result.accepted = duplicate and repeat.first.accepted
+            result.reason = repeat.reason
+            result.revision = (repeat.first.revision if duplicate
+                               else self.constraint_set.revision)
+        else:
+            self._apply_constraints(msg, fields, result, now.nanoseconds * 1e-9)
+        self.request_publisher.publish(OperatorRequest(
+            header=result.header, kind=kind, request_id=msg.update_id,
+            operator_id=msg.operator_id, signature=msg.signature, fields_json=fields_json(fields),
+            accepted=result.accepted, duplicate=duplicate, reason=result.reason,
+            revision=result.revision))
+        self.constraint_result_publisher.publish(result)
+        return result
+
+    def _apply_constraints(self, msg: ConstraintUpdate, fields,
+                           result: ConstraintUpdateResult, now_s: float) -> None:
+        authenticated = False
+        cs = self.constraint_set
+        try:
+            if len(msg.limit_names) != len(msg.limit_values_s):
+                raise ConstraintUpdateError(f'{len(msg.limit_names)} limit names but '
+                                            f'{len(msg.limit_values_s)} values')
+            change = ConstraintChange(
+                base_revision=int(msg.base_revision),
+                limits=tuple(zip(msg.limit_names, (int(v) for v in msg.limit_values_s))),
+                add_calibration_targets=tuple(msg.add_calibration_targets),
+                remove_calibration_targets=tuple(msg.remove_calibration_targets),
+                reason=msg.reason, operator_id=msg.operator_id,
+                change_frozen=bool(msg.change_frozen))
+            # The content first: a value out of range is reported as that, not as a forgery.
+            config = apply_constraint_change(self.config, change, int(cs.revision))
+            if self.verifier is not None:
+                self.verifier.verify(fields, now_s)
+            authenticated = True
+            # The horizon must still be plannable under the new constraints (SCI-4 targets
+            # visible, the sequences fit): a ScenarioError refuses the change.
+            scenario = load_scenario(config=config, start_utc=_utc_text(self.scenario.t0),
+                                     end_utc=_utc_text(self.scenario.t_end))
+            scenario = scenario.with_blackouts(self.blackouts)
+        except (AuthError, ConstraintUpdateError, ValueError, OverflowError) as exc:
+            result.accepted = False
+            result.reason = str(exc)
+            result.revision = cs.revision
+            self.get_logger().warning(f'rejected constraint update {msg.update_id!r} from '
+                                      f'{msg.operator_id!r}: {exc}')
+        else:
+            self.config, self.scenario = config, scenario
+            config_yaml = yaml.safe_dump(scenario.config, sort_keys=True)
+            self.constraint_set = ConstraintSet(
+                revision=cs.revision + 1, scenario_name=cs.scenario_name,
+                horizon_start=cs.horizon_start, horizon_end=cs.horizon_end,
+                config_yaml=config_yaml, config_sha256=sha256_text(config_yaml),
+                mission_state_json=cs.mission_state_json,
+                mission_state_sha256=cs.mission_state_sha256)
+            self.constraint_set.header.stamp = result.header.stamp
+            result.accepted = True
+            result.revision = self.constraint_set.revision
+            result.reason = f'constraint revision {result.revision}: {change.summary()}'
+            self.get_logger().info(f'accepted constraint update {msg.update_id!r} from '
+                                   f'{msg.operator_id!r}: {result.reason}')
+        if authenticated:       # a forger must not take an operator's update id in advance
+            self.constraint_requests.remember(fields, result.accepted, result.reason,
+                                              result.revision, now_s)
+        if result.accepted:
+            self.constraint_publisher.publish(self.constraint_set)
 
     def _signed(self, fields) -> bool:
         """Whether a repeat carries its operator's valid signature (always, without auth)."""

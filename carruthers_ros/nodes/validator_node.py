@@ -182,6 +182,7 @@ class ValidatorNode(Node):
         # lazy: loads astropy; the node needs it only once it builds a scenario
         from carruthers_ros.model.mission import (MissionState, horizon_scenario,
                                                   with_planned_blackouts)
+        # lazy: as above
         from carruthers_ros.model.scenario import load_scenario
         cs = self.constraint_set
         start = cs.horizon_start if candidate is None else candidate.horizon_start

@@ -39,17 +39,18 @@ from rclpy.node import Node
 
 from action_msgs.msg import GoalStatus
 from carruthers_interfaces.action import Replan
-from carruthers_interfaces.srv import ApplyBlackoutUpdate
+from carruthers_interfaces.srv import ApplyBlackoutUpdate, ApplyConstraintUpdate
 
 from carruthers_interfaces.msg import (Blackout, BlackoutSet, BlackoutUpdate,
-                                       BlackoutUpdateResult, OperatorRequest, PlanningStatus,
+                                       BlackoutUpdateResult, ConstraintUpdate,
+                                       ConstraintUpdateResult, OperatorRequest, PlanningStatus,
                                        ReleasedSchedule, Schedule, ValidationReport)
 
 from carruthers_ros.interfaces.auth import sign as hmac_sign
 from carruthers_ros.interfaces.msg_json import message_to_dict
 from carruthers_ros.interfaces.qos import EVENTS, LATCHED
-from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, APPROVED_SCHEDULE,
-                                              BLACKOUT_SET, BLACKOUT_UPDATE,
+from carruthers_ros.interfaces.topics import (APPLY_BLACKOUT_UPDATE, APPLY_CONSTRAINT_UPDATE,
+                                              APPROVED_SCHEDULE, BLACKOUT_SET, BLACKOUT_UPDATE,
                                               BLACKOUT_UPDATE_RESULT, OPERATOR_REQUEST,
                                               PLANNING_STATUS, RELEASED_SCHEDULE,
                                               REPLAN_ACTION, VALIDATION_REPORT)
@@ -94,6 +95,8 @@ class OperatorClient:
                               lambda m: self._store(lambda: self.requests.append(m)), EVENTS)
         n.create_subscription(ValidationReport, VALIDATION_REPORT, self._on_report, EVENTS)
         self.apply_client = n.create_client(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE)
+        self.apply_constraints_client = n.create_client(ApplyConstraintUpdate,
+                                                        APPLY_CONSTRAINT_UPDATE)
         self.replan_client = ActionClient(n, Replan, REPLAN_ACTION)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(n)
@@ -234,6 +237,24 @@ class OperatorClient:
         future = self.apply_client.call_async(ApplyBlackoutUpdate.Request(update=msg))
         return self._done(future, timeout, f'the answer to update {msg.update_id}').result
 
+    def make_constraint_update(self, *, base_revision: int, sign: bool = True,
+                               update_id: Optional[str] = None, **change) -> ConstraintUpdate:
+        """Make a ConstraintUpdate of constraint revision ``base_revision``, signed if it can."""
+        return make_constraint_update(
+            operator_id=self.operator_id, key=self.key if sign else None,
+            base_revision=base_revision,
+            update_id=update_id or f'{self.node.get_name()}-{next(_ids)}', **change)
+
+    def apply_constraint_update(self, msg: ConstraintUpdate, timeout: float = 60.0
+                                ) -> ConstraintUpdateResult:
+        """Call the ApplyConstraintUpdate service: the update's judgement, at once."""
+        if not self.apply_constraints_client.wait_for_service(timeout_sec=timeout):
+            raise TimeoutError(f'no constraint input node answers {APPLY_CONSTRAINT_UPDATE}')
+        future = self.apply_constraints_client.call_async(
+            ApplyConstraintUpdate.Request(update=msg))
+        return self._done(future, timeout,
+                          f'the answer to constraint update {msg.update_id}').result
+
     def _in_spin_thread(self, request: Callable, timeout: float, what: str):
         """Run `request` (which sends and returns a future) in the spinning thread.
 
@@ -333,6 +354,30 @@ def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, u
     msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
     # Microseconds since the epoch: strictly increasing across restarts of the tool.
     msg.sequence = now // 1000
+    if key is not None:
+        msg.signature = hmac_sign(message_to_dict(msg), key)
+    return msg
+
+
+def make_constraint_update(*, operator_id: str, key: Optional[bytes], base_revision: int,
+                           update_id: str, limits: Sequence[Tuple[str, int]] = (),
+                           add_calibration_targets: Sequence[str] = (),
+                           remove_calibration_targets: Sequence[str] = (), reason: str = '',
+                           change_frozen: bool = False) -> ConstraintUpdate:
+    """Make a ConstraintUpdate stamped now, numbered, and signed with `key` (None: unsigned).
+
+    ``limits`` are (name, seconds) of model/rules.py ``ADJUSTABLE_LIMITS``.
+    """
+    msg = ConstraintUpdate(update_id=update_id, base_revision=int(base_revision),
+                           limit_names=[n for n, _ in limits],
+                           limit_values_s=[int(v) for _, v in limits],
+                           add_calibration_targets=list(add_calibration_targets),
+                           remove_calibration_targets=list(remove_calibration_targets),
+                           operator_id=operator_id, reason=reason,
+                           change_frozen=bool(change_frozen))
+    now = time.time_ns()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
+    msg.sequence = now // 1000          # shared with the operator's blackout updates
     if key is not None:
         msg.signature = hmac_sign(message_to_dict(msg), key)
     return msg

@@ -1,5 +1,6 @@
 # The audit trail's record of one operator request, as received, and its verdict: a blackout
-# update on the topic, a replan goal, an apply-update service call, a sign-off. Who asked, for
+# update on the topic, a replan goal, an apply-update service call, a sign-off, a constraint
+# update. Who asked, for
 # what (every field of the request), with which signature, and what was decided.
 
 # Kinds of request.
@@ -7,6 +8,9 @@ string KIND_BLACKOUT_UPDATE=blackout_update
 string KIND_REPLAN_GOAL=replan_goal
 string KIND_APPLY_UPDATE=apply_update
 string KIND_SIGNOFF=signoff
+# A constraint update (ConstraintUpdate), on its topic or through its apply service.
+string KIND_CONSTRAINT_UPDATE=constraint_update
+string KIND_APPLY_CONSTRAINT_UPDATE=apply_constraint_update
 # A cancel request of a replan goal: it carries no signature; request_id and operator_id are
 # those of the goal's update.
 string KIND_REPLAN_CANCEL=replan_cancel
