@@ -308,3 +308,48 @@ def test_nodes_yaml_runs_the_weekly_cycle_by_default():
                                                       .read_text())['scheduler_node'][
         'ros__parameters']['uplink_lead_s']
     assert load_config()['mission']['history_days'] >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+def test_a_restart_continues_the_period_its_history_and_the_constraint_changes(
+        tmp_path, config):
+    """The state file keeps the period in force, its mission state and the constraint
+    updates: a restarted constraint node publishes the same constraint set."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+    from carruthers_interfaces.msg import ConstraintUpdate
+    from carruthers_ros.nodes.constraint_input_node import ConstraintInputNode
+    _, scenario_path = config
+    params = [Parameter('scenario_config', value=str(scenario_path)),
+              Parameter('horizon', value='clock'), Parameter('horizon_days', value=4),
+              Parameter('planning_period_days', value=2), Parameter('authentication', value=False),
+              Parameter('state_file', value=str(tmp_path / 'state.json'))]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        first = ConstraintInputNode(context=context, parameter_overrides=params)
+        start = first.next_period
+        first.roll(start)                         # nothing released: a fresh spacecraft there
+        change = ConstraintUpdate(update_id='p2-6h', base_revision=2,
+                                  limit_names=['power_negative_max'],
+                                  limit_values_s=[6 * 3600], operator_id='ops')
+        assert first.judge_constraints(change, 'constraint_update').accepted
+        before = first.constraint_set
+        first.destroy_node()
+        again = ConstraintInputNode(context=context, parameter_overrides=params)
+        after = again.constraint_set
+        assert again.next_period == start + timedelta(days=2)
+        assert (after.revision, after.horizon_start, after.horizon_end, after.config_sha256,
+                after.mission_state_json) == (before.revision, before.horizon_start,
+                                              before.horizon_end, before.config_sha256,
+                                              before.mission_state_json)
+        assert _utc(after.horizon_start) == start and after.revision == 3
+        assert again.scenario.rules.limits.power_negative_max == 6 * 3600
+        # The same update sent again is its first verdict, and changes nothing.
+        repeat = again.judge_constraints(change, 'constraint_update')
+        assert repeat.accepted and repeat.revision == 3
+        assert again.constraint_set.revision == 3
+        again.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -143,29 +143,7 @@ class ConstraintInputNode(Node):
                                       start_utc=start or None, end_utc=end or None)
         self.blackouts = self.scenario.blackouts
         self.requests = RequestBook()
-        self.state_file = self.declare_parameter('state_file', '', read_only(
-            description='JSON file keeping the current blackout revision across restarts')).value
-        if self.state_file:
-            self.restore_state()
-        config_yaml = yaml.safe_dump(self.scenario.config, sort_keys=True)
-        self.constraint_set = ConstraintSet(
-            revision=1, scenario_name=self.scenario.name,
-            horizon_start=stamp(self.scenario, 0),
-            horizon_end=stamp(self.scenario, self.scenario.horizon), config_yaml=config_yaml,
-            config_sha256=sha256_text(config_yaml))
-        self.constraint_set.header.stamp = self.get_clock().now().to_msg()
-
-        self.constraint_publisher = self.create_publisher(ConstraintSet, CONSTRAINT_SET, LATCHED)
-        self.blackout_publisher = self.create_publisher(BlackoutSet, BLACKOUT_SET, LATCHED)
-        self.result_publisher = self.create_publisher(
-            BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, EVENTS)
-        self.request_publisher = self.create_publisher(OperatorRequest, OPERATOR_REQUEST, EVENTS)
-        self.update_subscription = self.create_subscription(
-            BlackoutUpdate, BLACKOUT_UPDATE, self.on_update, EVENTS)
-        # The same judgement as a service: a hand-typed `ros2 service call` cannot be lost to
-        # late discovery the way a `ros2 topic pub --once` can, and it gets its answer.
-        self.apply_service = self.create_service(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE,
-                                                 self.on_apply)
+        self.constraint_requests = RequestBook()
         # The weekly cycle: the horizon rolls on each planning period (module doc).
         self.period_days = int(self.declare_parameter('planning_period_days', 0, read_only(
             description="horizon 'clock': roll the horizon on every this many days, planning "
@@ -185,8 +163,36 @@ class ConstraintInputNode(Node):
         self.horizon_days = int(days) or MissionDates.from_config(self.config).month_days
         self.mission_state: Optional[MissionState] = None
         self.released: Optional[ReleasedSchedule] = None
+        self.constraint_revision = 1
+        self.base_config_sha256 = sha256_text(yaml.safe_dump(self.config, sort_keys=True))
         self.next_period = (self.scenario.t0 + timedelta(days=self.period_days)
                             if self.period_days else None)
+        self.state_file = self.declare_parameter('state_file', '', read_only(
+            description='JSON file keeping the current blackout revision across restarts')).value
+        if self.state_file:
+            self.restore_state()
+        config_yaml = yaml.safe_dump(self.scenario.config, sort_keys=True)
+        state_json = (json.dumps(self.mission_state.to_json(), sort_keys=True)
+                      if self.mission_state is not None else '')
+        self.constraint_set = ConstraintSet(
+            revision=self.constraint_revision, scenario_name=self.scenario.name,
+            horizon_start=stamp(self.scenario, 0),
+            horizon_end=stamp(self.scenario, self.scenario.horizon), config_yaml=config_yaml,
+            config_sha256=sha256_text(config_yaml), mission_state_json=state_json,
+            mission_state_sha256=sha256_text(state_json) if state_json else '')
+        self.constraint_set.header.stamp = self.get_clock().now().to_msg()
+
+        self.constraint_publisher = self.create_publisher(ConstraintSet, CONSTRAINT_SET, LATCHED)
+        self.blackout_publisher = self.create_publisher(BlackoutSet, BLACKOUT_SET, LATCHED)
+        self.result_publisher = self.create_publisher(
+            BlackoutUpdateResult, BLACKOUT_UPDATE_RESULT, EVENTS)
+        self.request_publisher = self.create_publisher(OperatorRequest, OPERATOR_REQUEST, EVENTS)
+        self.update_subscription = self.create_subscription(
+            BlackoutUpdate, BLACKOUT_UPDATE, self.on_update, EVENTS)
+        # The same judgement as a service: a hand-typed `ros2 service call` cannot be lost to
+        # late discovery the way a `ros2 topic pub --once` can, and it gets its answer.
+        self.apply_service = self.create_service(ApplyBlackoutUpdate, APPLY_BLACKOUT_UPDATE,
+                                                 self.on_apply)
         self.roll_retry_at = 0.0
         if self.period_days:
             self.released_subscription = self.create_subscription(
@@ -199,8 +205,7 @@ class ConstraintInputNode(Node):
                 f'{_utc_text(self.next_period)} rolled to at '
                 f'{_utc_text(self.next_period - timedelta(seconds=self.planning_lead_s))}')
         # Constraint updates (the limits, the SCI-4 set): signed like blackout updates, with a
-        # request book of their own (an update id names one kind of request).
-        self.constraint_requests = RequestBook()
+        # request book of their own (self.constraint_requests: an update id names one kind).
         self.constraint_result_publisher = self.create_publisher(
             ConstraintUpdateResult, CONSTRAINT_UPDATE_RESULT, EVENTS)
         self.constraint_update_subscription = self.create_subscription(
@@ -321,14 +326,18 @@ class ConstraintInputNode(Node):
         return datetime.fromtimestamp(ns * 1e-9, timezone.utc)
 
     def _state_key(self):
+        # The configuration file's, not the one constraint updates made of it (kept apart).
         return {'scenario': self.scenario.name, 'horizon_s': self.scenario.horizon,
-                't0': self.scenario.t0.isoformat(),
-                'config_sha256': sha256_text(yaml.safe_dump(self.scenario.config,
-                                                            sort_keys=True))}
+                't0': self.scenario.t0.isoformat(), 'config_sha256': self.base_config_sha256}
 
     def restore_state(self):
-        """Continue from the revision in force before a restart, if it is for this scenario."""
-        import json
+        """Continue from the revisions in force before a restart, if they are for this scenario.
+
+        The blackout revision and the judged requests; the constraint revision and the
+        configuration constraint updates made; with the weekly cycle, the period in force and
+        its mission state (the executed history), so a restart neither forgets what was
+        executed nor plans from a fresh spacecraft.
+        """
         try:
             with open(self.state_file, encoding='utf-8') as f:
                 state = json.load(f)
@@ -336,7 +345,27 @@ class ConstraintInputNode(Node):
             return
         except (OSError, ValueError) as exc:
             raise ValueError(f'blackout state file {self.state_file} is unreadable: {exc}')
-        if state.get('key') != self._state_key():
+        operations = state.get('operations') if isinstance(state, dict) else None
+        key = state.get('key') if isinstance(state, dict) else None
+        if (operations and self.period_days and isinstance(key, dict)
+                and key.get('config_sha256') == self.base_config_sha256):
+            try:
+                config = yaml.safe_load(state['constraints']['config_yaml'])
+                scenario = load_scenario(config=config, start_utc=operations['horizon_start'],
+                                         end_utc=operations['horizon_end'])
+                mission = operations.get('mission_state')
+                self.mission_state = (MissionState.from_json(mission) if mission else None)
+                self.next_period = datetime.fromisoformat(
+                    operations['next_period'].replace('Z', '+00:00'))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f'state file {self.state_file}: its weekly cycle is '
+                                 f'malformed: {exc}')
+            self.config, self.scenario = config, scenario
+            self.get_logger().info(f'restored the weekly cycle from {self.state_file}: the '
+                                   f'period {operations["horizon_start"]}..'
+                                   f'{operations["horizon_end"]}, next '
+                                   f'{operations["next_period"]}')
+        if key != self._state_key():
             self.get_logger().warning(f'{self.state_file} belongs to another scenario: '
                                       'starting from the configured blackouts')
             return
@@ -347,6 +376,17 @@ class ConstraintInputNode(Node):
             self.blackouts = ModelBlackoutSet(int(state['revision']), windows, state['reason'],
                                               bool(state.get('change_frozen', False)))
             self.requests = RequestBook.from_state(state.get('requests', []))
+            constraints = state.get('constraints')
+            if constraints:
+                self.constraint_revision = int(constraints['revision'])
+                self.constraint_requests = RequestBook.from_state(
+                    constraints.get('requests', []))
+                config = yaml.safe_load(constraints['config_yaml'])
+                if config != self.config:     # constraint updates made it: rebuild with them
+                    self.config = config
+                    self.scenario = load_scenario(config=config,
+                                                  start_utc=_utc_text(self.scenario.t0),
+                                                  end_utc=_utc_text(self.scenario.t_end))
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f'blackout state file {self.state_file} is malformed: {exc}')
         self.scenario = self.scenario.with_blackouts(self.blackouts)
@@ -354,7 +394,6 @@ class ConstraintInputNode(Node):
                                f'{len(self.requests)} judged requests from {self.state_file}')
 
     def save_state(self):
-        import json
         import os
         if not self.state_file:
             return
@@ -363,7 +402,18 @@ class ConstraintInputNode(Node):
                  'change_frozen': bool(self.blackouts.change_frozen),
                  'windows': [{'id': w.window_id, 'start': w.start, 'duration': w.duration,
                               'reason': w.reason} for w in self.blackouts.windows],
-                 'requests': self.requests.to_state()}
+                 'requests': self.requests.to_state(),
+                 'constraints': {
+                     'revision': int(self.constraint_set.revision),
+                     'config_yaml': yaml.safe_dump(self.config, sort_keys=True),
+                     'requests': self.constraint_requests.to_state()}}
+        if self.period_days:
+            state['operations'] = {
+                'horizon_start': _utc_text(self.scenario.t0),
+                'horizon_end': _utc_text(self.scenario.t_end),
+                'next_period': _utc_text(self.next_period),
+                'mission_state': (self.mission_state.to_json()
+                                  if self.mission_state is not None else None)}
         tmp = f'{self.state_file}.tmp'
         with open(tmp, 'w', encoding='utf-8') as f:
             json.dump(state, f)
@@ -533,6 +583,7 @@ class ConstraintInputNode(Node):
         if authenticated:       # a forger must not take an operator's update id in advance
             self.constraint_requests.remember(fields, result.accepted, result.reason,
                                               result.revision, now_s)
+            self.save_state()
         if result.accepted:
             self.constraint_publisher.publish(self.constraint_set)
 
