@@ -265,7 +265,7 @@ def do_drl(opt, scorer: Scorer) -> None:
         'gain_prior': opt.gain_prior,
         # The mask's reading of the held pointing (config/training.yaml env unless the
         # levers say): points before session 15 had the mission reading's 600 s only.
-        'hold_to_next_event': bool(env_config(env_over).get('hold_to_next_event', False)),
+        'hold_to_next_event': env_config(env_over).hold_to_next_event,
         'infeasible_by': sorted({c for e in res.episodes for c in e.constraints}),
         'feasible_episodes': sum(e.feasible for e in res.episodes),
         'select_seeds': parse_seeds(opt.select), 'select_J': sel_j[k],

@@ -13,7 +13,8 @@
 # limitations under the License.
 #
 # The DRL scheduler: environment (observation, reward shaping) and MaskablePPO
-# training profiles. Read by carruthers_ros/drl/env.py (section env),
+# training profiles. Read by carruthers_ros/drl/env_config.py (section env: EnvConfig, whose
+# fields are these keys, with no defaults of their own),
 # carruthers_ros/drl/training.py (profiles) and carruthers_ros/drl/rollout.py (rollout).
 # "paper:" marks a value the paper's DRL section states; everything else is ours.
 
@@ -44,6 +45,8 @@ env:
                                # false: the mission reading's 600 s only (env v0)
   star_budget: null            # ours: time on stars as a mask, as the heuristics'
                                # star_budget counts it ({fraction, pacing, slack}; null: none)
+  slots: null                  # ours: the slot env's settings ({k, gain_decades, draws}, see
+                               # config/training_general.yaml); null: ScheduleEnv itself
   guard:                       # ours, beyond the paper's mask: the required sequences by
                                # construction (the paper leaves them to rewards; measured without
                                # the guard: 6/50 one-month rollouts missed SCI-3/5, 50/50 two-month

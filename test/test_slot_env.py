@@ -184,7 +184,7 @@ def test_an_empty_slot_waits_or_raises(problem):
     cell = env.builder.cell
     _, reward, _, _, info = env.step(empty)
     assert info['invalid_action'] and env.builder.cell >= cell + 1
-    assert reward <= env.inner.rw['invalid_action'] + 1e-9 or env.builder.cell > cell + 1
+    assert reward <= env.inner.rw.invalid_action + 1e-9 or env.builder.cell > cell + 1
     strict = make(problem, invalid_action='raise')
     strict.reset(seed=0)
     while (strict.slot_blocks()[:K] >= 0).all():
@@ -295,7 +295,7 @@ def test_the_general_training_config():
     assert sorted(d.horizon_days) == [7, 30]
     # The file is env settings: the env config takes it as a lever file.
     env = se.env_config(cfg)
-    assert env['slots']['k'] == cfg['slots']['k'] and env['star_visits'] == 2
+    assert env.slots.k == cfg['slots']['k'] and env.star_visits == 2
 
 
 # -------------------------------------------------------------------- one policy
@@ -309,7 +309,8 @@ def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
     result = train(month, profile='smoke', out=tmp_path, env_overrides=over, progress_bar=False,
                    verbose=0)
     meta = json.loads((tmp_path / 'training.json').read_text())
-    assert meta['env_overrides']['slots'] == {'k': K}
+    # The whole effective section: the slots mapping with its defaults, less the draws.
+    assert meta['env_overrides']['slots'] == {'k': K, 'gain_decades': 6.0}
     others = [ProblemSpec(None, '2025-12-10T00:00:00Z', '2026-01-09T00:00:00Z', max_stars=12),
               ProblemSpec(None, '2026-03-10T00:00:00Z', '2026-03-17T00:00:00Z', max_stars=5)]
     for spec in others:
@@ -340,7 +341,8 @@ def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
                    verbose=0)
     meta = json.loads((tmp_path / 'training.json').read_text())
     assert meta['draws']['held_out_starts'] == list(d.held_out_starts)
-    assert meta['env_overrides']['slots'] == {'k': K}
+    # The whole effective section: the slots mapping with its defaults, less the draws.
+    assert meta['env_overrides']['slots'] == {'k': K, 'gain_decades': 6.0}
     assert meta['segments'][-1]['env_overrides']['slots']['draws'] == meta['draws']
     # Its rollouts plan the horizon they are given, not a drawn one.
     env = make_env(spec, trained_env(result.model_path), cost=False)

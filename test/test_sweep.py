@@ -107,7 +107,8 @@ def test_the_shipped_smoke_sweep_is_a_grid_of_seeds_variants_and_budgets():
     ({'seeds': [0, 0]}, 'listed twice'),
     ({'budgets': [0]}, 'budgets: expected an integer >= 1'),
     ({'profile': 'nope'}, "unknown training profile 'nope'"),
-    ({'variants': {'x': {'reward': {'do_nothin': 0.0}}}}, 'env: reward.do_nothin'),
+    ({'variants': {'x': {'reward': {'do_nothin': 0.0}}}}, 'unknown key reward.do_nothin'),
+    ({'variants': {'x': {'invalid_action': 'explode'}}}, "invalid_action='explode' (wait | "),
     ({'variants': {'x': {'file': 'no/such/file.yaml'}}}, 'cannot read'),
     ({'scoring': {'select_seeds': [1], 'report_seeds': [1, 2]}}, 'overlap: [1]'),
     ({'resources': {'num_cpus': 0}}, 'num_cpus: expected a number > 0'),
@@ -269,13 +270,15 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
 @pytest.mark.integration
 @pytest.mark.slow
 def test_a_run_that_raises_fails_alone_and_the_sweep_goes_on(tmp_path, ray_tmp):
-    # A variant the env rejects only when it is built: the training raises, once.
-    config = _tiny(tmp_path, variants={'paper': {}, 'broken': {'invalid_action': 'explode'}})
+    # A variant the env rejects only when it is built (the chances' grid is not on the
+    # scenario's 30 s grid): the training raises, once.
+    broken = {'observation': {'chances': True, 'chance_grid_s': 45}}
+    config = _tiny(tmp_path, variants={'paper': {}, 'broken': broken})
     lines = []
     report = run_sweep(config, num_cpus=2, temp_dir=ray_tmp(), out=lines.append)
     states = {r.variant: r for r in report.results}
     assert states['paper'].state == 'done'
-    assert states['broken'].state == 'failed' and 'explode' in states['broken'].error
+    assert states['broken'].state == 'failed' and 'chance_grid_s' in states['broken'].error
     assert states['broken'].attempts == 1, 'an exception that is not an OSError is not retried'
     assert any('failed' in ln and 'broken' in ln for ln in lines)
 

@@ -176,58 +176,28 @@ month takes a few hundred steps, not 86,400.
 
 from __future__ import annotations
 
-import copy
 import math
-from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from gymnasium import spaces
 
+from carruthers_ros.drl.env_config import (EnvConfig, EnvConfigError, deep_merge, env_config,
+                                           load_training_config)
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder
 from carruthers_ros.model.cost import ScienceCost, observations_from_images
-from carruthers_ros.model.paths import find_data_file
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
 from carruthers_ros.model.schedule import CHANNELS, Schedule
-from carruthers_ros.planners.star_budget import StarBudget
 
 ENV_ID = 'carruthers/ScheduleEnv-v1'
 # The regime classes of a star block's remaining chances (observation.chances).
 CHANCE_KINDS = ('regime1', 'regime12', 'any')
 
 
-# ------------------------------------------------------------------------ configuration
-
-def load_training_config(path: Union[str, Path, None] = None) -> Dict[str, Any]:
-    """config/training.yaml (or ``path``) as a dict."""
-    path = Path(path) if path is not None else find_data_file('config/training.yaml')
-    with open(path, encoding='utf-8') as f:
-        cfg = yaml.safe_load(f)
-    if not isinstance(cfg, dict):
-        raise ValueError(f'{path}: expected a mapping at the top level')
-    return cfg
-
-
-def deep_merge(base: Mapping[str, Any], over: Optional[Mapping[str, Any]]) -> Dict[str, Any]:
-    """Return ``base`` with ``over``'s keys replaced recursively (neither is modified)."""
-    out = copy.deepcopy(dict(base))
-    for key, value in (over or {}).items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = deep_merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
-def env_config(overrides: Optional[Mapping[str, Any]] = None,
-               path: Union[str, Path, None] = None) -> Dict[str, Any]:
-    """Return the ``env`` section of the training config with ``overrides`` applied."""
-    return deep_merge(load_training_config(path)['env'], overrides)
-
+# ------------------------------------------------------------------------ rewards
 
 def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
     """Return the paper's J' reward factor: (hi - lo) (1 - cos(pi theta^2)) / 2 + lo, 1 -> 30."""
@@ -412,13 +382,12 @@ class ScheduleEnv(gym.Env):
             tables = MaskTables(scenario)
         self.scenario = scenario
         self.tables = tables
-        self.cfg = env_config(config)
-        self._check_config(self.cfg)
+        self.cfg: EnvConfig = env_config(config)
+        cfg = self.cfg
         # A pool of cost noise seeds, one drawn per episode (the env's own cost only).
         self.cost_pool: Dict[int, Any] = {}
         if cost is None:
-            self.cost_pool = {int(s): shared_cost(scenario, int(s))
-                              for s in self.cfg['cost_seeds']}
+            self.cost_pool = {s: shared_cost(scenario, s) for s in cfg.cost_seeds}
             cost = shared_cost(scenario, cost_seed)
         self.cost = cost if cost is not False else None
         self.cost_seed = int(getattr(self.cost, 'seed', cost_seed))
@@ -430,21 +399,18 @@ class ScheduleEnv(gym.Env):
         self.step_s = scenario.step
         self.n_cells = t.n_cells
         self.n_days = scenario.horizon // DAY                # days SCI-3 must serve (full days)
-        self.masking = bool(self.cfg['masking'])
-        self.star_visits = int(self.cfg.get('star_visits', 0))
-        self.new_stars_first = bool(self.cfg.get('new_stars_first', False))
-        budget = self.cfg.get('star_budget')
-        self.star_budget = StarBudget.from_mapping(budget) if budget else None
-        self._rationed = (shared_rationing(
-            tables, 60 * float(self.cfg.get('ration_regime3_slack_min', 30)))
-            if self.cfg.get('ration_regime3', False) else None)
-        self.skip_idle = bool(self.cfg['skip_idle'])
-        self.auto_wait = bool(self.cfg['auto_wait_forced']) and self.masking
-        self.invalid_action = str(self.cfg['invalid_action'])
-        rw = self.cfg['reward']
-        self.rw = rw
-        self.partial = rw['partial']
-        self.eval_cells = int(round(float(self.partial['every_days']) * DAY)) // self.step_s
+        self.masking = cfg.masking
+        self.star_visits = cfg.star_visits
+        self.new_stars_first = cfg.new_stars_first
+        self.star_budget = cfg.star_budget
+        self._rationed = (shared_rationing(tables, 60 * cfg.ration_regime3_slack_min)
+                          if cfg.ration_regime3 else None)
+        self.skip_idle = cfg.skip_idle
+        self.auto_wait = cfg.auto_wait_forced and self.masking
+        self.invalid_action = cfg.invalid_action
+        self.rw = cfg.reward
+        self.partial = cfg.reward.partial
+        self.eval_cells = int(round(self.partial.every_days * DAY)) // self.step_s
         self.n_gt = n_ground_truths(self.cost) if self.cost is not None else 1
         self.instrument = scenario.instrument
         limits = scenario.rules.limits
@@ -475,22 +441,20 @@ class ScheduleEnv(gym.Env):
                     self.star_items[n].append((key, b.target, int(seconds)))
 
         # Observation layout.
-        obs_cfg = self.cfg['observation']
-        self.extras = bool(obs_cfg['extras'])
-        self.chances = bool(obs_cfg.get('chances', False))
+        obs_cfg = cfg.observation
+        self.extras = obs_cfg.extras
+        self.chances = obs_cfg.chances
         self.star_blocks = np.flatnonzero(self.is_star)
-        self.chance_grid = int(obs_cfg.get('chance_grid_s', 600))
-        if self.chance_grid <= 0 or self.chance_grid % t.step:
-            raise ValueError(f'observation.chance_grid_s={self.chance_grid} (a positive '
-                             f'multiple of the {t.step} s grid)')
-        self.chance_grid //= t.step
+        if obs_cfg.chance_grid_s % t.step:
+            raise EnvConfigError(f'training config env: observation.chance_grid_s='
+                                 f'{obs_cfg.chance_grid_s} (a positive multiple of the '
+                                 f'{t.step} s grid)')
+        self.chance_grid = obs_cfg.chance_grid_s // t.step
         self._chance_table = shared_chances(t, self.chance_grid) if self.chances else None
-        self.gains = bool(obs_cfg.get('gains', False))
-        self.gain_decades = float(obs_cfg.get('gain_decades', 6.0))
-        if not self.gain_decades > 0:
-            raise ValueError(f'observation.gain_decades={self.gain_decades} (> 0)')
+        self.gains = obs_cfg.gains
+        self.gain_decades = obs_cfg.gain_decades
         n_stars = max(1, int(self.is_star.sum()))
-        self.star_scale = float(obs_cfg['star_count_scale'] or n_stars)
+        self.star_scale = float(obs_cfg.star_count_scale or n_stars)
         self.count_cap = np.ones(self.n_blocks)
         self.count_cap[self.earth_block] = max(1, -(-scenario.horizon // DAY))
         self.count_cap[self.cal_block] = max(1, -(-scenario.horizon // DAY))
@@ -515,12 +479,12 @@ class ScheduleEnv(gym.Env):
         # Ours: a cost per second of star time, and the OED potential (both off by default).
         self.star_span_s = np.array([b.duration - b.first_image_offset if b.kind == STAR
                                      else 0 for b in blocks], dtype=np.float64)
-        self.star_second = float(rw.get('star_second', 0.0))
-        pot = dict(rw.get('oed_potential') or {})
-        self.pot_scale = float(pot.get('scale', 0.0))
-        self.pot_gamma = float(pot.get('gamma', 0.99))
-        self.pot_criterion = str(pot.get('criterion', 'log_a'))
-        self.pot_cap = float(pot.get('a_cap', 0.0))
+        self.star_second = self.rw.star_second
+        pot = self.rw.oed_potential
+        self.pot_scale = pot.scale
+        self.pot_gamma = pot.gamma
+        self.pot_criterion = pot.criterion
+        self.pot_cap = pot.a_cap
         self._oed_cost = None
         self._cost_seed = cost_seed
         self._tracks_gains = False
@@ -529,75 +493,22 @@ class ScheduleEnv(gym.Env):
                               else shared_cost(scenario, cost_seed))
         if self.gains:
             self.enable_star_gains()
-        self.builder = _Builder(
-            scenario, tables, hold_to_next_event=bool(self.cfg.get('hold_to_next_event', False)))
+        self.builder = _Builder(scenario, tables, hold_to_next_event=cfg.hold_to_next_event)
         self._j_empty: Dict[int, float] = {}
         self._started = False
 
     # ------------------------------------------------------------------ helpers
-    @staticmethod
-    def _check_config(cfg: Mapping[str, Any]) -> None:
-        rw = cfg['reward']
-        bad = []
-        if cfg['invalid_action'] not in ('wait', 'raise'):
-            bad.append(f"invalid_action={cfg['invalid_action']!r} (wait | raise)")
-        if rw['sci3_missing_at'] not in ('episode_end', 'day_end'):
-            bad.append(f"reward.sci3_missing_at={rw['sci3_missing_at']!r} (episode_end | day_end)")
-        if rw['sci4_missing_at'] not in ('episode_end', 'last_chance'):
-            bad.append(f"reward.sci4_missing_at={rw['sci4_missing_at']!r} "
-                       '(episode_end | last_chance)')
-        p = rw['partial']
-        if p['ground_truth'] not in ('per_episode', 'per_evaluation'):
-            bad.append(f"reward.partial.ground_truth={p['ground_truth']!r} "
-                       '(per_episode | per_evaluation)')
-        if p['before_first_star'] not in ('unobserved', 'skip'):
-            bad.append(f"reward.partial.before_first_star={p['before_first_star']!r} "
-                       '(unobserved | skip)')
-        pot = rw.get('oed_potential') or {}
-        if pot.get('criterion', 'log_a') not in ('log_a', 'a'):
-            bad.append(f"reward.oed_potential.criterion={pot.get('criterion')!r} (log_a | a)")
-        if not 0 < float(pot.get('gamma', 0.99)) <= 1:
-            bad.append(f"reward.oed_potential.gamma={pot.get('gamma')!r} (0 < gamma <= 1)")
-        if float(rw.get('star_second', 0.0)) < 0 or float(pot.get('scale', 0.0)) < 0:
-            bad.append('reward.star_second and reward.oed_potential.scale must be >= 0')
-        if not float(p['every_days']) > 0:
-            bad.append(f"reward.partial.every_days={p['every_days']!r} (must be > 0)")
-        visits = cfg.get('star_visits', 0)
-        if isinstance(visits, bool) or not isinstance(visits, int) or visits < 0:
-            bad.append(f'star_visits={visits!r} (an integer >= 0; 0: no cap)')
-        for name in ('new_stars_first', 'ration_regime3', 'hold_to_next_event'):
-            if not isinstance(cfg.get(name, False), bool):
-                bad.append(f'{name}={cfg.get(name)!r} (true | false)')
-        budget = cfg.get('star_budget')
-        if budget:
-            if not isinstance(budget, dict) or set(budget) - {'fraction', 'pacing', 'slack'}:
-                bad.append(f'star_budget={budget!r} (fraction, pacing, slack)')
-            else:
-                try:
-                    StarBudget.from_mapping(budget)
-                except ValueError as exc:
-                    bad.append(str(exc))
-        slack = cfg.get('ration_regime3_slack_min', 30)
-        if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not slack >= 0:
-            bad.append(f'ration_regime3_slack_min={slack!r} (minutes, >= 0)')
-        seeds = cfg.get('cost_seeds')
-        if not isinstance(seeds, (list, tuple)) or not all(
-                isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
-            bad.append(f'cost_seeds={seeds!r} (a list of non-negative integers)')
-        if bad:
-            raise ValueError('training config env section: ' + '; '.join(bad))
-
     def _init_guard(self, scenario: Scenario, t: MaskTables) -> None:
         """Set up what the required-sequence guard reads.
 
         SCI-3's last start per day, SCI-4's chances.
         """
-        g = self.cfg['guard']
-        self.guard_sci3 = bool(g['sci3']) and self.masking
-        self.guard_sci5 = bool(g['sci5']) and self.masking
-        self.guard_sci4 = float(g['sci4_urgent_remaining']) if self.masking else 0.0
+        g = self.cfg.guard
+        self.guard_sci3 = g.sci3 and self.masking
+        self.guard_sci5 = g.sci5 and self.masking
+        self.guard_sci4 = g.sci4_urgent_remaining if self.masking else 0.0
         self.guarding = self.guard_sci3 or self.guard_sci5 or self.guard_sci4 > 0
-        self.sci3_slack = int(round(float(g['sci3_slack_min']) * 60)) // scenario.step
+        self.sci3_slack = int(round(g.sci3_slack_min * 60)) // scenario.step
         e = t.earth_block
         # SCI-3 counts the day of the sequence's first image: the last start cell whose first
         # image falls in day d and that is statically possible (-1: none that day).
@@ -857,7 +768,7 @@ class ScheduleEnv(gym.Env):
         info: Dict[str, Any] = {}
         self._decisions += 1
         if a == self.noop:
-            reward += self.rw['do_nothing']
+            reward += self.rw.do_nothing
             b.wait(1)
         elif not self.masking:
             reward += self._execute(a, check=False)
@@ -867,7 +778,7 @@ class ScheduleEnv(gym.Env):
             raise ValueError(f'action {a} ({self.scenario.blocks[a].block_id}) is masked at '
                              f't = {b.time} s')
         else:
-            reward += self.rw['invalid_action']
+            reward += self.rw.invalid_action
             info['invalid_action'] = True
             b.wait(1)
         reward += self._advance()
@@ -907,10 +818,10 @@ class ScheduleEnv(gym.Env):
                     self._gain_dirty.update(self._gain_entries_of[a])
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
-                reward += self.rw['sci3_done']
+                reward += self.rw.sci3_done
         elif kind == CALIBRATION_TARGET:
             if b.executed[a] == 1:
-                reward += self.rw['sci4_done']
+                reward += self.rw.sci4_done
         return reward
 
     def _sci5_at_calibration(self, a: int) -> float:
@@ -927,13 +838,13 @@ class ScheduleEnv(gym.Env):
             if seconds > self.cal_max and not self._sci5_over:
                 self._sci5_over = 1
                 self._sci5_violations += 1
-                reward += self.rw['sci5_violation']
+                reward += self.rw.sci5_violation
             low |= seconds < self.cal_min
         if low:
             self._sci5_violations += 1
-            reward += self.rw['sci5_violation']
+            reward += self.rw.sci5_violation
         elif not self._sci5_over:
-            reward += self.rw['sci5_done']
+            reward += self.rw.sci5_done
         self._sci5_over = 0                 # a new gap starts after this calibration
         return reward
 
@@ -968,10 +879,10 @@ class ScheduleEnv(gym.Env):
         while self._sci5_over < over:
             self._sci5_over += 1
             self._sci5_violations += 1
-            reward += self.rw['sci5_violation']
-        if self.rw['sci3_missing_at'] == 'day_end':
+            reward += self.rw.sci5_violation
+        if self.rw.sci3_missing_at == 'day_end':
             reward += self._charge_days(min(int(self.tables.day_of(b.cell)), self.n_days))
-        if self.rw['sci4_missing_at'] == 'last_chance':
+        if self.rw.sci4_missing_at == 'last_chance':
             reward += self._charge_sci4(b.cell)
         if b.cell >= self._next_eval and not b.done:
             reward += self._evaluate()
@@ -1047,7 +958,7 @@ class ScheduleEnv(gym.Env):
         reward = 0.0
         for day in range(self._day_checked, upto):
             if day not in self.builder.earth_days:
-                reward += self.rw['sci3_missing']
+                reward += self.rw.sci3_missing
                 self._sci3_missing_paid += 1
         self._day_checked = max(self._day_checked, upto)
         return reward
@@ -1059,7 +970,7 @@ class ScheduleEnv(gym.Env):
             return 0.0
         due &= self.builder.executed[self.sci4_blocks] == 0
         self._sci4_charged |= self.sci4_last < cell
-        return float(self.rw['sci4_missing'] * due.sum())
+        return float(self.rw.sci4_missing * due.sum())
 
     def _j_partial(self, observations, g: int) -> float:
         return float(self.cost.J_partial(observations, g))
@@ -1075,10 +986,10 @@ class ScheduleEnv(gym.Env):
         if self.cost is None:
             return 0.0
         p = self.partial
-        fresh_g = p['ground_truth'] == 'per_evaluation'
+        fresh_g = p.ground_truth == 'per_evaluation'
         previous = self._last_j
         if self._n_star_blocks == 0:
-            if p['before_first_star'] == 'skip':
+            if p.before_first_star == 'skip':
                 return 0.0
             value = self._empty_value()
         elif fresh_g:
@@ -1094,12 +1005,12 @@ class ScheduleEnv(gym.Env):
             value = self._j_partial(self.star_observations(), self._gt)
         if fresh_g:
             self._last_obs_snapshot = self.star_observations()
-        scale = float(p['scale'])
+        scale = p.scale
         if previous is None:
-            reward = -float(p['first_scale']) * scale * value
+            reward = -p.first_scale * scale * value
         else:
             theta = min(1.0, self.builder.time / self.scenario.horizon)
-            factor = alpha(theta, float(p['alpha_min']), float(p['alpha_max']))
+            factor = alpha(theta, p.alpha_min, p.alpha_max)
             reward = scale * factor * (previous - value)
         self._last_j = value
         return reward
@@ -1108,16 +1019,16 @@ class ScheduleEnv(gym.Env):
         """End-of-horizon rewards and the episode summary."""
         b = self.builder
         reward = 0.0
-        if self.partial['final']:
+        if self.partial.final:
             reward += self._evaluate()
         missing_days = [d for d in range(self.n_days) if d not in b.earth_days]
-        if self.rw['sci3_missing_at'] == 'episode_end':
-            reward += self.rw['sci3_missing'] * len(missing_days)
+        if self.rw.sci3_missing_at == 'episode_end':
+            reward += self.rw.sci3_missing * len(missing_days)
         else:
             reward += self._charge_days(self.n_days)
         missing4 = int((b.executed[self.sci4_blocks] == 0).sum())
-        if self.rw['sci4_missing_at'] == 'episode_end':
-            reward += self.rw['sci4_missing'] * missing4
+        if self.rw.sci4_missing_at == 'episode_end':
+            reward += self.rw.sci4_missing * missing4
         else:
             reward += self._charge_sci4(self.n_cells + 1)
         # SCI-4 is "exactly once": the mask forbids a repeat, the unmasked ablation does not,
@@ -1156,7 +1067,7 @@ def register() -> None:
 
 register()
 
-__all__ = ['CHANCE_KINDS', 'ENV_ID', 'ScheduleEnv', 'alpha', 'deep_merge', 'env_config',
-           'load_training_config', 'n_ground_truths', 'observations_of', 'prepared_problem',
-           'register', 'register_problem', 'shared_chances', 'shared_cost', 'shared_problem',
-           'shared_rationing']
+__all__ = ['CHANCE_KINDS', 'ENV_ID', 'EnvConfig', 'EnvConfigError', 'ScheduleEnv', 'alpha',
+           'deep_merge', 'env_config', 'load_training_config', 'n_ground_truths',
+           'observations_of', 'prepared_problem', 'register', 'register_problem',
+           'shared_chances', 'shared_cost', 'shared_problem', 'shared_rationing']

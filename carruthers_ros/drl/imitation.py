@@ -256,7 +256,7 @@ def imitate(spec: ProblemSpec = ProblemSpec(), *, out: Union[str, Path] = 'runs/
                           'replay_s': replay_s, 'clone_s': clone_s, 'losses': losses},
             'spec': spec.as_dict(), 'scenario': scenario.name,
             'fingerprint': scenario.fingerprint(), 'seed': seed, 'masking': True,
-            'profile_config': cfg, 'env_overrides': env_config(env_over),
+            'profile_config': cfg, 'env_overrides': env_config(env_over).to_mapping(),
             'algorithm': 'MaskablePPO', 'argv': list(sys.argv),
             'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
             'commit': _git_commit()}

@@ -115,12 +115,13 @@ from gymnasium import spaces
 
 from carruthers_ros.drl import env as base
 from carruthers_ros.drl.env import ScheduleEnv, env_config
+from carruthers_ros.drl.env_config import SlotsConfig
 from carruthers_ros.model.builder import MaskTables
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
 
 SLOT_ENV_ID = 'carruthers/SlotScheduleEnv-v1'
-DEFAULT_K = 16
+DEFAULT_K = SlotsConfig.k      # the star slots when a slots mapping leaves k out
 # The wrapped env's observation entries that the slot env keeps, by name (those that do not
 # depend on the candidate set). The per-combination star counts are added by prefix.
 GLOBAL_NAMES = ('clock', 'regime2_budget_left', 'regime3_budget_left', 'regime1_run',
@@ -391,18 +392,11 @@ class SlotScheduleEnv(gym.Env):
                  cost_seed: int = 0, render_mode: Optional[str] = None):
         super().__init__()
         self.config = dict(config or {})
-        cfg = env_config(self.config)
-        slots = cfg.get('slots') or {}
-        if not isinstance(slots, Mapping) or set(slots) - {'k', 'gain_decades', 'draws'}:
-            raise ValueError(f'env.slots={slots!r} (a mapping of k, gain_decades, draws)')
-        self.k = int(slots.get('k', DEFAULT_K))
-        if self.k < 1:
-            raise ValueError(f'env.slots.k={self.k} (>= 1)')
-        self.gain_decades = float(slots.get('gain_decades', 6.0))
-        if not self.gain_decades > 0:
-            raise ValueError(f'env.slots.gain_decades={self.gain_decades} (> 0)')
-        draws = slots.get('draws')
-        self.draws = MissionDraws.from_mapping(draws) if draws else None
+        # The slots mapping, checked (k >= 1, gain_decades > 0) with the rest of the env section.
+        slots = env_config(self.config).slots or SlotsConfig()
+        self.k = slots.k
+        self.gain_decades = slots.gain_decades
+        self.draws = MissionDraws.from_mapping(slots.draws) if slots.draws else None
         if self.draws is not None and cost not in (None, False):
             raise ValueError('env.slots.draws builds each drawn scenario its own cost: '
                              'pass cost None (the mission\'s) or False')
@@ -625,7 +619,7 @@ class SlotScheduleEnv(gym.Env):
             # An empty slot chosen: wait 30 s with the invalid_action reward, as the wrapped
             # env does for a masked block (its do-nothing waits the same 30 s).
             obs, reward, terminated, truncated, info = inner.step(inner.noop)
-            reward += inner.rw['invalid_action'] - inner.rw['do_nothing']
+            reward += inner.rw.invalid_action - inner.rw.do_nothing
             info['invalid_action'] = True
         self._fill()
         return self._observation(obs), float(reward), terminated, truncated, info

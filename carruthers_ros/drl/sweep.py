@@ -51,7 +51,7 @@ import numpy as np
 import yaml
 
 from carruthers_ros.drl.cluster import Connection, connect, disconnect
-from carruthers_ros.drl.env import env_config, shared_cost
+from carruthers_ros.drl.env import EnvConfigError, env_config, shared_cost
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec, profile_config, resolve_workers, train
 from carruthers_ros.model.schedule import schedule_of
@@ -182,16 +182,6 @@ def _seeds(value: Any, what: str) -> Tuple[int, ...]:
     return tuple(value)
 
 
-def _unknown_env_keys(over: Mapping[str, Any], base: Mapping[str, Any], path: str) -> List[str]:
-    bad = []
-    for key, value in over.items():
-        if key not in base:
-            bad.append(f'{path}{key}')
-        elif isinstance(value, Mapping) and isinstance(base[key], Mapping):
-            bad += _unknown_env_keys(value, base[key], f'{path}{key}.')
-    return bad
-
-
 def _variants(value: Any, where: Path) -> Tuple[Variant, ...]:
     if value is None:
         return (Variant('default'),)
@@ -217,10 +207,10 @@ def _variants(value: Any, where: Path) -> Tuple[Variant, ...]:
                                        f'{exc.strerror or exc}') from None
             if not isinstance(over, dict):
                 raise SweepConfigError(f'variants.{name}: {path} is not a mapping')
-        bad = _unknown_env_keys(over, base, '')
-        if bad:
-            raise SweepConfigError(f'variants.{name}: not a setting of config/training.yaml '
-                                   f'env: {", ".join(bad)}')
+        try:
+            base.replace(over)               # every key a setting, every value in range
+        except EnvConfigError as exc:
+            raise SweepConfigError(f'variants.{name}: {exc}') from None
         out.append(Variant(name, over))
     return tuple(out)
 

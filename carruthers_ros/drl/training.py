@@ -362,7 +362,7 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
     """``n_envs`` ScheduleEnvs, in-process (n_workers 0) or grouped in worker processes."""
     spec.problem()                                  # build before forking: shared pages
     if cost is None:
-        for s in [cost_seed] + list(env_config(env_overrides)['cost_seeds']):
+        for s in [cost_seed] + list(env_config(env_overrides).cost_seeds):
             shared_cost(spec.problem()[0], s)
     fns = [partial(make_env, spec, env_overrides, cost, cost_seed) for _ in range(n_envs)]
     workers = resolve_workers(n_workers, n_envs)
@@ -704,7 +704,8 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
         # settings: a policy trained in phases, each with its own lever file, says so.
         this_segment = {'argv': list(sys.argv), 'timesteps_from': before,
                         'timesteps_to': int(model.num_timesteps), 'wall_s': wall,
-                        'env_overrides': env_config(env_over), 'resumed_from': resumed_from,
+                        'env_overrides': env_config(env_over).to_mapping(),
+                        'resumed_from': resumed_from,
                         'commit': _git_commit()}
         meta = {'result': asdict(result), 'spec': spec.as_dict(), 'scenario': scenario.name,
                 'segments': _segments_before(out, source) + [this_segment],
@@ -712,7 +713,8 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                 # The whole effective env section, so a rollout rebuilds this exact env
                 # even if config/training.yaml changes later.
                 # A rollout or warm start plans its own horizon: not the training's draws.
-                'profile_config': cfg, 'env_overrides': without_draws(env_config(env_over)),
+                'profile_config': cfg,
+                'env_overrides': without_draws(env_config(env_over).to_mapping()),
                 'draws': draws_of(env_over),
                 'algorithm': algo.__name__, 'argv': list(sys.argv),
                 'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
