@@ -323,7 +323,9 @@ def test_training_smoke_and_rollout(problem, tmp_path):
     assert again.resumed_from and again.timesteps >= 384
     # training.json keeps every segment, each with its own command and env settings: a
     # policy trained in phases with different lever files says what each phase was.
-    segments = json.loads((tmp_path / 'training.json').read_text())['segments']
+    meta = json.loads((tmp_path / 'training.json').read_text())
+    assert meta['env_id'] == se.ENV_ID, 'a policy records the env it was trained on'
+    segments = meta['segments']
     assert [s['timesteps_to'] for s in segments] == [result.timesteps, again.timesteps]
     assert segments[0]['timesteps_from'] == 0 and segments[0]['resumed_from'] is None
     assert segments[1]['timesteps_from'] <= result.timesteps

@@ -51,3 +51,49 @@ def test_shipped_policy_fits_its_scenario_and_plans_feasibly(folder):
     ro = rollout(ProblemSpec(horizon=folder.name), str(folder / 'model.zip'), episodes=2,
                  workers=1, env_overrides=meta['env_overrides'], progress=False)
     assert all(e.feasible for e in ro.episodes), [e.constraints for e in ro.episodes]
+
+
+# ---------------------------------------------------------------- the env a policy ran on
+
+@pytest.mark.parametrize('module, env_id', [('carruthers_ros.drl.env', 'ENV_ID'),
+                                            ('carruthers_ros.drl.slots', 'SLOT_ENV_ID')])
+def test_the_env_id_is_the_newest_version_in_its_version_history(module, env_id):
+    import importlib
+    import re
+    import gymnasium as gym
+    mod = importlib.import_module(module)
+    current = getattr(mod, env_id)
+    history = mod.__doc__.split('## Version History', 1)[1]
+    versions = [int(v) for v in re.findall(r'^\* v(\d+):', history, flags=re.M)]
+    assert versions and versions == sorted(versions, reverse=True), 'newest first'
+    assert current == f'{current.rpartition("-v")[0]}-v{versions[0]}'
+    assert current in gym.registry and f'``{current}``' in mod.__doc__.splitlines()[0]
+
+
+def _copy_policy(tmp_path, env_id):
+    import shutil
+    folder = tmp_path / 'one_month'
+    shutil.copytree(ROOT / 'policies' / 'one_month', folder)
+    meta = json.loads((folder / 'training.json').read_text())
+    if env_id is not None:
+        meta['env_id'] = env_id
+    (folder / 'training.json').write_text(json.dumps(meta))
+    return str(folder / 'model.zip')
+
+
+def test_a_policy_trained_on_another_version_of_the_env_is_refused_with_the_reason(tmp_path):
+    from carruthers_ros.drl.env import ENV_ID
+    from carruthers_ros.drl.policies import check_policy, trained_env_id
+    scenario = load_scenario('one_month')
+    # The shipped policies record no id (trained before training.json kept it): today's env.
+    assert trained_env_id(str(ROOT / 'policies' / 'one_month' / 'model.zip')) is None
+    check_policy(_copy_policy(tmp_path / 'a', None), scenario)
+    check_policy(_copy_policy(tmp_path / 'b', ENV_ID), scenario)
+    old = _copy_policy(tmp_path / 'c', 'carruthers/ScheduleEnv-v0')
+    with pytest.raises(ValueError, match=r'trained on carruthers/ScheduleEnv-v0, this package '
+                                         r'runs carruthers/ScheduleEnv-v1.*Version History'):
+        check_policy(old, scenario)
+    other = _copy_policy(tmp_path / 'd', 'carruthers/SlotScheduleEnv-v1')
+    with pytest.raises(ValueError, match='its env settings build carruthers/ScheduleEnv-v1'):
+        check_policy(other, scenario)
+

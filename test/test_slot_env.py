@@ -309,6 +309,7 @@ def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
     result = train(month, profile='smoke', out=tmp_path, env_overrides=over, progress_bar=False,
                    verbose=0)
     meta = json.loads((tmp_path / 'training.json').read_text())
+    assert meta['env_id'] == sl.SLOT_ENV_ID
     # The whole effective section: the slots mapping with its defaults, less the draws.
     assert meta['env_overrides']['slots'] == {'k': K, 'gain_decades': 6.0}
     others = [ProblemSpec(None, '2025-12-10T00:00:00Z', '2026-01-09T00:00:00Z', max_stars=12),

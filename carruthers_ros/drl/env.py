@@ -170,7 +170,8 @@ month takes a few hundred steps, not 86,400.
 * v1: the held pointing (``hold_to_next_event``, on by default): a star block's span is
   charged to where its hold surely ends, as the paper holds a star to the next image; a reset
   whose kept blocks leave nothing to decide is a finished episode (``info['terminated']``),
-  never stepped.
+  never stepped. The shipped policies were trained on v0 and are rolled out on v1, where they
+  were measured; a policy's training.json records its env id from v1 on (``env_id``).
 * v0: first version (a block's hold charged 600 s).
 """
 

@@ -44,7 +44,7 @@ import torch
 
 from carruthers_ros.drl.env import ScheduleEnv, deep_merge, env_config, shared_cost
 from carruthers_ros.drl.process import use_policy_settings
-from carruthers_ros.drl.training import (ProblemSpec, _git_commit, _sha256_of, make_env,
+from carruthers_ros.drl.training import (ProblemSpec, _git_commit, _sha256_of, env_id, make_env,
                                          profile_config)
 from carruthers_ros.planners.heuristics import HeuristicPlanner
 from carruthers_ros.planners.star_budget import StarBudget
@@ -257,7 +257,7 @@ def imitate(spec: ProblemSpec = ProblemSpec(), *, out: Union[str, Path] = 'runs/
             'spec': spec.as_dict(), 'scenario': scenario.name,
             'fingerprint': scenario.fingerprint(), 'seed': seed, 'masking': True,
             'profile_config': cfg, 'env_overrides': env_config(env_over).to_mapping(),
-            'algorithm': 'MaskablePPO', 'argv': list(sys.argv),
+            'env_id': env_id(env_over), 'algorithm': 'MaskablePPO', 'argv': list(sys.argv),
             'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
             'commit': _git_commit()}
     (out / 'training.json').write_text(json.dumps(meta, indent=1, default=str))

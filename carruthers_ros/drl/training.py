@@ -53,11 +53,11 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, VecEnv,
                                               VecMonitor, VecNormalize)
 
-from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_training_config,
-                                    prepared_problem, register_problem, shared_cost,
-                                    shared_problem)
+from carruthers_ros.drl.env import (ENV_ID, ScheduleEnv, deep_merge, env_config,
+                                    load_training_config, prepared_problem, register_problem,
+                                    shared_cost, shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
-from carruthers_ros.drl.slots import SlotScheduleEnv, draws_of, without_draws
+from carruthers_ros.drl.slots import SLOT_ENV_ID, SlotScheduleEnv, draws_of, without_draws
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
@@ -135,6 +135,11 @@ def make_env(spec: ProblemSpec, env_overrides: Optional[Mapping[str, Any]] = Non
                                config=env_overrides, cost_seed=cost_seed)
     return ScheduleEnv(scenario=scenario, tables=tables, cost=cost, config=env_overrides,
                        cost_seed=cost_seed)
+
+
+def env_id(env_overrides: Optional[Mapping[str, Any]] = None) -> str:
+    """Return the registered id of the env `make_env` builds for these env settings."""
+    return SLOT_ENV_ID if (env_overrides or {}).get('slots') is not None else ENV_ID
 
 
 def profile_config(profile: str, path: Union[str, Path, None] = None,
@@ -716,7 +721,7 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
                 'profile_config': cfg,
                 'env_overrides': without_draws(env_config(env_over).to_mapping()),
                 'draws': draws_of(env_over),
-                'algorithm': algo.__name__, 'argv': list(sys.argv),
+                'env_id': env_id(env_over), 'algorithm': algo.__name__, 'argv': list(sys.argv),
                 'training_config_sha256': _sha256_of(config_path or 'config/training.yaml'),
                 'commit': _git_commit()}
         (out / 'training.json').write_text(json.dumps(meta, indent=1, default=str))
@@ -724,5 +729,5 @@ def train(spec: ProblemSpec = ProblemSpec(), *, profile: str = 'small',
 
 
 __all__ = ['CriticWarmupCallback', 'EpisodeSummaryCallback', 'GroupedSubprocVecEnv',
-           'ProblemSpec', 'TrainResult', 'latest_checkpoint', 'make_env', 'make_vec_env',
+           'ProblemSpec', 'TrainResult', 'env_id', 'latest_checkpoint', 'make_env', 'make_vec_env',
            'profile_config', 'resolve_workers', 'train']
