@@ -81,7 +81,7 @@ def random_episode(env, seed, policy=None):
         mask = env.action_masks()
         raw = super(se._Builder, env.builder).mask()
         assert not (mask[:-1] & ~raw).any(), 'the guard only ever removes choices'
-        if not env.guarding:
+        if not env.guard.on:
             assert mask[env.noop] or env.builder.idle_holds_star(), \
                 'without the guard do-nothing is allowed but on a star held past its charge'
         elif not mask[env.noop]:
@@ -181,7 +181,7 @@ def test_guard_makes_required_sequences_hold_for_a_random_policy(problem, seed):
     # Only a target with no possible start in the horizon may be missed: no schedule could
     # hold it. (None here: Jupiter, not visible before day 19, is not due in these 4 days.)
     never = {env.scenario.blocks[b].target for k, b in enumerate(env.sci4_blocks)
-             if not len(env.sci4_chances[k])}
+             if not len(env.guard.sci4_chances[k])}
     left = [v for v in report.violations
             if not (v.constraint == 'SCI-4' and any(repr(t) in v.message for t in never))]
     assert not left, report.summary()
@@ -210,7 +210,7 @@ def test_guard_forces_a_due_calibration(problem):
         mask = env.action_masks()
         imaging = min(b.earth_imaging().values())
         if mask[env.cal_block]:
-            assert imaging >= env.cal_min - env.cal_first
+            assert imaging >= env.cal_min - env.guard.cal_first
             assert mask.sum() == 1 and not mask[env.noop]
             return
         # Earth whenever possible (imaging accrues fastest), else wait.
@@ -276,7 +276,7 @@ def test_unmasked_repeat_of_a_sci4_target_is_not_counted_as_met(problem):
     """SCI-4 is 'exactly once': an unmasked repeat fails the summary as it fails the validator."""
     env = make(problem, masking=False)
     env.reset(seed=0)
-    target = next(int(b) for k, b in enumerate(env.sci4_blocks) if len(env.sci4_chances[k]))
+    target = next(int(b) for k, b in enumerate(env.sci4_blocks) if len(env.guard.sci4_chances[k]))
     env.step(target)
     env.step(target)
     term, info = False, {}
@@ -599,10 +599,10 @@ def test_oed_potential_with_gamma_below_one_is_gamma_phi_next_minus_phi(problem)
     # Phi after each step, recomputed from the same actions on a fresh env.
     env2 = make(problem, reward={'oed_potential': {'scale': 2.0, 'gamma': 0.9}})
     env2.reset(seed=1)
-    phis = [env2._phi]
+    phis = [env2.potential.phi]
     for a in base[0]:
         env2.step(a)
-        phis.append(env2._phi)
+        phis.append(env2.potential.phi)
     phis = np.array(phis)
     assert np.allclose(d, 0.9 * phis[1:] - phis[:-1], rtol=1e-9, atol=1e-9)
     assert (d[np.array(base[0]) == env.noop] != 0).any(), 'a wait is charged (gamma-1) Phi'

@@ -22,7 +22,7 @@ nothing for 30 s. `action_masks()` gives the paper's dynamic mask
 (ScheduleBuilder.mask: SCI-4's single execution, POWER-1..6, INST-8), so every
 schedule built through it satisfies them by construction; the mission-model
 validator re-checks that in the tests. On top of it, the required-sequence guard
-(ours, config ``env.guard``, see `ScheduleEnv._guard`) masks the choices that would
+(ours, config ``env.guard``, see `carruthers_ros.drl.guard`) masks the choices that would
 make a SCI-3, SCI-4 or SCI-5 miss certain, and when one of those sequences is due
 and possible it is the only action allowed (do-nothing then masked too). With
 ``star_visits`` (ours, config ``env.star_visits``, 0 by default) a star already observed
@@ -186,133 +186,22 @@ from gymnasium import spaces
 
 from carruthers_ros.drl.env_config import (EnvConfig, EnvConfigError, deep_merge, env_config,
                                            load_training_config)
+# The per-process problem cache: _CHANCES, _COSTS and _RATIONED are the same dicts here, for
+# what reads them by this module's name (the slot env's cache of drawn problems).
+from carruthers_ros.drl.guard import RequiredSequenceGuard
+from carruthers_ros.drl.observation import Observation
+from carruthers_ros.drl.reward import OEDPotential, PartialValidation, alpha
+from carruthers_ros.drl.problems import (_CHANCES, _COSTS, _PROBLEMS, _RATIONED,  # noqa: F401
+                                         CHANCE_KINDS, n_ground_truths, observations_of,
+                                         prepared_problem, register_problem, shared_chances,
+                                         shared_cost, shared_problem, shared_rationing)
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder
-from carruthers_ros.model.cost import ScienceCost, observations_from_images
 from carruthers_ros.model.rules import DAY
-from carruthers_ros.model.scenario import Scenario, load_scenario
+from carruthers_ros.model.scenario import Scenario
 from carruthers_ros.model.schedule import CHANNELS, Schedule
 
 ENV_ID = 'carruthers/ScheduleEnv-v1'
-# The regime classes of a star block's remaining chances (observation.chances).
-CHANCE_KINDS = ('regime1', 'regime12', 'any')
-
-
-# ------------------------------------------------------------------------ rewards
-
-def alpha(theta: float, lo: float = 1.0, hi: float = 30.0) -> float:
-    """Return the paper's J' reward factor: (hi - lo) (1 - cos(pi theta^2)) / 2 + lo, 1 -> 30."""
-    return (hi - lo) * (1.0 - math.cos(math.pi * theta * theta)) / 2.0 + lo
-
-
-# --------------------------------------------------------- per-process shared problem
-
-_PROBLEMS: Dict[Any, Tuple[Scenario, MaskTables]] = {}
-_COSTS: Dict[Tuple[int, int], Tuple[Scenario, Any]] = {}
-_CHANCES: Dict[Tuple[int, int], Tuple[MaskTables, np.ndarray]] = {}
-_RATIONED: Dict[Tuple[int, int], Tuple[MaskTables, np.ndarray]] = {}
-
-
-def shared_problem(horizon: Optional[str] = None, start_utc: Optional[str] = None,
-                   end_utc: Optional[str] = None, max_stars: Optional[int] = None
-                   ) -> Tuple[Scenario, MaskTables]:
-    """Return the scenario and its MaskTables, built once per process (the tables take seconds).
-
-    Build it before forking workers and they share it copy-on-write.
-    """
-    key = (horizon, start_utc, end_utc, max_stars)
-    if key not in _PROBLEMS:
-        scenario = load_scenario(horizon, start_utc=start_utc, end_utc=end_utc,
-                                 max_stars=max_stars)
-        _PROBLEMS[key] = (scenario, MaskTables(scenario))
-    return _PROBLEMS[key]
-
-
-def register_problem(scenario: Scenario, tables: Optional[MaskTables] = None) -> str:
-    """Make a prepared scenario (e.g. one with a new blackout revision) reachable by key.
-
-    Environments built in this process, or in workers forked from it, find it with
-    `prepared_problem`; the key is the scenario's fingerprint.
-    """
-    key = f'prepared:{scenario.fingerprint()}'
-    if key not in _PROBLEMS:
-        _PROBLEMS[key] = (scenario, tables if tables is not None else MaskTables(scenario))
-    return key
-
-
-def prepared_problem(key: str) -> Tuple[Scenario, MaskTables]:
-    """Return the (scenario, tables) registered under ``key`` by `register_problem`."""
-    try:
-        return _PROBLEMS[key]
-    except KeyError:
-        raise ValueError(f'no prepared scenario {key!r} in this process: register_problem() it '
-                         'before creating environments (workers must be forked after that)'
-                         ) from None
-
-
-def shared_chances(t: MaskTables, grid: int) -> np.ndarray:
-    """Return the star blocks' remaining static starts on a clock grid, once per process.
-
-    Row g, star block i (in block order), kind k (CHANCE_KINDS): how many statically
-    possible start cells at or after cell ``g * grid`` the block has whose span (first image
-    to end) is Regime 1 throughout, at most Regime 2, or any, as
-    ``log1p(count) / log1p(n_cells)``. The regime budgets (POWER-3: 8 h a day in Regime 2,
-    POWER-4: 12 h a 4-week block in Regime 3) bound how many distinct stars a schedule holds;
-    a star whose Regime-1 chances are over can only be had from them (docs/drl.md).
-    """
-    key = (id(t), int(grid))
-    if key in _CHANCES:
-        return _CHANCES[key][1]
-    n = t.n_cells
-    stars = [b for b, kind in enumerate(t.kind) if kind == STAR]
-    rows = np.minimum(np.arange(0, n + grid, grid), n)
-    table = np.zeros((len(rows), len(stars), len(CHANCE_KINDS)), dtype=np.float32)
-    scale = math.log1p(n)
-    left = np.zeros(n + 1, dtype=np.int64)
-    for i, b in enumerate(stars):
-        for k, possible in enumerate(t.span_regime_starts(b)):
-            left[:n] = np.cumsum(possible[::-1])[::-1]
-            table[:, i, k] = np.log1p(left[rows]) / scale
-    # The tables are kept with their chances: alive, their id cannot be reused.
-    _CHANCES[key] = (t, table)
-    return table
-
-
-def shared_rationing(t: MaskTables, slack_s: float) -> np.ndarray:
-    """Return ``t.regime3_rationed(slack_s)`` once per process (forked workers share it)."""
-    key = (id(t), float(slack_s))
-    if key not in _RATIONED:
-        # The tables are kept with their rationing: alive, their id cannot be reused.
-        _RATIONED[key] = (t, t.regime3_rationed(slack_s))
-    return _RATIONED[key][1]
-
-
-def shared_cost(scenario: Scenario, seed: int = 0):
-    """Return the mission's ScienceCost for ``scenario``, one per process and seed."""
-    key = (id(scenario), int(seed))
-    if key not in _COSTS:
-        # The scenario is kept with its cost: alive, its id cannot be reused by another one.
-        _COSTS[key] = (scenario, ScienceCost(scenario.instrument, scenario.stars, seed=seed))
-    return _COSTS[key][1]
-
-
-def n_ground_truths(cost) -> int:
-    """|G| of a ScienceCost (or of a stand-in with ``n_ground_truths``)."""
-    if hasattr(cost, 'n_ground_truths'):
-        return int(cost.n_ground_truths)
-    cfg = getattr(cost, 'config', None)
-    gts = cfg.get('ground_truths') if isinstance(cfg, Mapping) else getattr(cfg, 'ground_truths')
-    return len(gts)
-
-
-def observations_of(cost, images, instrument) -> Any:
-    """Return the cost's observations of a list of images.
-
-    Its method if it has one, else the module's.
-    """
-    if hasattr(cost, 'observations_from_images'):
-        return cost.observations_from_images(images)
-    return observations_from_images(images, instrument)
 
 
 # ------------------------------------------------------------------------- the builder
@@ -427,7 +316,7 @@ class ScheduleEnv(gym.Env):
                                    for b in self.sci4_blocks], dtype=np.int64)
         self.earth_block = t.earth_block
         self.cal_block = t.cal_block
-        self._init_guard(scenario, t)
+        self.guard = RequiredSequenceGuard(scenario, t, cfg.guard, self.masking)
         # Open (channel, filter) combinations and what each star block adds to them.
         self.combos = [(c.name, f.name) for c, f in scenario.instrument.open_combinations()]
         combo_index = {k: n for n, k in enumerate(self.combos)}
@@ -441,27 +330,14 @@ class ScheduleEnv(gym.Env):
                     self.coverage[n, combo_index[key]] = 1.0
                     self.star_items[n].append((key, b.target, int(seconds)))
 
-        # Observation layout.
-        obs_cfg = cfg.observation
-        self.extras = obs_cfg.extras
-        self.chances = obs_cfg.chances
+        # Observation layout (`Observation`; the docstring's table).
         self.star_blocks = np.flatnonzero(self.is_star)
-        if obs_cfg.chance_grid_s % t.step:
-            raise EnvConfigError(f'training config env: observation.chance_grid_s='
-                                 f'{obs_cfg.chance_grid_s} (a positive multiple of the '
-                                 f'{t.step} s grid)')
-        self.chance_grid = obs_cfg.chance_grid_s // t.step
-        self._chance_table = shared_chances(t, self.chance_grid) if self.chances else None
-        self.gains = obs_cfg.gains
-        self.gain_decades = obs_cfg.gain_decades
-        n_stars = max(1, int(self.is_star.sum()))
-        self.star_scale = float(obs_cfg.star_count_scale or n_stars)
-        self.count_cap = np.ones(self.n_blocks)
-        self.count_cap[self.earth_block] = max(1, -(-scenario.horizon // DAY))
-        self.count_cap[self.cal_block] = max(1, -(-scenario.horizon // DAY))
-        self._names = self._build_names()
-        self._obs = np.zeros(len(self._names), dtype=np.float32)
-        self.observation_space = spaces.Box(0.0, 1.0, (len(self._names),), dtype=np.float32)
+        layout = Observation(scenario, t, cfg.observation, self.combos, self.star_blocks)
+        self.obs_layout = layout
+        self.extras, self.chances, self.gains = layout.extras, layout.chances, layout.gains
+        self.gain_decades = layout.gain_decades
+        self.count_cap = layout.count_cap
+        self.observation_space = layout.space
         self.action_space = spaces.Discrete(self.n_blocks + 1)
         self._action_mask = np.ones(self.n_blocks + 1, dtype=bool)
 
@@ -481,124 +357,23 @@ class ScheduleEnv(gym.Env):
         self.star_span_s = np.array([b.duration - b.first_image_offset if b.kind == STAR
                                      else 0 for b in blocks], dtype=np.float64)
         self.star_second = self.rw.star_second
-        pot = self.rw.oed_potential
-        self.pot_scale = pot.scale
-        self.pot_gamma = pot.gamma
-        self.pot_criterion = pot.criterion
-        self.pot_cap = pot.a_cap
+        self.potential = OEDPotential(self.rw.oed_potential)
+        self.jprime = PartialValidation(self.partial)
         self._oed_cost = None
         self._cost_seed = cost_seed
         self._tracks_gains = False
-        if self.pot_scale or self.gains:
+        if self.potential.on or self.gains:
             self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
                               else shared_cost(scenario, cost_seed))
         if self.gains:
             self.enable_star_gains()
         self.builder = _Builder(scenario, tables, hold_to_next_event=cfg.hold_to_next_event)
-        self._j_empty: Dict[int, float] = {}
         self._started = False
 
     # ------------------------------------------------------------------ helpers
-    def _init_guard(self, scenario: Scenario, t: MaskTables) -> None:
-        """Set up what the required-sequence guard reads.
-
-        SCI-3's last start per day, SCI-4's chances.
-        """
-        g = self.cfg.guard
-        self.guard_sci3 = g.sci3 and self.masking
-        self.guard_sci5 = g.sci5 and self.masking
-        self.guard_sci4 = g.sci4_urgent_remaining if self.masking else 0.0
-        self.guarding = self.guard_sci3 or self.guard_sci5 or self.guard_sci4 > 0
-        self.sci3_slack = int(round(g.sci3_slack_min * 60)) // scenario.step
-        e = t.earth_block
-        # SCI-3 counts the day of the sequence's first image: the last start cell whose first
-        # image falls in day d and that is statically possible (-1: none that day).
-        starts = np.flatnonzero(t.static_ok[:, e])
-        days = t.day_of(starts + t.first[e])
-        self.earth_last = np.full(self.n_days + 2, -1, dtype=np.int64)
-        keep = days < len(self.earth_last)
-        np.maximum.at(self.earth_last, days[keep], starts[keep])
-        self.earth_last[self.n_days:] = -1        # only full days must hold SCI-3
-        self.not_earth = np.ones(t.n_blocks, dtype=bool)
-        self.not_earth[e] = False
-        # SCI-4: the statically possible start cells of each target, for "chances left".
-        self.sci4_chances = [np.flatnonzero(t.static_ok[:, b]) for b in self.sci4_blocks]
-        self.cal_first = self.scenario.blocks[self.cal_block].first_image_offset
-
-    def _guard(self, allowed: np.ndarray) -> Tuple[np.ndarray, bool]:
-        """Apply the required-sequence guard (ours, beyond the paper's mask).
-
-        SCI-3, -4, -5 by construction.
-
-        The paper leaves SCI-3/4/5 to rewards, so a stochastic rollout can still miss them
-        (measured: 12 % of one-month rollouts, all two-month ones on cal:andromeda). The
-        guard removes the choices that make a miss certain and, when a required sequence is
-        due and possible now, leaves it as the only choice (do-nothing included):
-
-        * SCI-3: while a day's Earth sequence is pending, no other block may end after that
-          day's last possible Earth start; at that start the sequence is the only choice.
-        * SCI-5: the calibration is masked before 21 h of Earth imaging (it would break the
-          gap's lower bound) and is the only choice once due (>= 21 h) and possible, so the
-          24 h bound is only at risk while the calibration is impossible.
-        * SCI-4: a pending target is the only choice when possible and at most
-          ``sci4_urgent_remaining`` of its statically possible starts are left (1: first
-          chance).
-        Returns the guarded mask and whether it is urgent (do-nothing then masked too).
-        """
-        b, t = self.builder, self.tables
-        c = b.cell
-        allowed = allowed.copy()
-        urgent = np.zeros(self.n_blocks, dtype=bool)
-        e = self.earth_block
-        if self.guard_sci3:
-            d0 = int(t.day_of(c))
-            for d in (d0, d0 + 1):
-                last = self.earth_last[d] if d < len(self.earth_last) else -1
-                if last < c or d in b.earth_days:
-                    continue
-                allowed &= ~(self.not_earth & (c + t.end > last))
-                if allowed[e] and c >= last - self.sci3_slack:
-                    urgent[e] = True
-        if self.guard_sci5 and allowed[self.cal_block]:
-            at = b.time + self.cal_first
-            imaging = [b.earth_closed[ch] + (max(0, at - b.earth_open[ch])
-                                            if b.earth_open[ch] is not None else 0)
-                       for ch in CHANNELS]
-            if min(imaging) < self.cal_min:
-                allowed[self.cal_block] = False
-            else:
-                urgent[self.cal_block] = True
-        if self.guard_sci4 > 0:
-            for k, blk in enumerate(self.sci4_blocks):
-                if allowed[blk]:
-                    chances = self.sci4_chances[k]
-                    left = len(chances) - int(np.searchsorted(chances, c))
-                    if left <= self.guard_sci4 * len(chances):
-                        urgent[blk] = True
-        urgent &= allowed
-        if urgent.any():
-            return urgent, True
-        return allowed, False
-
-    def _build_names(self) -> List[str]:
-        names = ['clock', 'regime2_budget_left', 'regime3_budget_left',
-                 'regime1_run', 'power5_slack', 'since_regime1_image']
-        names += [f'stars_{c}_{f}' for c, f in self.combos]
-        names += [f'earth_imaging_{c}' for c in CHANNELS]
-        names += [f'count_{b.block_id}' for b in self.scenario.blocks]
-        if self.extras:
-            names += ['time_of_day', 'sci3_done_today', 'power2_chain_age', 'sci5_due']
-        if self.chances:
-            for n in self.star_blocks:
-                block_id = self.scenario.blocks[n].block_id
-                names += [f'{kind}_starts_left_{block_id}' for kind in CHANCE_KINDS]
-        if self.gains:
-            names += [f'a_gain_{self.scenario.blocks[n].block_id}' for n in self.star_blocks]
-        return names
-
     def observation_names(self) -> List[str]:
         """Return what each observation entry is, in order."""
-        return list(self._names)
+        return list(self.obs_layout.names)
 
     def action_names(self) -> List[str]:
         """Block id of each action; the last is 'do_nothing'."""
@@ -645,8 +420,8 @@ class ScheduleEnv(gym.Env):
             self._action_mask[:self.n_blocks] = False
         elif self.masking:
             allowed = self._offered(b.mask())
-            if self.guarding:
-                allowed, urgent = self._guard(allowed)
+            if self.guard.on:
+                allowed, urgent = self.guard.apply(b, allowed)
             else:
                 urgent = False
             self._action_mask[:self.n_blocks] = self._new_first(allowed)
@@ -660,41 +435,8 @@ class ScheduleEnv(gym.Env):
         self._action_mask[self.noop] = True
 
     def _observe(self) -> np.ndarray:
-        b, t, o = self.builder, self.tables, self._obs
-        c = min(b.cell, t.n_cells)
-        o[0] = c / t.n_cells
-        o[1] = 1.0 - b.used2[t.day_of(min(c, t.n_cells - 1))] / b.r2_max
-        o[2] = 1.0 - b.used3[t.period_of(min(c, t.n_cells - 1))] / b.r3_max
-        rec = b.recovery
-        run = c - b.run_start
-        o[3] = run / rec
-        current = c if run >= rec else b.last_qual_end
-        o[4] = 1.0 if current >= t.n_cells - 2 * rec else (current + rec - c) / rec
-        o[5] = (c * t.step - b.last_r1_image_end) / DAY
-        k = 6
-        n = len(self.combos)
-        o[k:k + n] = self._star_counts / self.star_scale
-        k += n
-        earth = b.earth_imaging()
-        for ch in CHANNELS:
-            o[k] = earth[ch] / self.cal_max
-            k += 1
-        o[k:k + self.n_blocks] = np.minimum(b.executed, self.count_cap) / self.count_cap
-        k += self.n_blocks
-        if self.extras:
-            o[k] = (c - t.day_start(t.day_of(c))) / t.day
-            o[k + 1] = float(t.day_of(c) in b.earth_days)
-            o[k + 2] = 0.0 if b.chain_start is None else (c - b.chain_start) / b.chain_max
-            o[k + 3] = float(min(earth.values()) >= self.cal_min)
-            k += 4
-        if self.chances:
-            row = self._chance_table[-(-c // self.chance_grid)]
-            o[k:k + row.size] = row.ravel()
-            k += row.size
-        if self.gains:
-            o[k:k + self.star_blocks.size] = self._gain_features()
-        np.clip(o, 0.0, 1.0, out=o)
-        return o.copy()
+        return self.obs_layout.fill(self.builder, self._star_counts,
+                             self._gain_features if self.gains else None)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
@@ -708,8 +450,7 @@ class ScheduleEnv(gym.Env):
         self._star_used_s = 0
         if self._dense_items is not None:
             self._dense = self.cost.dense_seconds()
-        self._last_j: Optional[float] = None
-        self._last_obs_snapshot: Optional[Dict] = None
+        self.jprime.reset()
         self._next_eval = self.eval_cells
         self._sci5_over = 0                # SCI-5 penalties charged in the current gap
         self._sci5_violations = 0
@@ -720,7 +461,7 @@ class ScheduleEnv(gym.Env):
         self._decisions = 0
         if self._oed_cost is not None:
             self._oed = self._oed_cost.oed_state()
-            self._phi = self._potential() if self.pot_scale else 0.0
+            self.potential.reset(self._oed if self.potential.on else None)
         if self._tracks_gains:
             self._oed.track_drops(self._gain_plan)
             self._gain_parts = [np.zeros(e.rows.size) for e in self._gain_plan]
@@ -747,8 +488,8 @@ class ScheduleEnv(gym.Env):
             # never to be stepped. Its rewards are the return of an episode of no decisions.
             self._pending, self._returns = 0.0, reward
             self._returns += self._finish(info)
-            if self.pot_scale:
-                self._returns += self._shaping()
+            if self.potential.on:
+                self._returns += self.potential.shaping(self._oed)
             info['terminated'] = True
             info['episode_return'] = float(self._returns)
         self._refresh_mask()
@@ -786,8 +527,8 @@ class ScheduleEnv(gym.Env):
         terminated = b.done
         if terminated:
             reward += self._finish(info)
-        if self.pot_scale:
-            reward += self._shaping()
+        if self.potential.on:
+            reward += self.potential.shaping(self._oed)
         self._refresh_mask()
         self._returns += reward
         return self._observe(), float(reward), terminated, False, info
@@ -940,20 +681,6 @@ class ScheduleEnv(gym.Env):
             self._gain_cache = 1.0 + np.log10(rel) / self.gain_decades
         return self._gain_cache
 
-    def _potential(self) -> float:
-        """Phi = -scale * (log) A-criterion of the OED state (noise-free), A capped at a_cap."""
-        a = self._oed.a_value()
-        if self.pot_cap > 0:                 # the prior's huge variance: constant until below
-            a = min(a, self.pot_cap)
-        return -self.pot_scale * (math.log(a) if self.pot_criterion == 'log_a' else a)
-
-    def _shaping(self) -> float:
-        """Return gamma Phi(s') - Phi(s) for the step just taken (Phi of the state after it)."""
-        phi = self._potential()
-        reward = self.pot_gamma * phi - self._phi
-        self._phi = phi
-        return reward
-
     def _charge_days(self, upto: int) -> float:
         """sci3_missing for each day before ``upto`` not yet charged and without SCI-3."""
         reward = 0.0
@@ -973,48 +700,13 @@ class ScheduleEnv(gym.Env):
         self._sci4_charged |= self.sci4_last < cell
         return float(self.rw.sci4_missing * due.sum())
 
-    def _j_partial(self, observations, g: int) -> float:
-        return float(self.cost.J_partial(observations, g))
-
-    def _empty_value(self) -> float:
-        key = id(self.cost)                       # the unobserved penalty is the cost's
-        if key not in self._j_empty:
-            self._j_empty[key] = float(self.cost.J({})) / self.n_gt
-        return self._j_empty[key]
-
     def _evaluate(self) -> float:
-        """Return the paper's partial validation J' (improvement-based after the first)."""
-        if self.cost is None:
-            return 0.0
-        p = self.partial
-        fresh_g = p.ground_truth == 'per_evaluation'
-        previous = self._last_j
-        if self._n_star_blocks == 0:
-            if p.before_first_star == 'skip':
-                return 0.0
-            value = self._empty_value()
-        elif fresh_g:
-            # A fresh g each time; the previous schedule is re-scored on it (like with like).
-            g = int(self.np_random.integers(self.n_gt))
-            value = self._j_partial(self.star_observations(), g)
-            if previous is not None:
-                snap = self._last_obs_snapshot
-                previous = self._j_partial(snap, g) if snap else self._empty_value()
-        elif self._dense_items is not None:
-            value = float(self.cost.J_partial_dense(self._dense, self._gt))
-        else:
-            value = self._j_partial(self.star_observations(), self._gt)
-        if fresh_g:
-            self._last_obs_snapshot = self.star_observations()
-        scale = p.scale
-        if previous is None:
-            reward = -p.first_scale * scale * value
-        else:
-            theta = min(1.0, self.builder.time / self.scenario.horizon)
-            factor = alpha(theta, p.alpha_min, p.alpha_max)
-            reward = scale * factor * (previous - value)
-        self._last_j = value
-        return reward
+        """Return the paper's partial validation J' now (`PartialValidation`)."""
+        return self.jprime.evaluate(
+            self.cost, self.n_gt, self.star_observations, self._gt,
+            lambda: int(self.np_random.integers(self.n_gt)),
+            self._dense if self._dense_items is not None else None,
+            self.builder.time / self.scenario.horizon, self._n_star_blocks)
 
     def _finish(self, info: Dict[str, Any]) -> float:
         """End-of-horizon rewards and the episode summary."""
@@ -1041,7 +733,7 @@ class ScheduleEnv(gym.Env):
             'required_ok': (not missing_days and not missing4 and not repeated4
                             and not self._sci5_violations),
             'blocks': len(b.placements), 'star_blocks': self._n_star_blocks,
-            'decisions': self._decisions, 'j_partial': self._last_j,
+            'decisions': self._decisions, 'j_partial': self.jprime.last,
             'return': self._returns + reward,
         }
         return reward

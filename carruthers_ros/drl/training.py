@@ -26,14 +26,15 @@ update, policy 128-128, value 256-256-128, 10^7 steps) and ``small`` (sized for 
 Speed notes (sb3-contrib's issue tracker): the masked categorical's argument
 validation is a large share of step time, so it is switched off here; small MLPs
 run fastest with one torch thread; environments run several to a worker process
-(`GroupedSubprocVecEnv`), which also answers ``action_masks`` from the masks its
-workers sent with the step instead of one more round trip per environment.
+(`GroupedSubprocVecEnv`, carruthers_ros/drl/vec_env.py), which also answers ``action_masks``
+from the masks its workers sent with the step instead of one more round trip per environment.
+The callbacks (episode summaries in the log, torch threads, the critic's warm-up) are in
+carruthers_ros/drl/callbacks.py.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
 import re
 import sys
@@ -42,49 +43,30 @@ import time
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, List, Mapping, Optional, Union
 
-import numpy as np
 import torch
-from sb3_contrib.common.maskable.utils import EXPECTED_METHOD_NAME
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.utils import set_random_seed
-from stable_baselines3.common.vec_env import (CloudpickleWrapper, DummyVecEnv, VecEnv,
-                                              VecMonitor, VecNormalize)
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
+# Re-exported: the callbacks were defined here.
+from carruthers_ros.drl.callbacks import (CriticWarmupCallback,  # noqa: F401
+                                          EpisodeSummaryCallback, ThreadsCallback)
 from carruthers_ros.drl.env import (ENV_ID, ScheduleEnv, deep_merge, env_config,
                                     load_training_config, prepared_problem, register_problem,
                                     shared_cost, shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
 from carruthers_ros.drl.slots import SLOT_ENV_ID, SlotScheduleEnv, draws_of, without_draws
+# Re-exported: the vec env and its start method were defined here.
+from carruthers_ros.drl.vec_env import (MASK_METHOD, GroupedSubprocVecEnv,  # noqa: F401
+                                        default_start_method)
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
 
-# The env method sb3-contrib's MaskablePPO calls for masks (its own name for it, not a copy).
-MASK_METHOD = EXPECTED_METHOD_NAME
-
-
 # --------------------------------------------------------------------- problem spec
-
-def default_start_method() -> str:
-    """'fork' only while this process runs a single thread; otherwise 'forkserver'.
-
-    Forking shares the scenario tables copy-on-write, but a fork taken while other
-    threads hold locks (DDS participants, torch's pools) can leave the child deadlocked
-    on a lock no thread will ever release.
-    """
-    methods = mp.get_all_start_methods()
-    try:
-        threads = len(os.listdir('/proc/self/task'))
-    except OSError:
-        threads = 2
-    if 'fork' in methods and threads == 1:
-        return 'fork'
-    return 'forkserver' if 'forkserver' in methods else 'spawn'
-
-
 
 @dataclass(frozen=True)
 class ProblemSpec:
@@ -161,206 +143,6 @@ def resolve_workers(value: Any, n_envs: int) -> int:
     return min(n, n_envs)
 
 
-# ------------------------------------------------------------ grouped subprocess envs
-
-def _grouped_worker(remote, parent_remote, fns_wrapper: CloudpickleWrapper) -> None:
-    parent_remote.close()
-    torch.set_num_threads(1)
-    envs = [fn() for fn in fns_wrapper.var]
-    try:
-        while True:
-            try:
-                cmd, data = remote.recv()
-            except EOFError:
-                break
-            if cmd == 'step':
-                out_obs, rews, dones, infos, masks = [], [], [], [], []
-                for env, action in zip(envs, data):
-                    obs, reward, terminated, truncated, info = env.step(action)
-                    done = terminated or truncated
-                    info['TimeLimit.truncated'] = truncated and not terminated
-                    reset_info: Dict[str, Any] = {}
-                    if done:
-                        info['terminal_observation'] = obs
-                        obs, reset_info = env.reset()
-                    out_obs.append(obs)
-                    rews.append(reward)
-                    dones.append(done)
-                    infos.append((info, reset_info))
-                    masks.append(env.action_masks())
-                remote.send((np.stack(out_obs), np.array(rews, dtype=np.float32),
-                             np.array(dones), infos, np.stack(masks)))
-            elif cmd == 'reset':
-                out = []
-                for env, (seed, options) in zip(envs, data):
-                    kw = {'options': options} if options else {}
-                    obs, info = env.reset(seed=seed, **kw)
-                    out.append((obs, info, env.action_masks()))
-                remote.send(out)
-            elif cmd == 'env_method':
-                name, args, kwargs, local = data
-                remote.send([getattr(envs[i], name)(*args, **kwargs) for i in local])
-            elif cmd == 'get_attr':
-                name, local = data
-                remote.send([getattr(envs[i], name) for i in local])
-            elif cmd == 'set_attr':
-                name, value, local = data
-                for i in local:
-                    setattr(envs[i], name, value)
-                remote.send(None)
-            elif cmd == 'get_spaces':
-                remote.send((envs[0].observation_space, envs[0].action_space))
-            elif cmd == 'close':
-                remote.send(None)
-                break
-            else:
-                raise NotImplementedError(f'{cmd!r} is not a GroupedSubprocVecEnv command')
-    except KeyboardInterrupt:
-        pass
-    finally:
-        for env in envs:
-            env.close()
-        remote.close()
-
-
-class GroupedSubprocVecEnv(VecEnv):
-    """Several environments per worker process, masks sent with every step.
-
-    SB3's SubprocVecEnv runs one process per environment and MaskablePPO asks each
-    of them for ``action_masks`` in an extra round trip; on a few cores both cost
-    more than the environments. Here ``n_workers`` processes host ``len(env_fns)``
-    environments between them, and ``env_method('action_masks')`` is answered from
-    the masks that came back with the last step or reset.
-
-    :param env_fns: one environment factory per environment.
-    :param n_workers: worker processes (>= 1).
-    :param start_method: multiprocessing start method; 'fork' (default where available)
-        shares the parent's scenario tables copy-on-write.
-    """
-
-    def __init__(self, env_fns: Sequence[Callable[[], Any]], n_workers: int,
-                 start_method: Optional[str] = None):
-        n = len(env_fns)
-        n_workers = max(1, min(int(n_workers), n))
-        if start_method is None:
-            start_method = default_start_method()
-        ctx = mp.get_context(start_method)
-        self.groups: List[List[int]] = [list(g) for g in np.array_split(np.arange(n), n_workers)]
-        self.remotes, self.processes = [], []
-        for group in self.groups:
-            remote, work_remote = ctx.Pipe()
-            fns = CloudpickleWrapper([env_fns[i] for i in group])
-            proc = ctx.Process(target=_grouped_worker, args=(work_remote, remote, fns),
-                               daemon=True)
-            proc.start()
-            work_remote.close()
-            self.remotes.append(remote)
-            self.processes.append(proc)
-        self.where = {i: (w, k) for w, g in enumerate(self.groups) for k, i in enumerate(g)}
-        self.remotes[0].send(('get_spaces', None))
-        observation_space, action_space = self.remotes[0].recv()
-        super().__init__(n, observation_space, action_space)
-        self._masks: Optional[np.ndarray] = None
-        self._actions: Optional[np.ndarray] = None
-        self.closed = False
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
-        for remote, group in zip(self.remotes, self.groups):
-            remote.send(('step', [self._actions[i] for i in group]))
-
-    def step_wait(self):
-        parts = [remote.recv() for remote in self.remotes]
-        obs = np.concatenate([p[0] for p in parts])
-        rews = np.concatenate([p[1] for p in parts])
-        dones = np.concatenate([p[2] for p in parts])
-        infos, k = [], 0
-        for p in parts:
-            for info, reset_info in p[3]:
-                infos.append(info)
-                self.reset_infos[k] = reset_info
-                k += 1
-        self._masks = np.concatenate([p[4] for p in parts])
-        return obs, rews, dones, infos
-
-    def reset(self):
-        for remote, group in zip(self.remotes, self.groups):
-            remote.send(('reset', [(self._seeds[i], self._options[i]) for i in group]))
-        obs, masks, k = [], [], 0
-        for remote in self.remotes:
-            for o, info, m in remote.recv():
-                obs.append(o)
-                self.reset_infos[k] = info
-                masks.append(m)
-                k += 1
-        self._masks = np.stack(masks)
-        self._reset_seeds()
-        self._reset_options()
-        return np.stack(obs)
-
-    def close(self) -> None:
-        if self.closed:
-            return
-        for remote in self.remotes:
-            try:
-                remote.send(('close', None))
-                remote.recv()
-            except (BrokenPipeError, EOFError):
-                pass
-        for proc in self.processes:
-            proc.join(timeout=5)
-        self.closed = True
-
-    def _by_worker(self, indices) -> Dict[int, List[int]]:
-        out: Dict[int, List[int]] = {}
-        for i in self._get_indices(indices):
-            w, k = self.where[i]
-            out.setdefault(w, []).append(k)
-        return out
-
-    def _gather(self, cmd: str, payload: Callable[[List[int]], Any], indices) -> List[Any]:
-        order = list(self._get_indices(indices))
-        by_worker = self._by_worker(indices)
-        for w, local in by_worker.items():
-            self.remotes[w].send((cmd, payload(local)))
-        got: Dict[int, Any] = {}
-        for w, local in by_worker.items():
-            for k, value in zip(local, self.remotes[w].recv()):
-                got[self.groups[w][k]] = value
-        return [got[i] for i in order]
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        if method_name == MASK_METHOD and not method_args and not method_kwargs \
-                and self._masks is not None:
-            return [self._masks[i].copy() for i in self._get_indices(indices)]
-        return self._gather('env_method',
-                            lambda local: (method_name, method_args, method_kwargs, local),
-                            indices)
-
-    def get_attr(self, attr_name: str, indices=None) -> List[Any]:
-        return self._gather('get_attr', lambda local: (attr_name, local), indices)
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        for w, local in self._by_worker(indices).items():
-            self.remotes[w].send(('set_attr', (attr_name, value, local)))
-            self.remotes[w].recv()
-
-    def has_attr(self, attr_name: str) -> bool:
-        if attr_name == MASK_METHOD:
-            return True
-        try:
-            self.get_attr(attr_name, indices=[0])
-            return True
-        except AttributeError:
-            return False
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> List[bool]:
-        return [False for _ in self._get_indices(indices)]   # the envs are never wrapped
-
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]
-
-
 def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: int = 0,
                  env_overrides: Optional[Mapping[str, Any]] = None, cost: Any = None,
                  cost_seed: int = 0) -> VecEnv:
@@ -374,85 +156,6 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
     vec: VecEnv = DummyVecEnv(fns) if workers == 0 else GroupedSubprocVecEnv(fns, workers)
     vec.seed(seed)
     return vec
-
-
-# ------------------------------------------------------------------------- callbacks
-
-class EpisodeSummaryCallback(BaseCallback):
-    """Logs the environments' episode summaries (required sequences, stars, J') per rollout."""
-
-    KEYS = ('required_ok', 'sci3_missing', 'sci4_missing', 'sci4_repeated', 'sci5_violations',
-            'star_blocks', 'blocks', 'decisions', 'j_partial')
-
-    def __init__(self, verbose: int = 0):
-        super().__init__(verbose)
-        self._rows: List[Dict[str, Any]] = []
-
-    def _on_step(self) -> bool:
-        for info in self.locals.get('infos', ()):
-            summary = info.get('episode_summary')
-            if summary is not None:
-                self._rows.append(summary)
-        return True
-
-    def _on_rollout_end(self) -> None:
-        if not self._rows:
-            return
-        for key in self.KEYS:
-            values = [float(r[key]) for r in self._rows if r.get(key) is not None]
-            if values:
-                self.logger.record(f'schedule/{key}', float(np.mean(values)))
-        self.logger.record('schedule/episodes', len(self._rows))
-        self._rows = []
-
-
-class ThreadsCallback(BaseCallback):
-    """Torch threads: ``collect`` while the workers step, ``update`` while they idle."""
-
-    def __init__(self, collect: int, update: int):
-        super().__init__()
-        self.collect, self.update = int(collect), int(update)
-
-    def _on_rollout_start(self) -> None:
-        torch.set_num_threads(self.collect)
-
-    def _on_rollout_end(self) -> None:
-        torch.set_num_threads(self.update)
-
-    def _on_step(self) -> bool:
-        return True
-
-
-class CriticWarmupCallback(BaseCallback):
-    """For the first ``rollouts`` updates only the value head learns; the policy is frozen.
-
-    A warm start (an imitation clone) comes with a policy worth keeping and a value head
-    that knows nothing: PPO's first advantages are then noise, and a full update moves the
-    policy far (approx KL 0.38 in the first update from the clone, measured).
-    """
-
-    def __init__(self, rollouts: int):
-        super().__init__()
-        self.rollouts = int(rollouts)
-        self._seen = 0
-
-    def _policy_params(self):
-        p = self.model.policy
-        return list(p.mlp_extractor.policy_net.parameters()) + list(p.action_net.parameters())
-
-    def _on_rollout_end(self) -> None:
-        self._seen += 1                      # train() on this rollout comes next
-        frozen = self._seen <= self.rollouts
-        for param in self._policy_params():
-            param.requires_grad_(not frozen)
-        self.logger.record('train/policy_frozen', float(frozen))
-
-    def _on_training_end(self) -> None:
-        for param in self._policy_params():
-            param.requires_grad_(True)
-
-    def _on_step(self) -> bool:
-        return True
 
 
 # --------------------------------------------------------------------------- training
