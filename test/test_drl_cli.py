@@ -37,3 +37,13 @@ def test_bad_cost_seeds_are_refused_before_any_training(capsys, tmp_path):
     assert exc.value.code == 2
     assert 'expected seeds like 10-17' in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_a_lever_file_with_a_bad_setting_is_refused_before_any_training(capsys, tmp_path):
+    lever = tmp_path / 'lever.yaml'
+    lever.write_text('star_visits: 2\nreward:\n  oed_potential:\n    scael: 2000.0\n')
+    out = tmp_path / 'run'
+    assert drl_cli.main(['train', '--env-config', str(lever), '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f'{lever}: training config env: unknown key reward.oed_potential.scael' in err
+    assert not out.exists() or not any(out.iterdir())

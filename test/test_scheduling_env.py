@@ -72,6 +72,22 @@ def make(problem, **config):
 NO_GUARD = {'guard': {'sci3': False, 'sci5': False, 'sci4_urgent_remaining': 0.0}}
 
 
+def test_the_env_reads_its_settings_from_training_yaml_only(problem):
+    """config/training.yaml's env section is the one source: the held pointing is on."""
+    scenario, tables = problem
+    section = se.load_training_config()['env']
+    env = make(problem)
+    assert env.cfg == se.EnvConfig.from_mapping(section)
+    assert env.builder.hold_to_next_event is section['hold_to_next_event'] is True
+    off = make(problem, hold_to_next_event=False)
+    assert off.builder.hold_to_next_event is False
+    typed = se.ScheduleEnv(scenario=scenario, tables=tables, cost=FakeCost(),
+                           config=env.cfg.replace({'star_visits': 2}))
+    assert typed.star_visits == 2 and typed.builder.hold_to_next_event is True
+    with pytest.raises(se.EnvConfigError, match='unknown key hold_to_next_evnt'):
+        make(problem, hold_to_next_evnt=False)
+
+
 def random_episode(env, seed, policy=None):
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)

@@ -89,7 +89,8 @@ regime-1 stretch must start) says what that figure is wanted for, exactly.
 
 ## Rewards
 
-Every constant is in config/training.yaml, section ``env.reward``:
+Every constant is in config/training.yaml, section ``env.reward`` (`EnvConfig.reward`); J'
+and the OED potential are computed in `carruthers_ros.drl.reward`:
 
 * ``sci3_done`` for the first SCI-3 sequence of a day, ``sci4_done`` per SCI-4 target,
   ``sci5_done`` per calibration inside its 21-24 h window (ours; the paper rewards
@@ -163,7 +164,9 @@ month takes a few hundred steps, not 86,400.
 
 ``gymnasium.make('carruthers/ScheduleEnv-v1', horizon='one_month')``, or any of
 `ScheduleEnv`'s keyword arguments (a prepared ``scenario``/``tables`` pair, a
-``cost`` object, ``config`` overrides of the ``env`` section).
+``cost`` object, ``config`` overrides of the ``env`` section, merged key by key onto
+config/training.yaml's, or an `EnvConfig`). A missing, unknown or out-of-range setting
+raises `EnvConfigError` (a ValueError) naming the key and what it allows.
 
 ## Version History
 
@@ -178,7 +181,7 @@ month takes a few hundred steps, not 86,400.
 from __future__ import annotations
 
 import math
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
@@ -254,7 +257,8 @@ class ScheduleEnv(gym.Env):
     :param tables: MaskTables of ``scenario`` (built if missing: seconds for a month).
     :param cost: a ScienceCost (``J_partial``, ``observations_from_images`` and its ground
         truths); None builds the mission's; False disables the J' rewards.
-    :param config: overrides of the ``env`` section of config/training.yaml.
+    :param config: overrides of the ``env`` section of config/training.yaml (or an
+        `EnvConfig`).
     :param cost_seed: seed of the ScienceCost built when ``cost`` is None.
     """
 
@@ -263,7 +267,7 @@ class ScheduleEnv(gym.Env):
     def __init__(self, horizon: Optional[str] = None, *, start_utc: Optional[str] = None,
                  end_utc: Optional[str] = None, max_stars: Optional[int] = None,
                  scenario: Optional[Scenario] = None, tables: Optional[MaskTables] = None,
-                 cost: Any = None, config: Optional[Mapping[str, Any]] = None,
+                 cost: Any = None, config: Union[Mapping[str, Any], EnvConfig, None] = None,
                  cost_seed: int = 0, render_mode: Optional[str] = None):
         super().__init__()
         if scenario is None:

@@ -47,7 +47,7 @@ from typing import Any, Dict, List, Optional
 import yaml
 
 from carruthers_ros.drl.cluster import ClusterUnreachable
-from carruthers_ros.drl.env import load_training_config
+from carruthers_ros.drl.env import EnvConfigError, env_config, load_training_config
 from carruthers_ros.drl.imitation import imitate
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.sweep import load_sweep, main_table, run_sweep
@@ -142,6 +142,10 @@ def _env_file(path: Optional[str]) -> Dict[str, Any]:
         loaded = yaml.safe_load(f) or {}
     if not isinstance(loaded, dict):
         raise ValueError(f'{path}: expected a mapping of env overrides')
+    try:
+        env_config(loaded)              # a bad key fails now, not after the scenario is built
+    except EnvConfigError as exc:
+        raise ValueError(f'{path}: {exc}') from None
     return loaded
 
 
