@@ -89,8 +89,9 @@ regime-1 stretch must start) says what that figure is wanted for, exactly.
 
 ## Rewards
 
-Every constant is in config/training.yaml, section ``env.reward`` (`EnvConfig.reward`); J'
-and the OED potential are computed in `carruthers_ros.drl.reward`:
+Every constant is in config/training.yaml, section ``env.reward`` (`EnvConfig.reward`); the
+required sequences' rewards, J' and the OED potential are computed in
+`carruthers_ros.drl.reward`:
 
 * ``sci3_done`` for the first SCI-3 sequence of a day, ``sci4_done`` per SCI-4 target,
   ``sci5_done`` per calibration inside its 21-24 h window (ours; the paper rewards
@@ -180,7 +181,6 @@ raises `EnvConfigError` (a ValueError) naming the key and what it allows.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 import gymnasium as gym
@@ -193,16 +193,17 @@ from carruthers_ros.drl.env_config import (EnvConfig, EnvConfigError, deep_merge
 # what reads them by this module's name (the slot env's cache of drawn problems).
 from carruthers_ros.drl.guard import RequiredSequenceGuard
 from carruthers_ros.drl.observation import Observation
-from carruthers_ros.drl.reward import OEDPotential, PartialValidation, alpha
+from carruthers_ros.drl.reward import (OEDPotential, PartialValidation,
+                                       RequiredSequenceRewards, alpha)
 from carruthers_ros.drl.problems import (_CHANCES, _COSTS, _PROBLEMS, _RATIONED,  # noqa: F401
                                          CHANCE_KINDS, n_ground_truths, observations_of,
                                          prepared_problem, register_problem, shared_chances,
                                          shared_cost, shared_problem, shared_rationing)
-from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
+from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, STAR
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario
-from carruthers_ros.model.schedule import CHANNELS, Schedule
+from carruthers_ros.model.schedule import Schedule
 
 ENV_ID = 'carruthers/ScheduleEnv-v1'
 
@@ -313,11 +314,8 @@ class ScheduleEnv(gym.Env):
         blocks = scenario.blocks
         self.kind = [b.kind for b in blocks]
         self.is_star = np.array([k == STAR for k in self.kind])
-        self.sci4_blocks = np.flatnonzero([k == CALIBRATION_TARGET for k in self.kind])
-        # The last cell at which each SCI-4 block is statically possible (-1: never).
-        self.sci4_last = np.array([int(np.flatnonzero(t.static_ok[:, b])[-1])
-                                   if t.static_ok[:, b].any() else -1
-                                   for b in self.sci4_blocks], dtype=np.int64)
+        self.required = RequiredSequenceRewards(scenario, t, cfg.reward)
+        self.sci4_blocks, self.sci4_last = self.required.sci4_blocks, self.required.sci4_last
         self.earth_block = t.earth_block
         self.cal_block = t.cal_block
         self.guard = RequiredSequenceGuard(scenario, t, cfg.guard, self.masking)
@@ -456,11 +454,7 @@ class ScheduleEnv(gym.Env):
             self._dense = self.cost.dense_seconds()
         self.jprime.reset()
         self._next_eval = self.eval_cells
-        self._sci5_over = 0                # SCI-5 penalties charged in the current gap
-        self._sci5_violations = 0
-        self._sci3_missing_paid = 0        # days already charged (day_end mode)
-        self._day_checked = 0
-        self._sci4_charged = np.zeros(len(self.sci4_blocks), dtype=bool)
+        self.required.reset()
         self._returns = 0.0
         self._decisions = 0
         if self._oed_cost is not None:
@@ -543,7 +537,7 @@ class ScheduleEnv(gym.Env):
         reward = 0.0
         kind = self.kind[a]
         if kind == CALIBRATION_SEQUENCE:
-            reward += self._sci5_at_calibration(a)
+            reward += self.required.at_calibration(b, self.scenario.blocks[a].first_image_offset)
         days_before = len(b.earth_days)
         b.execute(a, check=check)
         if kind == STAR:
@@ -562,36 +556,8 @@ class ScheduleEnv(gym.Env):
                     self._oed.add_rank_one(target, ch, flt, seconds)
                 if self._tracks_gains:
                     self._gain_dirty.update(self._gain_entries_of[a])
-        elif kind == EARTH_KIND:
-            if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
-                reward += self.rw.sci3_done
-        elif kind == CALIBRATION_TARGET:
-            if b.executed[a] == 1:
-                reward += self.rw.sci4_done
-        return reward
-
-    def _sci5_at_calibration(self, a: int) -> float:
-        """SCI-5 at a calibration's first image: its gap must hold 21..24 h of Earth imaging."""
-        b = self.builder
-        offset = self.scenario.blocks[a].first_image_offset
-        now = b.time
-        reward = 0.0
-        low = False
-        for ch in CHANNELS:
-            seconds = b.earth_closed[ch]
-            if b.earth_open[ch] is not None:
-                seconds += max(0, now + offset - b.earth_open[ch])
-            if seconds > self.cal_max and not self._sci5_over:
-                self._sci5_over = 1
-                self._sci5_violations += 1
-                reward += self.rw.sci5_violation
-            low |= seconds < self.cal_min
-        if low:
-            self._sci5_violations += 1
-            reward += self.rw.sci5_violation
-        elif not self._sci5_over:
-            reward += self.rw.sci5_done
-        self._sci5_over = 0                 # a new gap starts after this calibration
+        else:
+            reward += self.required.executed(b, a, kind, days_before)
         return reward
 
     def _advance(self) -> float:
@@ -618,18 +584,7 @@ class ScheduleEnv(gym.Env):
             if not self.auto_wait or self._offered(b.mask()).any():
                 break
             b.wait(1)
-        # SCI-5's upper bound: charged when a gap passes 24 h of Earth imaging, and again
-        # at every further 24 h without a calibration (each a calibration missed), so never
-        # calibrating is not cheaper than calibrating on time.
-        over = math.ceil(max(b.earth_imaging().values()) / self.cal_max) - 1
-        while self._sci5_over < over:
-            self._sci5_over += 1
-            self._sci5_violations += 1
-            reward += self.rw.sci5_violation
-        if self.rw.sci3_missing_at == 'day_end':
-            reward += self._charge_days(min(int(self.tables.day_of(b.cell)), self.n_days))
-        if self.rw.sci4_missing_at == 'last_chance':
-            reward += self._charge_sci4(b.cell)
+        reward = self.required.settle(b, reward)     # SCI-5's upper bound, misses now certain
         if b.cell >= self._next_eval and not b.done:
             reward += self._evaluate()
             self._next_eval = (b.cell // self.eval_cells + 1) * self.eval_cells
@@ -685,25 +640,6 @@ class ScheduleEnv(gym.Env):
             self._gain_cache = 1.0 + np.log10(rel) / self.gain_decades
         return self._gain_cache
 
-    def _charge_days(self, upto: int) -> float:
-        """sci3_missing for each day before ``upto`` not yet charged and without SCI-3."""
-        reward = 0.0
-        for day in range(self._day_checked, upto):
-            if day not in self.builder.earth_days:
-                reward += self.rw.sci3_missing
-                self._sci3_missing_paid += 1
-        self._day_checked = max(self._day_checked, upto)
-        return reward
-
-    def _charge_sci4(self, cell: int) -> float:
-        """sci4_missing for each SCI-4 target whose last chance (before ``cell``) went by."""
-        due = (self.sci4_last < cell) & ~self._sci4_charged
-        if not due.any():
-            return 0.0
-        due &= self.builder.executed[self.sci4_blocks] == 0
-        self._sci4_charged |= self.sci4_last < cell
-        return float(self.rw.sci4_missing * due.sum())
-
     def _evaluate(self) -> float:
         """Return the paper's partial validation J' now (`PartialValidation`)."""
         return self.jprime.evaluate(
@@ -718,24 +654,9 @@ class ScheduleEnv(gym.Env):
         reward = 0.0
         if self.partial.final:
             reward += self._evaluate()
-        missing_days = [d for d in range(self.n_days) if d not in b.earth_days]
-        if self.rw.sci3_missing_at == 'episode_end':
-            reward += self.rw.sci3_missing * len(missing_days)
-        else:
-            reward += self._charge_days(self.n_days)
-        missing4 = int((b.executed[self.sci4_blocks] == 0).sum())
-        if self.rw.sci4_missing_at == 'episode_end':
-            reward += self.rw.sci4_missing * missing4
-        else:
-            reward += self._charge_sci4(self.n_cells + 1)
-        # SCI-4 is "exactly once": the mask forbids a repeat, the unmasked ablation does not,
-        # and the validator fails a repeated target just as a missing one.
-        repeated4 = int((b.executed[self.sci4_blocks] > 1).sum())
+        reward, required = self.required.finish(b, reward)
         info['episode_summary'] = {
-            'sci3_missing': len(missing_days), 'sci4_missing': missing4,
-            'sci4_repeated': repeated4, 'sci5_violations': self._sci5_violations,
-            'required_ok': (not missing_days and not missing4 and not repeated4
-                            and not self._sci5_violations),
+            **required,
             'blocks': len(b.placements), 'star_blocks': self._n_star_blocks,
             'decisions': self._decisions, 'j_partial': self.jprime.last,
             'return': self._returns + reward,
