@@ -44,6 +44,7 @@ from carruthers_ros.cycle.request import CycleRequest, PlannerSettings
 from carruthers_ros.interfaces.convert import schedule_message_dict
 from carruthers_ros.model.blackouts import BlackoutSet, parse_utc
 from carruthers_ros.model.builder import KeptPlan, MaskTables
+from carruthers_ros.model.campaigns import campaign_coverage, campaign_room
 from carruthers_ros.model.cost import ScienceCost
 from carruthers_ros.model.plan_changes import (FrozenChange, PlanChanges, changed_windows,
                                                compare_plans, frozen_changes, kept_plan_of)
@@ -104,6 +105,10 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> CycleResult
              result.cost if result.feasible else float('nan'))
     # The scheduler's own check: never call a schedule feasible that the validator rejects.
     report = validate_readings(result.schedule, scenario.rules)
+    # Storm campaigns: the share of each covered outside the frozen near term.
+    freeze = freeze_of(scenario, request) if request.previous_blocks else scenario.plan_start_s
+    result.notes.extend(c.line() + ' outside the frozen near term'
+                        for c in campaign_coverage(scenario, result.placements, freeze))
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
                                     report.ok, int(request.cycle))
     if not candidates:
@@ -190,7 +195,10 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
     chosen: List[int] = []
     freeze_s = freeze_of(scenario, request)
     consent = bool(request.change_frozen)
-    kept, unknown = kept_plan_of(scenario, request.previous_blocks, freeze_s, consent,
+    # A storm campaign's slots without an Earth sequence: the approved star blocks there
+    # are not kept, so that the repair can place the campaign's sequences.
+    approved, freed = campaign_room(scenario, request.previous_blocks, freeze_s)
+    kept, unknown = kept_plan_of(scenario, approved, freeze_s, consent,
                                  int(request.now_s or 0))
     frozen_only = replace(kept, pins=tuple(p for p in kept.pins if p[1] < freeze_s))
     progress('training', 0.05, f'repairing the approved plan: {len(kept.pins)} blocks, '
@@ -205,6 +213,9 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
     if unknown:
         notes.append(f'{len(unknown)} approved blocks are not in this scenario\'s library: '
                      + ', '.join(unknown[:5]))
+    if freed:
+        notes.append(f'storm campaign: {len(freed)} approved star blocks in its slots not '
+                     'kept, to make room for its Earth sequences')
     gain = float(settings.reoptimise_gain or 0.0)
     if not result.feasible or gain > 0:
         progress('rollout', 0.6, 'planning everything after the freeze anew'

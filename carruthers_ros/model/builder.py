@@ -418,6 +418,7 @@ class ScheduleBuilder:
         self.earth_closed = {c: int(start.earth_since_calibration(c)) for c in CHANNELS}
         self.earth_open: Dict[str, Optional[int]] = {c: None for c in CHANNELS}
         self.earth_days = {0} if start.earth_sequence_today else set()
+        self.earth_starts: List[int] = []           # storm campaigns: where each one started
         self.cal_count = 0
         self._pins_from(self.kept)
         self._process_blackouts()
@@ -540,7 +541,8 @@ class ScheduleBuilder:
         """Return the required sequences due now that ``mask`` allows and no kept block will serve.
 
         The calibration (SCI-5: 21 h of Earth imaging, no kept one before 24 h), the day's Earth
-        sequence (SCI-3: none done or kept today), a SCI-4 target not done nor kept.
+        sequence (SCI-3: none done or kept today, or a storm campaign's slot that has none
+        done or kept: rules.Campaign), a SCI-4 target not done nor kept.
         """
         t = self.tables
         c = self.cell
@@ -561,10 +563,28 @@ class ScheduleBuilder:
                 and not np.any((ahead_blocks == e) & (t.day_of(ahead_cells + t.first[e])
                                                       == day))):
             due.append(e)
+        elif mask[e] and self.campaign_slot_open(c, ahead_cells[ahead_blocks == e]):
+            due.append(e)
         for b in np.flatnonzero(t.is_sci4 & mask):
             if self.executed[b] == 0 and not np.any(ahead_blocks == b):
                 due.append(int(b))
         return due
+
+    def campaign_slot_open(self, cell: int, kept_earth_cells: np.ndarray) -> bool:
+        """Whether ``cell`` lies in a storm campaign slot no Earth sequence starts in yet."""
+        campaigns = self.scenario.rules.campaigns
+        if not campaigns:
+            return False
+        s = int(cell) * self.tables.step
+        for campaign in campaigns:
+            if not campaign.start_s <= s < campaign.end_s:
+                continue
+            a = campaign.start_s + (s - campaign.start_s) // campaign.every_s * campaign.every_s
+            b = min(a + campaign.every_s, campaign.end_s)
+            starts = list(self.earth_starts) + [int(k) * self.tables.step
+                                                for k in kept_earth_cells]
+            return not any(a <= x < b for x in starts)
+        return False
 
     def make_room(self, candidates: Sequence[int], before_cell: Optional[int] = None
                   ) -> Optional[int]:
@@ -792,6 +812,7 @@ class ScheduleBuilder:
             self.cal_count += 1
         if block.kind == EARTH_KIND:
             self.earth_days.add(int(t.day_of(c + t.first[b])))
+            self.earth_starts.append(int(start))
         self.executed[b] += 1
         placement = Placement(int(b), int(start))
         self.placements.append(placement)

@@ -20,7 +20,7 @@ calibration targets, SCI-5 calibration). Pure data; every planner, mask and vali
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Dict, Mapping, Tuple
+from typing import Any, Dict, List, Mapping, Tuple
 
 from .regimes import PowerRegimeTable
 
@@ -178,6 +178,32 @@ class HorizonStart:
         return self == HorizonStart()
 
 
+@dataclass(frozen=True)
+class Campaign:
+    """A storm campaign, a science Target of Opportunity: Earth imaging at a raised cadence.
+
+    The Earth sequence (SCI-3's) once in every ``every_s`` slot of [start_s, end_s), seconds
+    from t0: how the exosphere responds to space weather. A science goal the planners meet
+    where they can (`campaign_coverage` measures it), not a constraint the validator
+    enforces: a slot that cannot hold one (a blackout, the power rules) is uncovered.
+    """
+
+    campaign_id: str
+    start_s: int
+    end_s: int
+    every_s: int
+
+    def slots(self) -> List[Tuple[int, int]]:
+        """Return the campaign's slots [a, b), each to hold one Earth sequence start."""
+        return [(a, min(a + self.every_s, self.end_s))
+                for a in range(self.start_s, self.end_s, self.every_s)]
+
+
+#: A campaign's cadence: the Earth sequence at most every 3 h (it lasts about 2 h), at
+#: least daily (SCI-3's own cadence).
+CAMPAIGN_EVERY_RANGE_S = (3 * HOUR, DAY)
+
+
 @dataclass
 class MissionRules:
     """What a validator needs to judge a schedule, beyond the schedule itself."""
@@ -197,3 +223,5 @@ class MissionRules:
     # SCI-4 sequences done earlier in the mission (start.calibrations_done): one more
     # occurrence of any of them is a violation.
     calibration_done_sequences: Tuple[StaticSequence, ...] = ()
+    # Storm campaigns in force (Campaign): the Earth sequence at a raised cadence.
+    campaigns: Tuple[Campaign, ...] = ()

@@ -38,7 +38,8 @@ from .blocks import (CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, Activ
                      sequence_from_steps, star_block, static_block)
 from .instrument import Instrument, load_instrument
 from .regimes import PowerRegimeTable
-from .rules import HorizonStart, Limits, MissionRules, StaticSequence
+from .rules import (CAMPAIGN_EVERY_RANGE_S, Campaign, HorizonStart, Limits, MissionRules,
+                    StaticSequence)
 from .schedule import EARTH
 from .paths import find_data_file
 from .stars import Star, load_stars, required_integration
@@ -308,15 +309,51 @@ def load_scenario(horizon: Optional[str] = None,
         raise ScenarioError(f'scenario config blackouts: {exc}') from None
     blackouts = BlackoutSet(1, tuple(windows), 'scenario configuration')
 
+    with _section('campaigns'):
+        campaigns = _campaigns(cfg.get('campaigns') or [], t0, horizon_s, step)
     visible_targets = {s.target for s in visible}
     rules = MissionRules(
         horizon=horizon_s, regimes=regimes, filters=instrument.filter_names(),
         blocked_filter=blocked, earth_sequence=earth, calibration_sequences=sci4,
         cal_sequence=sci5,
         star_required={k: v for k, v in required.items() if k[0] in visible_targets},
-        limits=limits, start=start, calibration_done_sequences=sci4_done)
+        limits=limits, start=start, calibration_done_sequences=sci4_done,
+        campaigns=campaigns)
     return Scenario(name, t0, horizon_s, step, instrument, visible, blocks, regimes,
                     blackouts, blackout_rules, rules, cfg_used, sci4_not_visible=unseen)
+
+
+def _campaigns(spec: Any, t0: datetime, horizon_s: int, step: int) -> Tuple[Campaign, ...]:
+    """The storm campaigns of the config (id, start_utc, end_utc, every_h) inside the horizon.
+
+    Each is cut to the horizon (one outside it is left out); its slots count from its own
+    start, so a horizon that cuts it keeps the cadence. ValueError names a malformed one.
+    """
+    if not isinstance(spec, list):
+        raise ValueError(f'expected a list of campaigns, got {spec!r}')
+    out, ids = [], set()
+    low, high = CAMPAIGN_EVERY_RANGE_S
+    for c in spec:
+        campaign_id = str(c['id'])
+        if campaign_id in ids:
+            raise ValueError(f'campaign {campaign_id!r} is named twice')
+        ids.add(campaign_id)
+        a = int((parse_utc(str(c['start_utc'])) - t0).total_seconds())
+        b = int((parse_utc(str(c['end_utc'])) - t0).total_seconds())
+        every = int(round(float(c['every_h']) * 3600))
+        if b <= a:
+            raise ValueError(f'campaign {campaign_id!r} ends before it starts')
+        if not low <= every <= high or every % step or a % step:
+            raise ValueError(f'campaign {campaign_id!r}: every_h {c["every_h"]} must be '
+                             f'{low // 3600}-{high // 3600} h, and its start on the '
+                             f'{step} s grid')
+        if b <= 0 or a >= horizon_s:
+            continue
+        # Cut to the horizon at a slot boundary, so its slots stay those of the campaign.
+        start = a + (-(a // every)) * every if a < 0 else a    # the first boundary >= 0
+        if start < horizon_s:
+            out.append(Campaign(campaign_id, start, min(b, horizon_s), every))
+    return tuple(out)
 
 
 def _mission_dates(cfg: Mapping[str, Any]) -> 'MissionDates':

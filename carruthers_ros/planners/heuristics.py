@@ -272,6 +272,9 @@ class HeuristicPlanner:
                 and not np.any((ahead_blocks == self.earth)
                                & (t.day_of(ahead_cells + t.first[self.earth]) == day))):
             due.append(self.earth)
+        elif mask[self.earth] and builder.campaign_slot_open(
+                c, ahead_cells[ahead_blocks == self.earth]):
+            due.append(self.earth)                   # a storm campaign's slot without one
         # SCI-4: each calibration target once, as soon as it can be done (a repaired one
         # waits for its reservation, a kept one for its approved start).
         for b in sci4_order:
