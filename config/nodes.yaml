@@ -28,6 +28,8 @@ constraint_input_node:
     # time to plan, sign off and uplink). 0: one horizon, never rolled.
     planning_period_days: 7
     planning_lead_s: 172800
+    frozen_lead_s: 86400         # the scheduler's uplink_lead_s: a storm campaign that ends
+                                 # before now + this is refused (the frozen near term)
     start_utc: ''
     end_utc: ''
     # Mission configuration: blackout updates must be HMAC-signed by a known operator.

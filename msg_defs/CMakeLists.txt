@@ -31,6 +31,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ReleaseStatus.msg"
   "msg/ReleasedSchedule.msg"
   "msg/OperatorRequest.msg"
+  "msg/Campaign.msg"
   "msg/ConstraintUpdate.msg"
   "msg/ConstraintUpdateResult.msg"
   "srv/ApplyBlackoutUpdate.srv"

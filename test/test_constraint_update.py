@@ -42,8 +42,15 @@ CYCLE = 240.0
 
 @pytest.fixture(scope='module')
 def config(tmp_path_factory):
+    """The shipped config with the Moon as its one SCI-4 target.
+
+    A horizon of days that must hold every target is packed with their sequences, and a
+    campaign's repair does not move a required sequence.
+    """
     path = short_horizon_config(tmp_path_factory.mktemp('constraints') / 'scenario.yaml')
-    return yaml.safe_load(path.read_text()), path
+    cfg = dict(yaml.safe_load(path.read_text()), calibration_targets=['moon'])
+    path.write_text(yaml.safe_dump(cfg))
+    return cfg, path
 
 
 @pytest.mark.unit
@@ -62,13 +69,16 @@ def test_a_limit_change_reaches_the_rules_and_the_fingerprint(config):
     assert load_scenario(config=load_config(), start_utc=START,
                          end_utc=END).fingerprint() == load_scenario(
         config=dict(load_config()), start_utc=START, end_utc=END).fingerprint()
-    # The SCI-4 set: a target removed, then added back.
-    fewer = apply_constraint_change(cfg, ConstraintChange(1, remove_calibration_targets=(
-        'moon',)), 1)
-    assert 'moon' not in fewer['calibration_targets']
-    again = apply_constraint_change(fewer, ConstraintChange(2, add_calibration_targets=(
-        'moon',)), 2)
-    assert 'moon' in again['calibration_targets']
+    # The SCI-4 set: a target added, then removed; the last one cannot go.
+    more = apply_constraint_change(cfg, ConstraintChange(1, add_calibration_targets=(
+        'uranus',)), 1)
+    assert more['calibration_targets'] == ['moon', 'uranus']
+    again = apply_constraint_change(more, ConstraintChange(2, remove_calibration_targets=(
+        'uranus',)), 2)
+    assert again['calibration_targets'] == ['moon']
+    with pytest.raises(ConstraintUpdateError, match='would be empty'):
+        apply_constraint_change(again, ConstraintChange(3, remove_calibration_targets=(
+            'moon',)), 3)
 
 
 @pytest.mark.unit
@@ -90,6 +100,51 @@ def test_a_change_the_mission_cannot_take_is_refused_with_its_reason(config, cha
     cfg, _ = config
     with pytest.raises(ConstraintUpdateError, match=reason):
         apply_constraint_change(cfg, change, revision)
+
+
+def _t(text):
+    from datetime import datetime
+    return datetime.fromisoformat(text.replace('Z', '+00:00'))
+
+
+# Inside the span the node set's first plan covers (from 2025-11-12: its clock starts at
+# 00:00, so the first 00:00 after now + the 24 h lead is two days on).
+STORM = ('storm-1', _t('2025-11-12T06:00:00Z'), _t('2025-11-13T06:00:00Z'), 6 * HOUR)
+
+
+@pytest.mark.unit
+def test_a_storm_campaign_starts_and_is_called_off(config):
+    cfg, _ = config
+    started = apply_constraint_change(cfg, ConstraintChange(1, add_campaigns=(STORM,)), 1,
+                                      _t('2025-11-10T12:00:00Z'))
+    assert started['campaigns'] == [{'id': 'storm-1', 'start_utc': '2025-11-12T06:00:00Z',
+                                     'end_utc': '2025-11-13T06:00:00Z', 'every_h': 6.0}]
+    scenario = load_scenario(config=started, start_utc=START, end_utc=END)
+    (campaign,) = scenario.rules.campaigns
+    assert campaign.slots()[:2] == [(54 * HOUR, 60 * HOUR), (60 * HOUR, 66 * HOUR)]
+    assert len(campaign.slots()) == 4
+    off = apply_constraint_change(started, ConstraintChange(2, remove_campaigns=('storm-1',)),
+                                  2)
+    assert off['campaigns'] == []
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('campaign, reason', [
+    (('storm-1', _t('2025-11-10T00:00:00Z'), _t('2025-11-10T20:00:00Z'), 6 * HOUR),
+     'in the past or inside the frozen near term'),
+    (('storm-1', _t('2025-11-11T12:00:00Z'), _t('2025-11-12T12:00:00Z'), HOUR),
+     'the cadence is 3-24 h'),
+    (('storm-1', _t('2025-11-12T12:00:00Z'), _t('2025-11-11T12:00:00Z'), 6 * HOUR),
+     'ends before it starts'),
+    (('', _t('2025-11-11T12:00:00Z'), _t('2025-11-12T12:00:00Z'), 6 * HOUR), 'needs an id'),
+])
+def test_a_campaign_that_cannot_be_planned_is_refused(config, campaign, reason):
+    cfg, _ = config
+    with pytest.raises(ConstraintUpdateError, match=reason):
+        apply_constraint_change(cfg, ConstraintChange(1, add_campaigns=(campaign,)), 1,
+                                _t('2025-11-10T21:00:00Z'))
+    with pytest.raises(ConstraintUpdateError, match='not in force'):
+        apply_constraint_change(cfg, ConstraintChange(1, remove_campaigns=('storm-9',)), 1)
 
 
 @pytest.mark.unit
@@ -118,7 +173,7 @@ def node_set(tmp_path_factory, config):
     params.write_text(yaml.safe_dump({
         'constraint_input_node': {'ros__parameters': {
             'scenario_config': str(scenario_path), 'operator_keys': str(keys),
-            'start_utc': START, 'end_utc': END}},
+            'start_utc': START, 'end_utc': END, 'use_sim_time': True}},
         'scheduler_node': {'ros__parameters': {'planner': 'heuristic', 'variants': 1,
                                                'heuristic': 'baseline', 'use_sim_time': True,
                                                'policy_dir': str(tmp / 'drl')}},
@@ -128,8 +183,12 @@ def node_set(tmp_path_factory, config):
     rclpy.init()
     client = OperatorClient('constraint_operator', operator_id='test-operator',
                             key=bytes.fromhex(key['test-operator']))
-    constraints = []
+    constraints, cycles = [], []
     client.node.create_subscription(ConstraintSet, CONSTRAINT_SET, constraints.append, LATCHED)
+    from carruthers_interfaces.msg import PlanningCycle
+    from carruthers_ros.interfaces.qos import EVENTS
+    from carruthers_ros.interfaces.topics import PLANNING_CYCLE
+    client.node.create_subscription(PlanningCycle, PLANNING_CYCLE, cycles.append, EVENTS)
     from datetime import datetime
     client.mission_clock(datetime.fromisoformat(START.replace('Z', '+00:00')).timestamp())
     log = open(tmp / 'bringup.log', 'w')
@@ -143,7 +202,8 @@ def node_set(tmp_path_factory, config):
             (s for s in client.approved if s.blackout_revision == blackouts.revision), None),
             CYCLE, 'the first approved schedule')
         assert proc.poll() is None, (tmp / 'bringup.log').read_text()[-3000:]
-        yield dict(client=client, constraints=constraints, first=first, proc=proc,
+        yield dict(client=client, constraints=constraints, cycles=cycles, first=first,
+                   proc=proc,
                    outsider=bytes.fromhex(key['outsider']), log=tmp / 'bringup.log')
     finally:
         client.close()
@@ -266,3 +326,37 @@ def test_bad_constraint_updates_are_refused_with_a_reason_and_the_plan_stays(nod
     assert [r.accepted for r in records] == [True, True] + [False] * len(cases)
     assert all(r.reason for r in records)
     assert 'Traceback' not in node_set['log'].read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.system
+def test_a_storm_campaign_is_planned_outside_the_frozen_near_term_with_its_cost(node_set):
+    """Science ops' campaign: the replan covers >= 90 % of its slots, and says what it cost."""
+    from carruthers_interfaces.msg import PlanningCycle
+    from carruthers_ros.interfaces.convert import iso_utc, placements_from_msg
+    from carruthers_ros.model.campaigns import campaign_coverage
+    client = node_set['client']
+    revision = node_set['constraints'][-1].revision
+    before = client.approved[-1]
+    name, start, end, every = STORM
+    result = client.apply_constraint_update(client.make_constraint_update(
+        base_revision=revision, reason='geomagnetic storm: Kp 7 forecast',
+        add_campaigns=[(name, start.timestamp(), end.timestamp(), every)]))
+    assert result.accepted, result.reason
+    assert 'storm campaign storm-1 2025-11-12T06:00:00Z..2025-11-13T06:00:00Z every 6 h' in \
+        result.reason
+    approved = client.wait(lambda: next((s for s in reversed(client.approved)
+                                         if s.approval.constraint_revision == result.revision),
+                                        None), CYCLE, 'the plan approved with the campaign')
+    cs = node_set['constraints'][-1]
+    scenario = load_scenario(config=yaml.safe_load(cs.config_yaml),
+                             start_utc=iso_utc(approved.horizon_start), end_utc=END)
+    (coverage,) = campaign_coverage(scenario, placements_from_msg(scenario, approved))
+    assert coverage.slots == 4 and coverage.share >= 0.9, coverage
+    # The cycle's record names the coverage and both plans' J: the cost of the campaign.
+    record = client.wait(lambda: next(
+        (c for c in node_set['cycles'] if c.event == PlanningCycle.EVENT_FINISHED
+         and c.constraint_revision == result.revision), None), 30, 'the cycle record')
+    assert any('storm campaign storm-1: 4/4 slots covered' in n for n in record.notes), \
+        record.notes
+    print(f'storm campaign: {coverage.line()}; J {before.cost:.4f} -> {approved.cost:.4f}')

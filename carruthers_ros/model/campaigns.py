@@ -16,7 +16,8 @@
 A campaign (rules.Campaign) asks for the Earth sequence once in every slot of its span. It
 is a science goal, not a constraint: `campaign_coverage` counts the slots a plan covers (from
 its placements, apart from the mask that placed them), and a replan makes room for a new
-campaign with `campaign_room`, which stops keeping the approved star blocks inside it.
+campaign with `campaign_room`, which stops keeping the approved star blocks in the way of an Earth
+sequence in each open slot.
 """
 
 from __future__ import annotations
@@ -25,6 +26,14 @@ from dataclasses import dataclass
 from typing import List, Sequence, Tuple
 
 from .blocks import EARTH_KIND, STAR
+
+
+#: How far before an open slot a block is in the way of its Earth sequence.
+REACH_S = 1800
+#: What a repair may move for a campaign: star blocks. Not the required sequences: the
+#: day's Earth sequence, SCI-5, nor SCI-4's (each due once, often in a short visible stretch:
+#: a freed one may find no room again before it sets).
+MOVABLE = (STAR,)
 
 
 @dataclass(frozen=True)
@@ -64,25 +73,45 @@ def campaign_room(scenario, approved: Sequence[Tuple[str, int]], freeze_s: int
                   ) -> Tuple[List[Tuple[str, int]], List[str]]:
     """Return the approved blocks a replan keeps with the campaigns in force, and those freed.
 
-    A star block after the freeze that overlaps a campaign slot without an Earth sequence is
-    not kept: its time is where the campaign's Earth sequence can go (the cost in J is the
-    repair's to report). Blocks before the freeze are kept: uplinked, never moved.
+    For each campaign slot without an Earth sequence (after the freeze), the approved blocks
+    in the way of one are not kept: those overlapping the stretch of the slot, as long as an
+    Earth sequence and ``REACH_S`` either side (the slews), with the fewest star blocks to
+    clear; a stretch with a required sequence (``MOVABLE``) is not cleared.
+    The repair then places the campaign's sequence there, and what was freed where it fits;
+    the cost in J is the repair's to report. Blocks before the freeze are kept: uplinked.
     """
     if not scenario.rules.campaigns:
         return list(approved), []
     index = {b.block_id: b for b in scenario.blocks}
-    earth = [s for i, s in approved if i in index and index[i].kind == EARTH_KIND]
-    open_slots = [(a, b) for c in scenario.rules.campaigns for a, b in c.slots()
-                  if b > freeze_s and not any(a <= s < b for s in earth)]
-    kept, freed = [], []
-    for block_id, start in approved:
-        block = index.get(block_id)
-        if (block is not None and block.kind == STAR and start >= freeze_s
-                and any(start < b and a < start + block.duration for a, b in open_slots)):
-            freed.append(block_id)
-        else:
-            kept.append((block_id, start))
-    return kept, freed
+    earth_s = scenario.rules.earth_sequence.duration + REACH_S
+    placed = [(i, s, index[i]) for i, s in approved if i in index]
+    earth = [s for _, s, block in placed if block.kind == EARTH_KIND]
+    freed_at = set()
+    for campaign in scenario.rules.campaigns:
+        for a, b in campaign.slots():
+            if b <= freeze_s or any(a <= s < b for s in earth):
+                continue
+            lo = max(a, freeze_s)
+            starts = sorted({lo} | {s + blk.duration for _, s, blk in placed
+                                    if lo <= s + blk.duration < b})
+            best = None
+            for x in starts:
+                if x + earth_s > b + REACH_S:
+                    break
+                cost, hit = 0, []
+                for i, s, blk in placed:
+                    if s < x + earth_s and x - REACH_S < s + blk.duration:
+                        if blk.kind not in MOVABLE or s < freeze_s:
+                            cost = None
+                            break
+                        cost += 1
+                        hit.append((i, s))
+                if cost is not None and (best is None or cost < best[0]):
+                    best = (cost, hit)
+            if best is not None:
+                freed_at.update(best[1])
+    kept = [(i, s) for i, s in approved if (i, s) not in freed_at]
+    return kept, [i for i, s in approved if (i, s) in freed_at]
 
 
 __all__ = ['CampaignCoverage', 'campaign_coverage', 'campaign_room']

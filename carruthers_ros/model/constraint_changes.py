@@ -14,20 +14,22 @@
 """A change of the mission's constraints at runtime, as the scenario configuration sees it.
 
 The paper's constraint volatility: power budgets and exposure limits that changed within
-weeks of delivery. A `ConstraintChange` (from a signed ConstraintUpdate) sets limits of
-``rules.ADJUSTABLE_LIMITS`` (the config's ``limits`` section) and adds or removes SCI-4
-targets (``calibration_targets``); `apply_constraint_change` returns the next configuration,
-or a `ConstraintUpdateError` that says why the change is refused (the configuration in force
-then stays as it was).
+weeks of delivery, and the science Targets of Opportunity. A `ConstraintChange` (from a
+signed ConstraintUpdate) sets limits of ``rules.ADJUSTABLE_LIMITS`` (the config's ``limits``
+section), adds or removes SCI-4 targets (``calibration_targets``) and starts or calls off
+storm campaigns (``campaigns``: rules.Campaign). `apply_constraint_change` returns the
+next configuration, or a `ConstraintUpdateError` that says why the change is refused (the
+configuration in force then stays as it was).
 """
 
 from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Tuple
+from datetime import datetime, timezone
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
-from .rules import ADJUSTABLE_LIMITS, Limits
+from .rules import ADJUSTABLE_LIMITS, CAMPAIGN_EVERY_RANGE_S, Limits
 from .sky import load_calibration_targets
 
 
@@ -43,6 +45,9 @@ class ConstraintChange:
     limits: Tuple[Tuple[str, int], ...] = ()
     add_calibration_targets: Tuple[str, ...] = ()
     remove_calibration_targets: Tuple[str, ...] = ()
+    # Storm campaigns: (id, start UTC, end UTC, every s) to start, ids to call off.
+    add_campaigns: Tuple[Tuple[str, datetime, datetime, int], ...] = ()
+    remove_campaigns: Tuple[str, ...] = ()
     reason: str = ''
     operator_id: str = ''
     change_frozen: bool = False
@@ -54,6 +59,9 @@ class ConstraintChange:
                  for name, value in self.limits]
         parts += [f'SCI-4 target {t} added' for t in self.add_calibration_targets]
         parts += [f'SCI-4 target {t} removed' for t in self.remove_calibration_targets]
+        parts += [f'storm campaign {i} {_text(a)}..{_text(b)} every {e / 3600:g} h'
+                  for i, a, b, e in self.add_campaigns]
+        parts += [f'storm campaign {i} called off' for i in self.remove_campaigns]
         return ', '.join(parts) or 'nothing'
 
 
@@ -62,19 +70,23 @@ def _target(name: str) -> str:
 
 
 def apply_constraint_change(config: Mapping[str, Any], change: ConstraintChange,
-                            revision: int) -> Dict[str, Any]:
+                            revision: int, not_before: Optional[datetime] = None
+                            ) -> Dict[str, Any]:
     """Return the scenario configuration with ``change`` applied to revision ``revision``.
 
     ConstraintUpdateError when it changes another revision, changes nothing, names a limit
-    that may not change or a value outside its physical range, or an SCI-4 target that is
-    unknown, already in the set (added) or not in it (removed).
+    that may not change or a value outside its physical range, an SCI-4 target that is
+    unknown, already in the set (added) or not in it (removed), or a storm campaign that is
+    malformed, already in force, not in force (called off), or ends before ``not_before``
+    (now + the uplink lead: in the past, or wholly inside the frozen near term).
     """
     if int(change.base_revision) != int(revision):
         raise ConstraintUpdateError(
             f'stale constraint update: it changes constraint revision {change.base_revision}, '
             f'revision {revision} is in force')
     if not (change.limits or change.add_calibration_targets
-            or change.remove_calibration_targets):
+            or change.remove_calibration_targets or change.add_campaigns
+            or change.remove_campaigns):
         raise ConstraintUpdateError('the constraint update changes nothing')
     names = [name for name, _ in change.limits]
     if len(set(names)) != len(names):
@@ -109,7 +121,48 @@ def apply_constraint_change(config: Mapping[str, Any], change: ConstraintChange,
         if bad:
             raise ConstraintUpdateError('constraint update refused: ' + '; '.join(bad))
         cfg['calibration_targets'] = [n[len('cal:'):] for n in chosen]
+    if change.add_campaigns or change.remove_campaigns:
+        cfg['campaigns'] = _campaigns(list(cfg.get('campaigns') or []), change, step,
+                                      not_before)
     return cfg
+
+
+def _campaigns(campaigns: List[Dict[str, Any]], change: ConstraintChange, step: int,
+               not_before: Optional[datetime]) -> List[Dict[str, Any]]:
+    """Return the config's campaigns with the change's started and called off, or refuse."""
+    low, high = CAMPAIGN_EVERY_RANGE_S
+    ids = {str(c['id']) for c in campaigns}
+    bad: List[str] = []
+    for campaign_id in change.remove_campaigns:
+        if campaign_id not in ids:
+            bad.append(f'storm campaign {campaign_id}: not in force')
+    campaigns = [c for c in campaigns if str(c['id']) not in set(change.remove_campaigns)]
+    for campaign_id, start, end, every in change.add_campaigns:
+        what = f'storm campaign {campaign_id or "(no id)"}'
+        if not campaign_id:
+            bad.append(f'{what}: it needs an id')
+        elif campaign_id in {str(c['id']) for c in campaigns}:
+            bad.append(f'{what}: already in force')
+        elif end <= start:
+            bad.append(f'{what}: it ends before it starts')
+        elif not low <= int(every) <= high or int(every) % step:
+            bad.append(f'{what}: a slot every {int(every)} s; the cadence is '
+                       f'{low // 3600}-{high // 3600} h on the {step} s grid')
+        elif int(start.timestamp()) % step:
+            bad.append(f'{what}: its start is off the {step} s grid')
+        elif not_before is not None and end <= not_before:
+            bad.append(f'{what}: it ends {_text(end)}, in the past or inside the frozen near '
+                       f'term (before {_text(not_before)}): nothing of it can be planned')
+        else:
+            campaigns.append({'id': campaign_id, 'start_utc': _text(start),
+                              'end_utc': _text(end), 'every_h': int(every) / 3600})
+    if bad:
+        raise ConstraintUpdateError('constraint update refused: ' + '; '.join(bad))
+    return campaigns
+
+
+def _text(t: datetime) -> str:
+    return t.astimezone(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
 
 
 __all__ = ['ConstraintChange', 'ConstraintUpdateError', 'apply_constraint_change']

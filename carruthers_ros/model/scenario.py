@@ -324,7 +324,7 @@ def load_scenario(horizon: Optional[str] = None,
 
 
 def _campaigns(spec: Any, t0: datetime, horizon_s: int, step: int) -> Tuple[Campaign, ...]:
-    """The storm campaigns of the config (id, start_utc, end_utc, every_h) inside the horizon.
+    """Return the config's storm campaigns (id, start_utc, end_utc, every_h) in the horizon.
 
     Each is cut to the horizon (one outside it is left out); its slots count from its own
     start, so a horizon that cuts it keeps the cadence. ValueError names a malformed one.

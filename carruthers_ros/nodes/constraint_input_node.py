@@ -161,6 +161,10 @@ class ConstraintInputNode(Node):
                                    "'clock')")
             self.period_days = 0
         self.horizon_days = int(days) or MissionDates.from_config(self.config).month_days
+        self.frozen_lead_s = int(self.declare_parameter('frozen_lead_s', 86400, read_only(
+            description='a storm campaign that ends before now + this (the scheduler\'s '
+                        'uplink_lead_s: the frozen near term) is refused: nothing of it can '
+                        'be planned')).value)
         self.mission_state: Optional[MissionState] = None
         self.released: Optional[ReleasedSchedule] = None
         self.constraint_revision = 1
@@ -547,10 +551,16 @@ class ConstraintInputNode(Node):
                 limits=tuple(zip(msg.limit_names, (int(v) for v in msg.limit_values_s))),
                 add_calibration_targets=tuple(msg.add_calibration_targets),
                 remove_calibration_targets=tuple(msg.remove_calibration_targets),
+                add_campaigns=tuple((c.id, _utc(c.start), _utc(c.end), int(c.every_s))
+                                    for c in msg.add_campaigns),
+                remove_campaigns=tuple(msg.remove_campaigns),
                 reason=msg.reason, operator_id=msg.operator_id,
                 change_frozen=bool(msg.change_frozen))
             # The content first: a value out of range is reported as that, not as a forgery.
-            config = apply_constraint_change(self.config, change, int(cs.revision))
+            not_before = (datetime.fromtimestamp(now_s, timezone.utc)
+                          + timedelta(seconds=self.frozen_lead_s))
+            config = apply_constraint_change(self.config, change, int(cs.revision),
+                                             not_before)
             if self.verifier is not None:
                 self.verifier.verify(fields, now_s)
             authenticated = True

@@ -239,11 +239,24 @@ class OperatorClient:
 
     def make_constraint_update(self, *, base_revision: int, sign: bool = True,
                                update_id: Optional[str] = None, **change) -> ConstraintUpdate:
-        """Make a ConstraintUpdate of constraint revision ``base_revision``, signed if it can."""
+        """Make a ConstraintUpdate of constraint revision ``base_revision``, signed if it can.
+
+        Stamped on the mission clock when this client publishes one (mission_clock): a node
+        set on simulated time judges an update's age on it.
+        """
         return make_constraint_update(
             operator_id=self.operator_id, key=self.key if sign else None,
             base_revision=base_revision,
-            update_id=update_id or f'{self.node.get_name()}-{next(_ids)}', **change)
+            update_id=update_id or f'{self.node.get_name()}-{next(_ids)}',
+            stamp_ns=self.mission_now_ns(), **change)
+
+    def mission_now_ns(self) -> Optional[int]:
+        """Return now on the mission clock this client publishes (None: it publishes none)."""
+        base = getattr(self, '_clock_base', None)
+        if base is None:
+            return None
+        start, rate, began = base
+        return int((start + rate * (time.monotonic() - began)) * 1e9)
 
     def apply_constraint_update(self, msg: ConstraintUpdate, timeout: float = 60.0
                                 ) -> ConstraintUpdateResult:
@@ -362,21 +375,34 @@ def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, u
 def make_constraint_update(*, operator_id: str, key: Optional[bytes], base_revision: int,
                            update_id: str, limits: Sequence[Tuple[str, int]] = (),
                            add_calibration_targets: Sequence[str] = (),
-                           remove_calibration_targets: Sequence[str] = (), reason: str = '',
-                           change_frozen: bool = False) -> ConstraintUpdate:
+                           remove_calibration_targets: Sequence[str] = (),
+                           add_campaigns: Sequence[Tuple[str, float, float, int]] = (),
+                           remove_campaigns: Sequence[str] = (), reason: str = '',
+                           change_frozen: bool = False,
+                           stamp_ns: Optional[int] = None) -> ConstraintUpdate:
     """Make a ConstraintUpdate stamped now, numbered, and signed with `key` (None: unsigned).
 
-    ``limits`` are (name, seconds) of model/rules.py ``ADJUSTABLE_LIMITS``.
+    ``limits`` are (name, seconds) of model/rules.py ``ADJUSTABLE_LIMITS``;
+    ``add_campaigns`` (id, start and end in seconds since the epoch, every s). ``stamp_ns``:
+    the signing time on the mission clock (None: now); the sequence number is the wall clock's.
     """
+    from carruthers_interfaces.msg import Campaign     # lazy: only a campaign request
+    campaigns = []
+    for campaign_id, start, end, every in add_campaigns:
+        c = Campaign(id=campaign_id, every_s=int(every))
+        c.start.sec, c.end.sec = int(start), int(end)
+        campaigns.append(c)
     msg = ConstraintUpdate(update_id=update_id, base_revision=int(base_revision),
                            limit_names=[n for n, _ in limits],
                            limit_values_s=[int(v) for _, v in limits],
                            add_calibration_targets=list(add_calibration_targets),
                            remove_calibration_targets=list(remove_calibration_targets),
+                           add_campaigns=campaigns, remove_campaigns=list(remove_campaigns),
                            operator_id=operator_id, reason=reason,
                            change_frozen=bool(change_frozen))
     now = time.time_ns()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
+    stamp = now if stamp_ns is None else int(stamp_ns)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp // 10**9, stamp % 10**9
     msg.sequence = now // 1000          # shared with the operator's blackout updates
     if key is not None:
         msg.signature = hmac_sign(message_to_dict(msg), key)

@@ -1,5 +1,5 @@
 # A signed change of the mission's constraints (the paper's constraint volatility: power
-# budgets, exposure limits, the SCI-4 targets), sent by an operator to the constraint input
+# budgets, exposure limits, the SCI-4 targets, storm campaigns), sent by an operator to the constraint input
 # node (topic or the ApplyConstraintUpdate service). Accepted, it gives the next ConstraintSet
 # revision, which the scheduler replans; refused, the constraint set in force stays.
 
@@ -18,6 +18,10 @@ int64[] limit_values_s
 # calibration_targets.yaml names).
 string[] add_calibration_targets
 string[] remove_calibration_targets
+# Storm campaigns to start (science ops' Targets of Opportunity) or to call off (by id). One
+# in the past, or wholly inside the frozen near term (before now + the uplink lead), is refused.
+Campaign[] add_campaigns
+string[] remove_campaigns
 string operator_id
 string reason
 # Consent to move or add blocks inside the frozen (uplinked) day to meet the change.
