@@ -60,6 +60,7 @@ setup(
             'keygen = carruthers_ros.tools.operator_keygen:main',
             'release_node = carruthers_ros.nodes.release_node:main',
             'signoff = carruthers_ros.tools.signoff_cli:main',
+            'ops = carruthers_ros.tools.ops_cli:main',
         ],
     },
 )

@@ -183,6 +183,7 @@ def node_set(tmp_path_factory, config):
     rclpy.init()
     client = OperatorClient('constraint_operator', operator_id='test-operator',
                             key=bytes.fromhex(key['test-operator']))
+    client.sign_on_mission_clock = True        # the constraint node judges ages on /clock
     constraints, cycles = [], []
     client.node.create_subscription(ConstraintSet, CONSTRAINT_SET, constraints.append, LATCHED)
     from carruthers_interfaces.msg import PlanningCycle

@@ -81,6 +81,7 @@ class OperatorClient:
         self.released: List[ReleasedSchedule] = []
         self.requests: List[OperatorRequest] = []      # the audit records of every request
         self.goal_response_s = GOAL_RESPONSE_S
+        self.sign_on_mission_clock = False
         self.log: Callable[[str], None] = lambda text: self.node.get_logger().warning(text)
         n = self.node
         self.update_publisher = n.create_publisher(BlackoutUpdate, BLACKOUT_UPDATE, EVENTS)
@@ -195,14 +196,17 @@ class OperatorClient:
                     ) -> BlackoutUpdate:
         """Make a BlackoutUpdate against the current revision (unless given).
 
-        Signed with the client's key if it has one (see `make_update`).
+        Signed with the client's key if it has one (see `make_update`); stamped on the
+        mission clock this client publishes with ``sign_on_mission_clock`` (a constraint node
+        on simulated time judges an update's age on it), else on the wall clock.
         """
         if base_revision is None:
             base_revision = self.current_blackouts().revision
         return make_update(operator_id=operator_id or self.operator_id,
                            key=self.key if sign else None, base_revision=base_revision,
                            update_id=update_id or f'{self.node.get_name()}-{next(_ids)}',
-                           **change)
+                           stamp_ns=(self.mission_now_ns() if self.sign_on_mission_clock
+                                     else None), **change)
 
     def send_update(self, wait: float = 30.0, **kwargs) -> Optional[BlackoutUpdateResult]:
         """Make, sign and publish an update (see make_update); return its result."""
@@ -219,6 +223,10 @@ class OperatorClient:
             return None
         return self.wait(lambda: self.results.get(msg.update_id), wait,
                          f'the result of update {msg.update_id}')
+
+    def answer(self, future, timeout: float, what: str):
+        """Return a service call's answer (``call_async``'s future), once it came."""
+        return self._done(future, timeout, what)
 
     def _done(self, future, timeout: float, what: str):
         """Return the future's result, once the spinning thread completes it."""
@@ -241,14 +249,13 @@ class OperatorClient:
                                update_id: Optional[str] = None, **change) -> ConstraintUpdate:
         """Make a ConstraintUpdate of constraint revision ``base_revision``, signed if it can.
 
-        Stamped on the mission clock when this client publishes one (mission_clock): a node
-        set on simulated time judges an update's age on it.
+        Stamped on the mission clock with ``sign_on_mission_clock`` (see make_update).
         """
         return make_constraint_update(
             operator_id=self.operator_id, key=self.key if sign else None,
             base_revision=base_revision,
             update_id=update_id or f'{self.node.get_name()}-{next(_ids)}',
-            stamp_ns=self.mission_now_ns(), **change)
+            stamp_ns=self.mission_now_ns() if self.sign_on_mission_clock else None, **change)
 
     def mission_now_ns(self) -> Optional[int]:
         """Return now on the mission clock this client publishes (None: it publishes none)."""
@@ -353,7 +360,7 @@ class OperatorClient:
 def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, update_id: str,
                 add: Sequence[Blackout] = (), remove: Sequence[str] = (),
                 shift: Sequence[Tuple[str, int]] = (), reason: str = '',
-                change_frozen: bool = False) -> BlackoutUpdate:
+                change_frozen: bool = False, stamp_ns: Optional[int] = None) -> BlackoutUpdate:
     """Make a BlackoutUpdate stamped now, numbered, and signed with `key` (unsigned when None).
 
     `change_frozen` is the operator's consent that the replan may move or add blocks inside
@@ -364,7 +371,8 @@ def make_update(*, operator_id: str, key: Optional[bytes], base_revision: int, u
                          shift_by_s=[int(s[1]) for s in shift], operator_id=operator_id,
                          reason=reason, change_frozen=bool(change_frozen))
     now = time.time_ns()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = now // 10**9, now % 10**9
+    stamp = now if stamp_ns is None else int(stamp_ns)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp // 10**9, stamp % 10**9
     # Microseconds since the epoch: strictly increasing across restarts of the tool.
     msg.sequence = now // 1000
     if key is not None:
