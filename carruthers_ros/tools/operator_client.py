@@ -225,7 +225,7 @@ class OperatorClient:
                          f'the result of update {msg.update_id}')
 
     def answer(self, future, timeout: float, what: str):
-        """Return a service call's answer (``call_async``'s future), once it came."""
+        """Return the answer of a service call (the future ``call_async`` gave), once it came."""
         return self._done(future, timeout, what)
 
     def _done(self, future, timeout: float, what: str):
