@@ -149,6 +149,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print('ops simulate: --weeks >= 1, --anomalies >= 0, --horizon-days >= 8',
               file=sys.stderr)
         return 2
+    # lazy: loads astropy, not needed to print the usage
     from carruthers_ros.model.mission import MissionStateError, load_dates
     try:
         load_dates(options.scenario_config or None).check_horizon(
@@ -205,6 +206,7 @@ class Simulation:
              '--params-file', str(find_data_file('config/nodes.yaml')),
              '--params-file', str(secrets / 'nodes.yaml')],
             stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+        # lazy: as above
         from carruthers_ros.interfaces.auth import load_key_file
         return load_key_file(keys)[0]
 
@@ -212,9 +214,12 @@ class Simulation:
         import rclpy
         from carruthers_interfaces.msg import BlackoutSet, ConstraintSet, PlanningCycle
         from carruthers_interfaces.srv import SignSchedule
+        # lazy: loads rclpy (this module does not, at import)
         from carruthers_ros.interfaces.qos import EVENTS, LATCHED
+        # lazy: as above
         from carruthers_ros.interfaces.topics import (BLACKOUT_SET, CONSTRAINT_SET,
                                                       PLANNING_CYCLE, SIGN_SCHEDULE)
+        # lazy: as above
         from carruthers_ros.tools.operator_client import OperatorClient
         self.out.mkdir(parents=True, exist_ok=True)
         secrets = Path(tempfile.mkdtemp(prefix='carruthers-ops-keys-'))
@@ -324,7 +329,9 @@ class Simulation:
     def _release(self, plan) -> bool:
         """Both teams sign ``plan`` off; True once it is released."""
         from carruthers_interfaces.srv import SignSchedule
+        # lazy: loads rclpy (this module does not, at import)
         from carruthers_ros.interfaces.content_hash import schedule_content_hash
+        # lazy: as above
         from carruthers_ros.tools.signoff_cli import make_signoff
         schedule_id, digest = _schedule_id(plan), schedule_content_hash(plan)
         if not self.sign_client.wait_for_service(timeout_sec=60):
@@ -449,9 +456,13 @@ class Simulation:
         each release was approved under the constraints in force then, and a constraint
         change tightens them only from its own revision on.
         """
+        # lazy: loads astropy, which only the record at the end needs
         from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
+        # lazy: as above
         from carruthers_ros.model.scenario import load_scenario
+        # lazy: as above
         from carruthers_ros.model.schedule import Blackout, schedule_of
+        # lazy: as above
         from carruthers_ros.model.validator import validate_readings
         import yaml
         first = _utc(self.releases[0][1].schedule.horizon_start)
@@ -526,6 +537,7 @@ class Simulation:
         (self.out / 'timeline.json').write_text(json.dumps({
             't0': scenario.t0.isoformat(), 'blocks': [
                 [scenario.blocks[b].block_id, s] for b, s in timeline]}, indent=1))
+        # lazy: loads matplotlib, for the report at the end
         from carruthers_ros.audit.plots import schedule_timeline
         schedule_timeline(scenario, timeline, self.out / 'timeline.png',
                           title=f'executed timeline, {len(self.weeks)} weeks',
