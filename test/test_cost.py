@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from carruthers_ros.model.cost import (
-    ScienceCost, a_optimal_gain, d_optimal_gain, first_difference, load_cost_config,
+    BlockPlan, ScienceCost, a_optimal_gain, d_optimal_gain, first_difference, load_cost_config,
     observations_from_images, parse_cost_config, retrieve)
 from carruthers_ros.model.instrument import load_instrument
 from carruthers_ros.model.schedule import Image
@@ -292,3 +292,47 @@ def test_rank_one_update_matches_the_reinversion(cost, required, targets):
         assert np.allclose(fast.covariance(*cf), exact.covariance(*cf), rtol=1e-8, atol=1e-12)
     assert fast.a_value() == pytest.approx(exact.a_value(), rel=1e-9)
     assert fast.a_value() < cost.oed_state().a_value()
+
+
+def test_block_drops_follow_the_reinverted_state(cost, required, targets):
+    """OEDState.add_block and block_drops agree with add (re-inverted) and score_candidates.
+
+    A block of one star on every combination, and one that repeats a combination (its items
+    compound); copies are independent and a fresh state from the cost is unchanged.
+    """
+    blocks = [[(s, *cf, required[(s,) + cf]) for cf in cost.combinations] for s in targets[:12]]
+    cf = cost.combinations[1]
+    blocks.append([(targets[3], *cf, 300), (targets[3], *cf, 600)])
+    plan = BlockPlan(cost, blocks)
+    fast, exact = cost.oed_state(), cost.oed_state()
+    fast.track_blocks(plan)
+
+    def reference():
+        cand = []
+        for items in blocks:
+            integration = {}
+            for _, ch, flt, t in items:
+                integration[(ch, flt)] = integration.get((ch, flt), 0) + t
+            cand.append((items[0][0], integration))
+        return cost.score_candidates(exact, cand, 'A')
+
+    # (The repeating block's drop is its items' each alone, not their joint gain: left out.)
+    assert fast.block_drops()[:-1] == pytest.approx(reference()[:-1], rel=1e-9)
+    before = fast.copy()
+    for row in (0, 5, 12, 0, 7):
+        fast.add_block(plan, row)
+        for s, ch, flt, t in blocks[row]:
+            exact.add(s, ch, flt, t)
+        assert fast.a_value() == pytest.approx(exact.a_value(), rel=1e-9)
+        for c in cost.combinations:
+            assert np.allclose(fast.covariance(*c), exact.covariance(*c), rtol=1e-8, atol=1e-12)
+        assert fast.block_drops()[:-1] == pytest.approx(reference()[:-1], rel=1e-7)
+    # add_rank_one keeps the tracked drops too.
+    fast.add_rank_one(targets[9], *cf, 450)
+    exact.add(targets[9], *cf, 450)
+    assert fast.block_drops()[:-1] == pytest.approx(reference()[:-1], rel=1e-7)
+    assert before.a_value() == pytest.approx(cost.oed_state().a_value(), rel=1e-12)
+    assert before.block_drops()[0] > fast.block_drops()[0]
+    fresh = cost.oed_state()
+    fresh.track_blocks(plan)                # from the cached start: the same drops as at first
+    assert np.array_equal(fresh.block_drops(), before.block_drops())

@@ -102,6 +102,41 @@ def test_slots_hold_the_best_allowed_stars_by_gain_per_second(problem):
     assert checked > 10
 
 
+def test_slot_gains_and_choice_equal_the_reinverted_reference(problem):
+    """The incremental gains (OEDState.add_block, block_drops) against a slow reference.
+
+    The reference re-inverts each combination's information after every star block
+    (OEDState.add) and scores every star block from scratch (ScienceCost.score_candidates);
+    the star slots are the reference's best allowed by gain per second, ties aside.
+    """
+    env = make(problem)
+    inner = env.inner
+    cost = inner._oed_cost
+    env.reset(seed=11)
+    exact = cost.oed_state()
+    candidates = [(inner.star_items[n][0][1], {cf: t for cf, _, t in inner.star_items[n]})
+                  for n in inner.star_blocks]
+    span = np.maximum(inner.star_span_s[inner.star_blocks], 1.0)
+    row_of = {int(b): r for r, b in enumerate(inner.star_blocks)}
+    rng = np.random.default_rng(11)
+    done, stars = False, 0
+    while not done:
+        ref = cost.score_candidates(exact, candidates, 'A') / exact.a_value()
+        assert inner.star_gains() == pytest.approx(ref, rel=1e-7, abs=0)
+        allowed = np.flatnonzero(inner.action_masks()[inner.star_blocks])
+        want = np.sort(ref[allowed] / span[allowed])[::-1][:K]
+        got = env.slot_blocks()[:K]
+        rows = [row_of[int(b)] for b in got if b >= 0]
+        assert ref[rows] / span[rows] == pytest.approx(want, rel=1e-7)
+        before = len(env.placements())
+        _, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+        for b, _ in env.placements()[before:]:
+            for (ch, flt), target, t in inner.star_items[b]:
+                exact.add(target, ch, flt, t)
+            stars += int(b in row_of)
+    assert stars > 20
+
+
 def test_slot_features_say_the_block_they_hold(problem):
     env = make(problem)
     t = env.tables

@@ -188,7 +188,7 @@ from gymnasium import spaces
 
 from carruthers_ros.model.blocks import CALIBRATION_SEQUENCE, CALIBRATION_TARGET, EARTH_KIND, STAR
 from carruthers_ros.model.builder import MaskTables, ScheduleBuilder
-from carruthers_ros.model.cost import ScienceCost, observations_from_images
+from carruthers_ros.model.cost import BlockPlan, ScienceCost, observations_from_images
 from carruthers_ros.model.paths import find_data_file
 from carruthers_ros.model.rules import DAY
 from carruthers_ros.model.scenario import Scenario, load_scenario
@@ -524,9 +524,9 @@ class ScheduleEnv(gym.Env):
         self._oed_cost = None
         self._cost_seed = cost_seed
         self._tracks_gains = False
+        self._oed_plan: Optional[BlockPlan] = None
         if self.pot_scale or self.gains:
-            self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
-                              else shared_cost(scenario, cost_seed))
+            self._ensure_oed()
         if self.gains:
             self.enable_star_gains()
         self.builder = _Builder(
@@ -810,10 +810,8 @@ class ScheduleEnv(gym.Env):
             self._oed = self._oed_cost.oed_state()
             self._phi = self._potential() if self.pot_scale else 0.0
         if self._tracks_gains:
-            self._oed.track_drops(self._gain_plan)
-            self._gain_parts = [np.zeros(e.rows.size) for e in self._gain_plan]
-            self._gain_dirty = set(range(len(self._gain_plan)))
-            self._gain_cache = None
+            self._oed.track_blocks(self._oed_plan)
+            self._gain_rel = None
         chosen = (options or {}).get('cost_seed')
         if chosen is not None or self.cost_pool:
             pool = sorted(self.cost_pool)
@@ -901,10 +899,9 @@ class ScheduleEnv(gym.Env):
             self._star_used_s += int(self.star_span_s[a])
             reward -= self.star_second * self.star_span_s[a]
             if self._oed_cost is not None:
-                for (ch, flt), target, seconds in self.star_items[a]:
-                    self._oed.add_rank_one(target, ch, flt, seconds)
-                if self._tracks_gains:
-                    self._gain_dirty.update(self._gain_entries_of[a])
+                # Its items on every combination in one Sherman-Morrison step.
+                self._oed.add_block(self._oed_plan, int(self._oed_row[a]))
+                self._gain_rel = None
         elif kind == EARTH_KIND:
             if len(b.earth_days) > days_before and max(b.earth_days) < self.n_days:
                 reward += self.rw['sci3_done']
@@ -984,22 +981,20 @@ class ScheduleEnv(gym.Env):
         The ``gains`` observation turns it on; a rollout can too, for `star_gains`, without
         the observation changing (call it before `reset`).
         """
-        if self._tracks_gains:
-            return
+        self._ensure_oed()
+        self._tracks_gains = True
+
+    def _ensure_oed(self) -> None:
+        """Set up the noise-free OED state's cost and the star blocks' items (star_blocks)."""
         if self._oed_cost is None:
             self._oed_cost = (self.cost if hasattr(self.cost, 'oed_state')
                               else shared_cost(self.scenario, self._cost_seed))
-        # One drop_plan entry per (channel, filter); rows are positions in star_blocks.
-        row_of = {int(n): r for r, n in enumerate(self.star_blocks)}
-        items = [(row_of[int(n)], target, ch, flt, seconds) for n in self.star_blocks
-                 for (ch, flt), target, seconds in self.star_items[n]]
-        self._gain_plan = self._oed_cost.oed_state().drop_plan(items)
-        # The plan entries each star block's items fall in: what it makes stale.
-        self._gain_entries_of: List[List[int]] = [[] for _ in range(self.n_blocks)]
-        for e, entry in enumerate(self._gain_plan):
-            for r in entry.rows:
-                self._gain_entries_of[int(self.star_blocks[r])].append(e)
-        self._tracks_gains = True
+        if self._oed_plan is None:
+            self._oed_plan = BlockPlan(self._oed_cost, [
+                [(target, ch, flt, seconds) for (ch, flt), target, seconds in self.star_items[n]]
+                for n in self.star_blocks])
+            self._oed_row = np.full(self.n_blocks, -1, dtype=np.int64)
+            self._oed_row[self.star_blocks] = np.arange(self.star_blocks.size)
 
     def star_gains(self) -> np.ndarray:
         """Each star block's drop in the A-criterion now, over A (rows as ``star_blocks``).
@@ -1009,14 +1004,8 @@ class ScheduleEnv(gym.Env):
         """
         if not self._tracks_gains:
             raise RuntimeError('star_gains needs enable_star_gains() before reset()')
-        if self._gain_dirty:                # a star block was observed since the last call
-            for e in self._gain_dirty:
-                self._gain_parts[e] = self._oed.drops(e)
-            self._gain_dirty.clear()
-            drops = np.zeros(self.star_blocks.size)
-            for entry, part in zip(self._gain_plan, self._gain_parts):
-                drops[entry.rows] += part      # a block has one item per combination: rows unique
-            self._gain_rel = drops / self._oed.a_value()
+        if self._gain_rel is None:          # a star block was observed since the last call
+            self._gain_rel = self._oed.block_drops() / self._oed.a_value()
             self._gain_cache = None
         return self._gain_rel
 

@@ -41,6 +41,7 @@ from typing import (Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Se
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.blas
 import yaml
 
 from .instrument import Filter, Instrument, transmission
@@ -816,11 +817,23 @@ class ScienceCost:
         return _critical_weights(self._combo(channel, filter))
 
     def oed_state(self, observations: Optional[Observations] = None) -> 'OEDState':
-        """Prior precision plus the Fisher information of `observations`."""
+        """Prior precision plus the Fisher information of `observations`.
+
+        Without observations, a copy of one state kept per cost (and per mission prior):
+        the DRL environment takes a fresh state at every reset.
+        """
+        if not observations:
+            start = self.__dict__.get('_oed_start')
+            if start is None or start[0] is not self.prior:
+                state = OEDState(self)
+                if self.prior:
+                    state.add_observations(self._with_prior(None))
+                start = self.__dict__['_oed_start'] = (self.prior, state)
+            state = start[1].copy()
+            state._origin = start[1]
+            return state
         state = OEDState(self)
-        observations = self._with_prior(observations)
-        if observations:
-            state.add_observations(observations)
+        state.add_observations(self._with_prior(observations))
         return state
 
     def score_candidates(self, state: 'OEDState',
@@ -850,28 +863,183 @@ class DropPlanEntry(NamedTuple):
     seconds: np.ndarray
 
 
+class _OEDArrays:
+    """A cost's combinations stacked for `OEDState`: every window padded to the widest.
+
+    Zero padding is exact: a padded rate row or covariance entry is 0, so it adds nothing
+    to a product. Built once per cost (`_oed_arrays`): the prior covariances of a fresh
+    state are copied from here, not re-inverted.
+    """
+
+    def __init__(self, cost: 'ScienceCost'):
+        combos = cost._combos
+        self.sizes = np.array([c.p.size for c in combos], dtype=np.int64)
+        n_c, width, n_s = len(combos), int(self.sizes.max()), len(cost.stars)
+        self.cov = np.zeros((n_c, width, width))
+        self.weights = np.zeros((n_c, width))
+        self.rate = np.zeros((n_c, n_s, width))
+        self.pred_rate = np.zeros((n_c, n_s))
+        self.rel_var = np.zeros((n_c, n_s))
+        self.background = np.zeros(n_c)
+        self.rows = np.arange(n_c)[:, None]
+        # Lambda_f per combination, padded with its first index (weight 0 there).
+        self.crit = np.zeros((n_c, max(c.crit.size for c in combos)), dtype=np.int64)
+        self.crit_weights = np.zeros(self.crit.shape)
+        for c in combos:
+            self.crit[c.index] = c.crit[0]
+            self.crit[c.index, :c.crit.size] = c.crit
+            self.crit_weights[c.index, :c.crit.size] = 1.0 / c.p[c.crit] ** 2
+            n = c.p.size
+            cho = scipy.linalg.cho_factor(c.R, lower=True)
+            self.cov[c.index, :n, :n] = scipy.linalg.cho_solve(cho, np.eye(n))
+            self.weights[c.index, :n] = _critical_weights(c)
+            self.rate[c.index, :, :n] = c.rate
+            self.pred_rate[c.index] = c.pred_rate
+            self.rel_var[c.index] = c.rel_var
+            self.background[c.index] = c.background
+        for a in (self.cov, self.weights, self.rate, self.pred_rate, self.rel_var,
+                  self.background, self.rows, self.crit, self.crit_weights):
+            a.flags.writeable = False
+
+    def fisher_scale(self, ci: np.ndarray, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
+        """`_fisher_scale` of items on several combinations at once (the same arithmetic)."""
+        counts = seconds * self.pred_rate[ci, k]
+        sigma2 = counts + self.background[ci] * seconds + self.rel_var[ci, k] * counts ** 2
+        return seconds ** 2 / sigma2
+
+
+def _oed_arrays(cost: 'ScienceCost') -> _OEDArrays:
+    """Return the cost's `_OEDArrays`, built on first use (a copy of the cost shares them)."""
+    arrays = cost.__dict__.get('_oed_stacked')
+    if arrays is None:
+        arrays = cost.__dict__['_oed_stacked'] = _OEDArrays(cost)
+    return arrays
+
+
+class BlockPlan:
+    """Star blocks' items, for `OEDState.track_blocks` and `OEDState.add_block`.
+
+    :param cost: the `ScienceCost` whose states use the plan.
+    :param blocks: per block (a row), its items (star target, channel, filter, seconds).
+        Blocked combinations and empty items drop out, as they do in `OEDState.add`.
+
+    Each block's drop in the A-criterion is the sum over its items of
+    a u / (1 + a v), with a the growth of its star's Fisher scale on that combination
+    (`_fisher_scale`), v = F Sigma F^T and u = F Sigma W Sigma F^T for its star's rate row F.
+    Kept per (combination, star): v, and Sigma F^T on Lambda_f (where W is not 0), so u
+    is four products; per item: a.
+    """
+
+    def __init__(self, cost: 'ScienceCost',
+                 blocks: Sequence[Sequence[Tuple[str, str, str, float]]]):
+        rows, combos, stars, seconds = [], [], [], []
+        for r, items in enumerate(blocks):
+            for target, channel, filter, t in items:
+                if (channel, filter) in cost._blocked or t <= 0:
+                    continue
+                rows.append(r)
+                combos.append(cost._combo(channel, filter).index)
+                stars.append(cost._star(target))
+                seconds.append(float(t))
+        self.n_rows = len(blocks)
+        self.row = np.asarray(rows, dtype=np.int64)
+        self.combo = np.asarray(combos, dtype=np.int64)
+        self.star = np.asarray(stars, dtype=np.int64)
+        self.seconds = np.asarray(seconds, dtype=np.float64)
+        self.offsets = np.searchsorted(self.row, np.arange(self.n_rows + 1))
+        # A row that repeats a combination adds its items one at a time (they compound).
+        self.unique = np.array([np.unique(self.combo[a:b]).size == b - a
+                                for a, b in zip(self.offsets[:-1], self.offsets[1:])],
+                               dtype=bool)
+        # The stars tracked (those of some item), their rate rows, each item's star among them.
+        self.tracked, self.local = np.unique(self.star, return_inverse=True)
+        self.local = self.local.astype(np.int64)
+        self.rate = np.ascontiguousarray(_oed_arrays(cost).rate[:, self.tracked, :])
+        self.rate_t = np.ascontiguousarray(self.rate.transpose(0, 2, 1))    # (C, n, S)
+        self.flat = self.combo * self.tracked.size + self.local             # into (C, S)
+        # The items of each cost star, whose growth a changes when the star is observed.
+        order = np.argsort(self.star, kind='stable')
+        bounds = np.searchsorted(self.star[order], np.arange(len(cost.stars) + 1))
+        self._items_by_star = order
+        self._star_bounds = bounds
+        # Per row, the items whose growth its observation changes (those of its stars).
+        self.row_items = [self.items_of_stars(np.unique(self.star[a:b]))
+                          for a, b in zip(self.offsets[:-1], self.offsets[1:])]
+        # The first state tracked from each fresh start, its (u, v, a): reused at every reset.
+        self._start: Optional[Tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = None
+
+    def items_of_stars(self, stars: np.ndarray) -> np.ndarray:
+        """Return the items (indices) whose star is one of ``stars``."""
+        lo, hi = self._star_bounds[stars], self._star_bounds[stars + 1]
+        if stars.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        if stars.size == 1:
+            return self._items_by_star[lo[0]:hi[0]]
+        return np.concatenate([self._items_by_star[a:b] for a, b in zip(lo, hi)])
+
+
 class OEDState:
-    """Per-combination information matrix (prior + Fisher of the stars so far) and its inverse."""
+    """Per-combination information matrix (prior + Fisher of the stars so far) and its inverse.
+
+    The covariances of all combinations are kept stacked (`_OEDArrays`), so a star block's
+    items on several combinations update in one step (`add_block`); ``_cov[c]`` is a view of
+    one combination's window. The information matrix is formed when asked for
+    (`_information`), from the seconds per star: only `add` and `d_value` need it.
+    """
 
     def __init__(self, cost: ScienceCost):
         self._cost = cost
-        n_c = len(cost._combos)
-        self._info = [np.array(c.R) for c in cost._combos]
+        arrays = self._arrays = _oed_arrays(cost)
+        self._cov_all = np.array(arrays.cov)
+        self._views()
         self._weights = [cost.critical_weights(c.channel, c.filter) for c in cost._combos]
-        self._seconds = np.zeros((n_c, len(cost.stars)))              # per combo, per star
-        self._cov: List[np.ndarray] = [np.empty(0)] * n_c
+        self._seconds = np.zeros((len(cost._combos), len(cost.stars)))  # per combo, per star
         # track_drops: per tracked plan entry, its stars' rate rows F and F @ cov.
         self._tracked: List[Tuple[DropPlanEntry, np.ndarray, np.ndarray]] = []
-        for n in range(n_c):
-            self._refresh(n)
+        # track_blocks: the plan; per (combination, tracked star) v and Sigma F^T on Lambda_f
+        # (_g); a per item.
+        self._plan: Optional[BlockPlan] = None
+        self._g = self._v = self._a = self._block_drops = None
+        # The cached fresh state this one is an unchanged copy of (`ScienceCost.oed_state`).
+        self._origin: Any = None
+
+    def _views(self) -> None:
+        sizes = self._arrays.sizes
+        self._cov = [self._cov_all[c, :n, :n] for c, n in enumerate(sizes)]
+
+    def copy(self) -> 'OEDState':
+        """Return an independent state equal to this one, its tracking too."""
+        other = copy.copy(self)
+        other._cov_all = self._cov_all.copy()
+        other._views()
+        other._seconds = self._seconds.copy()
+        other._tracked = [(e, F, G.copy()) for e, F, G in self._tracked]
+        for name in ('_g', '_v', '_a', '_block_drops'):
+            value = getattr(self, name)
+            setattr(other, name, None if value is None else value.copy())
+        return other
 
     def _refresh(self, n: int) -> None:
         # Re-invert from the Cholesky factor: exact, and O(n^3) ~ 0.1 ms.
-        cho = scipy.linalg.cho_factor(self._info[n], lower=True)
-        self._cov[n] = scipy.linalg.cho_solve(cho, np.eye(self._info[n].shape[0]))
+        info = self._information(n)
+        cho = scipy.linalg.cho_factor(info, lower=True)
+        self._cov[n][...] = scipy.linalg.cho_solve(cho, np.eye(info.shape[0]))
         for e, (entry, F, _) in enumerate(self._tracked):
             if entry.combo == n:
                 self._tracked[e] = (entry, F, F @ self._cov[n])
+        if self._plan is not None:
+            g, v = self._block_gv(np.array([n]))
+            self._g[n], self._v[n] = g[0], v[0]
+            self._block_drops = None
+
+    def _information(self, n: int) -> np.ndarray:
+        """Return combination n's information matrix: R + sum over stars of a_k F_k F_k^T."""
+        c = self._cost._combos[n]
+        k = np.flatnonzero(self._seconds[n] > 0)
+        if not k.size:
+            return np.array(c.R)
+        F = c.rate[k]
+        return c.R + (F.T * _fisher_scale(c, k, self._seconds[n, k])) @ F
 
     def _fisher_increase(self, c: _Combo, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
         """Growth of a F F^T when `seconds` join what star k already has (one row per star)."""
@@ -880,12 +1048,18 @@ class OEDState:
         old = np.where(have > 0, _fisher_scale(c, k, np.maximum(have, 1e-300)), 0.0)
         return new - old
 
+    def _increase(self, ci: np.ndarray, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
+        """`_fisher_increase` of items on several combinations at once."""
+        have = self._seconds[ci, k]
+        fs = self._arrays.fisher_scale
+        new = fs(ci, k, have + seconds)
+        old = np.where(have > 0, fs(ci, k, np.maximum(have, 1e-300)), 0.0)
+        return new - old
+
     def _add_rows(self, ci: int, k: np.ndarray, seconds: np.ndarray) -> None:
-        c = self._cost._combos[ci]
-        a = self._fisher_increase(c, k, seconds)
-        F = c.rate[k]
-        self._info[ci] = self._info[ci] + (F.T * a) @ F
         np.add.at(self._seconds[ci], k, seconds)
+        self._origin = None
+        self._stars_changed(k)
         self._refresh(ci)
 
     def add(self, star_target: str, channel: str, filter: str, seconds: float) -> None:
@@ -905,18 +1079,111 @@ class OEDState:
         if (channel, filter) in self._cost._blocked or seconds <= 0:
             return
         c = self._cost._combo(channel, filter)
-        k = np.array([self._cost._star(star_target)])
-        a = float(self._fisher_increase(c, k, np.array([float(seconds)]))[0])
-        f = c.rate[k[0]]
-        self._info[c.index] = self._info[c.index] + a * np.multiply.outer(f, f)
-        self._seconds[c.index, k[0]] += float(seconds)
-        cov = self._cov[c.index]
-        y = cov @ f
-        beta = a / (1.0 + a * float(f @ y))
-        self._cov[c.index] = cov - beta * np.multiply.outer(y, y)
-        for e, (entry, F, G) in enumerate(self._tracked):
-            if entry.combo == c.index:        # F cov' = F cov - beta (F y) y^T: O(K n)
-                self._tracked[e] = (entry, F, G - beta * np.multiply.outer(F @ y, y))
+        self._add_items(np.array([c.index]), np.array([self._cost._star(star_target)]),
+                        np.array([float(seconds)]))
+
+    def add_block(self, plan: BlockPlan, row: int) -> None:
+        """Observe the items of row ``row`` of ``plan`` (what `track_blocks` tracks, if any).
+
+        As `add_rank_one` on each item, the combinations in one step: a star block of ten
+        items cost ten calls and ten updates of every tracked product before.
+        """
+        lo, hi = int(plan.offsets[row]), int(plan.offsets[row + 1])
+        if hi == lo:
+            return
+        changed = plan.row_items[row] if plan is self._plan else None
+        if plan.unique[row]:
+            self._add_items(plan.combo[lo:hi], plan.star[lo:hi], plan.seconds[lo:hi], changed)
+        else:
+            for i in range(lo, hi):
+                self._add_items(plan.combo[i:i + 1], plan.star[i:i + 1], plan.seconds[i:i + 1],
+                                changed)
+
+    def _add_items(self, ci: np.ndarray, k: np.ndarray, seconds: np.ndarray,
+                   changed: Optional[np.ndarray] = None) -> None:
+        """Sherman-Morrison for items on distinct combinations ``ci``, all at once.
+
+        The products of every combination are updated in the stacked arrays; one without an
+        item has a rate row of 0 and a growth of 0, so its update adds exactly 0. ``changed``:
+        the tracked items of stars ``k`` (`BlockPlan.row_items`; None: looked up).
+        """
+        arrays = self._arrays
+        n_c, width = self._cov_all.shape[:2]
+        a = np.zeros(n_c)
+        a[ci] = self._increase(ci, k, seconds)
+        f = np.zeros((n_c, width))
+        f[ci] = arrays.rate[ci, k]
+        cov = self._cov_all
+        y = np.einsum('cij,cj->ci', cov, f)                         # Sigma f
+        beta = a / (1.0 + a * np.einsum('ij,ij->i', f, y))
+        if self._tracked:
+            for e, (entry, F, G) in enumerate(self._tracked):
+                if beta[entry.combo] != 0.0:  # F cov' = F cov - beta (F y) y^T: O(K n)
+                    yc = y[entry.combo, :F.shape[1]]
+                    self._tracked[e] = (entry, F, G - beta[entry.combo]
+                                        * np.multiply.outer(F @ yc, yc))
+        if self._plan is not None:
+            # Sigma' = Sigma - beta y y^T: Sigma' F^T = Sigma F^T - beta y (F y) and
+            # v' = v - beta (F y)^2, for every tracked star (u from Sigma F^T on Lambda_f
+            # alone: its own update, a quadratic form, cancelled to 1e-4 in a month).
+            fy = np.matmul(y[:, None, :], self._plan.rate_t)[:, 0, :]       # (C, S)
+            bfy = beta[:, None] * fy
+            yc = y[arrays.rows, arrays.crit]                                  # (C, crit)
+            self._g -= bfy[:, :, None] * yc[:, None, :]
+            self._v -= bfy * fy
+        for c in ci:                        # Sigma -= beta y y^T in place (BLAS ger)
+            scipy.linalg.blas.dger(-beta[c], y[c], y[c], a=cov[c].T, overwrite_a=True)
+        self._seconds[ci, k] += seconds
+        self._origin = None
+        self._stars_changed(k, changed)
+
+    def _stars_changed(self, k: np.ndarray, items: Optional[np.ndarray] = None) -> None:
+        """Stars ``k`` have more seconds: the growth of their tracked ``items`` changes."""
+        if self._plan is None:
+            return
+        plan = self._plan
+        if items is None:
+            items = plan.items_of_stars(np.unique(np.asarray(k, dtype=np.int64)))
+        if items.size:
+            self._a[items] = self._increase(plan.combo[items], plan.star[items],
+                                            plan.seconds[items])
+        self._block_drops = None
+
+    def _block_gv(self, combos: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Return Sigma F^T on Lambda_f and v of every tracked star on ``combos``."""
+        F = self._plan.rate[combos]                                 # (m, S, n)
+        G = np.matmul(F, self._cov_all[combos])                    # F Sigma
+        v = np.einsum('csn,csn->cs', F, G)
+        crit = self._arrays.crit[combos]
+        return np.take_along_axis(G, crit[:, None, :], axis=2), v
+
+    def track_blocks(self, plan: BlockPlan) -> None:
+        """Keep each row of ``plan``'s drop in `a_value()` from now on (`block_drops`)."""
+        self._plan = plan
+        start = plan._start
+        if self._origin is not None and start is not None and start[0] is self._origin:
+            self._g, self._v, self._a = (x.copy() for x in start[1:])
+        else:
+            self._g, self._v = self._block_gv(np.arange(self._cov_all.shape[0]))
+            self._a = self._increase(plan.combo, plan.star, plan.seconds)
+            if self._origin is not None:
+                plan._start = (self._origin, self._g.copy(), self._v.copy(), self._a.copy())
+        self._block_drops = None
+
+    def block_drops(self) -> np.ndarray:
+        """Drop in `a_value()` each row of the tracked plan would bring now, each alone.
+
+        The same as `drops` summed over a block's combinations (a block's items on different
+        combinations add up exactly: their matrices are independent), kept up to date by
+        `add_block` and `add_rank_one`: O(stars) per combination and star block.
+        """
+        if self._block_drops is None:
+            plan, a = self._plan, self._a
+            u = np.einsum('csk,ck->cs', self._g * self._g, self._arrays.crit_weights)
+            u, v = u.ravel()[plan.flat], self._v.ravel()[plan.flat]
+            self._block_drops = np.bincount(plan.row, a * u / (1.0 + a * v),
+                                            minlength=plan.n_rows)
+        return self._block_drops
 
     def drop_plan(self, items: Sequence[Tuple[int, str, str, str, float]]
                   ) -> List[DropPlanEntry]:
@@ -943,8 +1210,8 @@ class OEDState:
         """Keep F cov for each entry of `plan` from now on, for `drops` (the plan's order).
 
         `add_rank_one` then updates each product by the same rank-one step as the covariance
-        (O(K n) a combination instead of the O(K n^2) product: 2.3 ms a combination, 10 per
-        star block, halved the two-month environment's speed).
+        (O(K n) a combination instead of the O(K n^2) product). `track_blocks` keeps less
+        (u and v per star) and is what the DRL environment uses; this is its reference.
         """
         self._tracked = []
         for entry in plan:
@@ -954,10 +1221,9 @@ class OEDState:
     def drops(self, e: int) -> np.ndarray:
         """Drop in `a_value()` each item of tracked entry `e` would bring now, each alone.
 
-        Sherman-Morrison for every star of the combination at once, so the DRL environment
-        can show each star block's marginal information gain (re-scoring the candidates with
-        `ScienceCost.score_candidates` took 88 ms a call). A block's items on different
-        combinations add up exactly: their matrices are independent.
+        Sherman-Morrison for every star of the combination at once (re-scoring the
+        candidates with `ScienceCost.score_candidates` took 88 ms a call). A block's items
+        on different combinations add up exactly: their matrices are independent.
         """
         entry, F, G = self._tracked[e]
         a = self._fisher_increase(self._cost._combos[entry.combo], entry.stars, entry.seconds)
@@ -969,15 +1235,15 @@ class OEDState:
             self._add_rows(ci, idx, secs)
 
     def information(self, channel: str, filter: str) -> np.ndarray:
-        return np.array(self._info[self._cost._combo(channel, filter).index])
+        return self._information(self._cost._combo(channel, filter).index)
 
     def covariance(self, channel: str, filter: str) -> np.ndarray:
         return np.array(self._cov[self._cost._combo(channel, filter).index])
 
     def a_value(self) -> float:
         """Sum over combinations of the weighted posterior variance (A-criterion)."""
-        return float(sum(np.diag(c) @ w for c, w in zip(self._cov, self._weights)))
+        return float(np.einsum('cii,ci->', self._cov_all, self._arrays.weights))
 
     def d_value(self) -> float:
         """Sum over combinations of log det Sigma_post (D-criterion)."""
-        return float(sum(-_logdet(i) for i in self._info))
+        return float(sum(-_logdet(self._information(n)) for n in range(len(self._cov))))
