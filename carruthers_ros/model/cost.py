@@ -1045,16 +1045,20 @@ class OEDState:
         """Growth of a F F^T when `seconds` join what star k already has (one row per star)."""
         have = self._seconds[c.index, k]
         new = _fisher_scale(c, k, have + seconds)
-        old = np.where(have > 0, _fisher_scale(c, k, np.maximum(have, 1e-300)), 0.0)
-        return new - old
+        seen = have > 0                   # only these: a stand-in 1e-300 underflows, slowly
+        if seen.any():
+            new[seen] -= _fisher_scale(c, k[seen], have[seen])
+        return new
 
     def _increase(self, ci: np.ndarray, k: np.ndarray, seconds: np.ndarray) -> np.ndarray:
         """`_fisher_increase` of items on several combinations at once."""
         have = self._seconds[ci, k]
         fs = self._arrays.fisher_scale
         new = fs(ci, k, have + seconds)
-        old = np.where(have > 0, fs(ci, k, np.maximum(have, 1e-300)), 0.0)
-        return new - old
+        seen = have > 0                   # only these, as `_fisher_increase`
+        if seen.any():
+            new[seen] -= fs(ci[seen], k[seen], have[seen])
+        return new
 
     def _add_rows(self, ci: int, k: np.ndarray, seconds: np.ndarray) -> None:
         np.add.at(self._seconds[ci], k, seconds)
@@ -1114,7 +1118,7 @@ class OEDState:
         f = np.zeros((n_c, width))
         f[ci] = arrays.rate[ci, k]
         cov = self._cov_all
-        y = np.einsum('cij,cj->ci', cov, f)                         # Sigma f
+        y = np.matmul(cov, f[:, :, None])[:, :, 0]                 # Sigma f
         beta = a / (1.0 + a * np.einsum('ij,ij->i', f, y))
         if self._tracked:
             for e, (entry, F, G) in enumerate(self._tracked):
@@ -1129,10 +1133,12 @@ class OEDState:
             fy = np.matmul(y[:, None, :], self._plan.rate_t)[:, 0, :]       # (C, S)
             bfy = beta[:, None] * fy
             yc = y[arrays.rows, arrays.crit]                                  # (C, crit)
-            self._g -= bfy[:, :, None] * yc[:, None, :]
             self._v -= bfy * fy
-        for c in ci:                        # Sigma -= beta y y^T in place (BLAS ger)
-            scipy.linalg.blas.dger(-beta[c], y[c], y[c], a=cov[c].T, overwrite_a=True)
+        ger = scipy.linalg.blas.dger         # rank-one updates in place, the arrays transposed
+        for c in ci:                         # to Fortran order (Sigma is symmetric)
+            ger(-beta[c], y[c], y[c], a=cov[c].T, overwrite_a=True)
+            if self._plan is not None:
+                ger(-1.0, yc[c], bfy[c], a=self._g[c].T, overwrite_a=True)
         self._seconds[ci, k] += seconds
         self._origin = None
         self._stars_changed(k, changed)
