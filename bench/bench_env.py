@@ -19,6 +19,11 @@
    Target: >= 5,000 steps/s.
 2. Training: environment steps per second end to end (collection + updates) for a
    training profile, measured over a short run. Target: >= 1,000 steps/s on 2 cores.
+   With ``--slot-env``, the slot env's training too (``slots: {k: 16}`` on the paper's
+   month, each ``--env-config`` file's levers merged in), beside the env's.
+
+BLAS runs one thread (as bench_cost.py): the env's products are small, and a second
+thread on a loaded 2-core machine made them several times slower.
 
     .venv/bin/python bench/bench_env.py [--horizon one_month] [--episodes 10]
         [--train-profile small] [--train-steps 20480] [--skip-train]
@@ -36,7 +41,10 @@ import sys
 import tempfile
 import time
 
-import numpy as np
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
@@ -69,11 +77,12 @@ def env_speed(horizon: str, episodes: int, with_cost: bool, config=None,
             'steps_per_episode': steps / episodes}
 
 
-def train_speed(horizon: str, profile: str, steps: int) -> dict:
+def train_speed(horizon: str, profile: str, steps: int, config=None) -> dict:
     from carruthers_ros.drl.training import ProblemSpec, train
     with tempfile.TemporaryDirectory() as out:
         r = train(ProblemSpec(horizon), profile=profile, out=out, total_timesteps=steps,
-                  progress_bar=False, verbose=0, profile_overrides={'checkpoint_every': 0})
+                  progress_bar=False, verbose=0, profile_overrides={'checkpoint_every': 0},
+                  env_overrides=config)
     return {'steps': r.new_timesteps, 'wall_s': r.wall_s, 'steps_per_s': r.steps_per_s}
 
 
@@ -119,10 +128,22 @@ def main(argv=None) -> int:
             print(f"slot env, random masked policy, {path}: {r['steps_per_s']:,.0f} steps/s "
                   f"({r['steps']} steps, {r['wall_s']:.1f} s)", flush=True)
     if not o.skip_train:
+        levers = {}
+        for path in o.env_config:
+            import yaml
+            with open(path, encoding='utf-8') as f:
+                levers = se.deep_merge(levers, yaml.safe_load(f) or {})
         for profile in o.train_profile or ['small']:
             r = train_speed(o.horizon, profile, o.train_steps)
             print(f"training, profile {profile}: {r['steps_per_s']:,.0f} env steps/s end to end "
                   f"({r['steps']} steps in {r['wall_s']:.1f} s)", flush=True)
+            if o.slot_env:
+                over = se.deep_merge(levers, {'slots': {'k': 16}})
+                r = train_speed(o.horizon, profile, o.train_steps, over)
+                print(f"training the slot env, profile {profile}"
+                      f"{', ' + ' + '.join(o.env_config) if o.env_config else ''}: "
+                      f"{r['steps_per_s']:,.0f} env steps/s end to end "
+                      f"({r['steps']} steps in {r['wall_s']:.1f} s)", flush=True)
     return 0
 
 
