@@ -45,6 +45,7 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
@@ -117,7 +118,6 @@ def main(argv=None) -> int:
                   f"{r['steps_per_s']:,.0f} steps/s ({r['steps']} steps, "
                   f"{r['steps_per_episode']:.0f} per episode, {r['wall_s']:.1f} s)", flush=True)
     for path in o.env_config:
-        import yaml
         with open(path, encoding='utf-8') as f:
             over = yaml.safe_load(f) or {}
         r = env_speed(o.horizon, o.episodes, True, over)
@@ -130,7 +130,6 @@ def main(argv=None) -> int:
     if not o.skip_train:
         levers = {}
         for path in o.env_config:
-            import yaml
             with open(path, encoding='utf-8') as f:
                 levers = se.deep_merge(levers, yaml.safe_load(f) or {})
         for profile in o.train_profile or ['small']:
