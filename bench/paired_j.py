@@ -13,7 +13,7 @@
 # limitations under the License.
 r"""Held-out J of saved schedules, as paired differences over many noise seeds.
 
-    .venv/bin/python bench/paired_j.py --horizon one_month \
+    .venv/bin/python bench/paired_j.py --horizon one_month [--start S --end E] \
         A.schedule_msg.json B.schedule_msg.json ...
 
 Each file is a Schedule message as JSON (`plan --out` writes `<method>.schedule_msg.json`).
@@ -79,6 +79,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('schedules', nargs='+', type=pathlib.Path)
     parser.add_argument('--horizon', default='one_month')
+    parser.add_argument('--start', default=None,
+                        help='custom horizon start (UTC ISO-8601, with --end; as plan --start)')
+    parser.add_argument('--end', default=None, help='custom horizon end (UTC ISO-8601)')
     parser.add_argument('--seeds', default='1-40')
     parser.add_argument('--labels', default='', help='comma-separated names for the files')
     parser.add_argument('--json', type=pathlib.Path, default=None, help='also write the rows')
@@ -92,7 +95,13 @@ def main(argv=None) -> int:
         print('paired_j: need at least two seeds for an interval', file=sys.stderr)
         return 2
     labels = [x for x in options.labels.split(',') if x]
-    scenario = load_scenario(options.horizon)
+    if (options.start is None) != (options.end is None):
+        print('paired_j: --start and --end go together', file=sys.stderr)
+        return 2
+    if options.start:
+        scenario = load_scenario(None, start_utc=options.start, end_utc=options.end)
+    else:
+        scenario = load_scenario(options.horizon)
     costs = [ScienceCost(scenario.instrument, scenario.stars, seed=s) for s in seeds]
     rows = []
     for n, path in enumerate(options.schedules):
@@ -107,7 +116,7 @@ def main(argv=None) -> int:
         rows.append({'label': labels[n] if n < len(labels) else f'{method} ({path.parent.name})',
                      'J': J, 'stars': stars, 'pct_time_on_stars': pct,
                      'passes': list(report.passed)})
-    print(f'{options.horizon}, noise seeds {options.seeds} ({len(seeds)})')
+    print(f'{scenario.name}, noise seeds {options.seeds} ({len(seeds)})')
     print('| schedule | mean J | # stars | % time on stars | passes readings | '
           'J - first | 95 % interval |')
     print('|---|---|---|---|---|---|---|')
@@ -119,7 +128,9 @@ def main(argv=None) -> int:
               f'{r["pct_time_on_stars"]:.1f} | {", ".join(r["passes"]) or "none"} | '
               + ('- | - |' if r is rows[0] else f'{r["diff"]:+.3f} | ±{r["interval"]:.3f} |'))
     if options.json:
-        options.json.write_text(json.dumps({'horizon': options.horizon, 'seeds': seeds,
+        options.json.write_text(json.dumps({'horizon': options.horizon, 'scenario': scenario.name,
+                                            'start_utc': options.start,
+                                            'end_utc': options.end, 'seeds': seeds,
                                             'rows': rows}, indent=1))
     return 0
 
