@@ -328,9 +328,27 @@ def test_the_general_training_config():
     assert '2025-11-10T00:00:00Z' in d.training_months()      # the paper's month
     assert not set(held) & set(d.training_months())
     assert sorted(d.horizon_days) == [7, 30]
+    # Every horizon it draws, listed (what prepare_draws builds before forking): 6 months and
+    # 24 weeks, all kept (the cache holds them all).
+    horizons = d.horizons()
+    assert len(horizons) == len(set(horizons)) == 30 <= d.cache
+    rng = np.random.default_rng(0)
+    assert {d.draw(rng) for _ in range(400)} == set(horizons)
     # The file is env settings: the env config takes it as a lever file.
     env = se.env_config(cfg)
     assert env['slots']['k'] == cfg['slots']['k'] and env['star_visits'] == 2
+
+
+def test_prepare_draws_builds_every_horizon_once():
+    d = draws(cache=8)
+    assert len(d.horizons()) == 3 * (2 + 1)         # 3 training months x (two 2-day, one 3-day)
+    sl._DRAWN.clear()
+    assert sl.prepare_draws(d) == 8                 # up to the cache
+    built = dict(sl._DRAWN)
+    assert set(built) == {(a, b, d.max_stars) for a, b in d.horizons()[:8]}
+    for (a, b, m), (scenario, tables) in built.items():
+        assert sl.drawn_problem(a, b, m, d.cache)[0] is scenario    # kept: not rebuilt
+        assert id(tables) in sl._WINDOWS and (id(scenario), 0) in se._COSTS
 
 
 # -------------------------------------------------------------------- one policy

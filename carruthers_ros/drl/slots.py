@@ -107,7 +107,7 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -319,6 +319,18 @@ class MissionDraws:
         return _text(start), _text(start + timedelta(days=days))
 
 
+    def horizons(self) -> List[Tuple[str, str]]:
+        """Return every horizon `draw` can give (start_utc, end_utc), in order."""
+        out = []
+        for m in self.training_months():
+            month = _utc(m)
+            for days in sorted(set(self.horizon_days)):
+                for k in range((self.month_days - days) // self.start_step_days + 1):
+                    start = month + timedelta(days=k * self.start_step_days)
+                    out.append((_text(start), _text(start + timedelta(days=days))))
+        return out
+
+
 def draws_of(cfg: Optional[Mapping[str, Any]]) -> Optional[Dict[str, Any]]:
     """Return the ``slots.draws`` mapping of env settings (None without one)."""
     slots = (cfg or {}).get('slots')
@@ -363,6 +375,23 @@ def drawn_problem(start_utc: str, end_utc: str, max_stars: Optional[int], keep: 
         _, old = _DRAWN.popitem(last=False)
         _forget(*old)
     return _DRAWN[key]
+
+
+def prepare_draws(draws: MissionDraws, cost_seeds: Sequence[int] = (0,)) -> int:
+    """Build every drawn horizon's problem now, up to ``draws.cache``; return how many.
+
+    Its scenario, tables, start windows and the mission's cost on ``cost_seeds`` (what the
+    env's gains and J' use). Called before forking env workers (`training.make_vec_env`):
+    they then share them copy-on-write instead of each building and keeping its own (a
+    month's ~7 s and 100-300 MB).
+    """
+    horizons = draws.horizons()[:draws.cache]
+    for start, end in horizons:
+        scenario, tables = drawn_problem(start, end, draws.max_stars, draws.cache)
+        shared_windows(tables)
+        for seed in cost_seeds:
+            base.shared_cost(scenario, seed)
+    return len(horizons)
 
 
 # ----------------------------------------------------------------------------- the env
@@ -641,4 +670,4 @@ register()
 
 __all__ = ['DEFAULT_K', 'GLOBAL_NAMES', 'MissionDraws', 'SLOT_ENV_ID', 'SLOT_FEATURES',
            'SLOT_KINDS', 'SlotScheduleEnv', 'StartWindows', 'drawn_problem', 'draws_of',
-           'register', 'shared_windows', 'without_draws']
+           'prepare_draws', 'register', 'shared_windows', 'without_draws']

@@ -57,7 +57,8 @@ from carruthers_ros.drl.env import (ScheduleEnv, deep_merge, env_config, load_tr
                                     prepared_problem, register_problem, shared_cost,
                                     shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
-from carruthers_ros.drl.slots import SlotScheduleEnv, draws_of, without_draws
+from carruthers_ros.drl.slots import (MissionDraws, SlotScheduleEnv, draws_of, prepare_draws,
+                                      without_draws)
 from carruthers_ros.model.digests import sha256_file
 from carruthers_ros.model.paths import find_data_file
 
@@ -366,6 +367,10 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
             shared_cost(spec.problem()[0], s)
     fns = [partial(make_env, spec, env_overrides, cost, cost_seed) for _ in range(n_envs)]
     workers = resolve_workers(n_workers, n_envs)
+    draws = draws_of(env_overrides)
+    if draws and workers > 0 and default_start_method() == 'fork':
+        # The slot env's drawn horizons too: forked workers share them.
+        prepare_draws(MissionDraws.from_mapping(draws), [cost_seed] if cost is None else [])
     vec: VecEnv = DummyVecEnv(fns) if workers == 0 else GroupedSubprocVecEnv(fns, workers)
     vec.seed(seed)
     return vec
