@@ -402,3 +402,24 @@ def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
     env = make_env(spec, trained_env(result.model_path), cost=False)
     _, info = env.reset(seed=0)
     assert env.draws is None and info['horizon'] == (START, END)
+
+
+def test_forked_workers_get_the_drawn_problems_built_before(monkeypatch):
+    from carruthers_ros.drl import training
+    d = draws()
+    over = {'slots': {'k': K, 'draws': {f: getattr(d, f) for f in sl.MissionDraws.KEYS}},
+            'reward': {'partial': {'scale': 0.0}}}
+    calls = []
+    monkeypatch.setattr(training, 'default_start_method', lambda: 'fork')
+    monkeypatch.setattr(training, 'prepare_draws',
+                        lambda draws, seeds: calls.append((draws, list(seeds))) or 0)
+    spec = training.ProblemSpec(None, START, END, max_stars=6)
+    training.make_vec_env(spec, 2, n_workers=0, env_overrides=over).close()
+    assert calls == []                                    # in-process envs: built as drawn
+    vec = training.make_vec_env(spec, 2, n_workers=1, env_overrides=over)
+    try:
+        assert len(calls) == 1 and calls[0][1] == [0]
+        assert calls[0][0].horizons() == d.horizons()
+        assert vec.reset().shape[0] == 2
+    finally:
+        vec.close()
