@@ -102,6 +102,41 @@ def test_slots_hold_the_best_allowed_stars_by_gain_per_second(problem):
     assert checked > 10
 
 
+def test_slot_gains_and_choice_equal_the_reinverted_reference(problem):
+    """The incremental gains (OEDState.add_block, block_drops) against a slow reference.
+
+    The reference re-inverts each combination's information after every star block
+    (OEDState.add) and scores every star block from scratch (ScienceCost.score_candidates);
+    the star slots are the reference's best allowed by gain per second, ties aside.
+    """
+    env = make(problem)
+    inner = env.inner
+    cost = inner._oed_cost
+    env.reset(seed=11)
+    exact = cost.oed_state()
+    candidates = [(inner.star_items[n][0][1], {cf: t for cf, _, t in inner.star_items[n]})
+                  for n in inner.star_blocks]
+    span = np.maximum(inner.star_span_s[inner.star_blocks], 1.0)
+    row_of = {int(b): r for r, b in enumerate(inner.star_blocks)}
+    rng = np.random.default_rng(11)
+    done, stars = False, 0
+    while not done:
+        ref = cost.score_candidates(exact, candidates, 'A') / exact.a_value()
+        assert inner.star_gains() == pytest.approx(ref, rel=1e-7, abs=0)
+        allowed = np.flatnonzero(inner.action_masks()[inner.star_blocks])
+        want = np.sort(ref[allowed] / span[allowed])[::-1][:K]
+        got = env.slot_blocks()[:K]
+        rows = [row_of[int(b)] for b in got if b >= 0]
+        assert ref[rows] / span[rows] == pytest.approx(want, rel=1e-7)
+        before = len(env.placements())
+        _, _, done, _, _ = env.step(int(rng.choice(np.flatnonzero(env.action_masks()))))
+        for b, _ in env.placements()[before:]:
+            for (ch, flt), target, t in inner.star_items[b]:
+                exact.add(target, ch, flt, t)
+            stars += int(b in row_of)
+    assert stars > 20
+
+
 def test_slot_features_say_the_block_they_hold(problem):
     env = make(problem)
     t = env.tables
@@ -293,9 +328,27 @@ def test_the_general_training_config():
     assert '2025-11-10T00:00:00Z' in d.training_months()      # the paper's month
     assert not set(held) & set(d.training_months())
     assert sorted(d.horizon_days) == [7, 30]
+    # Every horizon it draws, listed (what prepare_draws builds before forking): 6 months and
+    # 24 weeks, all kept (the cache holds them all).
+    horizons = d.horizons()
+    assert len(horizons) == len(set(horizons)) == 30 <= d.cache
+    rng = np.random.default_rng(0)
+    assert {d.draw(rng) for _ in range(400)} == set(horizons)
     # The file is env settings: the env config takes it as a lever file.
     env = se.env_config(cfg)
     assert env.slots.k == cfg['slots']['k'] and env.star_visits == 2
+
+
+def test_prepare_draws_builds_every_horizon_once():
+    d = draws(cache=8)
+    assert len(d.horizons()) == 3 * (2 + 1)         # 3 training months x (two 2-day, one 3-day)
+    sl._DRAWN.clear()
+    assert sl.prepare_draws(d) == 8                 # up to the cache
+    built = dict(sl._DRAWN)
+    assert set(built) == {(a, b, d.max_stars) for a, b in d.horizons()[:8]}
+    for (a, b, m), (scenario, tables) in built.items():
+        assert sl.drawn_problem(a, b, m, d.cache)[0] is scenario    # kept: not rebuilt
+        assert id(tables) in sl._WINDOWS and (id(scenario), 0) in se._COSTS
 
 
 # -------------------------------------------------------------------- one policy
@@ -349,3 +402,24 @@ def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
     env = make_env(spec, trained_env(result.model_path), cost=False)
     _, info = env.reset(seed=0)
     assert env.draws is None and info['horizon'] == (START, END)
+
+
+def test_forked_workers_get_the_drawn_problems_built_before(monkeypatch):
+    from carruthers_ros.drl import training
+    d = draws()
+    over = {'slots': {'k': K, 'draws': {f: getattr(d, f) for f in sl.MissionDraws.KEYS}},
+            'reward': {'partial': {'scale': 0.0}}}
+    calls = []
+    monkeypatch.setattr(training, 'default_start_method', lambda: 'fork')
+    monkeypatch.setattr(training, 'prepare_draws',
+                        lambda draws, seeds: calls.append((draws, list(seeds))) or 0)
+    spec = training.ProblemSpec(None, START, END, max_stars=6)
+    training.make_vec_env(spec, 2, n_workers=0, env_overrides=over).close()
+    assert calls == []                                    # in-process envs: built as drawn
+    vec = training.make_vec_env(spec, 2, n_workers=1, env_overrides=over)
+    try:
+        assert len(calls) == 1 and calls[0][1] == [0]
+        assert calls[0][0].horizons() == d.horizons()
+        assert vec.reset().shape[0] == 2
+    finally:
+        vec.close()

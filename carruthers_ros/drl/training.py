@@ -58,7 +58,8 @@ from carruthers_ros.drl.env import (ENV_ID, ScheduleEnv, deep_merge, env_config,
                                     load_training_config, prepared_problem, register_problem,
                                     shared_cost, shared_problem)
 from carruthers_ros.drl.process import use_policy_settings
-from carruthers_ros.drl.slots import SLOT_ENV_ID, SlotScheduleEnv, draws_of, without_draws
+from carruthers_ros.drl.slots import (SLOT_ENV_ID, MissionDraws, SlotScheduleEnv, draws_of,
+                                      prepare_draws, without_draws)
 # Re-exported: the vec env and its start method were defined here.
 from carruthers_ros.drl.vec_env import (MASK_METHOD, GroupedSubprocVecEnv,  # noqa: F401
                                         default_start_method)
@@ -153,6 +154,10 @@ def make_vec_env(spec: ProblemSpec, n_envs: int, n_workers: Any = 'auto', seed: 
             shared_cost(spec.problem()[0], s)
     fns = [partial(make_env, spec, env_overrides, cost, cost_seed) for _ in range(n_envs)]
     workers = resolve_workers(n_workers, n_envs)
+    draws = draws_of(env_overrides)
+    if draws and workers > 0 and default_start_method() == 'fork':
+        # The slot env's drawn horizons too: forked workers share them.
+        prepare_draws(MissionDraws.from_mapping(draws), [cost_seed] if cost is None else [])
     vec: VecEnv = DummyVecEnv(fns) if workers == 0 else GroupedSubprocVecEnv(fns, workers)
     vec.seed(seed)
     return vec
