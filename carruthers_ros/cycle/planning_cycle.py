@@ -108,7 +108,8 @@ def run_planning_cycle(request: CycleRequest, progress: Progress) -> CycleResult
     # Storm campaigns: the share of each covered outside the frozen near term.
     freeze = freeze_of(scenario, request) if request.previous_blocks else scenario.plan_start_s
     result.notes.extend(c.line() + ' outside the frozen near term'
-                        for c in campaign_coverage(scenario, result.placements, freeze))
+                        for c in campaign_coverage(scenario, result.placements, freeze)
+                        if c.slots)           # not one already over (or frozen) whole
     message = schedule_message_dict(scenario, result.placements, result.method, result.cost,
                                     report.ok, int(request.cycle))
     if not candidates:
