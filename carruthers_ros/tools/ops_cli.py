@@ -459,7 +459,7 @@ class Simulation:
         # lazy: loads astropy, which only the record at the end needs
         from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
         # lazy: as above
-        from carruthers_ros.model.scenario import load_scenario
+        from carruthers_ros.model.mission import MissionState, horizon_scenario
         # lazy: as above
         from carruthers_ros.model.schedule import Blackout, schedule_of
         # lazy: as above
@@ -479,8 +479,9 @@ class Simulation:
                        if a <= _utc(x.start) < b
                        and _utc(x.start) + timedelta(seconds=x.duration_s) <= bounds[-1]]
         cfg = yaml.safe_load(self.constraints[0].config_yaml)
-        scenario = load_scenario(config=cfg, start_utc=_text(first),
-                                 end_utc=_text(bounds[-1]))
+        # On the mission's calendar: POWER-3's UTC days and POWER-4's 4-week blocks from the
+        # epoch, as every week was planned (a scenario of its own would count from `first`).
+        scenario = horizon_scenario(MissionState.mission_start(first), bounds[-1], cfg)
         index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
         timeline = [(index[i], int((s - first).total_seconds())) for s, i in sorted(blocks)
                     if i in index]
@@ -536,7 +537,9 @@ class Simulation:
         (self.out / 'simulation.json').write_text(json.dumps(record, indent=2, default=str))
         (self.out / 'timeline.json').write_text(json.dumps({
             't0': scenario.t0.isoformat(), 'blocks': [
-                [scenario.blocks[b].block_id, s] for b, s in timeline]}, indent=1))
+                [scenario.blocks[b].block_id, s] for b, s in timeline],
+            'blackouts': [[w.window_id, w.start, w.duration, w.reason]
+                          for w in scenario.blackouts.windows]}, indent=1))
         # lazy: loads matplotlib, for the report at the end
         from carruthers_ros.audit.plots import schedule_timeline
         schedule_timeline(scenario, timeline, self.out / 'timeline.png',
