@@ -8,9 +8,10 @@ setup:
 run: setup
 	@bash scripts/with_env.sh python -m carruthers_ros.tools.readiness_demo
 
-# Two workers (pytest-xdist), each module on one (conftest.py groups them; the Ray modules
-# share one): a node set waits on DDS while the other worker computes.
-PYTEST_N ?= -n 2 --dist loadgroup
+# Two workers (pytest-xdist), each group of tests on one (conftest.py groups them by module,
+# the Ray modules share one, and orders the groups dearest first, the order xdist keeps with
+# --no-loadscope-reorder): a node set waits on DDS while the other worker computes.
+PYTEST_N ?= -n 2 --dist loadgroup --no-loadscope-reorder
 
 test: setup
 	@bash scripts/with_env.sh python -m pytest -q $(PYTEST_N) test

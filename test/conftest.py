@@ -56,13 +56,50 @@ def small_scenario():
 # Modules whose tests start a Ray cluster: one at a time on this machine, so in one group.
 RAY_MODULES = {'test_ray_rollout', 'test_sweep'}
 
+# Seconds each group took in a quiet `make test` here (the slow ones, rounded), for ordering
+# the groups (below); a group not listed costs by its markers, a guess: its node-set tests 6 s
+# each, its other slow tests 3 s, the rest 0.2 s. Only the order depends on these.
+GROUP_COST_S = {}
+MARKER_COST_S = {'system': 6.0, 'slow': 3.0}
+OTHER_COST_S = 0.2
+
+
+def group_of(item) -> str:
+    """Return the xdist group of a test: its own `xdist_group` mark's, else its module's."""
+    mark = item.get_closest_marker('xdist_group')
+    if mark is not None:
+        return str(mark.args[0] if mark.args else mark.kwargs.get('name', 'default'))
+    module = item.module.__name__.rpartition('.')[2] if item.module else item.nodeid
+    return 'ray' if module in RAY_MODULES else module
+
+
+def guessed_cost(item) -> float:
+    """Return a test's guessed cost (MARKER_COST_S): its dearest marker's."""
+    return max([MARKER_COST_S[name] for name in MARKER_COST_S if item.get_closest_marker(name)]
+               + [OTHER_COST_S])
+
 
 def pytest_collection_modifyitems(config, items):
-    """Under `pytest -n N --dist loadgroup` (make test) a module's tests stay on one worker.
+    """Under `pytest -n N --dist loadgroup` (make test) a group's tests stay on one worker.
 
-    Its module-scoped fixtures (a node set, a trained policy) are then set up once, and the
-    modules that start Ray share a worker.
+    A group is a module, unless a test names its own with `pytest.mark.xdist_group` (a
+    module whose tests share no fixture may split into groups that run side by side). A
+    module's module-scoped fixtures (a node set, a trained policy) are then set up once per
+    group, and the modules that start Ray share a worker.
+
+    The groups are ordered by their rough cost, dearest first (make test passes
+    --no-loadscope-reorder, so xdist hands them out in this order): a long group started
+    last would leave one worker running it alone at the end.
     """
+    groups = {}
     for item in items:
-        module = item.module.__name__.rpartition('.')[2] if item.module else item.nodeid
-        item.add_marker(pytest.mark.xdist_group('ray' if module in RAY_MODULES else module))
+        name = group_of(item)
+        if item.get_closest_marker('xdist_group') is None:
+            item.add_marker(pytest.mark.xdist_group(name))
+        groups[item] = name
+    cost = {}
+    for item, name in groups.items():
+        cost[name] = cost.get(name, 0.0) + guessed_cost(item)
+    cost.update({name: s for name, s in GROUP_COST_S.items() if name in cost})
+    order = {item: n for n, item in enumerate(items)}
+    items.sort(key=lambda item: (-cost[groups[item]], order[item]))

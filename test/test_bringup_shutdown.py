@@ -14,9 +14,9 @@
 """bringup stopped in the middle of a replan: SIGINT ends it within seconds, SIGKILL too, and no
 process of its tree is left either way.
 
-A small, fast configuration: the default month with its shipped policy, no warm start and a
-few rollout episodes, so a first cycle is approved in about half a minute and the replan's
-rollout runs for seconds. Mission time from /clock (day 5), as in `make run`.
+A small, fast configuration: the default month with its shipped policy, no warm start and 4
+rollout episodes (about 1.5 s each here), so a first cycle is approved in about 15 s and the
+replan's rollout runs for seconds. Mission time from /clock (day 5), as in `make run`.
 """
 
 import os
@@ -27,14 +27,15 @@ import time
 
 import pytest
 import yaml
+from support.wait import wait_for
 
 rclpy = pytest.importorskip('rclpy')
 
 pytestmark = [pytest.mark.slow, pytest.mark.system]
 
-# SIGINTs, each during a replan's rollout: 3 in the suite (about 40 s each);
-# CARRUTHERS_SIGINT_RUNS=10 for the soak (10 of 10 exited in 0.37-0.78 s, 410 s in all).
-RUNS = int(os.environ.get('CARRUTHERS_SIGINT_RUNS', '3'))
+# SIGINTs, each during a replan's rollout: one in the suite (about 30 s, most of it the first
+# plan); the soak, bench/soak.py, runs 10 in a row (CARRUTHERS_SIGINT_RUNS) and records them.
+RUNS = int(os.environ.get('CARRUTHERS_SIGINT_RUNS', '1'))
 EXIT_S = 10.0             # the most a SIGINTed node set may take to exit
 CYCLE_S = 300.0           # one planning cycle on a loaded 2-core machine
 DAY = 86400
@@ -50,7 +51,7 @@ def small_params(tmp_path):
                                                       'operator_keys': str(keys),
                                                       'horizon': 'one_month'}},
         'scheduler_node': {'ros__parameters': {
-            'planner': 'drl', 'rollouts': 8, 'warm_start_steps': 0, 'settle_s': 0.2,
+            'planner': 'drl', 'rollouts': 4, 'warm_start_steps': 0, 'settle_s': 0.2,
             'policy_dir': str(tmp_path / 'drl'), 'use_sim_time': True}},
         'audit_recorder_node': {'ros__parameters': {'directory': str(tmp_path / 'audit')}},
         'release_node': {'ros__parameters': {'uplink_dir': str(tmp_path / 'uplink'),
@@ -135,12 +136,13 @@ def stop_and_check(proc, sig, tree, grace_s):
     os.kill(proc.pid, sig)
     code = proc.wait(timeout=60)
     took = time.monotonic() - sent
-    deadline = time.monotonic() + grace_s
 
     def left():
         return sorted({p for p in tree if running(p)} | set(in_groups(set(tree.values()))))
-    while time.monotonic() < deadline and left():
-        time.sleep(0.1)
+    try:
+        wait_for(lambda: not left(), grace_s, 'the tree to end', interval=0.1)
+    except TimeoutError:
+        pass                            # the caller asserts on what is left
     return code, took, left()
 
 

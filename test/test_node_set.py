@@ -39,6 +39,10 @@ from support.wait import still_after, wait_for  # noqa: E402
 pytestmark = pytest.mark.slow
 
 CYCLE = 240.0   # seconds allowed for one planning cycle on a loaded 2-core machine
+# The operator command's runs in a row: each kind of outcome twice in the suite (a rejected
+# update, a shift later and one earlier); the soak, bench/soak.py, runs 20
+# (CARRUTHERS_OPERATOR_RUNS, even) and records them.
+OPERATOR_RUNS = int(os.environ.get('CARRUTHERS_OPERATOR_RUNS', '4'))
 
 
 @pytest.fixture(scope='module')
@@ -247,11 +251,11 @@ def test_parameters_are_checked_refused_when_read_only_and_applied_from_the_next
 
 
 @pytest.mark.system
-def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ros_env):
+def test_the_operator_command_exits_by_the_outcome_runs_in_a_row(node_set, ros_env):
     client, _ = node_set
     window = client.current_blackouts().windows[0].id
     codes = []
-    for run in range(20):
+    for run in range(OPERATOR_RUNS):
         # Even runs: an unknown window (rejected, 1); odd runs: a real shift, replanned and
         # approved (0).
         change = (['--remove', 'no-such-window'] if run % 2 == 0 else
@@ -264,7 +268,7 @@ def test_the_operator_command_exits_by_the_outcome_20_runs_in_a_row(node_set, ro
         codes.append(proc.returncode)
         if proc.returncode not in (0, 1):
             print(f'run {run}: exit {proc.returncode}: {proc.stderr[-1500:]}')
-    assert codes == [1, 0] * 10, codes
+    assert codes == [1, 0] * (OPERATOR_RUNS // 2), codes
     client.approved_for(client.current_blackouts().revision, CYCLE)
 
 

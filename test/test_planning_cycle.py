@@ -13,8 +13,8 @@
 # limitations under the License.
 """A planning cycle in its child process: result, failure report, cancellation."""
 
+import os
 import pickle
-import time
 from dataclasses import replace
 
 import pytest
@@ -26,6 +26,9 @@ from carruthers_ros.cycle.worker import CycleFailed, CycleProgress, PlanningWork
 from carruthers_ros.model.scenario import load_config
 
 pytestmark = pytest.mark.integration
+
+# Quiet replans in a row: one of each kind in the suite, 20 in the soak (bench/soak.py).
+QUIET_REPLANS = int(os.environ.get('CARRUTHERS_QUIET_REPLANS', '3'))
 
 REQUEST = CycleRequest(config=None, start_utc='2025-11-10T00:00:00Z',
                        end_utc='2025-11-12T00:00:00Z',
@@ -169,17 +172,18 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     worker = PlanningWorker()
     worker.start(request(planner='drl', scratch_steps=10 ** 6, training_profile='small',
                          end_utc='2025-11-14T00:00:00Z'))
-    deadline = time.monotonic() + 120
     seen, family = [], []
-    while time.monotonic() < deadline:
-        seen += worker.poll()
-        family = _descendants(worker._process.pid)
-        if any(isinstance(m, CycleProgress) and 'warm start:' in m.message
-               for m in seen) and len(family) >= 2:
-            break
+
+    def training():
+        seen.extend(worker.poll())
+        family[:] = _descendants(worker._process.pid)
         assert not any(isinstance(m, CycleFailed) for m in seen), seen
-        time.sleep(0.2)
-    assert len(family) >= 2, f'expected training workers under the cycle, saw {family}'
+        return any(isinstance(m, CycleProgress) and 'warm start:' in m.message
+                   for m in seen) and len(family) >= 2
+    try:
+        wait_for(training, 120, 'training workers under the cycle', interval=0.2)
+    except TimeoutError:
+        raise AssertionError(f'expected training workers under the cycle, saw {family}') from None
     assert worker.cancel() is True
 
     def alive():
@@ -274,13 +278,15 @@ def _slack_shift(scenario, approved, windows):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('planner', ['drl', 'heuristic'])
-def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
-    """Quiet replans in a row, 20 with the DRL and 6 with the heuristic: no block has to move.
+def test_quiet_replans_in_a_row_all_succeed(month, planner):
+    """Quiet replans in a row, each repairing the last one's plan: no block has to move.
 
-    A 0 s shift, a shift into slack, the window moved back.
-
-    The DRL repair of a plan that fills the horizon has nothing left to decide: its episodes
-    end at reset, and must be finished episodes, not stepped (the crash this guards against).
+    A 0 s shift, a shift into slack, the window moved back: one of each in the suite; the
+    soak, bench/soak.py, runs 20 in a row with the DRL (CARRUTHERS_QUIET_REPLANS) and records
+    them. The DRL repair of a plan that fills the horizon has nothing left to decide: its
+    episodes end at reset, and must be finished episodes, not stepped (the crash
+    test_replanning's test_an_episode_with_nothing_left_to_decide_ends_at_reset_and_is_not_stepped
+    guards on its own).
     """
     scenario, first, previous = month
     first = replace(first, settings=replace(first.settings, planner=planner))
@@ -289,9 +295,7 @@ def test_twenty_quiet_replans_in_a_row_all_succeed(month, planner):
     assert found is not None, 'no window with slack around it in this plan'
     k, slack = found
     kinds = ('0 s shift', 'slack shift', 'moved back')
-    # Twenty for the DRL repair, whose episodes end at reset (the crash); the heuristic
-    # repair never stepped an episode, and two of each kind cover it in a third of the time.
-    for run in range(20 if planner == 'drl' else 6):
+    for run in range(QUIET_REPLANS):
         kind = kinds[run % 3]
         by = {'0 s shift': 0, 'slack shift': slack, 'moved back': -slack}[kind]
         start, length, reason, wid = windows[k]

@@ -23,7 +23,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
@@ -32,6 +31,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from lifecycle_msgs.msg import Transition  # noqa: E402
 from lifecycle_msgs.srv import ChangeState, GetState  # noqa: E402
+from support.wait import wait_for  # noqa: E402
 
 pytestmark = [pytest.mark.slow, pytest.mark.system]
 
@@ -177,10 +177,8 @@ def test_autostart_false_waits_unconfigured_for_its_transitions(nodes):
     assert procs[1].wait(timeout=30) == 0
     procs.append(start('scheduler_node', 'autostart:=false', 'heuristic:=baseline', env=env,
                        log=tmp / 'scheduler_node_unconfigured.log'))
-    deadline = time.monotonic() + 60
-    while state_of(client).label != 'unconfigured':        # the old one may answer at first
-        assert time.monotonic() < deadline, 'no unconfigured scheduler within 60 s'
-        time.sleep(0.5)
+    wait_for(lambda: state_of(client).label == 'unconfigured', 60,   # the old one may answer
+             'an unconfigured scheduler', interval=0.5)                  # at first
     assert change(client, Transition.TRANSITION_CONFIGURE)
     assert state_of(client).label == 'inactive'
     assert change(client, Transition.TRANSITION_ACTIVATE)

@@ -116,10 +116,11 @@ def test_a_simulated_clock_outside_the_mission_stops_the_constraint_node_with_th
         publisher = clock_node.create_publisher(Clock, '/clock', 10)
         msg = Clock()
         msg.clock.sec = int(datetime(2030, 6, 1, 12, tzinfo=UTC).timestamp())
-        deadline = time.monotonic() + 90
-        while proc.poll() is None and time.monotonic() < deadline:
-            publisher.publish(msg)
-            time.sleep(0.2)
+
+        def exited():
+            publisher.publish(msg)          # again until it exits: /clock is not latched
+            return proc.poll() is not None
+        wait_for(exited, 90, 'the constraint input node to exit', interval=0.2)
         out = proc.communicate(timeout=30)[0]
     finally:
         if proc.poll() is None:
