@@ -56,10 +56,16 @@ def small_scenario():
 # Modules whose tests start a Ray cluster: one at a time on this machine, so in one group.
 RAY_MODULES = {'test_ray_rollout', 'test_sweep'}
 
-# Seconds each group took in a quiet `make test` here (the slow ones, rounded), for ordering
+# Seconds each group takes in a quiet `make test` here (the dear ones, rounded), for ordering
 # the groups (below); a group not listed costs by its markers, a guess: its node-set tests 6 s
 # each, its other slow tests 3 s, the rest 0.2 s. Only the order depends on these.
-GROUP_COST_S = {}
+GROUP_COST_S = {
+    'test_replanning': 190, 'test_planning_cycle': 115, 'ray': 100, 'test_node_set': 95,
+    'test_heuristics': 75, 'test_bringup_shutdown': 65, 'test_wall_clock': 36,
+    'test_mission_planning': 35, 'test_scheduling_env': 33, 'test_shipped_policy': 32,
+    'test_cpsat': 20, 'test_audit': 19, 'test_replan_action': 18, 'test_faults': 16,
+    'test_rolling': 16, 'test_slot_env': 12, 'test_lint': 11,
+}
 MARKER_COST_S = {'system': 6.0, 'slow': 3.0}
 OTHER_COST_S = 0.2
 

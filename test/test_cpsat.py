@@ -30,7 +30,8 @@ from carruthers_ros.tools.plan_cli import table_row  # noqa: E402
 # The planner fixture alone builds the CP-SAT model for seconds: not in `make test-fast`.
 pytestmark = [pytest.mark.slow, pytest.mark.unit]
 
-SOLVE_S = 8.0
+# Each solve's time limit (2 workers): its claims are about the model, not the last 0.1 % of J.
+SOLVE_S = 5.0
 
 
 @pytest.fixture(scope='module')

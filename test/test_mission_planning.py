@@ -223,7 +223,7 @@ def test_an_episode_on_a_scenario_with_history_starts_after_it(weeks):
 def test_cpsat_plans_week_two_around_the_history(weeks):
     """CP-SAT on a scenario with history: the repair model with the history frozen."""
     _, _, state2, sc2, _ = weeks['baseline']
-    result = plan_cpsat(sc2, mission_cost(sc2, state2), time_limit_s=20,
+    result = plan_cpsat(sc2, mission_cost(sc2, state2), time_limit_s=10,
                         config=CpsatConfig(repair_heuristic='baseline'))
     assert any('mission history' in n and 'frozen kept blocks' in n for n in result.notes)
     history = set(sc2.history)
@@ -243,8 +243,9 @@ def test_cpsat_plans_week_two_around_the_history(weeks):
 
 @pytest.mark.slow
 def test_a_scenario_without_history_plans_as_before():
-    """The paper's month through MissionState plans exactly as the plain scenario."""
-    plain = load_scenario()
+    """The first week of the paper's month through MissionState plans exactly as the plain
+    scenario (a week: the A-optimal rule on the month takes 10 s a plan here)."""
+    plain = load_scenario(start_utc='2025-11-10T00:00:00Z', end_utc='2025-11-17T00:00:00Z')
     state = MissionState.mission_start(plain.t0)
     mission = horizon_scenario(state, plain.t_end)
     assert not mission.history and mission.plan_start_s == 0

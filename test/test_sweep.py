@@ -227,7 +227,9 @@ def test_a_ray_sweep_gives_what_the_runs_give_one_after_the_other(tmp_path, caps
 @pytest.mark.slow
 def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint(tmp_path,
                                                                                  ray_tmp):
-    config = _tiny(tmp_path, variants={'paper': {}}, budgets=[10000],
+    # Checkpoints every 512 steps, killed after two: 4096 leaves the first attempt most of its
+    # budget to go, for the second to resume.
+    config = _tiny(tmp_path, variants={'paper': {}}, budgets=[4096],
                    profile_overrides={'checkpoint_every': 512})
     run = config.runs()[0]
     folder = run.folder(config.with_storage(tmp_path).storage)
@@ -260,7 +262,7 @@ def test_a_worker_killed_mid_training_is_retried_and_resumes_from_its_checkpoint
     assert result.state == 'done', report.table()
     assert result.attempts == 2, 'Ray ran the training a second time'
     assert result.resumed_from and 'checkpoints/model_' in result.resumed_from
-    assert result.timesteps >= 10000
+    assert result.timesteps >= 4096
     assert any('attempt 2' in ln for ln in lines), lines
     # The second attempt went on from a checkpoint: the resumed segment's logs are there.
     assert (folder / 'logs_1').is_dir() and (folder / 'resume1.monitor.csv').exists()
