@@ -267,9 +267,17 @@ class _Listener:
         rclpy.init(context=self.context)
         self.node = Node('bad_recordings_listener', context=self.context)
         self.lock = threading.Lock()
+        from rclpy.qos import HistoryPolicy, QoSProfile
         self.count = {t: 0 for t in TOPICS}
         for topic, (cls, qos) in TOPICS.items():
-            self.node.create_subscription(cls, prefix + topic, self._store(topic), qos,
+            # The recorder's QoS with a deep reader history: a state topic's is 1 deep, and
+            # a burst replayed at rate 0 is acknowledged sample by sample by the DDS reader
+            # but taken by this listener's executor only when its thread runs; on a loaded
+            # machine, a newer sample replaced an acknowledged one not yet taken (4 of 120
+            # statuses lost). This listener counts every message, so it keeps them all.
+            deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(qos.depth, 1000),
+                              reliability=qos.reliability, durability=qos.durability)
+            self.node.create_subscription(cls, prefix + topic, self._store(topic), deep,
                                           raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
