@@ -65,6 +65,7 @@ GROUP_COST_S = {
     'test_mission_planning': 35, 'test_scheduling_env': 33, 'test_shipped_policy': 32,
     'test_cpsat': 20, 'test_audit': 19, 'test_replan_action': 18, 'test_faults': 16,
     'test_rolling': 16, 'test_slot_env': 12, 'test_lint': 11,
+    'test_ops_simulate': 140, 'test_weekly_cycle': 55, 'test_constraint_update': 35,
 }
 MARKER_COST_S = {'system': 6.0, 'slow': 3.0}
 OTHER_COST_S = 0.2
