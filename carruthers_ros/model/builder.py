@@ -521,15 +521,16 @@ class ScheduleBuilder:
             self._drop(b, cell, reason)
         return None
 
-    def yield_pins(self, until_cell: int, reason: str) -> bool:
+    def yield_pins(self, until_cell: int, reason: str, frozen_ok: bool = False) -> bool:
         """Drop the kept blocks starting before ``until_cell``.
 
         To make room for a required sequence. Refused (False, nothing dropped) when one of them is
-        frozen or is itself a required sequence.
+        itself a required sequence, or is frozen (unless ``frozen_ok``: the operator consented
+        to change the frozen window, for a required sequence it lost).
         """
         k = self.next_pin
         while k < len(self.pin_cells) and self.pin_cells[k] < until_cell:
-            if (self.pin_cells[k] < self.freeze_cell
+            if ((self.pin_cells[k] < self.freeze_cell and not frozen_ok)
                     or self.tables.is_required[self.pin_blocks[k]]):
                 return False
             k += 1
@@ -591,16 +592,22 @@ class ScheduleBuilder:
         """Return the first of ``candidates`` that only kept stars are in the way of.
 
         ``candidates`` are required sequences due now. Those stars are dropped and the sequence
-        returned, to run now. Never drops a frozen block or another required sequence; None when
-        none can run.
+        returned, to run now. Never drops another required sequence, nor a frozen block but
+        with the operator's consent for a required sequence the frozen window lost (a safe mode
+        that removed the day's Earth sequence: frozen stars after mission time make room for
+        it there); None when none can run.
         """
         t = self.tables
         for r in candidates:
             end = self.cell + int(t.end[r])
             if before_cell is not None and end > before_cell:
                 continue
-            if (self.yield_pins(end, f'makes room for {self.scenario.blocks[r].block_id}')
-                    and self.mask()[r]):
+            frozen_ok = bool(self.kept is not None and self.kept.change_frozen
+                             and self.frozen_dropped_blocks[r] and self.cell >= self.now_cell)
+            if not self._base_mask()[r]:
+                continue                        # no room would make it allowed here
+            if (self.yield_pins(end, f'makes room for {self.scenario.blocks[r].block_id}',
+                                frozen_ok) and self.mask()[r]):
                 return int(r)
         return None
 

@@ -393,7 +393,8 @@ class Simulation:
                 update = client.make_update(shift=[(later[0].id, 3 * HOUR)],
                                             reason=f'{later[0].id} moved by 3 h')
             end, result = client.replan_result(client.send_replan(update), self.options.timeout)
-            replan.accepted, replan.reason = bool(result.accepted), result.reason or end
+            replan.accepted = bool(result.accepted)
+            replan.reason = result.reason or result.outcome or end  # why, if not approved
             replan.approved = bool(result.approved)
             replan.fallback = result.fallback
         else:
