@@ -499,9 +499,10 @@ class Simulation:
             if not any(x.start < w.end and w.start < x.end for x in chosen):
                 chosen.append(w)
         scenario = scenario.with_blackouts(ModelBlackoutSet(1, tuple(chosen), 'as in force'))
-        # A block under way when a safe mode began was cut short by it: not executed whole.
+        # A block whose images a safe mode overlaps was cut short by it (its slew alone may
+        # run into the window's end): not executed whole.
         interrupted = [(b, s) for b, s in timeline if any(
-            w.start < s + scenario.blocks[b].duration and s < w.end
+            w.start < i.end and i.start < w.end for i in scenario.blocks[b].place(s)
             for w in chosen if w.reason == 'safe mode')]
         timeline = [p for p in timeline if p not in interrupted]
         report = validate_readings(schedule_of(scenario, timeline), scenario.rules)
