@@ -287,11 +287,7 @@ def horizon_scenario(state: MissionState, end: Union[str, datetime],
                                     f'the {scenario.step} s grid')
         pins.append((index[b.block_id], s))
     pins.sort(key=lambda p: p[1])
-    for (b0, s0), (b1, s1) in zip(pins, pins[1:]):
-        if s1 < s0 + scenario.blocks[b0].duration:
-            raise MissionStateError(
-                f'mission history: {scenario.blocks[b1].block_id} at {s1} s starts inside '
-                f'{scenario.blocks[b0].block_id} at {s0} s')
+    _check_apart(scenario, pins, 'mission history')
     # The blackouts in force before `at` are the recorded ones; the configured cadence
     # takes over from there (a configured window already under way at `at` is recorded).
     recorded = [Blackout(int((w.start - state.history_start).total_seconds()), w.duration_s,
@@ -369,12 +365,17 @@ def executed_state(state: MissionState, released: Sequence[Tuple[str, datetime]]
                                     f'activity block of the horizon {scenario.name}')
         placements.append((index[block_id], int((start - t0).total_seconds())))
     placements.sort(key=lambda q: q[1])
+    _check_apart(scenario, placements, 'released plan')
+    return advance(state, scenario, placements, until_t, cfg)
+
+
+def _check_apart(scenario: Scenario, placements: Sequence[Tuple[int, int]], what: str) -> None:
+    """Refuse time-ordered placements of which one starts inside the one before."""
     for (b0, s0), (b1, s1) in zip(placements, placements[1:]):
         if s1 < s0 + scenario.blocks[b0].duration:
             raise MissionStateError(
-                f'released plan: {scenario.blocks[b1].block_id} at '
-                f'{_iso(t0 + timedelta(seconds=s1))} starts inside {scenario.blocks[b0].block_id}')
-    return advance(state, scenario, placements, until_t, cfg)
+                f'{what}: {scenario.blocks[b1].block_id} at {s1} s starts inside '
+                f'{scenario.blocks[b0].block_id} at {s0} s')
 
 
 def mission_cost(scenario: Scenario, state: MissionState, seed: int = 0):

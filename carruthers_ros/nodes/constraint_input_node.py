@@ -462,11 +462,7 @@ class ConstraintInputNode(Node):
                                    f'{repeat.reason}')
         else:
             self._apply(msg, fields, result, now.nanoseconds * 1e-9)
-        self.request_publisher.publish(OperatorRequest(
-            header=result.header, kind=kind, request_id=msg.update_id,
-            operator_id=msg.operator_id, signature=msg.signature, fields_json=fields_json(fields),
-            accepted=result.accepted, duplicate=duplicate, reason=result.reason,
-            revision=result.revision))
+        self.record_request(msg, kind, fields, result, duplicate)
         self.result_publisher.publish(result)
         return result
 
@@ -530,11 +526,7 @@ class ConstraintInputNode(Node):
                                else self.constraint_set.revision)
         else:
             self._apply_constraints(msg, fields, result, now.nanoseconds * 1e-9)
-        self.request_publisher.publish(OperatorRequest(
-            header=result.header, kind=kind, request_id=msg.update_id,
-            operator_id=msg.operator_id, signature=msg.signature, fields_json=fields_json(fields),
-            accepted=result.accepted, duplicate=duplicate, reason=result.reason,
-            revision=result.revision))
+        self.record_request(msg, kind, fields, result, duplicate)
         self.constraint_result_publisher.publish(result)
         return result
 
@@ -596,6 +588,14 @@ class ConstraintInputNode(Node):
             self.save_state()
         if result.accepted:
             self.constraint_publisher.publish(self.constraint_set)
+
+    def record_request(self, msg, kind: str, fields, result, duplicate: bool) -> None:
+        """Publish the audit record of one update (blackout or constraint) and its verdict."""
+        self.request_publisher.publish(OperatorRequest(
+            header=result.header, kind=kind, request_id=msg.update_id,
+            operator_id=msg.operator_id, signature=msg.signature, fields_json=fields_json(fields),
+            accepted=result.accepted, duplicate=duplicate, reason=result.reason,
+            revision=result.revision))
 
     def _signed(self, fields) -> bool:
         """Whether a repeat carries its operator's valid signature (always, without auth)."""
