@@ -50,6 +50,8 @@ scheduler_node:
     policy_path: ''              # empty: the previous cycle's policy, else the one shipped for
                                  # the horizon (policies/, trained by `drl train`)
     rollouts: 50
+    general_policy: true         # no specialist fits the horizon (a rolled week, another month,
+                                 # a changed constraint): the general policy, zero-shot
     warm_start_steps: 30000      # when the blackouts differ from those the policy was trained on
                                  # (a blackout update): train this many steps from it first
     policy_dir: out/drl          # warm-started policies, one folder per cycle

@@ -48,6 +48,7 @@ def test_the_anomaly_script_holds_every_kind_and_is_seeded():
     (['--start', '2031-01-01'], 'outside the mission'),
     (['--start', 'yesterday'], '--start'),
     (['--weeks', '0'], '--weeks >= 1'),
+    (['--rollouts', '0'], '--rollouts >= 1'),
 ])
 def test_bad_arguments_exit_2_with_the_reason(argv, reason, capsys):
     assert main(['simulate', *argv]) == 2
@@ -61,7 +62,8 @@ def test_two_weeks_with_three_anomalies_are_released_and_the_timeline_holds(tmp_
     done = subprocess.run(
         [sys.executable, '-m', 'carruthers_ros.tools.ops_cli', 'simulate', '--start',
          '2025-11-10', '--weeks', '2', '--anomalies', '3', '--seed', '3', '--horizon-days',
-         '10', '--out', str(out)], env=ros_env(), capture_output=True, text=True,
+         '10', '--planner', 'drl', '--rollouts', '8', '--out', str(out)], env=ros_env(),
+        capture_output=True, text=True,
         timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     record = json.loads((out / 'simulation.json').read_text())
@@ -78,6 +80,10 @@ def test_two_weeks_with_three_anomalies_are_released_and_the_timeline_holds(tmp_
     assert [w['start'] for w in record['weeks']] == ['2025-11-10T00:00:00Z',
                                                      '2025-11-17T00:00:00Z']
     assert all(w['released'] for w in record['weeks'])
+    # Neither horizon is the paper's month (10 days, then rolled a week on): the general
+    # policy plans both through the node set, no fallback to the heuristic.
+    assert [w['method'] for w in record['weeks']] == ['DRL', 'DRL'], record['weeks']
+    assert summary['weeks_without_fallback'] == 2, summary['fallbacks']
     page = (out / 'report.html').read_text()
     assert 'executed timeline passes the validator' in page
     assert (out / 'timeline.png').is_file() and (out / 'cost.png').is_file()

@@ -171,7 +171,7 @@ def test_cancelling_a_drl_cycle_stops_its_training_workers_too(small_scenario):
     import os
     worker = PlanningWorker()
     worker.start(request(planner='drl', scratch_steps=10 ** 6, training_profile='small',
-                         end_utc='2025-11-14T00:00:00Z'))
+                         end_utc='2025-11-14T00:00:00Z', general_policy=False))
     seen, family = [], []
 
     def training():

@@ -49,10 +49,10 @@ def safe_mode(tmp_path_factory):
     window = (earth - 600, 6 * HOUR, 'safe mode', 'safe-mode-1')
     assert all(not (a < window[0] + window[1] and window[0] < a + d) for a, d, *_ in windows)
 
-    def repair(consent):
+    def repair(consent, planner_settings=settings):
         return run_planning_cycle(CycleRequest(
             config=cfg, start_utc=START, end_utc=END, blackouts=tuple(sorted(windows + (window,))),
-            revision=2, settings=settings, previous_blocks=approved, now_s=earth - HOUR,
+            revision=2, settings=planner_settings, previous_blocks=approved, now_s=earth - HOUR,
             change_frozen=consent), lambda *a: None)
     return dict(window=window, earth=earth, repair=repair, t0=t0)
 
@@ -81,3 +81,15 @@ def test_without_consent_the_frozen_day_only_loses_what_the_safe_mode_rules_out(
                          for line in lines), lines
     assert not result.feasible          # the day has lost its Earth sequence: said, not hidden
     assert any('SCI-3' in v for v in result.violations)
+
+
+@pytest.mark.slow
+@pytest.mark.integration
+def test_the_general_policy_repairs_the_safe_mode_itself_in_both_readings(safe_mode):
+    # The DRL repair, not the heuristic's: the mask keeps the paper's reading of POWER-3..6
+    # (the hold until the next event) around the kept blocks, and a safe mode guards only
+    # its recovery, so its rollouts are feasible in both readings.
+    result = safe_mode['repair'](True, PlannerSettings(planner='drl', rollouts=4))
+    assert result.feasible, result.violations
+    assert result.method == 'DRL' and not result.fallback, result.fallback
+    assert result.policy_path.endswith('policies/general/model.zip')

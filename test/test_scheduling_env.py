@@ -458,7 +458,7 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     scenario = problem[0]
     seen = []
     first = plan_cycle(scenario, PlannerSettings(scratch_steps=128, rollouts=2,
-                                                 training_profile='smoke',
+                                                 training_profile='smoke', general_policy=False,
                                                  run_dir=str(tmp_path / 'c1')),
                        lambda *a: seen.append(a))
     assert {a[0] for a in seen} == {'training', 'rollout'}
@@ -487,9 +487,10 @@ def test_plan_cycle_warm_start_then_policy(problem, tmp_path):
     assert any(f'from {first.policy_path}' in n for n in third.notes), third.notes
     assert policy_fingerprint(third.policy_path) == moved.fingerprint()
     with pytest.raises(ValueError, match='policy_path'):
-        plan_cycle(scenario, PlannerSettings(), lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(general_policy=False), lambda *a: None)
     with pytest.raises(ValueError, match='no policy'):       # warm starts need a policy
-        plan_cycle(scenario, PlannerSettings(warm_start_steps=128), lambda *a: None)
+        plan_cycle(scenario, PlannerSettings(warm_start_steps=128, general_policy=False),
+                   lambda *a: None)
 
 
 @pytest.mark.slow
@@ -523,7 +524,8 @@ def test_drl_cycle_without_a_policy_falls_back_to_the_heuristic_and_says_so(prob
                                            for w in scenario.blackouts.windows),
                            revision=scenario.blackouts.revision, cycle=1,
                            settings=PlannerSettings(planner='drl', heuristic='baseline',
-                                                    variants=1, warm_start_steps=0))
+                                                    variants=1, warm_start_steps=0,
+                                                    general_policy=False))
     result = run_planning_cycle(request, lambda *a: None)
     assert result.method.startswith('heuristic') and result.feasible in (True, False)
     assert 'drl planner unavailable' in result.notes[0] and result.policy_path == ''

@@ -24,21 +24,38 @@ import pathlib
 import pytest
 
 from carruthers_ros.model.scenario import load_scenario
-from carruthers_ros.drl.policies import shipped_policy
+from carruthers_ros.drl.policies import GENERAL_POLICY, shipped_policy, trained_env
 from carruthers_ros.drl.rollout import rollout
 from carruthers_ros.drl.training import ProblemSpec
 
 pytestmark = pytest.mark.unit
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SHIPPED = sorted(d for d in (ROOT / 'policies').glob('*') if (d / 'model.zip').exists())
+ALL = sorted(d for d in (ROOT / 'policies').glob('*') if (d / 'model.zip').exists())
+#: The specialists: each acts on its horizon's block library.
+SHIPPED = [d for d in ALL if d.name != GENERAL_POLICY]
 
 
-def test_a_policy_ships_for_the_default_horizon():
+def test_a_policy_ships_for_the_default_horizon_and_a_general_one():
     assert 'one_month' in [d.name for d in SHIPPED]
+    assert GENERAL_POLICY in [d.name for d in ALL]
     readme = (ROOT / 'policies' / 'README.md').read_text()
-    for d in SHIPPED:
+    for d in ALL:
         assert f'| `{d.name}` |' in readme             # its command and hashes are written down
+
+
+@pytest.mark.slow
+def test_the_general_policy_plans_a_week_no_policy_was_trained_on():
+    # 2026-02-09..16: inside a held-out month of its training (2026-02-08..03-10).
+    scenario = load_scenario(start_utc='2026-02-09T00:00:00Z', end_utc='2026-02-16T00:00:00Z')
+    general = str(ROOT / 'policies' / GENERAL_POLICY / 'model.zip')
+    assert shipped_policy(scenario) == general
+    assert shipped_policy(scenario, general=False) is None
+    assert shipped_policy(load_scenario('one_month')) == str(ROOT / 'policies' / 'one_month'
+                                                             / 'model.zip')
+    ro = rollout(ProblemSpec.of(scenario), general, episodes=2, workers=1,
+                 env_overrides=trained_env(general), progress=False)
+    assert all(e.feasible for e in ro.episodes), [e.constraints for e in ro.episodes]
 
 
 @pytest.mark.slow

@@ -359,6 +359,23 @@ def test_power6_regime1_after_blackout():
     assert v.images == (1,) and v.time == 29970
 
 
+def test_power6_a_safe_mode_guards_only_the_recovery_after_it():
+    # A safe mode is unplanned: the 8 h before it were never plannable (rules.py,
+    # UNPLANNED_BLACKOUT_REASONS); the 8 h after it are the recovery, guarded as any window's.
+    rules = make_rules(10 * HOUR)
+    before = [img(0, 600, filt='blocked', target='star:B')]
+    planned = Blackout(start=29970, duration=600, reason='maneuver')
+    safe = Blackout(start=29970, duration=600, reason='safe mode')
+    assert_only(validate(sched(before, [planned]), rules), 'POWER-6', 30)
+    assert_clean(validate(sched(before, [safe]), rules))
+    assert_clean(validate(sched(before, [Blackout(start=29970, duration=600,
+                                                  reason='Safe_Mode')]), rules))
+    after = [img(0, 300), img(29970, 600, filt='blocked', target='star:B')]
+    safe_early = Blackout(start=600, duration=600, reason='safe mode')
+    (v,) = assert_only(validate(sched(after, [safe_early]), rules), 'POWER-6', 30)
+    assert v.images == (1,) and v.time == 29970
+
+
 # ------------------------------------------------------------------------------ held pointing
 # After an image a channel stays on its target until min(s_c(i), e_i + slew_gap), then points
 # at Earth until its next event.

@@ -44,7 +44,9 @@ def plan_cycle(scenario, settings: PlannerSettings,
 
     The policy is the first of: ``settings.policy_path`` (an operator's choice),
     ``settings.last_policy`` (the previous cycle's, already adapted to an earlier revision)
-    and the policy shipped for this horizon (`shipped_policy`). When the policy was trained
+    and the policy shipped for this horizon, else the general policy (`shipped_policy`;
+    ``general_policy``). A general policy (slot env) plans any scenario as it is. When the
+    policy was trained
     on another scenario (another blackout revision: the fingerprint in its training.json
     differs) and ``warm_start_steps`` > 0, it is first trained that many steps on this one:
     the paper's on-demand retraining, started warm. Without any policy, ``scratch_steps``
@@ -74,7 +76,7 @@ def plan_cycle(scenario, settings: PlannerSettings,
             except ValueError as exc:
                 notes.append(f'previous policy not used: {exc}')
         if not policy:
-            policy = shipped_policy(scenario) or ''
+            policy = shipped_policy(scenario, general=bool(settings.general_policy)) or ''
     if not policy:
         # From scratch only when asked for: a few thousand steps from nothing plan worse than
         # the heuristic the node falls back to.
@@ -91,6 +93,11 @@ def plan_cycle(scenario, settings: PlannerSettings,
     elif policy and trained_on == fingerprint:
         notes.append(f'policy {policy} was trained on this scenario ({fingerprint}): '
                      'no retraining')
+    elif policy and trained_env(policy).get('slots') is not None:
+        # The slot env's observation and actions do not depend on the candidate set: the
+        # policy was trained across the mission's months for horizons it never saw.
+        notes.append(f'policy {policy} is a general policy (slot env, trained across the '
+                     f'mission): planning scenario {fingerprint} zero-shot, no retraining')
     elif warm > 0:
         out = Path(settings.run_dir or tempfile.mkdtemp(prefix='drl-cycle-'))
 
@@ -119,6 +126,12 @@ def plan_cycle(scenario, settings: PlannerSettings,
                      f'{fingerprint}; used as is (warm_start_steps = 0)')
     episodes = int(settings.rollouts or 50)
     beta = float(settings.rollout_gain_prior)
+    if beta and trained_env(policy).get('slots') is not None:
+        # The slot env ranks its candidates by that same drop and shows it to the policy:
+        # a prior on top would count it twice (docs/drl/slots.md).
+        notes.append(f'rollout: the paper\'s (no gain prior): general policy {policy} '
+                     'chooses among candidates already ranked by their A-criterion drop')
+        beta = 0.0
     progress('rollout', 0.5, f'Monte Carlo rollout: {episodes} episodes'
              + (f', the star choice weighted by A-drop^{beta:g}' if beta else ''))
     if beta:

@@ -101,6 +101,7 @@ class PlannerSettings:
     reoptimise_gain: float = 0.0
     ray_address: str = ''
     rollout_gain_prior: float = 30.0
+    general_policy: bool = True
 
     def check(self) -> 'PlannerSettings':
         """Return these settings, or raise ValueError.
@@ -166,6 +167,9 @@ NODE_PARAMETERS: Dict[str, str] = {
                         'kept)'),
     'ray_address': ('drl: spread the Monte Carlo rollout over this Ray cluster (host:port; '
                     'empty: local workers); unreachable: local rollout, said on the status topic'),
+    'general_policy': ('drl: where no specialist policy (policies/<horizon>/) fits the horizon, '
+                       'plan with the shipped general policy (policies/general/, any horizon) '
+                       'zero-shot; false: train (scratch_steps) or fall back to the heuristic'),
     'rollout_gain_prior': ("drl: weight the policy's star choice in the rollout by each star "
                            "block's drop in the A-criterion to this power (30: the best "
                            "held-out J on both horizons; 0: the paper's rollout)"),

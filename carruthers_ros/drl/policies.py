@@ -31,20 +31,29 @@ from typing import Any, Dict, Optional
 from carruthers_ros.model.paths import find_data_file
 
 
-def shipped_policy(scenario) -> Optional[str]:
-    """Return the policy shipped with the package for this horizon (policies/<name>/model.zip).
+GENERAL_POLICY = 'general'
 
-    If there is one and its actions are this scenario's block library.
+
+def shipped_policy(scenario, general: bool = True) -> Optional[str]:
+    """Return the policy shipped with the package for this scenario, if one fits it.
+
+    The specialist of its horizon (policies/<name>/model.zip), whose actions are that
+    horizon's block library, when it fits; else the general policy
+    (policies/general/model.zip), trained on the slot env across the mission's months, which
+    fits any horizon: a rolled week, another month, a changed constraint set (not with
+    ``general`` False).
     """
-    try:
-        path = find_data_file(f'policies/{scenario.name}/model.zip')
-    except FileNotFoundError:
-        return None
-    try:
-        check_policy(str(path), scenario)
-    except ValueError:
-        return None
-    return str(path)
+    for name in (scenario.name, GENERAL_POLICY) if general else (scenario.name,):
+        try:
+            path = find_data_file(f'policies/{name}/model.zip')
+        except FileNotFoundError:
+            continue
+        try:
+            check_policy(str(path), scenario)
+        except ValueError:
+            continue
+        return str(path)
+    return None
 
 
 def policy_fingerprint(policy: str) -> Optional[str]:
@@ -120,5 +129,5 @@ def check_policy(policy: str, scenario) -> None:
                          '(warm_start_steps > 0 without policy_path) for this horizon')
 
 
-__all__ = ['check_env_id', 'check_policy', 'policy_fingerprint', 'shipped_policy',
-           'trained_env', 'trained_env_id']
+__all__ = ['GENERAL_POLICY', 'check_env_id', 'check_policy', 'policy_fingerprint',
+           'shipped_policy', 'trained_env', 'trained_env_id']

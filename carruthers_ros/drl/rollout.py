@@ -190,6 +190,9 @@ class EpisodeRunner:
         self.gain_prior = _checked_gain_prior(gain_prior)
         if self.gain_prior and not masking:
             raise ValueError('gain_prior needs the masked policy (MaskablePPO)')
+        if self.gain_prior and (over.get('slots') is not None):
+            raise ValueError('gain_prior applies to a policy acting on a block library: the '
+                             'slot env ranks its candidates by the A-criterion drop itself')
         if self.gain_prior:
             self.env.unwrapped.enable_star_gains()
 

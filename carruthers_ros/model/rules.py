@@ -203,6 +203,18 @@ class Campaign:
 #: least daily (SCI-3's own cadence).
 CAMPAIGN_EVERY_RANGE_S = (3 * HOUR, DAY)
 
+#: Blackout reasons of an unplanned outage: the spacecraft safed itself. POWER-6 keeps power
+#: for a planned high-draw event, so the guard before such a window, which no plan could
+#: know of (and which has passed by the time it is reported), does not apply; the guard
+#: after it, the recovery, does.
+UNPLANNED_BLACKOUT_REASONS: Tuple[str, ...] = ('safe mode',)
+
+
+def is_unplanned_blackout(reason: str) -> bool:
+    """Whether a blackout's reason names an unplanned outage (`UNPLANNED_BLACKOUT_REASONS`)."""
+    return ' '.join(str(reason).replace('_', ' ').lower().split()) in UNPLANNED_BLACKOUT_REASONS
+
+
 
 @dataclass
 class MissionRules:

@@ -46,7 +46,7 @@ from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence,
 
 import numpy as np
 
-from .rules import DAY, MissionRules, StaticSequence
+from .rules import DAY, MissionRules, StaticSequence, is_unplanned_blackout
 from .schedule import EARTH, Schedule
 
 CHECK_IDS: Tuple[str, ...] = (
@@ -522,6 +522,8 @@ class _Context:
         self.bo_e = np.array([r[1] for r in rows], np.int64)
         self.bo_ref = np.array([r[2] for r in rows], np.int64)
         self.bo_ids = [getattr(schedule.blackouts[r[2]], 'window_id', '') for r in rows]
+        self.bo_unplanned = [is_unplanned_blackout(getattr(schedule.blackouts[r[2]], 'reason',
+                                                           '')) for r in rows]
 
     # -- small helpers ----------------------------------------------------------------------
 
@@ -1074,6 +1076,9 @@ def _power6(ctx: _Context) -> Iterator[Violation]:
     image's span [s_i, s_c(i)] is regime 1 (p_1 = Omega), judged on the held pointing: the
     image's target for up to 600 s after it, Earth after that. Windows are clipped to
     [0, t_f]; only images are constrained (blackouts and idle Earth pointing are not).
+    An unplanned outage (a safe mode, `rules.UNPLANNED_BLACKOUT_REASONS`) has only the 8 h
+    after it: the guard keeps power for a planned high-draw event, and no plan can know the
+    8 h before a safe mode.
     """
     G, T = ctx.lim.blackout_guard, ctx.T
     if not len(ctx.bo_s):
@@ -1081,7 +1086,8 @@ def _power6(ctx: _Context) -> Iterator[Violation]:
     wins = []
     for k in range(len(ctx.bo_s)):
         s_b, e_b, ref = int(ctx.bo_s[k]), int(ctx.bo_e[k]), int(ctx.bo_ref[k])
-        wins.append((max(s_b - G, 0), min(s_b, T), ref, 'before'))
+        if not ctx.bo_unplanned[k]:     # a safe mode's 8 h before were never plannable
+            wins.append((max(s_b - G, 0), min(s_b, T), ref, 'before'))
         wins.append((max(e_b, 0), min(e_b + G, T), ref, 'after'))
     for c in ctx.channels:
         ch = ctx.ch[c]

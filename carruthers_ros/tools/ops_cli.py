@@ -101,6 +101,8 @@ class Week:
     feasible: bool = False
     cost: float = float('nan')
     released: bool = False
+    method: str = ''
+    fallback: str = ''
     replans: List[Replan] = field(default_factory=list)
 
 
@@ -134,6 +136,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sim.add_argument('--seed', type=int, default=7, help='seed of the anomaly script')
     sim.add_argument('--horizon-days', type=int, default=30)
     sim.add_argument('--planner', choices=('heuristic', 'drl'), default='heuristic')
+    sim.add_argument('--rollouts', type=int, default=50,
+                     help='drl: Monte Carlo rollout episodes per cycle (the node\'s default 50)')
     sim.add_argument('--scenario-config', default='', help='scenario YAML (default: shipped)')
     sim.add_argument('--timeout', type=float, default=600.0,
                      help='seconds to wait for any one plan')
@@ -145,9 +149,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except ValueError as exc:
         print(f'ops simulate: --start: {exc}', file=sys.stderr)
         return 2
-    if options.weeks < 1 or options.anomalies < 0 or options.horizon_days < 8:
-        print('ops simulate: --weeks >= 1, --anomalies >= 0, --horizon-days >= 8',
-              file=sys.stderr)
+    if (options.weeks < 1 or options.anomalies < 0 or options.horizon_days < 8
+            or options.rollouts < 1):
+        print('ops simulate: --weeks >= 1, --anomalies >= 0, --horizon-days >= 8, '
+              '--rollouts >= 1', file=sys.stderr)
         return 2
     # lazy: loads astropy, not needed to print the usage
     from carruthers_ros.model.mission import MissionStateError, load_dates
@@ -193,7 +198,7 @@ class Simulation:
         (secrets / 'nodes.yaml').write_text(yaml.safe_dump({
             'constraint_input_node': {'ros__parameters': constraint},
             'scheduler_node': {'ros__parameters': {
-                'planner': o.planner, 'use_sim_time': True,
+                'planner': o.planner, 'use_sim_time': True, 'rollouts': int(o.rollouts),
                 'policy_dir': str(self.out / 'drl'), 'decision_timeout_s': o.timeout}},
             'mission_ops_validator': {'ros__parameters': {'approver_keys': str(keys),
                                                           'approver_id': APPROVER}},
@@ -274,6 +279,7 @@ class Simulation:
             week = Week(k + 1, week_start.strftime('%Y-%m-%dT%H:%M:%SZ'))
             self.weeks.append(week)
             began = time.perf_counter()
+            before = self.cycles[-1].planning_cycle_id if self.cycles else 0
             cs = self._constraint_set(lambda c: _utc(c.horizon_start) == week_start,
                                       f'week {k + 1}')
             plan = self._approved(cs.revision, f'the plan of week {k + 1}')
@@ -281,10 +287,15 @@ class Simulation:
             week.schedule_id = _schedule_id(plan)
             week.feasible = _feasible(plan)
             week.cost = float(plan.cost)
+            week.method = str(plan.method)
+            record = self._record(plan.planning_cycle_id, before)
+            week.fallback = record.fallback if record is not None else ''
             week.released = self._release(plan)
-            print(f'week {k + 1} ({week.start}): {week.schedule_id} J {week.cost:.3f}, '
-                  f'{"feasible" if week.feasible else "INFEASIBLE"}, {week.seconds:.0f} s, '
-                  f'{"released" if week.released else "NOT released"}', flush=True)
+            print(f'week {k + 1} ({week.start}): {week.schedule_id} {week.method} J '
+                  f'{week.cost:.3f}, {"feasible" if week.feasible else "INFEASIBLE"}, '
+                  f'{week.seconds:.0f} s, '
+                  f'{"released" if week.released else "NOT released"}'
+                  + (f', FALLBACK {week.fallback}' if week.fallback else ''), flush=True)
             next_week = week_start + timedelta(days=7)
             while pending and pending[0].at < next_week - timedelta(days=2):
                 anomaly = pending.pop(0)
@@ -529,7 +540,17 @@ class Simulation:
             'least_kept_elsewhere': min((r.kept_elsewhere for r in replans
                                          if not math.isnan(r.kept_elsewhere)),
                                         default=float('nan')),
-            'fallbacks': [f'{r.kind} at {r.at}: {r.fallback}' for r in replans if r.fallback],
+            'planner': self.options.planner,
+            'fallbacks': ([f'week {w.week}: {w.fallback}' for w in self.weeks if w.fallback]
+                          + [f'{r.kind} at {r.at}: {r.fallback}' for r in replans
+                             if r.fallback]),
+            # The planner's own plan, with no fallback: of the weeks, and of the replans
+            # that were planned (a request refused or never sent plans nothing).
+            'weeks_without_fallback': sum(1 for w in self.weeks if w.schedule_id
+                                          and not w.fallback),
+            'replans_without_fallback': sum(1 for r in replans if r.approved
+                                            and not r.fallback),
+            'replans_approved': sum(1 for r in replans if r.approved),
             'blocks_executed': len(timeline),
             'blocks_not_in_the_library': unknown,
             'blocks_cut_short_by_a_safe_mode': interrupted,
@@ -609,7 +630,9 @@ def _html(summary: Dict, weeks: Sequence[Week]) -> str:
     for w in weeks:
         rows.append(f'<tr><td>{w.week}</td><td>{w.start}</td><td>{escape(w.schedule_id)}</td>'
                     f'<td>{"yes" if w.feasible else "NO"}</td><td>{w.cost:.3f}</td>'
-                    f'<td>{w.seconds:.0f}</td><td>{"yes" if w.released else "NO"}</td></tr>')
+                    f'<td>{escape(w.method)}</td>'
+                    f'<td>{w.seconds:.0f}</td><td>{"yes" if w.released else "NO"}</td>'
+                    f'<td>{escape(w.fallback) or "none"}</td></tr>')
     replans = []
     for w in weeks:
         for r in w.replans:
@@ -637,6 +660,9 @@ font-size:90%}}.ok{{color:#176e2c}}.bad{{color:#b00020}}img{{max-width:100%}}</s
 <li>longest weekly cycle: {summary['longest_week_s']:.0f} s; longest anomaly replan:
 {summary['longest_replan_s']:.1f} s; least kept away from a change:
 {100 * summary['least_kept_elsewhere']:.1f} %</li>
+<li>planner {escape(summary['planner'])}: its own plan (no fallback) in
+{summary['weeks_without_fallback']} of {summary['weeks']} weeks and
+{summary['replans_without_fallback']} of {summary['replans_approved']} approved replans</li>
 <li>fallbacks: {escape('; '.join(summary['fallbacks'])) or 'none'}</li></ul>
 <h2>The executed timeline</h2><img src="timeline.png" alt="executed timeline">
 <h2>J over the weeks</h2><img src="cost.png" alt="J per week">
@@ -644,7 +670,8 @@ font-size:90%}}.ok{{color:#176e2c}}.bad{{color:#b00020}}img{{max-width:100%}}</s
 <th>verdict</th><th>s to approval</th><th>kept elsewhere</th><th>fallback</th>
 <th>campaign</th><th>J</th></tr>{''.join(replans)}</table>
 <h2>Weeks</h2><table><tr><th>week</th><th>starts</th><th>schedule</th><th>feasible</th>
-<th>J</th><th>s to approval</th><th>released</th></tr>{''.join(rows)}</table>
+<th>J</th><th>method</th><th>s to approval</th><th>released</th><th>fallback</th></tr>
+{''.join(rows)}</table>
 </body></html>'''
 
 
