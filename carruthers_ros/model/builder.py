@@ -823,8 +823,11 @@ class ScheduleBuilder:
 
     def _paper_hold_charge(self, first: np.ndarray, day_start: int, day_end: int,
                            period_start: int, period_end: int) -> Tuple[np.ndarray, np.ndarray]:
-        """Regime-2 (this day) and regime-3 (this 4-week block) cells of the last block's
-        hold until each block's first image (``first``): charged when that block starts."""
+        """Return the charge of the last block's hold until each block's first image.
+
+        Its Regime-2 cells in this day and Regime-3 cells in this 4-week block, up to
+        ``first``: charged when that block starts.
+        """
         if self.paper_hold is None:
             return 0, 0
         row, since = self.paper_hold
@@ -839,7 +842,7 @@ class ScheduleBuilder:
         return out[0], out[1]
 
     def _settle_paper_hold(self, first: int) -> None:
-        """The next event begins at cell ``first``: charge the last block's hold up to it."""
+        """Charge the last block's hold up to cell ``first``, where the next event begins."""
         if self.paper_hold is None:
             return
         row, since = self.paper_hold
@@ -855,8 +858,11 @@ class ScheduleBuilder:
         return k
 
     def _pins_ahead_charge(self, day_end: int, period_end: int) -> Tuple[int, int]:
-        """Regime-2 cells the kept blocks ahead spend before ``day_end``, regime-3 before
-        ``period_end`` (POWER-3, POWER-4): a new block must leave them their share."""
+        """Return the budgets the kept blocks ahead spend (POWER-3, POWER-4).
+
+        Their Regime-2 cells before ``day_end`` and Regime-3 cells before ``period_end``: a
+        new block must leave them their share.
+        """
         k = self._first_pin_after(self.cell)
         if k >= len(self.pin_cells):
             return 0, 0
@@ -870,7 +876,7 @@ class ScheduleBuilder:
         return out[0], out[1]
 
     def _next_stretch_start(self, x2: np.ndarray) -> np.ndarray:
-        """The earliest cell at which a Regime-1 stretch of 8 h can start after ``x2``.
+        """Return the earliest cell at which a Regime-1 stretch of 8 h can start after ``x2``.
 
         ``x2`` itself, but for the kept blocks ahead: one with non-Regime-1 pointing that
         starts before the stretch could end pushes the stretch past its span (a repair keeps
