@@ -128,6 +128,38 @@ def test_a_storm_campaign_starts_and_is_called_off(config):
     assert off['campaigns'] == []
 
 
+@pytest.mark.integration
+def test_the_change_of_a_constraint_is_where_the_plan_in_force_breaks_it(config):
+    # A constraint change has no window: for "kept away from the change", the change is where
+    # the approved plan breaks the new constraint set (plan_changes.broken_spans).
+    from carruthers_ros.model.plan_changes import broken_spans
+    from carruthers_ros.model.validator import validate_readings
+    from carruthers_ros.model.schedule import schedule_of
+    from carruthers_ros.planners.heuristics import HeuristicPlanner
+    cfg, _ = config
+    scenario = load_scenario(config=cfg, start_utc=START, end_utc=END)
+    plan = HeuristicPlanner(scenario, 'baseline', seed=0).plan_variant(0)
+    assert plan.feasible
+    approved = [(scenario.blocks[b].block_id, s) for b, s in plan.placements]
+    assert broken_spans(scenario, approved) == []                 # it holds: no change
+    tight = load_scenario(config=apply_constraint_change(
+        cfg, ConstraintChange(1, (('power_negative_max', 2 * HOUR),)), 1),
+        start_utc=START, end_utc=END)
+    index = {b.block_id: n for n, b in enumerate(tight.blocks)}
+    broken = validate_readings(schedule_of(tight, [(index[b], s) for b, s in approved]),
+                               tight.rules).violations
+    spans = broken_spans(tight, approved)
+    assert broken and len(spans) == len(broken)
+    assert {a for a, _ in spans} == {v.time for v in broken}
+    assert {v.constraint for v in broken} == {'POWER-2'}
+    # A storm campaign the plan leaves uncovered: its whole span is the change.
+    storm = load_scenario(config=apply_constraint_change(
+        cfg, ConstraintChange(1, add_campaigns=(STORM,)), 1, _t('2025-11-10T12:00:00Z')),
+        start_utc=START, end_utc=END)
+    (campaign,) = storm.rules.campaigns
+    assert (campaign.start_s, campaign.end_s) in broken_spans(storm, approved)
+
+
 @pytest.mark.unit
 @pytest.mark.parametrize('campaign, reason', [
     (('storm-1', _t('2025-11-10T00:00:00Z'), _t('2025-11-10T20:00:00Z'), 6 * HOUR),

@@ -46,8 +46,9 @@ from carruthers_ros.model.blackouts import BlackoutSet, parse_utc
 from carruthers_ros.model.builder import KeptPlan, MaskTables
 from carruthers_ros.model.campaigns import campaign_coverage, campaign_room
 from carruthers_ros.model.cost import ScienceCost
-from carruthers_ros.model.plan_changes import (FrozenChange, PlanChanges, changed_windows,
-                                               compare_plans, frozen_changes, kept_plan_of)
+from carruthers_ros.model.plan_changes import (FrozenChange, PlanChanges, broken_spans,
+                                               changed_windows, compare_plans, frozen_changes,
+                                               kept_plan_of)
 from carruthers_ros.model.mission import (MissionState, MissionStateError, horizon_scenario,
                                           with_planned_blackouts)
 from carruthers_ros.model.scenario import Scenario, load_scenario
@@ -251,6 +252,8 @@ def _replan(scenario, request: CycleRequest, progress: Progress,
              if s >= scenario.plan_start_s]           # not the replayed history
     changed = changed_windows(tuple(Blackout(*w) for w in request.previous_blackouts),
                               scenario.blackouts.windows)
+    # A constraint change has no window: it is where the approved plan breaks it.
+    changed = sorted(changed + broken_spans(scenario, before, freeze_s))
     changes = compare_plans(scenario, before, after, changed, freeze_s,
                             cost_before=(float('nan') if request.previous_cost is None
                                          else float(request.previous_cost)),

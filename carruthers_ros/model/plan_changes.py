@@ -18,7 +18,9 @@ An approved plan is a list of (block id, start s from t0). A replan starts from 
 freeze: mission time + the uplink lead), and `compare_plans` says what the new plan
 did to it: blocks kept at the same second, moved, added and removed, each split into
 *frozen* (approved to start before the freeze), *near a change* (within ±12 h of a
-blackout window that was added, removed or changed) and *elsewhere*. `frozen_changes`
+blackout window that was added, removed or changed, or of where the approved plan breaks the
+constraint set in force: a tightened limit, a new storm campaign, `broken_spans`) and
+*elsewhere*. `frozen_changes`
 names every change inside the frozen (already uplinked) window with its reason, one line
 each, for the operators: the replan's result, its status and the cycle record carry them.
 """
@@ -80,6 +82,32 @@ def changed_windows(before: Sequence[Blackout], after: Sequence[Blackout]
             continue
         out += [(w.start, w.end) for w in (a, b) if w is not None]
     return sorted(out)
+
+
+def broken_spans(scenario, approved: Sequence[ApprovedBlock], after_s: int = 0
+                 ) -> List[Tuple[int, int]]:
+    """Where the approved plan breaks the scenario's constraint set: (start, end) s from t0.
+
+    A changed constraint (a tightened POWER limit, a storm campaign) is a change as a moved
+    blackout is, and the blocks near where the plan in force breaks it are near the change:
+    each violation of the plan (with the executed history before it) from its time to its
+    time plus its amount, and a storm campaign's whole span when the plan leaves one of its
+    slots after ``after_s`` (the freeze) without an Earth sequence. Empty when the plan holds.
+    """
+    # Lazy: the validator is only needed for a replan's report (and it shares no code with
+    # the builder this module imports).
+    from .campaigns import campaign_coverage
+    from .schedule import schedule_of
+    from .validator import validate_readings
+    index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
+    placements = list(scenario.history) + [(index[str(b)], int(t)) for b, t in approved
+                                           if str(b) in index]
+    report = validate_readings(schedule_of(scenario, placements), scenario.rules)
+    spans = [(int(v.time), int(v.time) + max(1, int(v.amount))) for v in report.violations]
+    open_ = {c.campaign_id for c in campaign_coverage(scenario, placements, after_s)
+             if c.covered < c.slots}
+    spans += [(c.start_s, c.end_s) for c in scenario.rules.campaigns if c.campaign_id in open_]
+    return sorted(spans)
 
 
 @dataclass(frozen=True)
