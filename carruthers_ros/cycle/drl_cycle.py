@@ -124,7 +124,9 @@ def plan_cycle(scenario, settings: PlannerSettings,
     else:
         notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
                      f'{fingerprint}; used as is (warm_start_steps = 0)')
-    episodes = int(settings.rollouts or 50)
+    # A repair decides only the time the change freed: fewer episodes find its best, and
+    # keep an anomaly's replan within its 20 s.
+    episodes = int((settings.repair_rollouts if kept is not None else settings.rollouts) or 50)
     beta = float(settings.rollout_gain_prior)
     if beta and trained_env(policy).get('slots') is not None:
         # The slot env ranks its candidates by that same drop and shows it to the policy:

@@ -88,6 +88,7 @@ class PlannerSettings:
     seed: int = 0
     policy_path: str = ''
     rollouts: int = 50
+    repair_rollouts: int = 12
     warm_start_steps: int = 0
     last_policy: str = ''
     run_dir: str = ''
@@ -114,7 +115,7 @@ class PlannerSettings:
             bad.append(f'planner {self.planner!r} is not one of {", ".join(PLANNERS)}')
         if self.heuristic not in HEURISTICS:
             bad.append(f'heuristic {self.heuristic!r} is not one of {", ".join(HEURISTICS)}')
-        for name, low in (('variants', 1), ('rollouts', 1), ('seed', 0),
+        for name, low in (('variants', 1), ('rollouts', 1), ('repair_rollouts', 1), ('seed', 0),
                           ('warm_start_steps', 0), ('stability_window_s', 0),
                           ('uplink_lead_s', 0), ('scratch_steps', 0)):
             if int(values[name]) < low:
@@ -148,6 +149,8 @@ NODE_PARAMETERS: Dict[str, str] = {
     'seed': 'seed of every random draw of a cycle',
     'policy_path': 'trained policy for the drl planner; empty: the shipped one',
     'rollouts': 'Monte Carlo rollout episodes of the drl planner',
+    'repair_rollouts': ('rollout episodes of a drl repair (a replan that keeps the approved '
+                        'plan): it decides only the time the change freed'),
     'warm_start_steps': ('drl: timesteps of warm-start training when the blackouts differ from '
                          'those the policy was trained on (0: use the policy as is)'),
     'fallback_heuristic': ('drl: plan with the heuristic (and say so) when no policy fits the '

@@ -138,6 +138,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sim.add_argument('--planner', choices=('heuristic', 'drl'), default='heuristic')
     sim.add_argument('--rollouts', type=int, default=50,
                      help='drl: Monte Carlo rollout episodes per cycle (the node\'s default 50)')
+    sim.add_argument('--repair-rollouts', type=int, default=12,
+                     help='drl: rollout episodes per repair (the node\'s default 12)')
     sim.add_argument('--scenario-config', default='', help='scenario YAML (default: shipped)')
     sim.add_argument('--timeout', type=float, default=600.0,
                      help='seconds to wait for any one plan')
@@ -150,9 +152,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'ops simulate: --start: {exc}', file=sys.stderr)
         return 2
     if (options.weeks < 1 or options.anomalies < 0 or options.horizon_days < 8
-            or options.rollouts < 1):
+            or options.rollouts < 1 or options.repair_rollouts < 1):
         print('ops simulate: --weeks >= 1, --anomalies >= 0, --horizon-days >= 8, '
-              '--rollouts >= 1', file=sys.stderr)
+              '--rollouts >= 1, --repair-rollouts >= 1', file=sys.stderr)
         return 2
     # lazy: loads astropy, not needed to print the usage
     from carruthers_ros.model.mission import MissionStateError, load_dates
@@ -199,6 +201,7 @@ class Simulation:
             'constraint_input_node': {'ros__parameters': constraint},
             'scheduler_node': {'ros__parameters': {
                 'planner': o.planner, 'use_sim_time': True, 'rollouts': int(o.rollouts),
+                'repair_rollouts': int(o.repair_rollouts),
                 'policy_dir': str(self.out / 'drl'), 'decision_timeout_s': o.timeout}},
             'mission_ops_validator': {'ros__parameters': {'approver_keys': str(keys),
                                                           'approver_id': APPROVER}},
