@@ -613,3 +613,18 @@ def test_a_forged_or_old_approval_is_never_released_and_the_status_says_why(tmp_
     assert [m.schedule_id for m in run.released] == ['10/3']
     assert [p.name for p in sorted(run.uplink.iterdir())] == sorted(
         p.name for p in run.uplink.glob('10_3_*'))
+
+
+@pytest.mark.unit
+def test_the_signoff_status_says_which_teams_a_release_still_needs():
+    from carruthers_interfaces.msg import ReleaseStatus
+    from carruthers_ros.tools.signoff_cli import describe
+    status = ReleaseStatus(schedule_id='3/2', required_teams=['mission_ops', 'science_ops'],
+                           signed_teams=['mission_ops'], signed_operators=['ops-fd'])
+    text = describe(status)
+    assert 'signed: mission_ops by ops-fd; still needs science_ops' in text, text
+    status.signed_teams.append('science_ops')
+    status.signed_operators.append('ops-sci')
+    assert 'every team has signed' in describe(status)
+    assert 'still needs mission_ops, science_ops' in describe(ReleaseStatus(
+        schedule_id='3/2', required_teams=['mission_ops', 'science_ops']))

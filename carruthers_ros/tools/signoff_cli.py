@@ -60,6 +60,8 @@ def describe(status: ReleaseStatus) -> str:
     cost = 'n/a' if math.isnan(status.cost) else f'{status.cost:.3f}'
     signed = ', '.join(f'{t} by {o}' for t, o in zip(status.signed_teams,
                                                      status.signed_operators)) or 'nobody yet'
+    # The teams a release still waits for: one sign-off of each required team.
+    missing = [t for t in status.required_teams if t not in set(status.signed_teams)]
     approved_at = datetime.fromtimestamp(status.approved_at.sec, timezone.utc)
     lines = [
         f'approved schedule {status.schedule_id} ({status.method}): J = {cost}, '
@@ -73,7 +75,8 @@ def describe(status: ReleaseStatus) -> str:
         f'{status.constraint_revision_in_force or "?"}'
         + (' -- STALE: sign-offs are refused' if status.stale else ''),
         f'  changes: {status.plan_changes or "none reported (a first plan)"}',
-        f'  signed: {signed}; needs {", ".join(status.required_teams)}',
+        f'  signed: {signed}; '
+        + (f'still needs {", ".join(missing)}' if missing else 'every team has signed'),
         f'  {status.message}']
     return '\n'.join(lines)
 
