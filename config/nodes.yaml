@@ -50,8 +50,8 @@ scheduler_node:
     policy_path: ''              # empty: the previous cycle's policy, else the one shipped for
                                  # the horizon (policies/, trained by `drl train`)
     rollouts: 50
-    repair_rollouts: 12          # a repair's episodes: it decides only the freed time (ops
-                                 # simulate: 13 of 16 episodes feasible after an extra pass)
+    repair_rollouts: 50          # a repair's episodes (the readiness demo's maneuver repair:
+                                 # 1 of 50 feasible with the one-month specialist, SCI-5)
     general_policy: true         # no specialist fits the horizon (a rolled week, another month,
                                  # a changed constraint): the general policy, zero-shot
     warm_start_steps: 30000      # when the blackouts differ from those the policy was trained on

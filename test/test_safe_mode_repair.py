@@ -86,9 +86,8 @@ def test_without_consent_the_frozen_day_only_loses_what_the_safe_mode_rules_out(
 @pytest.mark.slow
 @pytest.mark.integration
 def test_the_general_policy_repairs_the_safe_mode_itself_in_both_readings(safe_mode):
-    # The DRL repair, not the heuristic's: the mask keeps the paper's reading of POWER-3..6
-    # (the hold until the next event) around the kept blocks, and a safe mode guards only
-    # its recovery, so its rollouts are feasible in both readings.
+    # The DRL repair, not the heuristic's: no specialist fits this short horizon, so the
+    # general policy rolls out from the kept blocks, feasibly in both readings.
     result = safe_mode['repair'](True, PlannerSettings(planner='drl', rollouts=4))
     assert result.feasible, result.violations
     assert result.method == 'DRL' and not result.fallback, result.fallback

@@ -124,8 +124,8 @@ def plan_cycle(scenario, settings: PlannerSettings,
     else:
         notes.append(f'policy {policy} was trained on scenario {trained_on}, this is '
                      f'{fingerprint}; used as is (warm_start_steps = 0)')
-    # A repair decides only the time the change freed: fewer episodes find its best, and
-    # keep an anomaly's replan within its 20 s.
+    # A repair has its own count (it decides only the time the change freed; fewer episodes
+    # are faster, but the one-month specialist's repairs are feasible in few of them).
     episodes = int((settings.repair_rollouts if kept is not None else settings.rollouts) or 50)
     beta = float(settings.rollout_gain_prior)
     if beta and trained_env(policy).get('slots') is not None:

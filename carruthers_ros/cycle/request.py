@@ -88,7 +88,7 @@ class PlannerSettings:
     seed: int = 0
     policy_path: str = ''
     rollouts: int = 50
-    repair_rollouts: int = 12
+    repair_rollouts: int = 50
     warm_start_steps: int = 0
     last_policy: str = ''
     run_dir: str = ''

@@ -138,8 +138,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sim.add_argument('--planner', choices=('heuristic', 'drl'), default='heuristic')
     sim.add_argument('--rollouts', type=int, default=50,
                      help='drl: Monte Carlo rollout episodes per cycle (the node\'s default 50)')
-    sim.add_argument('--repair-rollouts', type=int, default=12,
-                     help='drl: rollout episodes per repair (the node\'s default 12)')
+    sim.add_argument('--repair-rollouts', type=int, default=50,
+                     help='drl: rollout episodes per repair (the node\'s default 50)')
     sim.add_argument('--scenario-config', default='', help='scenario YAML (default: shipped)')
     sim.add_argument('--timeout', type=float, default=600.0,
                      help='seconds to wait for any one plan')
