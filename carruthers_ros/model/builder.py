@@ -398,6 +398,16 @@ class ScheduleBuilder:
         self.used3[0] = -(-start.regime3_used_most() // t.step)
         self.chain_start: Optional[int] = None     # first image cell of an open POWER-2 chain
         self.run_start = 0                         # Regime-1 pointing since (Earth from t0)
+        # Where the mask keeps the mission reading (a replan, a rolled week: `_held` below),
+        # POWER-5 still takes the paper's: a non-Regime-1 event's span lasts until the next
+        # event, so Regime-1 time starts again only at the next event's start, not in the
+        # idle time after it (the validator's paper reading, whole event spans). True while
+        # such an event is the last one.
+        self.r1_pending = False
+        # The same for POWER-3/4/6 (the paper's held pointing): the last block's target and
+        # the cell its charged span ends; the idle after it until the next event is charged
+        # to it when that event comes (`_settle_paper_hold`).
+        self.paper_hold: Optional[Tuple[int, int]] = None
         self.last_qual_end = self.recovery         # see _power5_ok: a virtual stretch before t0
         self.next_blackout = 0
         self.pointing_end = 0                      # end of the last block's pointing span
@@ -413,6 +423,9 @@ class ScheduleBuilder:
         # With a history too (its blocks were placed by a mask of the mission reading).
         self._held = (self.hold_to_next_event and self.kept is None
                       and not self.scenario.history and t.plan_cell == 0)
+        self._paper_holds = (not self._held and (self.kept is not None
+                                                  or bool(self.scenario.history)
+                                                  or t.plan_cell > 0))
         self.last_r1_image_end = 0                 # for the observation's recovery metric
         # SCI-5: cumulative Earth imaging per channel since the last calibration sequence.
         # At t0 it is what the mission's history carried (rules.HorizonStart).
@@ -492,6 +505,15 @@ class ScheduleBuilder:
         self.pin_cells = np.array([s // t.step for _, s in possible], dtype=np.int64)
         self.pin_blocks = np.array([b for b, _ in possible], dtype=np.int64)
         self.next_pin = 0                       # index of the next pin not yet passed
+        # The pointing spans of the kept blocks with non-Regime-1 time: POWER-5's look-ahead
+        # (`_power5_ok`) must know that a new 8 h stretch cannot start across one of them.
+        a = self.pin_cells + t.first[self.pin_blocks]
+        b = self.pin_cells + t.end[self.pin_blocks] + t.tail
+        rows = t.target_index[self.pin_blocks]
+        non_r1 = (_diff(t.cum[1], rows, a, b) < (b - a)) if len(a) else np.zeros(0, bool)
+        self.pin_non_r1 = non_r1
+        self.pin_span = (a, b)
+        self.pin_rows = rows
 
     # ------------------------------------------------------------ kept blocks
     def _next_pin_cell(self) -> int:
@@ -671,6 +693,10 @@ class ScheduleBuilder:
             self._extend_hold(w.start // t.step)        # a blackout ends the hold
             self.hold_row = None
             self.chain_start = None                     # a Regime-1 event (POWER-2)
+            self._settle_paper_hold(w.start // t.step)   # a blackout ends the hold
+            if self.r1_pending:                         # POWER-5: Regime 1 from its start
+                self.run_start = max(self.run_start, w.start // t.step)
+                self.r1_pending = False
             for c in CHANNELS:
                 self._close_earth(c, w.start)
             self.next_blackout += 1
@@ -701,9 +727,11 @@ class ScheduleBuilder:
         A kept block due now is executed through `due_pin`, not chosen from the mask.
         """
         ok = self._base_mask()
+        t = self.tables
+        if self._paper_holds and self.cell < t.n_cells:
+            ok &= t.held_static_ok()[self.cell]     # POWER-6 on the paper's held span
         if self.kept is None:
             return ok
-        t = self.tables
         ok = ok & (self.cell + t.end <= self._next_pin_cell())
         if self.cell < self.freeze_cell:
             ok &= (self.frozen_dropped_blocks & t.is_required
@@ -722,6 +750,11 @@ class ScheduleBuilder:
         rows = t.target_index
         span_s = c + t.first
         span_e = t.held_span_end(c) if held else c + t.end + t.tail
+        paper = self._paper_holds
+        if paper:
+            # The paper's reading holds the block's target until the next event: a kept
+            # block's first image, at the latest where the hold surely ends.
+            span_e = self._paper_span_end(c)
         # POWER-3 and POWER-4: the part of the span in the current day / 4-week block, and
         # with hold_to_next_event what the held star's charge changes by when the block's
         # first image ends the hold (`_hold_change`).
@@ -735,12 +768,18 @@ class ScheduleBuilder:
         b = np.minimum(span_e, day_end)
         add = _diff(t.cum[2], rows, a, b)
         more = add + (hold[0] if hold else 0)
-        ok &= (add == 0) | (self.used2[day] + more <= self.r2_max)
+        # The kept blocks ahead in this day and 4-week block will spend their share too,
+        # and (paper) the last block's hold until this block's first image.
+        ahead2, ahead3 = self._pins_ahead_charge(day_end, period_end)
+        settle2, settle3 = (self._paper_hold_charge(span_s, t.day_start(day), day_end,
+                                                    t.period_start(period), period_end)
+                            if paper else (0, 0))
+        ok &= (add == 0) | (self.used2[day] + more + ahead2 + settle2 <= self.r2_max)
         a = np.minimum(span_s, period_end)
         b = np.minimum(span_e, period_end)
         add = _diff(t.cum[3], rows, a, b)
         more = add + (hold[1] if hold else 0)
-        ok &= (add == 0) | (self.used3[period] + more <= self.r3_max)
+        ok &= (add == 0) | (self.used3[period] + more + ahead3 + settle3 <= self.r3_max)
         if hold:
             ok &= hold[2]                              # POWER-6 on the held star's extension
             span_s = np.where(hold[3], self.charged_until, span_s)
@@ -762,9 +801,98 @@ class ScheduleBuilder:
         last stretch suffices once E >= t_f - 16 h. x1 >= the end of the last span.
         """
         t = self.tables
-        current = np.where(x1 - self.run_start >= self.recovery, x1, self.last_qual_end)
-        in_time = (x2 <= current + self.recovery) & (x2 + self.recovery <= t.n_cells)
+        run = (x1 - self.run_start) if not self.r1_pending else np.zeros_like(x1)
+        current = np.where(run >= self.recovery, x1, self.last_qual_end)
+        r2 = self._next_stretch_start(np.asarray(x2))
+        in_time = (r2 <= current + self.recovery) & (r2 + self.recovery <= t.n_cells)
         return in_time | (current >= t.n_cells - 2 * self.recovery)
+
+    def _paper_span_end(self, c: int) -> np.ndarray:
+        """Per block started at ``c``: where the paper's held pointing surely ends.
+
+        The held span of the tables (an Earth sequence can start, a blackout, the horizon's
+        end), but no later than the next kept block's first image, and never before the
+        600 s tail.
+        """
+        t = self.tables
+        end = t.held_span_end(c)
+        k = self._first_pin_after(c)
+        if k < len(self.pin_cells):
+            end = np.minimum(end, np.maximum(c + t.end + t.tail, self.pin_span[0][k]))
+        return end
+
+    def _paper_hold_charge(self, first: np.ndarray, day_start: int, day_end: int,
+                           period_start: int, period_end: int) -> Tuple[np.ndarray, np.ndarray]:
+        """Return the charge of the last block's hold until each block's first image.
+
+        Its Regime-2 cells in this day and Regime-3 cells in this 4-week block, up to
+        ``first``: charged when that block starts.
+        """
+        if self.paper_hold is None:
+            return 0, 0
+        row, since = self.paper_hold
+        t = self.tables
+        rows = np.full(len(first), row)
+        out = []
+        for cum, lo, hi in ((t.cum[2], day_start, day_end), (t.cum[3], period_start,
+                                                              period_end)):
+            a = np.full(len(first), max(since, lo))
+            b = np.maximum(np.minimum(first, hi), a)
+            out.append(_diff(cum, rows, a, b))
+        return out[0], out[1]
+
+    def _settle_paper_hold(self, first: int) -> None:
+        """Charge the last block's hold up to cell ``first``, where the next event begins."""
+        if self.paper_hold is None:
+            return
+        row, since = self.paper_hold
+        if first > since:
+            self._charge(row, since, first)
+        self.paper_hold = None
+
+    def _first_pin_after(self, cell: int) -> int:
+        """Index of the first kept block starting after ``cell`` (not the one due now)."""
+        k = self.next_pin
+        while k < len(self.pin_cells) and self.pin_cells[k] <= cell:
+            k += 1
+        return k
+
+    def _pins_ahead_charge(self, day_end: int, period_end: int) -> Tuple[int, int]:
+        """Return the budgets the kept blocks ahead spend (POWER-3, POWER-4).
+
+        Their Regime-2 cells before ``day_end`` and Regime-3 cells before ``period_end``: a
+        new block must leave them their share.
+        """
+        k = self._first_pin_after(self.cell)
+        if k >= len(self.pin_cells):
+            return 0, 0
+        a, b = self.pin_span[0][k:], self.pin_span[1][k:]
+        rows = self.pin_rows[k:]
+        out = []
+        for cum, end in ((self.tables.cum[2], day_end), (self.tables.cum[3], period_end)):
+            sel = a < end
+            out.append(int(_diff(cum, rows[sel], a[sel], np.minimum(b[sel], end)).sum())
+                       if sel.any() else 0)
+        return out[0], out[1]
+
+    def _next_stretch_start(self, x2: np.ndarray) -> np.ndarray:
+        """Return the earliest cell at which a Regime-1 stretch of 8 h can start after ``x2``.
+
+        ``x2`` itself, but for the kept blocks ahead: one with non-Regime-1 pointing that
+        starts before the stretch could end pushes the stretch past its span (a repair keeps
+        them, so a new block before them must leave room for the recovery after them).
+        """
+        k = self._first_pin_after(self.cell)
+        if k >= len(self.pin_cells) or not self.pin_non_r1[k:].any():
+            return x2
+        r2 = np.array(x2, dtype=np.int64, copy=True)
+        a, b = self.pin_span
+        for n in np.flatnonzero(self.pin_non_r1[k:]) + k:
+            if a[n] >= int(r2.max()) + self.recovery:
+                break
+            hit = (b[n] > r2) & (a[n] < r2 + self.recovery)
+            r2 = np.where(hit, np.maximum(r2, b[n]), r2)
+        return r2
 
     # --------------------------------------------------------------- actions
     def execute(self, b: int) -> Placement:
@@ -793,10 +921,15 @@ class ScheduleBuilder:
             span_e = c + t.end[b] + t.tail
         self._charge(row, span_s, span_e)
         r1 = int(_diff(t.cum[1], np.array([row]), np.array([span_s]), np.array([span_e]))[0])
+        self._settle_paper_hold(span_s)
+        if self.r1_pending and span_s > self.run_start:     # the paper's POWER-5 (above)
+            self.run_start = span_s
+        self.r1_pending = False
         if r1 < span_e - span_s:                                            # POWER-5 state
             if span_s - self.run_start >= self.recovery:
                 self.last_qual_end = span_s
             self.run_start = span_e
+            self.r1_pending = self._paper_holds
         if not t.all_r1[c, b]:                                              # POWER-2 state
             if self.chain_start is None:
                 self.chain_start = span_s
@@ -826,6 +959,8 @@ class ScheduleBuilder:
         placement = Placement(int(b), int(start))
         self.placements.append(placement)
         self.pointing_end = span_e
+        if self._paper_holds and block.target != EARTH:
+            self.paper_hold = (int(row), int(span_e))
         if self._held:
             self.hold_row = None if block.target == EARTH else int(row)
             self.hold_tail_end = c + t.end[b] + t.tail
