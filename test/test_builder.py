@@ -170,6 +170,23 @@ def test_without_the_held_pointing_idling_breaks_the_papers_reading(small_scenar
     assert all(broken)
 
 
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_a_replans_mask_keeps_the_papers_reading_around_idle_time(small_scenario, tables, seed):
+    # A repair leaves idle time that a plan from scratch does not, and its mask is not the
+    # held-pointing one: it charges a block's target held until the next event when that
+    # event comes, and checks the hold it may cause (POWER-3/4/6), and restarts a POWER-5
+    # stretch only at an event. The idling policy that breaks the paper's reading above
+    # keeps both readings here.
+    from carruthers_ros.model.builder import KeptPlan
+    builder = run_idling(ScheduleBuilder(small_scenario, tables, kept=KeptPlan(())),
+                         np.random.default_rng(seed))
+    assert len(builder.placements) > 20
+    for reading in (MISSION, PAPER):
+        report = validate(builder.schedule(), small_scenario.rules, checks=HARD,
+                          readings=reading)
+        assert report.ok, (reading, report.summary())
+
+
 def test_a_star_the_horizon_end_leaves_no_room_after_is_charged_to_it(small_scenario, tables):
     # No Earth sequence fits after it: the paper's reading holds the star to the end.
     t = tables
@@ -219,8 +236,8 @@ def test_an_image_before_the_charged_end_hands_the_hold_back(small_scenario, tab
 
 
 def test_a_replan_keeps_the_mission_readings_mask(small_scenario, tables):
-    # With kept blocks the held pointing is not in the mask (docs/drl.md, session 15): the
-    # same idling policy then never meets a star held past its charge.
+    # With kept blocks the held-pointing mode is not in the mask (docs/drl/env.md): it
+    # charges no hold as it passes; the repair's own look-ahead does (the test above).
     from carruthers_ros.model.builder import KeptPlan
     builder = ScheduleBuilder(small_scenario, tables, kept=KeptPlan(()),
                               hold_to_next_event=True)
@@ -229,7 +246,6 @@ def test_a_replan_keeps_the_mission_readings_mask(small_scenario, tables):
         builder.skip_to_opportunity()
         if builder.done:
             break
-        assert not builder.idle_holds_star()
         b = idling_power_hungry_policy(builder, builder.mask(), rng)
         builder.wait(int(rng.integers(1, 120))) if b is None else builder.execute(b)
     assert builder.charged_until == 0 and builder.hold_row is None

@@ -408,6 +408,7 @@ class ScheduleBuilder:
         # the cell its charged span ends; the idle after it until the next event is charged
         # to it when that event comes (`_settle_paper_hold`).
         self.paper_hold: Optional[Tuple[int, int]] = None
+        self.paper_checked_until = 0        # where the mask judged that hold to end at most
         self.last_qual_end = self.recovery         # see _power5_ok: a virtual stretch before t0
         self.next_blackout = 0
         self.pointing_end = 0                      # end of the last block's pointing span
@@ -961,6 +962,7 @@ class ScheduleBuilder:
         self.pointing_end = span_e
         if self._paper_holds and block.target != EARTH:
             self.paper_hold = (int(row), int(span_e))
+            self.paper_checked_until = int(self._paper_span_end(c)[b])
         if self._held:
             self.hold_row = None if block.target == EARTH else int(row)
             self.hold_tail_end = c + t.end[b] + t.tail
@@ -1058,10 +1060,18 @@ class ScheduleBuilder:
     def idle_holds_star(self) -> bool:
         """Whether waiting a cell now holds a star outside Regime 1 past what is charged for it.
 
-        With ``hold_to_next_event`` only: the paper's reading counts that time (POWER-3..6)
-        where the mask's span did not, so a planner should end the hold with a block instead.
+        With ``hold_to_next_event``, or in a repair's mask (`_paper_holds`): the paper's
+        reading counts that time (POWER-3..6) where the mask's span did not, so a planner
+        should end the hold with a block instead.
         """
         t = self.tables
+        if self._paper_holds and self.paper_hold is not None and self.cell < t.n_cells:
+            # A repair's mask judged the hold up to where it surely ends: idling on past it
+            # outside Regime 1 would spend what no check saw.
+            row, _ = self.paper_hold
+            cu, upto = self.paper_checked_until, self.cell + 1 + int(t.first.min())
+            return upto > cu and int(_diff(t.cum[1], np.array([row]), np.array([cu]),
+                                           np.array([upto]))[0]) < upto - cu
         if not self._held or self.hold_row is None or self.cell >= t.n_cells:
             return False
         # A block started after the wait has its first image `first` cells later still.
