@@ -32,8 +32,10 @@ from datetime import timedelta
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from .builder import DroppedBlock, KeptPlan
+from .campaigns import campaign_coverage
 from .rules import HOUR
-from .schedule import Blackout
+from .schedule import Blackout, schedule_of
+from .validator import validate_readings
 
 NEAR_CHANGE_S = 12 * HOUR
 MOVE_MAX_S = 12 * HOUR         # farther than this, a block is removed and another added
@@ -94,11 +96,6 @@ def broken_spans(scenario, approved: Sequence[ApprovedBlock], after_s: int = 0
     time plus its amount, and a storm campaign's whole span when the plan leaves one of its
     slots after ``after_s`` (the freeze) without an Earth sequence. Empty when the plan holds.
     """
-    # Lazy: the validator is only needed for a replan's report (and it shares no code with
-    # the builder this module imports).
-    from .campaigns import campaign_coverage
-    from .schedule import schedule_of
-    from .validator import validate_readings
     index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
     placements = list(scenario.history) + [(index[str(b)], int(t)) for b, t in approved
                                            if str(b) in index]
