@@ -143,17 +143,20 @@ def run_idling(builder, rng):
                 break
 
 
+def assert_idling_plan_keeps_both_readings(builder, scenario):
+    assert len(builder.placements) > 20
+    for reading in (MISSION, PAPER):
+        report = validate(builder.schedule(), scenario.rules, checks=HARD, readings=reading)
+        assert report.ok, (reading, report.summary())
+
+
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_held_pointing_in_the_mask_keeps_the_papers_reading(small_scenario, tables, seed):
     # Idle spells after stars hold their pointing to the next image in the paper's reading
     # (no 600 s cap): with hold_to_next_event the mask charges them, in both readings.
     builder = run_idling(ScheduleBuilder(small_scenario, tables, hold_to_next_event=True),
                          np.random.default_rng(seed))
-    assert len(builder.placements) > 20
-    for reading in (MISSION, PAPER):
-        report = validate(builder.schedule(), small_scenario.rules, checks=HARD,
-                          readings=reading)
-        assert report.ok, (reading, report.summary())
+    assert_idling_plan_keeps_both_readings(builder, small_scenario)
 
 
 def test_without_the_held_pointing_idling_breaks_the_papers_reading(small_scenario, tables):
@@ -180,11 +183,7 @@ def test_a_replans_mask_keeps_the_papers_reading_around_idle_time(small_scenario
     from carruthers_ros.model.builder import KeptPlan
     builder = run_idling(ScheduleBuilder(small_scenario, tables, kept=KeptPlan(())),
                          np.random.default_rng(seed))
-    assert len(builder.placements) > 20
-    for reading in (MISSION, PAPER):
-        report = validate(builder.schedule(), small_scenario.rules, checks=HARD,
-                          readings=reading)
-        assert report.ok, (reading, report.summary())
+    assert_idling_plan_keeps_both_readings(builder, small_scenario)
 
 
 def test_a_star_the_horizon_end_leaves_no_room_after_is_charged_to_it(small_scenario, tables):
