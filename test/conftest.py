@@ -25,6 +25,9 @@ import pytest
 
 from support.wait import wait_for  # noqa: F401  (the helper's old home, for older imports)
 
+# One OpenBLAS thread, as the package sets (carruthers_ros/__init__.py), also for a test module
+# that imports numpy before the package: numpy is not imported yet when this file runs.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 # Set before any test imports rclpy: Fast DDS reads these at participant creation.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))

@@ -29,6 +29,7 @@ from carruthers_ros.cycle.worker import CycleDone, CycleFailed, CycleProgress
 from carruthers_ros.model.plan_changes import PlanChanges
 from carruthers_ros.model.scenario import load_config
 from carruthers_ros.planners.result import PlanResult
+from support.wait import wait_for
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 H = 3600
@@ -133,7 +134,6 @@ def test_a_replan_result_carries_its_changes_and_the_frozen_window(planned):
 @pytest.mark.integration
 @pytest.mark.slow
 def test_the_worker_sends_progress_then_one_done_with_the_result(planned):
-    from conftest import wait_for
     from carruthers_ros.cycle.worker import PlanningWorker
     request, direct = planned
     worker = PlanningWorker()

@@ -210,7 +210,7 @@ def month():
     first = CycleRequest(config=load_config(), start_utc=MONTH[0], end_utc=MONTH[1],
                          blackouts=windows, revision=1, cycle=1,
                          settings=PlannerSettings(planner='drl', heuristic='baseline',
-                                                  variants=1, rollouts=2,
+                                                  variants=1, rollouts=2, repair_rollouts=2,
                                                   rollout_gain_prior=30.0))
     result = run_planning_cycle(first, lambda *a: None)
     assert result.method == 'DRL' and result.feasible, result.notes

@@ -226,30 +226,37 @@ class MaskTables:
         self.static_ok = np.zeros((n, self.n_blocks), dtype=bool)
         self.all_r1 = np.zeros((n, self.n_blocks), dtype=bool)
         self.last_r1 = np.zeros((n, self.n_blocks), dtype=bool)
+
+        def at(cum, offset):
+            # cum[start + offset] for every start cell, as a view: the pad past the horizon
+            # holds every block's span and tail, so no index runs off the end (a gather of
+            # 86,400 cells per image was most of a month's table time).
+            return cum[offset:offset + n]
+
+        per_target = {}
         for b, block in enumerate(scenario.blocks):
             t = self.target_index[b]
+            if t not in per_target:
+                per_target[t] = (
+                    (self.cum[1][t].astype(np.int32) + self.cum[2][t] + self.cum[3][t]) & 0xFFFF,
+                    self.cum[1][t].astype(np.int32), self._guard_outside_r1(t))
+            cum_open, cum1, bad = per_target[t]
             ok = starts + self.end[b] <= n                              # INST-2
             all_r1 = np.ones(n, dtype=bool)
             last_r1 = np.ones(n, dtype=bool)
-            cum_open = (self.cum[1][t].astype(np.int32) + self.cum[2][t] + self.cum[3][t]) & 0xFFFF
-            cum1 = self.cum[1][t].astype(np.int32)
             for channel in CHANNELS:
                 images = block.images_on(channel)
                 for k, image in enumerate(images):
-                    a = np.minimum(starts + image.offset // step, total - 1)
-                    e = np.minimum(a + image.duration // step, total - 1)
+                    a, e = image.offset // step, (image.offset + image.duration) // step
                     length = image.duration // step
-                    ok &= ((cum_open[e] - cum_open[a]) & 0xFFFF) == length    # POWER-1
-                    ok &= cum_blackout[e] == cum_blackout[a]                 # INST-8
-                    r1 = ((cum1[e] - cum1[a]) & 0xFFFF) > 0
+                    ok &= ((at(cum_open, e) - at(cum_open, a)) & 0xFFFF) == length   # POWER-1
+                    ok &= at(cum_blackout, e) == at(cum_blackout, a)                # INST-8
+                    r1 = ((at(cum1, e) - at(cum1, a)) & 0xFFFF) > 0
                     all_r1 &= r1
                     if k == len(images) - 1:
                         last_r1 &= r1
             # POWER-6: the pointing span inside a guard window must be Regime 1 throughout.
-            bad = self._guard_outside_r1(t)
-            a = np.minimum(starts + self.first[b], total - 1)
-            e = np.minimum(starts + self.end[b] + self.tail, total - 1)
-            ok &= bad[e] == bad[a]
+            ok &= at(bad, self.end[b] + self.tail) == at(bad, self.first[b])
             if self.kind[b] == EARTH_KIND:
                 # SCI-3: the daily sequence must lie wholly inside one UTC day block.
                 ok &= (self.day_of(starts + self.first[b])
