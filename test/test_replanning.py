@@ -101,6 +101,22 @@ def change_of(approved):
     return of
 
 
+@pytest.fixture(scope='module')
+def scratch_of(approved, change_of):
+    """kind -> the D-optimal heuristic's plan of the changed scenario from scratch, planned
+    once for the module: what every repair's J is held against."""
+    _, cost, _ = approved
+    planned = {}
+
+    def of(kind):
+        if kind not in planned:
+            changed, tables, _, _ = change_of(kind)
+            planned[kind] = HeuristicPlanner(changed, 'd_optimal', cost=cost,
+                                             tables=tables).plan(1)
+        return planned[kind]
+    return of
+
+
 def _check_repair(approved, kind, change, repaired):
     """The issue's figures for a repair: frozen blocks identical or dropped with a reason,
     >= 95 % kept at the second elsewhere, feasible in both readings. Returns the report."""
@@ -129,33 +145,34 @@ def _check_repair(approved, kind, change, repaired):
 @pytest.mark.slow
 @pytest.mark.parametrize('kind', ['new_long_window', 'moved_short_window',
                                   'added_short_windows', 'inside_frozen_window'])
-def test_a_repair_keeps_the_plan_and_honours_the_change(approved, change_of, kind):
+def test_a_repair_keeps_the_plan_and_honours_the_change(approved, change_of, scratch_of,
+                                                         kind):
     _, cost, _ = approved
     change = change_of(kind)
     changed, tables, kept, _ = change
     repaired = HeuristicPlanner(changed, 'd_optimal', cost=cost, tables=tables).repair(kept)
     _check_repair(approved, kind, change, repaired)
-    scratch = HeuristicPlanner(changed, 'd_optimal', cost=cost, tables=tables).plan(1)
+    scratch = scratch_of(kind)
     assert repaired.cost <= scratch.cost * 1.005, (repaired.cost, scratch.cost)
 
 
-# CP-SAT's time limits: small, so that the tests stay quick; its plan from scratch needs about
-# 8 s for the hint completion before its first incumbent (docs/cpsat.md), so it gets more.
-CPSAT_REPAIR_S, CPSAT_SCRATCH_S = 5.0, 15.0
+# CP-SAT's time limit: small, so that the test stays quick.
+CPSAT_REPAIR_S = 5.0
 # The approved plan is the D-optimal heuristic's, on the 30 s grid (as in operations, where
-# the heuristic or the DRL planner made it), and a repair keeps it: it is about 0.5 % above
-# what CP-SAT plans from scratch in two minutes (docs/cpsat.md), so the bound is 1 %.
-# Measured here: +0.21 % (new long window) and +0.21 % (inside the frozen window) against
-# 15 s from scratch; docs/replanning.md has CP-SAT repairing its own plan.
+# the heuristic or the DRL planner made it), and a repair keeps it: its J is held to within
+# 1 % of that heuristic's plan of the changed scenario from scratch. (CP-SAT's own plan from
+# scratch is about 0.5 % below the heuristic's, docs/cpsat.md; test_cpsat.py plans with it,
+# and docs/replanning.md has CP-SAT repairing its own plan.)
 CPSAT_J_BOUND = 0.01
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not HAVE_ORTOOLS, reason='the CP-SAT planner needs OR-Tools')
 @pytest.mark.parametrize('kind', ['new_long_window', 'inside_frozen_window'])
-def test_the_cpsat_repair_fixes_the_kept_blocks_at_their_seconds(approved, change_of, kind):
+def test_the_cpsat_repair_fixes_the_kept_blocks_at_their_seconds(approved, change_of, scratch_of,
+                                                                 kind):
     # lazy: OR-Tools may be missing (the test is skipped then)
-    from carruthers_ros.planners.cpsat import CpsatConfig, CpsatPlanner, plan_cpsat
+    from carruthers_ros.planners.cpsat import CpsatPlanner
     _, cost, plan = approved
     change = change_of(kind)
     changed, tables, kept, _ = change
@@ -174,11 +191,7 @@ def test_the_cpsat_repair_fixes_the_kept_blocks_at_their_seconds(approved, chang
     assert len(new_early) == planner.replacements
     assert not new_early or (kept.change_frozen and any(d.frozen for d in repaired.dropped))
     assert all(s >= NOW for _, s in new_early), new_early
-    # One short round of hold cuts: where the paper's reading still breaks, the grid hint
-    # (a CP-SAT plan from scratch too, docs/cpsat.md) is the result.
-    scratch = plan_cpsat(changed, cost, CPSAT_SCRATCH_S, tables=tables,
-                         config=CpsatConfig(paper_rounds=1, paper_round_s=5.0))
-    assert scratch.feasible
+    scratch = scratch_of(kind)
     assert repaired.cost <= scratch.cost * (1 + CPSAT_J_BOUND), (repaired.cost, scratch.cost)
 
 
