@@ -14,9 +14,10 @@
 """bringup stopped in the middle of a replan: SIGINT ends it within seconds, SIGKILL too, and no
 process of its tree is left either way.
 
-A small, fast configuration: the default month with its shipped policy, no warm start and 4
-rollout episodes (about 1.5 s each here), so a first cycle is approved in about 15 s and the
-replan's rollout runs for seconds. Mission time from /clock (day 5), as in `make run`.
+A small, fast configuration: the node-set tests' four days, planned by the general policy with
+4 rollout episodes, so a first cycle is approved in seconds; the replan (a repair, 50 episodes
+by default) rolls out for longer than the test needs to interrupt it. Mission time from /clock
+(noon on the first day), as in `make run`.
 """
 
 import os
@@ -27,6 +28,7 @@ import time
 
 import pytest
 import yaml
+from support.nodes import END, START, short_horizon_config
 from support.wait import wait_for
 
 rclpy = pytest.importorskip('rclpy')
@@ -45,11 +47,13 @@ def small_params(tmp_path):
     from carruthers_ros.interfaces.auth import new_key, write_key_file
     keys = write_key_file(tmp_path / 'keys.yaml', {'a': new_key(), 'b': new_key()},
                           {'mission_ops': ['a'], 'science_ops': ['b']})
+    scenario = short_horizon_config(tmp_path / 'scenario.yaml')
     path = tmp_path / 'small.yaml'
     path.write_text(yaml.safe_dump({
         'constraint_input_node': {'ros__parameters': {'authentication': False,
                                                       'operator_keys': str(keys),
-                                                      'horizon': 'one_month'}},
+                                                      'scenario_config': str(scenario),
+                                                      'start_utc': START, 'end_utc': END}},
         'scheduler_node': {'ros__parameters': {
             'planner': 'drl', 'rollouts': 4, 'warm_start_steps': 0, 'settle_s': 0.2,
             'policy_dir': str(tmp_path / 'drl'), 'use_sim_time': True}},
@@ -112,15 +116,16 @@ def in_groups(groups):
 
 def into_replan_rollout(client, timeout=CYCLE_S):
     """Wait for a first approved plan, then send a replan and wait until its rollout runs."""
-    from carruthers_ros.model.scenario import load_config
     from carruthers_ros.tools.readiness_demo import _epoch
     blackouts = client.current_blackouts(timeout=120)
-    config = load_config()
-    # The first plan before the month (no /clock yet) covers all of it; the replan is at day 5.
+    # The first plan before the horizon (no /clock yet) covers all of it; the replan is at
+    # noon on the first day, and moves the last pass 3 h earlier, past the frozen day.
     first = client.approved_for(blackouts.revision, timeout)
-    client.mission_clock(_epoch(config['horizons']['one_month']['start_utc']) + 5 * DAY)
-    maneuver = next(w for w in blackouts.windows if w.reason == 'maneuver')
-    update = client.make_update(sign=False, shift=[(maneuver.id, 3 * DAY)],
+    now = _epoch(START) + DAY // 2
+    client.mission_clock(now)
+    last = max(blackouts.windows, key=lambda w: w.start.sec)
+    assert last.start.sec - 3 * 3600 > now + DAY, 'the moved pass would be in the frozen day'
+    update = client.make_update(sign=False, shift=[(last.id, -3 * 3600)],
                                 reason='moved while the test interrupts the replan')
     client.send_replan(update)
     return client.wait(lambda: next((s for s in client.statuses
