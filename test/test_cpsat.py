@@ -31,7 +31,7 @@ from carruthers_ros.tools.plan_cli import table_row  # noqa: E402
 pytestmark = [pytest.mark.slow, pytest.mark.unit]
 
 # Each solve's time limit (2 workers): its claims are about the model, not the last 0.1 % of J.
-SOLVE_S = 5.0
+SOLVE_S = 2.0
 
 
 @pytest.fixture(scope='module')

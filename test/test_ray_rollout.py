@@ -131,17 +131,23 @@ def _rows(out: Path):
     return [(r['episode'], r['seed'], r['feasible'], r['cost'], r['blocks']) for r in rows]
 
 
-def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env, tmp_path):
-    address, proc = head
+@pytest.fixture(scope='module')
+def local_rows(policy):
+    """The rollout's episodes on this machine, in this process, as `_rows` reads a record:
+    what the command gives wherever it rolls out (its default seed, 1000)."""
     local = rollout(ProblemSpec(None, START, END), str(policy), EPISODES, workers=1,
                     seed=1000, progress=False)
+    return [(e.episode, e.seed, e.feasible, e.cost, len(e.placements)) for e in local.episodes]
+
+
+def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, local_rows, head, ray_env,
+                                                           tmp_path):
+    address, proc = head
     done = _drl_rollout(['--model', str(policy), '--out', str(tmp_path / 'ray'),
                          '--ray-address', address], ray_env)
     assert done.returncode in (0, 1), done.stdout[-2000:] + done.stderr[-3000:]
     assert f'(Ray cluster {address} (2 CPUs))' in done.stdout, done.stdout
-    expected = [(e.episode, e.seed, e.feasible, e.cost, len(e.placements))
-                for e in local.episodes]
-    assert _rows(tmp_path / 'ray') == expected
+    assert _rows(tmp_path / 'ray') == local_rows
     # Every socket of the cluster's processes is on loopback (listening and connected), and
     # each of them has the dead loopback proxy that stops the dashboard's cloud metadata
     # requests (NO_EGRESS_ENV).
@@ -165,16 +171,18 @@ def test_a_rollout_on_the_cluster_gives_the_local_episodes(policy, head, ray_env
     assert checked == {'gcs_server', 'raylet', 'dashboard/dashboard.py'}, checked
 
 
-def test_an_unreachable_cluster_leaves_the_rollout_here_and_says_so(policy, ray_env, tmp_path):
+def test_an_unreachable_cluster_leaves_the_rollout_here_and_says_so(policy, local_rows, ray_env,
+                                                                     tmp_path):
     dead = f'127.0.0.1:{_free_port()}'
-    local = _drl_rollout(['--model', str(policy), '--out', str(tmp_path / 'local')], ray_env)
     fallback = _drl_rollout(['--model', str(policy), '--out', str(tmp_path / 'fb'),
                              '--ray-address', dead], ray_env)
-    assert fallback.returncode == local.returncode, fallback.stderr[-3000:]
+    # The command's exit: 0 with a feasible episode, 1 without (as rolled out here).
+    assert fallback.returncode == (0 if any(r[2] for r in local_rows) else 1), \
+        fallback.stderr[-3000:]
     assert f'ray address {dead} does not answer' in fallback.stderr
     assert 'rolling out locally instead' in fallback.stderr
     assert '(this machine)' in fallback.stdout
-    assert _rows(tmp_path / 'fb') == _rows(tmp_path / 'local')
+    assert _rows(tmp_path / 'fb') == local_rows
 
 
 def test_a_planning_cycle_with_an_unreachable_cluster_says_so_in_its_status(policy):
