@@ -32,11 +32,12 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
 if os.environ.get('PYTEST_XDIST_WORKER', '').startswith('gw'):
-    # Each pytest-xdist worker (make test runs two) on a domain of its own: two node sets
-    # in one domain would hear each other. Worker k is 50 k ids on, within 1..100.
+    # Each pytest-xdist worker on a domain of its own: two node sets in one domain would hear
+    # each other. Of N workers, worker k is k (100 // N) ids on, within 1..100.
     worker = int(os.environ['PYTEST_XDIST_WORKER'][2:])
+    workers = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '2'))
     base = int(os.environ['ROS_DOMAIN_ID']) - 1
-    os.environ['ROS_DOMAIN_ID'] = str((base + 50 * worker) % 100 + 1)
+    os.environ['ROS_DOMAIN_ID'] = str((base + (100 // workers) * worker) % 100 + 1)
 if 'ROS_HOME' not in os.environ:
     os.environ['ROS_HOME'] = tempfile.mkdtemp(prefix='carruthers-test-ros-home-')
     os.environ['ROS_LOG_DIR'] = os.path.join(os.environ['ROS_HOME'], 'log')

@@ -31,7 +31,10 @@ from carruthers_ros.tools.plan_cli import table_row  # noqa: E402
 pytestmark = [pytest.mark.slow, pytest.mark.unit]
 
 # Each solve's time limit (2 workers): its claims are about the model, not the last 0.1 % of J.
-SOLVE_S = 2.0
+# The module's shared solve is checked for its incumbents, which under a CPU load beside the
+# suite take seconds to come (2 s found none there); the others only need a feasible model.
+SHARED_SOLVE_S = 5.0
+SOLVE_S = 3.0
 
 
 @pytest.fixture(scope='module')
@@ -45,7 +48,7 @@ def planner(small_scenario):
 
 @pytest.fixture(scope='module')
 def solved(planner):
-    return planner.solve(SOLVE_S, workers=2)
+    return planner.solve(SHARED_SOLVE_S, workers=2)
 
 
 def test_small_horizon_schedule_is_validator_clean(small_scenario, planner, solved):
