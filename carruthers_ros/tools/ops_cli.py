@@ -462,45 +462,41 @@ class Simulation:
     # -- the record and the report -------------------------------------------------------
 
     def _timeline(self):
-        """Return the executed timeline, validated in both readings.
+        """Return the executed timeline, validated in both readings (`stitch`, `judge_executed`).
 
-        Release i is what the spacecraft executes from its mission time on (its frozen day
-        holds the blocks of the release before, but for what an anomaly there removed with
-        the operator's consent), or from its horizon start when later (a week's plan), to
-        where the next release takes over. Judged under the constraints of the first week:
-        each release was approved under the constraints in force then, and a constraint
-        change tightens them only from its own revision on.
+        Judged under the constraints of the first week: each release was approved under the
+        constraints in force then, and a constraint change tightens them only from its own
+        revision on.
         """
         # lazy: loads astropy, which only the record at the end needs
         from carruthers_ros.model.blackouts import BlackoutSet as ModelBlackoutSet
         # lazy: as above
         from carruthers_ros.model.mission import MissionState, horizon_scenario
         # lazy: as above
-        from carruthers_ros.model.schedule import Blackout, schedule_of
-        # lazy: as above
-        from carruthers_ros.model.validator import validate_readings
+        from carruthers_ros.model.schedule import Blackout
         import yaml
         first = _utc(self.releases[0][1].schedule.horizon_start)
         end = first + timedelta(days=7 * self.options.weeks)
-        bounds = [first]
-        for t, released in self.releases[1:]:
-            bounds.append(max(bounds[-1], t, _utc(released.schedule.horizon_start)))
         # The plan in force runs on past the last week: its next day is judged too (whole
         # blocks only), so that the last day is not an empty one.
-        bounds.append(end + timedelta(days=1))
-        blocks: List[Tuple[datetime, str]] = []
-        for (_, released), a, b in zip(self.releases, bounds, bounds[1:]):
-            blocks += [(_utc(x.start), x.id) for x in released.schedule.blocks
-                       if a <= _utc(x.start) < b
-                       and _utc(x.start) + timedelta(seconds=x.duration_s) <= bounds[-1]]
+        executed = stitch([ReleaseSpan(
+            max(t, _utc(r.schedule.horizon_start)),
+            tuple((_utc(x.start), x.id, int(x.duration_s)) for x in r.schedule.blocks),
+            at_horizon_start=_utc(r.schedule.horizon_start) >= t) for t, r in self.releases],
+            end + timedelta(days=1))
         cfg = yaml.safe_load(self.constraints[0].config_yaml)
         # On the mission's calendar: POWER-3's UTC days and POWER-4's 4-week blocks from the
         # epoch, as every week was planned (a scenario of its own would count from `first`).
-        scenario = horizon_scenario(MissionState.mission_start(first), bounds[-1], cfg)
+        scenario = horizon_scenario(MissionState.mission_start(first), end + timedelta(days=1),
+                                    cfg)
         index = {b.block_id: n for n, b in enumerate(scenario.blocks)}
-        timeline = [(index[i], int((s - first).total_seconds())) for s, i in sorted(blocks)
-                    if i in index]
-        unknown = sorted({i for _, i in blocks if i not in index})
+
+        def at(t: datetime) -> int:
+            return int((t - first).total_seconds())
+        timeline = [(index[i], at(s)) for s, i in executed.whole if i in index]
+        cut = [(index[i], at(s), at(c)) for s, i, c in executed.cut if i in index]
+        unknown = sorted({i for _, i in executed.whole if i not in index}
+                         | {i for _, i, _ in executed.cut if i not in index})
         windows: Dict[str, Blackout] = {}
         for bs in self.blackout_sets:       # each window as last in force
             for w in bs.windows:
@@ -513,19 +509,12 @@ class Simulation:
             if not any(x.start < w.end and w.start < x.end for x in chosen):
                 chosen.append(w)
         scenario = scenario.with_blackouts(ModelBlackoutSet(1, tuple(chosen), 'as in force'))
-        # A block whose images a safe mode overlaps was cut short by it (its slew alone may
-        # run into the window's end): not executed whole.
-        interrupted = [(b, s) for b, s in timeline if any(
-            w.start < i.end and i.start < w.end for i in scenario.blocks[b].place(s)
-            for w in chosen if w.reason == 'safe mode')]
-        timeline = [p for p in timeline if p not in interrupted]
-        report = validate_readings(schedule_of(scenario, timeline), scenario.rules)
-        return scenario, timeline, report, unknown, [
-            f'{scenario.blocks[b].block_id} at {_text(scenario.t0 + timedelta(seconds=s))}'
-            for b, s in interrupted]
+        report = judge_executed(scenario, timeline, cut)
+        return scenario, timeline, cut, report, unknown, [
+            f'{i} at {_text(s)}, ran until {_text(c)}' for s, i, c in executed.cut]
 
     def _report(self) -> int:
-        scenario, timeline, verdict, unknown, interrupted = self._timeline()
+        scenario, timeline, cut, verdict, unknown, interrupted = self._timeline()
         replans = [r for w in self.weeks for r in w.replans]
         summary = {
             'weeks': len(self.weeks),
@@ -556,7 +545,7 @@ class Simulation:
             'replans_approved': sum(1 for r in replans if r.approved),
             'blocks_executed': len(timeline),
             'blocks_not_in_the_library': unknown,
-            'blocks_cut_short_by_a_safe_mode': interrupted,
+            'blocks_cut_short': interrupted,
         }
         record = {'command': 'ops ' + ' '.join(sys.argv[1:]), 'summary': summary,
                   'weeks': [asdict(w) for w in self.weeks]}
@@ -564,6 +553,7 @@ class Simulation:
         (self.out / 'timeline.json').write_text(json.dumps({
             't0': scenario.t0.isoformat(), 'blocks': [
                 [scenario.blocks[b].block_id, s] for b, s in timeline],
+            'cut_short': [[scenario.blocks[b].block_id, s, c] for b, s, c in cut],
             'blackouts': [[w.window_id, w.start, w.duration, w.reason]
                           for w in scenario.blackouts.windows]}, indent=1))
         # lazy: loads matplotlib, for the report at the end
@@ -578,6 +568,99 @@ class Simulation:
               and summary['requests_answered'] and summary['stitched_timeline_valid'])
         print(json.dumps(summary, indent=1, default=str), flush=True)
         return 0 if ok else 1
+
+
+@dataclass(frozen=True)
+class ReleaseSpan:
+    """One released plan as the spacecraft takes it up: from when, and its blocks.
+
+    ``takes_over``: its mission time, or its horizon start when later (a week's plan).
+    ``blocks``: (start, block id, duration s) of each block it holds.
+    ``at_horizon_start``: it takes over at its horizon start, so it was planned after the
+    blocks under way then (its mission history runs them whole, model/mission.py), which it
+    does not hold itself.
+    """
+
+    takes_over: datetime
+    blocks: Tuple[Tuple[datetime, str, int], ...]
+    at_horizon_start: bool = False
+
+
+@dataclass(frozen=True)
+class Executed:
+    """The stitched executed timeline: the blocks that ran whole, and those cut short.
+
+    ``cut``: (start, block id, when the release that no longer held it took over).
+    """
+
+    whole: List[Tuple[datetime, str]]
+    cut: List[Tuple[datetime, str, datetime]]
+
+
+def stitch(releases: Sequence[ReleaseSpan], until: datetime) -> Executed:
+    """Return what the spacecraft executed of ``releases`` (in release order) up to ``until``.
+
+    Release k runs from when it takes over (never before the release before it) to when the
+    next one does; its blocks that start in that span and end by ``until`` were begun. A block
+    still under way when a later release takes over runs on if that release holds it too (at
+    the same start: the frozen day), or if that release is a new horizon's plan, planned
+    after it; otherwise it was cut short there (a replan dropped it: a safe mode's window
+    over it): its images that ended by then were taken, and the spacecraft pointed at its
+    target from its start to then. Dropping it whole would leave the block before it holding
+    its target over that time, which in the paper's reading of the held pointing (POWER-3..6)
+    is a pointing the spacecraft never had.
+    """
+    bounds: List[datetime] = []
+    for r in releases:
+        bounds.append(max([r.takes_over] + bounds[-1:]))
+    bounds.append(max([until] + bounds[-1:]))
+    held = [{(s, i) for s, i, _ in r.blocks} for r in releases]
+    whole: List[Tuple[datetime, str]] = []
+    cut: List[Tuple[datetime, str, datetime]] = []
+    for k, r in enumerate(releases):
+        for s, i, d in r.blocks:
+            e = s + timedelta(seconds=d)
+            if not (bounds[k] <= s < bounds[k + 1] and e <= until):
+                continue
+            ended = next((bounds[j] for j in range(k + 1, len(releases))
+                          if bounds[j] < e and (s, i) not in held[j]
+                          and not releases[j].at_horizon_start), None)
+            if ended is None:
+                whole.append((s, i))
+            else:
+                cut.append((s, i, ended))
+    return Executed(sorted(whole), sorted(cut))
+
+
+def judge_executed(scenario, whole: Sequence[Tuple[int, int]],
+                   cut: Sequence[Tuple[int, int, int]]):
+    """Validate an executed timeline in both readings; return the ValidationReport.
+
+    ``whole``: (block index, start s) of the blocks that ran whole; ``cut``: (block index,
+    start s, cut at s) of those cut short. A cut block's images that ended by its cut are in
+    the schedule judged, and so is its pointing: each check but SCI-2 sees them. SCI-2 is
+    judged without them: a star observation cut short is the anomaly's loss, not a plan's, so
+    it does not make its star required (a star observed whole elsewhere still is).
+    """
+    # lazy: the validator, only for the record at the end
+    from carruthers_ros.model.schedule import Image, Schedule, schedule_of
+    # lazy: as above
+    from carruthers_ros.model.validator import (
+        BOTH, CHECK_IDS, ValidationReport, validate, validate_readings)
+    planned = schedule_of(scenario, sorted(whole, key=lambda p: p[1]))
+    taken = [Image(i.start, i.duration, i.channel, i.filter, i.target, b)
+             for b, s, c in sorted(cut, key=lambda p: p[1])
+             for i in scenario.blocks[b].place(s) if i.end <= c]
+    # The cut images come last, so the images a SCI-2 row names index both schedules.
+    executed = Schedule(planned.images + taken, planned.blackouts)
+    rules = scenario.rules
+    report = validate_readings(executed, rules,
+                               checks=[c for c in CHECK_IDS if c != 'SCI-2'])
+    sci2 = validate(planned, rules, checks=['SCI-2'])
+    return ValidationReport(
+        violations=sorted(report.violations + sci2.violations,
+                          key=lambda v: CHECK_IDS.index(v.constraint)),
+        checks_run=CHECK_IDS, readings=BOTH, passed=report.passed if sci2.ok else ())
 
 
 def _utc(t) -> datetime:
