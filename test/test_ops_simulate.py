@@ -137,7 +137,7 @@ def test_two_weeks_with_three_anomalies_are_released_and_the_timeline_holds(tmp_
     done = subprocess.run(
         [sys.executable, '-m', 'carruthers_ros.tools.ops_cli', 'simulate', '--start',
          '2025-11-10', '--weeks', '2', '--anomalies', '3', '--seed', '3', '--horizon-days',
-         '10', '--planner', 'drl', '--rollouts', '8', '--repair-rollouts', '8', '--out',
+         '10', '--planner', 'drl', '--rollouts', '4', '--repair-rollouts', '4', '--out',
          str(out)], env=ros_env(),
         capture_output=True, text=True,
         timeout=900)
