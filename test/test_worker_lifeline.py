@@ -13,10 +13,11 @@
 # limitations under the License.
 """No planning process outlives its parent: a SIGKILLed node takes its cycle's processes along.
 
-The cycle's process asks for SIGKILL on its parent's death (`die_with_parents`), and every
-process it forks (a rollout pool, training workers) does the same with its own parent. Here a
-stand-in node spawns a child as the PlanningWorker does, the child forks a grandchild, and the
-stand-in is SIGKILLed: both must be gone within seconds. No ROS.
+The cycle's process, forked by the forkserver, is SIGKILLed when the node ends (`die_with_node`)
+and asks for SIGKILL on its parent's death (`die_with_parents`); every process it forks (a
+rollout pool, training workers) does the same with its own parent. Here a stand-in node starts
+a child as the PlanningWorker does, the child forks a grandchild, and the stand-in is
+SIGKILLed: the child, the grandchild and the forkserver must be gone within seconds. No ROS.
 """
 
 import os
@@ -32,26 +33,25 @@ from support.wait import wait_for
 pytestmark = pytest.mark.integration
 
 NODE = textwrap.dedent('''
-    import multiprocessing as mp
     import os
     import sys
     import time
 
-    from carruthers_ros.cycle.worker import die_with_parents
+    from carruthers_ros.cycle.worker import cycle_context, die_with_node, die_with_parents
 
-    def child(parent, out):
-        die_with_parents(parent)
+    def child(node, out):
+        die_with_parents(os.getppid())
+        die_with_node(node)
         pid = os.fork()
         if pid == 0:                       # the grandchild: a rollout worker, say
             time.sleep(600)
             os._exit(0)
         with open(out, 'w') as f:
-            f.write(f'{os.getpid()} {pid}')
+            f.write(f'{os.getpid()} {pid} {os.getppid()}')
         time.sleep(600)
 
     if __name__ == '__main__':
-        p = mp.get_context('spawn').Process(target=child, args=(os.getpid(), sys.argv[1]),
-                                            daemon=True)
+        p = cycle_context().Process(target=child, args=(os.getpid(), sys.argv[1]), daemon=True)
         p.start()
         time.sleep(600)
 ''')
@@ -76,13 +76,14 @@ def test_a_sigkilled_parent_takes_the_cycle_process_and_its_forks_along(tmp_path
     try:
         pids = wait_for(lambda: out.exists() and out.read_text().split(), 60,
                         'the child and the grandchild')
-        child, grandchild = (int(x) for x in pids)
-        assert alive(child) and alive(grandchild)
+        child, grandchild, forkserver = (int(x) for x in pids)
+        assert alive(child) and alive(grandchild) and alive(forkserver)
+        assert forkserver != node.pid           # the child's parent is the forkserver
         os.kill(node.pid, signal.SIGKILL)
         node.wait(timeout=10)
         start = time.monotonic()
-        wait_for(lambda: not alive(child) and not alive(grandchild), 5,
-                 'the cycle process and its fork to die with the node')
+        wait_for(lambda: not any(alive(p) for p in (child, grandchild, forkserver)), 5,
+                 'the cycle process, its fork and the forkserver to end with the node')
         assert time.monotonic() - start < 5
     finally:
         if node.poll() is None:

@@ -18,6 +18,12 @@ The node hands a request to a PlanningWorker; the worker's process runs
 plans, then one `CycleDone` (with the `CycleResult`) or `CycleFailed`. Cancelling a cycle
 terminates the process, so a newer blackout revision never waits for an old one.
 
+Each cycle's process is forked by a forkserver, which imported the cycle's modules (the
+mission model, astropy, torch) once: a process spawned per cycle imported them again each
+time, 1.6 s of CPU for a heuristic cycle and 3.1 s for a DRL one on the 2-core machine. The
+forkserver is a fresh interpreter, never a fork of the node (whose DDS threads a fork would
+copy half-way), and it exits when the node does (its pipe from the node closes).
+
 No process of a cycle outlives the node: the child and every process it forks (the
 rollout's pool, the training's environment workers) ask the kernel for SIGKILL when their
 parent dies (`die_with_parent`), so even a SIGKILLed node leaves nothing computing; and
@@ -31,7 +37,9 @@ import functools
 import multiprocessing as mp
 import os
 import queue
+import select
 import signal
+import threading
 import traceback
 from dataclasses import dataclass
 from typing import List, Optional, Union
@@ -118,8 +126,45 @@ def die_with_parents(parent_pid: int) -> None:
     os.register_at_fork(before=_before_fork, after_in_child=_after_fork_in_child)
 
 
-def _child(request: CycleRequest, out: 'mp.Queue', parent_pid: int) -> None:
-    die_with_parents(parent_pid)              # no planning process outlives the node
+#: What a cycle's process imports, preloaded by the forkserver that forks it.
+CYCLE_MODULES = ('carruthers_ros.cycle.planning_cycle', 'carruthers_ros.drl.rollout')
+
+
+def cycle_context() -> mp.context.BaseContext:
+    """Return the multiprocessing context a cycle's process starts from: the forkserver.
+
+    The preload applies to the forkserver this process starts first (one per process).
+    """
+    ctx = mp.get_context('forkserver')
+    ctx.set_forkserver_preload(list(CYCLE_MODULES))
+    return ctx
+
+
+def die_with_node(node_pid: int) -> None:
+    """SIGKILL this process when the node ``node_pid`` ends; exit now if it already has.
+
+    A process the forkserver forked cannot die with its parent alone: the forkserver lives
+    as long as any process it forked holds its pipe, so it would outlive the node as long as
+    this one does. A thread waits on the node's pidfd instead (Linux 5.3).
+    """
+    try:
+        node = os.pidfd_open(node_pid)
+    except ProcessLookupError:
+        os._exit(1)
+    except (AttributeError, OSError):     # no pidfd here: the parent's death signal only
+        return
+
+    def watch() -> None:
+        select.select([node], [], [])
+        os.kill(os.getpid(), signal.SIGKILL)   # its forks follow (die_with_parents)
+    threading.Thread(target=watch, name='die-with-node', daemon=True).start()
+
+
+def _child(request: CycleRequest, out: 'mp.Queue', node_pid: int) -> None:
+    # No planning process outlives the node: this one dies with it, and every process it
+    # forks with its own parent.
+    die_with_parents(os.getppid())
+    die_with_node(node_pid)
     # Its own process group, so cancelling the cycle stops the training workers and the
     # rollout pool it starts too; and no longer daemonic, so it may start them at all (the
     # parent still treats it as its daemon child: cancelled with the node, see cancel()).
@@ -142,10 +187,10 @@ def _child(request: CycleRequest, out: 'mp.Queue', parent_pid: int) -> None:
 
 
 class PlanningWorker:
-    """A planning cycle in a spawned child process, with progress and cancellation."""
+    """A planning cycle in a child process (`cycle_context`), with progress and cancellation."""
 
     def __init__(self):
-        self._ctx = mp.get_context('spawn')   # never fork a process that runs DDS threads
+        self._ctx = cycle_context()           # never a fork of a process that runs DDS threads
         self._process: Optional[mp.Process] = None
         self._queue: Optional[mp.Queue] = None
         self.request: Optional[CycleRequest] = None
