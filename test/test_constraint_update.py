@@ -54,6 +54,7 @@ def config(tmp_path_factory):
 
 
 @pytest.mark.unit
+@pytest.mark.slow
 def test_a_limit_change_reaches_the_rules_and_the_fingerprint(config):
     cfg, _ = config
     changed = apply_constraint_change(
@@ -129,6 +130,7 @@ def test_a_storm_campaign_starts_and_is_called_off(config):
 
 
 @pytest.mark.integration
+@pytest.mark.slow
 def test_the_change_of_a_constraint_is_where_the_plan_in_force_breaks_it(config):
     # A constraint change has no window: for "kept away from the change", the change is where
     # the approved plan breaks the new constraint set (plan_changes.broken_spans).

@@ -98,6 +98,7 @@ def imported_top_levels():
 
 
 @pytest.mark.unit
+@pytest.mark.slow
 def test_package_xml_lists_every_ros_package_and_heavy_dependency_it_imports():
     """`rosdep install` on a real install gets everything the code imports."""
     import xml.etree.ElementTree as ET

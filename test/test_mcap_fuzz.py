@@ -116,6 +116,7 @@ def test_the_intact_file_reads_back_whole(recording, tmp_path):
                       max_size=6),
        cut=st.one_of(st.none(), st.floats(0, 1)),
        splice=st.one_of(st.none(), st.tuples(st.floats(0, 1), st.binary(max_size=40))))
+@pytest.mark.slow
 def test_damaged_recordings_are_read_for_what_is_intact(recording, tmp_path_factory, flips,
                                                          cut, splice):
     data, _ = recording

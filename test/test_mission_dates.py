@@ -44,6 +44,7 @@ def _due(scenario):
     return {b.block_id for b in scenario.blocks if b.kind == CALIBRATION_TARGET}
 
 
+@pytest.mark.slow
 def test_the_papers_months_keep_their_blackouts_and_every_sci4_target():
     for name, days in (('one_month', 30), ('two_month', 61)):
         s = load_scenario(name)
@@ -55,6 +56,7 @@ def test_the_papers_months_keep_their_blackouts_and_every_sci4_target():
         assert {q.name for q in s.rules.calibration_sequences} == set(ALL_CAL)
 
 
+@pytest.mark.slow
 def test_a_later_horizon_sees_the_same_calendar_as_the_two_month_one():
     two = load_scenario('two_month')
     t0 = parse_utc('2025-12-01T00:00:00Z')
@@ -131,6 +133,7 @@ def test_every_calibration_target_is_visible_somewhere_in_the_mission():
     assert runs['cal:moon'] == int((DATES.end - DATES.launch).total_seconds())
 
 
+@pytest.mark.slow
 def test_the_sky_model_runs_from_launch_to_mission_end_without_warnings():
     import warnings
     iso = '%Y-%m-%dT%H:%M:%S'

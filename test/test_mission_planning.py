@@ -201,6 +201,7 @@ def test_history_blocks_are_executed_first_and_never_dropped():
                for s in [p[1]]) >= sc2.plan_start_s
 
 
+@pytest.mark.slow
 def test_an_episode_on_a_scenario_with_history_starts_after_it(weeks):
     _, _, state2, sc2, _ = weeks['baseline']
     env = ScheduleEnv(scenario=sc2, tables=MaskTables(sc2), cost=mission_cost(sc2, state2))

@@ -109,6 +109,7 @@ def test_the_next_horizon_replays_the_history_and_drops_done_calibrations(week1)
                for b in range(len(nxt.blocks)))
 
 
+@pytest.mark.slow
 def test_a_history_that_contradicts_the_scenario_is_refused(week1):
     after = week1[3]
     unknown = dataclasses.replace(after, executed=after.executed + (

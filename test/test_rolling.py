@@ -39,6 +39,7 @@ def chain():
     return rolling_chain(parse_utc('2025-11-10'), 3, 'baseline', config=week_config())
 
 
+@pytest.mark.slow
 def test_every_week_of_the_chain_is_feasible_from_the_state_the_last_one_left(chain):
     assert [m.start.isoformat()[:10] for m in chain.months] == [
         '2025-11-10', '2025-11-17', '2025-11-24']
@@ -60,6 +61,7 @@ def test_every_week_of_the_chain_is_feasible_from_the_state_the_last_one_left(ch
         assert m.result.feasible, (m.index, m.result.report.summary(limit=8))
 
 
+@pytest.mark.slow
 def test_the_stitched_timeline_passes_the_validator_with_nothing_at_the_boundaries(chain):
     timeline = stitched_timeline(chain)
     report = timeline.validate()
@@ -84,6 +86,7 @@ def test_the_mission_j_falls_as_the_mission_gathers_data(chain):
             pytest.approx(j_end)
 
 
+@pytest.mark.slow
 def test_plan_rolling_writes_the_table_the_pictures_and_refuses_bad_input(tmp_path, capsys):
     cfg = tmp_path / 'scenario.yaml'
     import yaml

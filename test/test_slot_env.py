@@ -290,6 +290,7 @@ def test_draws_refuse_bad_settings(bad, match):
                                       'month': 30})
 
 
+@pytest.mark.slow
 def test_env_with_draws_changes_horizon_every_few_episodes(problem):
     d = draws()
     cfg = {'slots': {'k': K, 'draws': {f: getattr(d, f) for f in sl.MissionDraws.KEYS}}}
@@ -339,6 +340,7 @@ def test_the_general_training_config():
     assert env.slots.k == cfg['slots']['k'] and env.star_visits == 2
 
 
+@pytest.mark.slow
 def test_prepare_draws_builds_every_horizon_once():
     d = draws(cache=8)
     assert len(d.horizons()) == 3 * (2 + 1)         # 3 training months x (two 2-day, one 3-day)
@@ -353,6 +355,7 @@ def test_prepare_draws_builds_every_horizon_once():
 
 # -------------------------------------------------------------------- one policy
 
+@pytest.mark.slow
 def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
     from carruthers_ros.drl.policies import check_policy
     from carruthers_ros.drl.rollout import rollout
@@ -384,6 +387,7 @@ def test_one_policy_plans_other_months_and_horizon_lengths(tmp_path):
         assert all(0 <= b < len(scenario.blocks) for b, _ in episode.placements)
 
 
+@pytest.mark.slow
 def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
     from carruthers_ros.drl.policies import trained_env
     from carruthers_ros.drl.training import ProblemSpec, make_env, train
@@ -404,6 +408,7 @@ def test_training_on_draws_leaves_them_out_of_the_policys_env(tmp_path):
     assert env.draws is None and info['horizon'] == (START, END)
 
 
+@pytest.mark.slow
 def test_forked_workers_get_the_drawn_problems_built_before(monkeypatch):
     from carruthers_ros.drl import training
     d = draws()

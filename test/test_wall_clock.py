@@ -101,6 +101,7 @@ def test_a_first_plan_starts_at_the_first_midnight_after_now_plus_the_lead():
 
 
 @pytest.mark.integration
+@pytest.mark.slow
 def test_a_simulated_clock_outside_the_mission_stops_the_constraint_node_with_the_reason(
         tmp_path):
     """With use_sim_time the horizon follows /clock: a date outside the mission exits 2."""
