@@ -18,7 +18,8 @@
 Clones the repository's HEAD into a temporary folder, sets it up once (`make setup`, not
 timed), then runs `make test` there ``--runs`` times, each beside ``--load`` busy processes
 (one per core they would take from the suite; 0: quiet), and prints one line per run: its
-outcome, its wall time and pytest's summary line. Exit 0 when every run passed within
+outcome, its wall time, the failed tests and pytest's summary line (the whole output is kept
+in the temporary folder's suite_under_load-COMMIT-RUN.log). Exit 0 when every run passed within
 ``--target-s``, else 1. ``--write`` appends the rows to bench/suite_under_load.md.
 """
 
@@ -41,13 +42,16 @@ def busy() -> None:
         pass
 
 
-def run_suite(clone: pathlib.Path) -> tuple:
-    """Run `make test` in `clone`: (passed, wall seconds, pytest's last line)."""
+def run_suite(clone: pathlib.Path, log: pathlib.Path) -> tuple:
+    """Run `make test` in `clone`, its output to `log`: (passed, wall s, pytest's last line)."""
     start = time.monotonic()
     done = subprocess.run(['make', 'test'], cwd=clone, capture_output=True, text=True)
     wall = time.monotonic() - start
+    log.write_text(done.stdout + done.stderr)
     lines = [ln for ln in done.stdout.splitlines() if ln.strip()]
-    return done.returncode == 0, wall, (lines[-1] if lines else done.stderr[-300:])
+    failed = [ln for ln in lines if ln.startswith(('FAILED', 'ERROR'))]
+    summary = lines[-1] if lines else done.stderr[-300:]
+    return done.returncode == 0, wall, '; '.join(failed + [summary])
 
 
 def main(argv=None) -> int:
@@ -78,14 +82,16 @@ def main(argv=None) -> int:
             for p in load:
                 p.start()
             try:
-                passed, wall, summary = run_suite(clone)
+                log = pathlib.Path(tempfile.gettempdir()) / f'suite_under_load-{commit}-{run + 1}.log'
+                passed, wall, summary = run_suite(clone, log)
             finally:
                 for p in load:
                     p.terminate()
                     p.join()
             rows.append((passed, wall, summary))
             print(f'run {run + 1}/{options.runs} ({options.load} busy processes beside): '
-                  f'{"passed" if passed else "FAILED"} in {wall:.0f} s: {summary}', flush=True)
+                  f'{"passed" if passed else "FAILED"} in {wall:.0f} s: {summary} '
+                  f'(output: {log})', flush=True)
     ok = all(passed and wall <= options.target_s for passed, wall, _ in rows)
     if options.write:
         day = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d')
