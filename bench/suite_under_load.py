@@ -82,7 +82,8 @@ def main(argv=None) -> int:
             for p in load:
                 p.start()
             try:
-                log = pathlib.Path(tempfile.gettempdir()) / f'suite_under_load-{commit}-{run + 1}.log'
+                log = pathlib.Path(tempfile.gettempdir()) / (
+                    f'suite_under_load-{commit}-{run + 1}.log')
                 passed, wall, summary = run_suite(clone, log)
             finally:
                 for p in load:
