@@ -213,8 +213,17 @@ def test_the_demo_overlay_layered_on_the_defaults_starts_a_node_set_that_approve
         for p in procs:
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGINT)
-        logs = [p.communicate(timeout=60)[0] for p in procs]
+        logs, unstopped = [], []
+        for (_, name), p in zip(launch_nodes(), procs):
+            try:
+                logs.append(p.communicate(timeout=60)[0])
+            except subprocess.TimeoutExpired:
+                # Never left running (it would spin on after the suite): killed, and named.
+                unstopped.append(name)
+                os.killpg(p.pid, signal.SIGKILL)
+                logs.append(p.communicate(timeout=30)[0])
         for (_, name), log in zip(launch_nodes(), logs):
             print(f'--- {name}\n{log[-3000:]}')      # shown when the test fails
+    assert not unstopped, f'still running 60 s after SIGINT: {unstopped}'
     for (executable, name), p, log in zip(launch_nodes(), procs, logs):
         assert 'Traceback' not in log, (name, log[-3000:])
