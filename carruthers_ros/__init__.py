@@ -17,7 +17,7 @@ import os
 
 # The mission model's linear algebra is on matrices of at most a few dozen rows (the cost
 # model's information matrices): OpenBLAS's threads cost more than they give there, three
-# times over on two cores (a month's heuristic plan: 4.8 s with the default threads, 1.4 s
+# times over on two cores (a month's heuristic plan: 4.8 s with the default threads, 1.1-1.4 s
 # with one), and more with a second planner or test worker beside it. OpenBLAS reads this
 # when numpy is first imported, so it is set here, before any module of the package imports
 # numpy; a value the user set stays. (Torch keeps its own threads, set where it trains.)

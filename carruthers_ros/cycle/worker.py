@@ -22,7 +22,8 @@ Each cycle's process is forked by a forkserver, which imported the cycle's modul
 mission model, astropy, torch) once: a process spawned per cycle imported them again each
 time, 1.6 s of CPU for a heuristic cycle and 3.1 s for a DRL one on the 2-core machine. The
 forkserver is a fresh interpreter, never a fork of the node (whose DDS threads a fork would
-copy half-way), and it exits when the node does (its pipe from the node closes).
+copy half-way). It exits once the node and every process it forked have ended (each holds
+its pipe); a forked cycle ends with the node (`die_with_node`).
 
 No process of a cycle outlives the node: the child and every process it forks (the
 rollout's pool, the training's environment workers) ask the kernel for SIGKILL when their
